@@ -1,0 +1,298 @@
+"""Intruders and the periodic box: the one description used by theory and simulation.
+
+Contract: a shape is a frozen dataclass with a centre (x, y) [R] and a
+quadratic form; :meth:`chord` gives where a line parallel to an axis enters
+and leaves it, :func:`overlap` says whether two shapes intersect.
+
+Conventions: lengths in units of the gas-disk radius R; a :class:`Box` spans
+[0, lx) x [0, ly) with periodic boundaries; an :class:`Ellipse` has semi-axes
+a >= b and its major axis at angle ``theta`` [radians] from the x axis
+(the configuration file and the command line take degrees).  Both shapes are
+the set (r - c)^T Q (r - c) <= 1 with
+
+    Q = [[c1, c3], [c3, c2]],
+    c1 = (b^2 cos^2 theta + a^2 sin^2 theta) / (a^2 b^2),
+    c2 = (b^2 sin^2 theta + a^2 cos^2 theta) / (a^2 b^2),
+    c3 = (b^2 - a^2) sin theta cos theta / (a^2 b^2),
+
+the c1, c2, c3 of the paper's section VI (there for intruders A and B; c4, c5,
+c6 are those of B).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+Axis = Literal["x", "y"]
+
+
+@dataclass(frozen=True)
+class Box:
+    """Periodic rectangular box [0, lx) x [0, ly), sides in units of R."""
+
+    lx: float
+    ly: float
+
+    def __post_init__(self) -> None:
+        for name in ("lx", "ly"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"box {name} = {value} must be a positive length (in R)")
+
+    @classmethod
+    def square(cls, side: float) -> Box:
+        """Square box of side ``side`` [R]."""
+        return cls(float(side), float(side))
+
+    @property
+    def area(self) -> float:
+        """Box area [R^2]."""
+        return self.lx * self.ly
+
+    def length(self, axis: Axis) -> float:
+        """Side along ``axis`` [R]."""
+        return self.lx if axis == "x" else self.ly
+
+
+class _Conic:
+    """Shared geometry of a centred quadratic form (disk or ellipse)."""
+
+    x: float
+    y: float
+
+    @property
+    def quadratic_form(self) -> tuple[float, float, float]:
+        """The (c1, c2, c3) of the shape; see the module docstring."""
+        raise NotImplementedError
+
+    @property
+    def center(self) -> tuple[float, float]:
+        """Centre (x, y) [R]."""
+        return (self.x, self.y)
+
+    @property
+    def area(self) -> float:
+        """Area [R^2]."""
+        c1, c2, c3 = self.quadratic_form
+        return math.pi / math.sqrt(c1 * c2 - c3 * c3)
+
+    def half_extent(self, axis: Axis) -> float:
+        """Half the width of the shape's projection on ``axis`` [R].
+
+        For the y axis this is the paper's y_max = sqrt(c1 / (c1 c2 - c3^2))
+        = c1 / sqrt(c1^2 c2 - c3^2 c1).
+        """
+        c1, c2, c3 = self.quadratic_form
+        det = c1 * c2 - c3 * c3
+        return math.sqrt((c2 if axis == "x" else c1) / det)
+
+    def chord(self, coordinate: ArrayLike, axis: Axis) -> tuple[np.ndarray, np.ndarray]:
+        """Where lines parallel to ``axis`` cross the shape [R].
+
+        Parameters
+        ----------
+        coordinate : array_like
+            The perpendicular coordinate of each line (y for ``axis="x"``),
+            absolute, not wrapped [R].
+        axis : {"x", "y"}
+            Direction of the lines.
+
+        Returns
+        -------
+        lo, hi : numpy.ndarray
+            Entry and exit coordinates along ``axis`` (absolute), NaN where
+            the line misses the shape.  For ``axis="x"`` these are the
+            paper's x1, x2 (intruder A) and x3, x4 (intruder B):
+            x = -(c3/c1) Y -+ sqrt((c1 + (c3^2 - c1 c2) Y^2) / c1^2).
+        """
+        c1, c2, c3 = self.quadratic_form
+        if axis == "y":  # the same formula with x and y exchanged
+            c1, c2 = c2, c1
+            offset = np.asarray(coordinate, dtype=float) - self.x
+            centre = self.y
+        else:
+            offset = np.asarray(coordinate, dtype=float) - self.y
+            centre = self.x
+        disc = c1 + (c3 * c3 - c1 * c2) * offset**2
+        root = np.sqrt(np.where(disc >= 0, disc, np.nan)) / c1
+        mid = centre - (c3 / c1) * offset
+        return mid - root, mid + root
+
+    def inverse_form(self) -> np.ndarray:
+        """Q^{-1} [R^2], the matrix of the Perram-Wertheim contact function."""
+        c1, c2, c3 = self.quadratic_form
+        return np.linalg.inv(np.array([[c1, c3], [c3, c2]]))
+
+    def contains(self, points: ArrayLike) -> np.ndarray:
+        """Whether points (shape (..., 2), absolute, not wrapped) lie inside."""
+        p = np.asarray(points, dtype=float)
+        dx, dy = p[..., 0] - self.x, p[..., 1] - self.y
+        c1, c2, c3 = self.quadratic_form
+        return c1 * dx * dx + 2 * c3 * dx * dy + c2 * dy * dy < 1.0
+
+    def moved(self, x: float, y: float) -> _Conic:
+        """The same shape centred at (x, y)."""
+        from dataclasses import replace
+
+        return replace(self, x=float(x), y=float(y))  # type: ignore[type-var]
+
+
+@dataclass(frozen=True)
+class Disk(_Conic):
+    """Circular intruder of radius ``radius`` [R] centred at (x, y) [R]."""
+
+    x: float
+    y: float
+    radius: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.radius) and self.radius > 0):
+            raise ValueError(f"intruder radius = {self.radius} must be > 0 (in R)")
+
+    @property
+    def quadratic_form(self) -> tuple[float, float, float]:
+        """(1/r^2, 1/r^2, 0)."""
+        inv = 1.0 / self.radius**2
+        return (inv, inv, 0.0)
+
+    @property
+    def shape(self) -> str:
+        """``"disk"``."""
+        return "disk"
+
+
+@dataclass(frozen=True)
+class Ellipse(_Conic):
+    """Elliptical intruder centred at (x, y) [R].
+
+    Parameters
+    ----------
+    x, y : float
+        Centre [R].
+    a, b : float
+        Semi-major and semi-minor axes [R], a >= b > 0.
+    theta : float
+        Angle of the major axis from the x axis [radians].
+    """
+
+    x: float
+    y: float
+    a: float
+    b: float
+    theta: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.b) and self.b > 0):
+            raise ValueError(f"ellipse b = {self.b} must be > 0 (in R)")
+        if not (math.isfinite(self.a) and self.a >= self.b):
+            raise ValueError(
+                f"ellipse a = {self.a} must be >= b = {self.b} (a is the semi-major axis)"
+            )
+
+    @property
+    def quadratic_form(self) -> tuple[float, float, float]:
+        """(c1, c2, c3) of the paper's section VI."""
+        a2, b2 = self.a**2, self.b**2
+        s, c = math.sin(self.theta), math.cos(self.theta)
+        ab2 = a2 * b2
+        return (
+            (b2 * c * c + a2 * s * s) / ab2,
+            (b2 * s * s + a2 * c * c) / ab2,
+            (b2 - a2) * s * c / ab2,
+        )
+
+    @property
+    def eccentricity(self) -> float:
+        """epsilon = sqrt(1 - b^2 / a^2) (``Eq:eccentricity``)."""
+        return math.sqrt(1.0 - (self.b / self.a) ** 2)
+
+    @property
+    def shape(self) -> str:
+        """``"ellipse"``."""
+        return "ellipse"
+
+
+Intruder = Disk | Ellipse
+
+
+def contact_function(first: Intruder, second: Intruder, separation: ArrayLike) -> float:
+    """Perram-Wertheim contact function of two ellipses.
+
+    F = max over lambda in [0, 1] of lambda (1 - lambda) r^T G(lambda)^{-1} r,
+    G = (1 - lambda) Q_1^{-1} + lambda Q_2^{-1}, with r the centre-to-centre
+    vector.  F < 1: the shapes overlap; F = 1: they touch; F > 1: apart
+    (Perram & Wertheim, J. Comput. Phys. 58, 409, 1985).  For two disks
+    F = |r|^2 / (r_1 + r_2)^2.
+    """
+    from scipy.optimize import minimize_scalar
+
+    r = np.asarray(separation, dtype=float)
+    a_inv, b_inv = first.inverse_form(), second.inverse_form()
+
+    def negative(lam: float) -> float:
+        G = (1.0 - lam) * a_inv + lam * b_inv
+        return -lam * (1.0 - lam) * float(r @ np.linalg.solve(G, r))
+
+    res = minimize_scalar(negative, bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-12})
+    return -float(res.fun)
+
+
+def periodic_separation(first: Intruder, second: Intruder, box: Box) -> np.ndarray:
+    """Separations from ``first`` to all nine nearest images of ``second``, shape (9, 2) [R]."""
+    dx = (second.x - first.x) % box.lx
+    dy = (second.y - first.y) % box.ly
+    shifts = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=float)
+    return np.column_stack((dx + shifts[:, 0] * box.lx, dy + shifts[:, 1] * box.ly))
+
+
+def overlap(first: Intruder, second: Intruder, box: Box | None = None) -> bool:
+    """Whether two intruders overlap or touch (periodic images too when ``box`` is given)."""
+    if box is None:
+        seps = np.array([[second.x - first.x, second.y - first.y]])
+    else:
+        seps = periodic_separation(first, second, box)
+    reach = first.half_extent("x") + second.half_extent("x"), first.half_extent(
+        "y"
+    ) + second.half_extent("y")
+    for r in seps:
+        if abs(r[0]) >= reach[0] or abs(r[1]) >= reach[1]:
+            continue  # bounding boxes apart
+        if contact_function(first, second, r) <= 1.0 + 1e-12:
+            return True
+    return False
+
+
+def validate_intruders(intruders: tuple[Intruder, ...] | list[Intruder], box: Box) -> None:
+    """Raise ValueError unless every intruder fits in ``box`` and none overlap.
+
+    An intruder fits when its projections are shorter than the box sides
+    (otherwise it would touch its own periodic image).  Messages name the
+    intruder (by index and label A, B, C, ...), the value and the limit.
+    """
+    for i, body in enumerate(intruders):
+        for axis in ("x", "y"):
+            width = 2.0 * body.half_extent(axis)  # type: ignore[arg-type]
+            side = box.length(axis)  # type: ignore[arg-type]
+            if not width < side:
+                raise ValueError(
+                    f"intruder {label(i)} is {width:g} R wide along {axis}, "
+                    f"which does not fit in the box side {side:g} R (must be < {side:g} R)"
+                )
+    for i, first in enumerate(intruders):
+        for j in range(i + 1, len(intruders)):
+            if overlap(first, intruders[j], box):
+                raise ValueError(
+                    f"intruders {label(i)} at ({first.x:g}, {first.y:g}) and {label(j)} at "
+                    f"({intruders[j].x:g}, {intruders[j].y:g}) overlap or touch (in the periodic "
+                    "box): move them apart so that a gap is left between them"
+                )
+
+
+def label(index: int) -> str:
+    """Intruder label: A, B, C, ... for indices 0, 1, 2, ... (then I26, I27, ...)."""
+    return chr(ord("A") + index) if index < 26 else f"I{index}"

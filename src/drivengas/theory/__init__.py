@@ -1,0 +1,1 @@
+"""Mode-coupling theory of the randomly driven inelastic hard-disk gas."""

@@ -1,0 +1,361 @@
+"""Enskog theory of the two-dimensional hard-disk gas, and its mean-field cooling.
+
+Contract: every function takes the area fraction ``phi`` (dimensionless) and,
+where needed, the temperature ``T`` [energy], disk radius ``R`` [length] and
+mass ``m`` [mass], and returns a NumPy value broadcast over its inputs.  In
+drivengas's reduced units R = m = 1 and temperatures are in T_MF (see
+:mod:`drivengas.units`), but no function here assumes that.
+
+Conventions (``../shared/physics/REFERENCE.md`` sections 2-4): k_B = 1,
+dimension D = 2, diameter sigma = 2R, number density n = phi / (pi R^2), mass
+density rho = n m.  Transport coefficients are those of elastic hard disks
+(Gass 1971; the elastic, d = 2 limit of Jenkins & Richman 1985 and of Garzo &
+Dufty 1999), as the paper prescribes for weak inelasticity.
+
+The equation of state is Henderson's, which the paper calls Verlet-Levesque
+(``Eq:Verlet-Levesque``, ``Eq:fn``):
+
+    chi(phi) = (1 - 7 phi / 16) / (1 - phi)^2,     f(n) = n chi,
+    Z = p / (n T) = (1 + phi^2 / 8) / (1 - phi)^2 = 1 + 2 phi chi,
+    g(n) = n Z = n + 2 phi f(n).
+
+It is good to ~0.5 % up to phi = 0.5 and ~1 % at phi = 0.6; it is the
+theory's equation of state, not an exact reference.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+DIMENSION = 2
+"""Spatial dimension D of the gas."""
+
+MAX_PHI = 0.75
+"""Largest area fraction the theory accepts (hard-disk crystallisation sets in
+near 0.70; the paper's phase diagrams stop below 0.75)."""
+
+
+def _phi(phi: ArrayLike) -> np.ndarray:
+    return np.asarray(phi, dtype=float)
+
+
+def number_density(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
+    """Number density n = phi / (pi R^2) [1/length^2]."""
+    return _phi(phi) / (np.pi * R**2)
+
+
+def area_fraction(n: ArrayLike, R: float = 1.0) -> np.ndarray:
+    """Area fraction phi = pi R^2 n (dimensionless) of number density ``n``."""
+    return np.pi * R**2 * np.asarray(n, dtype=float)
+
+
+def contact_value(phi: ArrayLike) -> np.ndarray:
+    """Pair correlation at contact chi(phi) = (1 - 7 phi/16) / (1 - phi)^2 (Henderson)."""
+    phi = _phi(phi)
+    return (1.0 - 7.0 * phi / 16.0) / (1.0 - phi) ** 2
+
+
+def f_n(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
+    """The paper's f(n) = n chi(phi) [1/length^2] (``Eq:fn``)."""
+    return number_density(phi, R) * contact_value(phi)
+
+
+def df_dn(phi: ArrayLike) -> np.ndarray:
+    """df/dn = (1 + phi/8) / (1 - phi)^3 (dimensionless)."""
+    phi = _phi(phi)
+    return (1.0 + phi / 8.0) / (1.0 - phi) ** 3
+
+
+def dlnf_dn(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
+    """d ln f / dn [length^2]; enters M21 and the small-k ratio S_nT / S_nn."""
+    return df_dn(phi) / f_n(phi, R)
+
+
+def compressibility_factor(phi: ArrayLike) -> np.ndarray:
+    """Z = p / (n T) = (1 + phi^2 / 8) / (1 - phi)^2 (Henderson)."""
+    phi = _phi(phi)
+    return (1.0 + phi**2 / 8.0) / (1.0 - phi) ** 2
+
+
+def g_n(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
+    """g(n) = n Z = p / T [1/length^2] (``Eq:Verlet-Levesque``)."""
+    return number_density(phi, R) * compressibility_factor(phi)
+
+
+def dg_dn(phi: ArrayLike) -> np.ndarray:
+    """g'(n) = (1 + phi + 3 phi^2/8 - phi^3/8) / (1 - phi)^3 = (dp/dn)_T / T."""
+    phi = _phi(phi)
+    return (1.0 + phi + 3.0 * phi**2 / 8.0 - phi**3 / 8.0) / (1.0 - phi) ** 3
+
+
+def d2g_dn2(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
+    """g''(n) = pi R^2 (4 + 11 phi / 4) / (1 - phi)^4 [length^2]."""
+    phi = _phi(phi)
+    return np.pi * R**2 * (4.0 + 11.0 * phi / 4.0) / (1.0 - phi) ** 4
+
+
+def pressure(phi: ArrayLike, T: ArrayLike, R: float = 1.0) -> np.ndarray:
+    """Pressure p = g(n) T [energy/length^2] (``Eq:Verlet-Levesque``)."""
+    return g_n(phi, R) * np.asarray(T, dtype=float)
+
+
+def dp_drho(phi: ArrayLike, T: ArrayLike, m: float = 1.0) -> np.ndarray:
+    """Isothermal (dp/drho)_T = T g'(n) / m [velocity^2]."""
+    return np.asarray(T, dtype=float) * dg_dn(phi) / m
+
+
+def collision_frequency(
+    phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
+) -> np.ndarray:
+    """Enskog collision frequency per particle omega = 2 sqrt(pi) n sigma chi sqrt(T/m) [1/time].
+
+    With sigma = 2R this is omega = 4 sqrt(pi) R f(n) sqrt(T/m), the omega of
+    ``Eq:Mmatrix`` (``omega ~ f(n) sqrt(T)``).
+    """
+    sigma = 2.0 * R
+    return (
+        2.0
+        * np.sqrt(np.pi)
+        * number_density(phi, R)
+        * sigma
+        * contact_value(phi)
+        * np.sqrt(np.asarray(T, dtype=float) / m)
+    )
+
+
+def mean_free_path(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
+    """Enskog mean free path l* = 1 / (2 sqrt(2) n sigma chi) [length].
+
+    Equal to the mean speed sqrt(pi T / (2 m)) over ``collision_frequency``;
+    independent of temperature.
+    """
+    return 1.0 / (2.0 * np.sqrt(2.0) * number_density(phi, R) * 2.0 * R * contact_value(phi))
+
+
+def mean_free_time(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
+    """Mean free time tau* = 1 / omega [time]."""
+    return 1.0 / collision_frequency(phi, T, R, m)
+
+
+def _eta0(T: ArrayLike, R: float, m: float) -> np.ndarray:
+    # Dilute 2D hard-disk shear viscosity (Gass 1971).
+    return np.sqrt(m * np.asarray(T, dtype=float) / np.pi) / (2.0 * 2.0 * R)
+
+
+def shear_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
+    """Enskog shear viscosity eta_s = eta_0 [1/chi + 2 phi + (1 + 8/pi) phi^2 chi] [mass/time].
+
+    eta_0 = sqrt(m T / pi) / (2 sigma) (2D, Gass 1971).  This is the dynamic
+    viscosity; the paper's "eta" is the kinematic one (``kinematic_viscosity``).
+    """
+    phi = _phi(phi)
+    chi = contact_value(phi)
+    return _eta0(T, R, m) * (1.0 / chi + 2.0 * phi + (1.0 + 8.0 / np.pi) * phi**2 * chi)
+
+
+def bulk_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
+    """Enskog bulk viscosity eta_b = eta_0 (16 / pi) phi^2 chi [mass/time]."""
+    phi = _phi(phi)
+    return _eta0(T, R, m) * (16.0 / np.pi) * phi**2 * contact_value(phi)
+
+
+def thermal_conductivity(
+    phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
+) -> np.ndarray:
+    """Enskog thermal conductivity kappa = kappa_0 [1/chi + 3 phi + (9/4 + 4/pi) phi^2 chi].
+
+    kappa_0 = 4 eta_0 / m [1/(length time)] with k_B = 1; the heat flux is
+    J = -kappa grad T.  This is the paper's "c" in ``Eq:Mmatrix`` and
+    ``Eq:C22C33C44``.
+    """
+    phi = _phi(phi)
+    chi = contact_value(phi)
+    kappa0 = 4.0 * _eta0(T, R, m) / m
+    return kappa0 * (1.0 / chi + 3.0 * phi + (9.0 / 4.0 + 4.0 / np.pi) * phi**2 * chi)
+
+
+def kinematic_viscosity(
+    phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
+) -> np.ndarray:
+    """Kinematic shear viscosity nu = eta_s / rho [length^2/time]: the paper's "eta".
+
+    REFERENCE.md 1.3: in ``Eq:Mmatrix`` and ``Eq:C22C33C44`` the viscosities
+    multiply k^2 in a velocity equation, so they must be kinematic.
+    """
+    rho = number_density(phi, R) * m
+    return shear_viscosity(phi, T, R, m) / rho
+
+
+def longitudinal_kinematic_viscosity(
+    phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
+) -> np.ndarray:
+    """Longitudinal kinematic viscosity nu_l = (eta_s + eta_b) / rho [length^2/time].
+
+    The paper's "eta_l" in 2D: the stress of a compression is
+    eta_s (2 - 2/D) + eta_b = eta_s + eta_b for D = 2.
+    """
+    rho = number_density(phi, R) * m
+    return (shear_viscosity(phi, T, R, m) + bulk_viscosity(phi, T, R, m)) / rho
+
+
+def gamma_loss(R: float = 1.0, m: float = 1.0) -> float:
+    """The constant gamma of ``Eq:EnergyLoss``: gamma = 2 sqrt(pi) R / sqrt(m).
+
+    Derivation: a collision loses (1 - alpha^2) T on average, so the energy
+    loss per particle is zeta T with zeta = (1 - alpha^2) omega / D; with
+    ``collision_frequency`` this is gamma (1 - alpha^2) f(n) T^{3/2}.
+    """
+    return 2.0 * np.sqrt(np.pi) * R / np.sqrt(m)
+
+
+def cooling_rate(
+    phi: ArrayLike, alpha: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
+) -> np.ndarray:
+    """Homogeneous cooling rate zeta = (1 - alpha^2) omega / D [1/time] (dT/dt = -zeta T)."""
+    alpha = np.asarray(alpha, dtype=float)
+    return (1.0 - alpha**2) * collision_frequency(phi, T, R, m) / DIMENSION
+
+
+def t_mf(
+    phi: ArrayLike, alpha: ArrayLike, noise: ArrayLike, R: float = 1.0, m: float = 1.0
+) -> np.ndarray:
+    """Mean-field steady temperature T_MF = [D Gamma / (m gamma (1 - alpha^2) f(n))]^{2/3} [energy].
+
+    ``noise`` is Gamma of ``Eq:NoiseCorr`` [mass^2 length^2 / time^3].  In 2D
+    this is the balance of 2 Gamma / m (kicks) against zeta T (collisions),
+    REFERENCE.md 1.4.
+    """
+    alpha = np.asarray(alpha, dtype=float)
+    noise = np.asarray(noise, dtype=float)
+    loss = m * gamma_loss(R, m) * (1.0 - alpha**2) * f_n(phi, R)
+    return (DIMENSION * noise / loss) ** (2.0 / 3.0)
+
+
+def noise_for_temperature(
+    phi: ArrayLike, alpha: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
+) -> np.ndarray:
+    """Noise strength Gamma whose mean-field steady temperature is ``T``.
+
+    Gamma = m zeta(T) T / 2 = m gamma (1 - alpha^2) f(n) T^{3/2} / D, the
+    inverse of :func:`t_mf`.
+    """
+    alpha = np.asarray(alpha, dtype=float)
+    T = np.asarray(T, dtype=float)
+    return m * gamma_loss(R, m) * (1.0 - alpha**2) * f_n(phi, R) * T**1.5 / DIMENSION
+
+
+def _scaled_time_function(s: np.ndarray) -> np.ndarray:
+    # Left side of Eq:Tevolution in s = sqrt(T / T_MF):
+    # ln[(1 + s + s^2) / (1 - s)^2] - 2 sqrt(3) arctan[(2 s + 1) / sqrt(3)];
+    # it grows by 3 per unit of tau on both sides of s = 1.
+    return np.log((1.0 + s + s * s) / (1.0 - s) ** 2) - 2.0 * np.sqrt(3.0) * np.arctan(
+        (2.0 * s + 1.0) / np.sqrt(3.0)
+    )
+
+
+def scaled_temperature_evolution(tau: ArrayLike, T0: float) -> np.ndarray:
+    """Mean-field T(tau) / T_MF from T(0) / T_MF = ``T0`` (``Eq:Tevolution``).
+
+    Solves dT~/dtau = 1 - T~^{3/2} with T~ = T / T_MF and scaled time
+    tau = D Gamma t / (m T_MF), by inverting the paper's implicit solution
+
+        G(s) = ln[(1 + s + s^2) / (1 - s)^2] - 2 sqrt(3) arctan[(2s + 1)/sqrt(3)]
+             = 3 tau + G(s0),        s = sqrt(T~),
+
+    with a bracketed root search on whichever side of s = 1 the start lies
+    (the paper writes (1 - 2 sqrt(T~) + T~) for (1 - s)^2, which also covers a
+    start above T_MF, where the gas cools towards it).
+
+    Parameters
+    ----------
+    tau : array_like
+        Scaled times >= 0 (dimensionless).
+    T0 : float
+        Initial temperature in units of T_MF, >= 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        T(tau) / T_MF, the shape of ``tau``.
+    """
+    from scipy.optimize import brentq
+
+    tau = np.asarray(tau, dtype=float)
+    if np.any(tau < 0):
+        raise ValueError(f"tau must be >= 0, got min {tau.min()}")
+    if not T0 >= 0:
+        raise ValueError(f"T0 must be >= 0 (in units of T_MF), got {T0}")
+    s0 = float(np.sqrt(T0))
+    if s0 == 1.0:
+        return np.ones_like(tau)
+    # Write s = 1 -+ exp(-u): G is then monotone in u with G ~ 2u + const near
+    # s = 1, so the root is bracketed without losing digits as s -> 1.
+    side = -1.0 if s0 < 1.0 else 1.0
+    u0 = -np.log(abs(s0 - 1.0))
+    g0 = float(_scaled_time_function(np.asarray(s0)))
+    g_offset = np.log(3.0) - 2.0 * np.pi / np.sqrt(3.0)
+    out = np.empty(tau.size)
+    for i, t in enumerate(tau.ravel()):
+        target = g0 + 3.0 * t
+        u_hi = max(u0, 0.5 * (target - g_offset)) + 20.0
+        if t == 0.0:
+            out[i] = s0
+        elif 0.5 * (target - g_offset) > 40.0:  # |s - 1| < 1e-17
+            out[i] = 1.0
+        else:
+
+            def residual(u: float, target: float = target) -> float:
+                s = 1.0 + side * np.exp(-u)
+                return float(_scaled_time_function(np.asarray(s))) - target
+
+            u = brentq(residual, u0, u_hi, xtol=1e-14, rtol=1e-15)
+            out[i] = 1.0 + side * np.exp(-u)
+    return (out**2).reshape(tau.shape)
+
+
+def temperature_evolution(
+    t: ArrayLike,
+    T0: float,
+    phi: float,
+    alpha: float,
+    noise: float,
+    R: float = 1.0,
+    m: float = 1.0,
+) -> np.ndarray:
+    """Mean-field temperature T(t) [energy] from T(0) = ``T0`` (``Eq:Tevolution``).
+
+    dT/dt = D Gamma / m - gamma (1 - alpha^2) f(n) T^{3/2}; see
+    :func:`scaled_temperature_evolution` for the method.  ``t`` in time units,
+    ``noise`` is Gamma.
+    """
+    T_mf = float(t_mf(phi, alpha, noise, R, m))
+    tau = DIMENSION * noise * np.asarray(t, dtype=float) / (m * T_mf)
+    return T_mf * scaled_temperature_evolution(tau, T0 / T_mf)
+
+
+def haff_temperature(
+    t: ArrayLike, T0: float, phi: float, alpha: float, R: float = 1.0, m: float = 1.0
+) -> np.ndarray:
+    """Haff's law for free cooling: T(t) = T0 / (1 + t / t0)^2, t0 = 2 / zeta(T0) [energy]."""
+    t0 = 2.0 / cooling_rate(phi, alpha, T0, R, m)
+    return T0 / (1.0 + np.asarray(t, dtype=float) / t0) ** 2
+
+
+def sonine_a2(alpha: ArrayLike, driving: str = "white_noise") -> np.ndarray:
+    """First Sonine coefficient a2 of the velocity distribution, D = 2 (van Noije & Ernst 1998).
+
+    a2 = <v^4> / (2 <v^2>^2) - 1 in 2D.  ``driving`` is ``"white_noise"``
+    (the heated steady state) or ``"free_cooling"`` (the homogeneous cooling
+    state).  Granular Matter 1, 57 (1998), Eqs. for d = 2.
+    """
+    a = np.asarray(alpha, dtype=float)
+    d = DIMENSION
+    num = 16.0 * (1.0 - a) * (1.0 - 2.0 * a**2)
+    if driving == "white_noise":
+        den = 73.0 + 56.0 * d - 24.0 * d * a - 105.0 * a + 30.0 * (1.0 - a) * a**2
+    elif driving == "free_cooling":
+        den = 9.0 + 24.0 * d + (8.0 * d - 41.0) * a + 30.0 * (1.0 - a) * a**2
+    else:
+        raise ValueError(f"driving must be 'white_noise' or 'free_cooling', got {driving!r}")
+    return num / den

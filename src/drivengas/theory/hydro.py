@@ -1,0 +1,351 @@
+"""Linear fluctuating hydrodynamics of the driven gas: M(k), C(k) and S(k).
+
+Contract: a :class:`HydroCoefficients` holds the Enskog coefficients of one
+state point; every function of ``k`` [1/length] broadcasts over the shape of
+``k`` and appends the matrix axes.
+
+The fields are ordered (n, T, v_l, v_t) as in ``Eq:FourierHydroEqs``.  The
+steady structure factors solve the Lyapunov equation (``Eq:Sevolution``)
+
+    M(k) S(k) + S(k) M(k)^H = C(k),
+
+where M^T(-k) of the paper equals the Hermitian conjugate M^H(k), because
+every odd power of k in M comes with a factor i.  Choices and corrections
+(``../shared/physics/REFERENCE.md`` section 1), each tested in
+``tests/test_hydro.py``:
+
+* M22 = 2 kappa k^2 / (D n) + 3 omega (1 - alpha^2) / (2 D): the paper prints
+  (1 - alpha)^2, but linearising zeta T ~ n chi T^{3/2} gives (1 - alpha^2),
+  and only then are ``Eq:SnnApp``/``Eq:SnTApp`` the k -> 0 limit of
+  ``Eq:SnnFull``/``Eq:SnTFull``.
+* "eta", "eta_l" are kinematic viscosities nu = eta_s / rho and
+  nu_l = (eta_s + eta_b) / rho; "c" is the thermal conductivity kappa.
+* ``Eq:SnnFull``/``Eq:SnTFull`` hold with the M_ij as printed (complex); the
+  overall sign of their denominator is fixed by the Lyapunov solution, see
+  :func:`snn_full`.
+* The temperature of the coefficients is the steady temperature of the
+  theory, T_MF in the paper (the gas's T_s - T_MF ~ ln L is neglected), and
+  Gamma is the noise strength that makes it steady (REFERENCE.md 1.4) unless
+  given explicitly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from drivengas.theory import enskog
+
+D = enskog.DIMENSION
+
+
+@dataclass(frozen=True)
+class HydroCoefficients:
+    """Enskog coefficients of one state point of the driven gas.
+
+    Build it with :meth:`from_state`; all fields are in the units of the
+    arguments (reduced units: R = m = 1, T in T_MF).
+
+    Attributes
+    ----------
+    phi, alpha : float
+        Area fraction and normal restitution coefficient.
+    temperature : float
+        Steady temperature T [energy].
+    noise : float
+        Noise strength Gamma of ``Eq:NoiseCorr`` [mass^2 length^2 / time^3].
+    n, rho : float
+        Number density [1/length^2] and mass density [mass/length^2].
+    pressure : float
+        p = g(n) T [energy/length^2].
+    dp_drho : float
+        (dp/drho)_T [velocity^2].
+    omega : float
+        Enskog collision frequency [1/time].
+    dlnf_dn : float
+        d ln f / dn [length^2].
+    nu, nu_l : float
+        Kinematic shear and longitudinal viscosities [length^2/time].
+    kappa : float
+        Thermal conductivity [1/(length time)].
+    """
+
+    phi: float
+    alpha: float
+    temperature: float
+    noise: float
+    R: float
+    m: float
+    n: float
+    rho: float
+    pressure: float
+    dp_drho: float
+    omega: float
+    dlnf_dn: float
+    nu: float
+    nu_l: float
+    kappa: float
+
+    @classmethod
+    def from_state(
+        cls,
+        phi: float,
+        alpha: float,
+        temperature: float = 1.0,
+        noise: float | None = None,
+        R: float = 1.0,
+        m: float = 1.0,
+    ) -> HydroCoefficients:
+        """Coefficients at area fraction ``phi`` and restitution ``alpha``.
+
+        Parameters
+        ----------
+        phi : float
+            Area fraction, in (0, 0.75].
+        alpha : float
+            Normal restitution coefficient, in (0, 1].
+        temperature : float, default 1
+            Steady temperature [energy]; 1 is T_MF in reduced units.
+        noise : float, optional
+            Gamma.  Default: the noise for which ``temperature`` is the
+            mean-field steady temperature (:func:`enskog.noise_for_temperature`).
+            Give ``noise=0`` with ``alpha=1`` for the equilibrium gas.
+        R, m : float, default 1
+            Disk radius [length] and mass [mass].
+        """
+        if not 0.0 < phi <= enskog.MAX_PHI:
+            raise ValueError(f"phi = {phi} is outside the allowed range (0, {enskog.MAX_PHI}]")
+        if not 0.0 < alpha <= 1.0:
+            raise ValueError(f"alpha = {alpha} is outside the allowed range (0, 1]")
+        if not temperature > 0.0:
+            raise ValueError(f"temperature = {temperature} must be > 0")
+        if noise is None:
+            noise = float(enskog.noise_for_temperature(phi, alpha, temperature, R, m))
+        elif noise < 0.0:
+            raise ValueError(f"noise = {noise} must be >= 0")
+        n = float(enskog.number_density(phi, R))
+        return cls(
+            phi=float(phi),
+            alpha=float(alpha),
+            temperature=float(temperature),
+            noise=float(noise),
+            R=float(R),
+            m=float(m),
+            n=n,
+            rho=n * m,
+            pressure=float(enskog.pressure(phi, temperature, R)),
+            dp_drho=float(enskog.dp_drho(phi, temperature, m)),
+            omega=float(enskog.collision_frequency(phi, temperature, R, m)),
+            dlnf_dn=float(enskog.dlnf_dn(phi, R)),
+            nu=float(enskog.kinematic_viscosity(phi, temperature, R, m)),
+            nu_l=float(enskog.longitudinal_kinematic_viscosity(phi, temperature, R, m)),
+            kappa=float(enskog.thermal_conductivity(phi, temperature, R, m)),
+        )
+
+
+def _matrix_elements(k: np.ndarray, c: HydroCoefficients) -> dict[str, np.ndarray]:
+    """The nonzero elements of M(k) (``Eq:Mmatrix``, with M22 corrected)."""
+    T, n = c.temperature, c.n
+    one = np.ones_like(k)
+    inel = 1.0 - c.alpha**2
+    return {
+        "M13": 1j * k * n,
+        "M21": one * inel * c.omega * T * c.dlnf_dn / D,
+        "M22": 2.0 * c.kappa * k**2 / (D * n) + 3.0 * c.omega * inel / (2.0 * D) * one,
+        "M23": 2j * k * c.pressure / (D * n),
+        "M31": 1j * k * c.dp_drho / n,
+        "M32": 1j * k * c.pressure / (c.rho * T),
+        "M33": (c.nu_l * k**2).astype(complex),
+        "M44": (c.nu * k**2).astype(complex),
+    }
+
+
+def _noise_elements(k: np.ndarray, c: HydroCoefficients) -> dict[str, np.ndarray]:
+    """The nonzero elements of C(k) (``Eq:C22C33C44``, kinematic viscosities)."""
+    T, n, rho = c.temperature, c.n, c.rho
+    return {
+        "C22": 8.0 * T * c.noise / (D * rho) + 8.0 * c.kappa * T**2 * k**2 / (D**2 * n**2),
+        "C33": 2.0 * n * c.noise / rho**2 + 2.0 * c.nu_l * T * k**2 / rho,
+        "C44": 2.0 * n * c.noise / rho**2 + 2.0 * c.nu * T * k**2 / rho,
+    }
+
+
+def m_matrix(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """Hydrodynamic matrix M(k) of ``Eq:Mmatrix`` [1/time], shape ``k.shape + (4, 4)``, complex."""
+    k = np.asarray(k, dtype=float)
+    e = _matrix_elements(k, coeffs)
+    M = np.zeros(k.shape + (4, 4), dtype=complex)
+    for name, value in e.items():
+        M[..., int(name[1]) - 1, int(name[2]) - 1] = value
+    return M
+
+
+def c_matrix(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """Noise matrix C(k) of ``Eq:C22C33C44``, shape ``k.shape + (4, 4)``, real.
+
+    Units: C_TT [energy^2 length^2/time], C_ll = C_tt [length^4/time^3], with
+    the noise correlations of ``Eq:zetaNoise``.
+    """
+    k = np.asarray(k, dtype=float)
+    e = _noise_elements(k, coeffs)
+    C = np.zeros(k.shape + (4, 4))
+    for i, name in enumerate(("C22", "C33", "C44"), start=1):
+        C[..., i, i] = e[name]
+    return C
+
+
+def structure_factors(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """Steady structure-factor matrix S(k) from the Lyapunov equation (``Eq:Sevolution``).
+
+    Solves M S + S M^H = C as the linear system
+    (M kron 1 + 1 kron conj(M)) vec(S) = vec(C), batched over ``k``.  This is
+    the ground truth that the closed forms are tested against.
+
+    Parameters
+    ----------
+    k : array_like
+        Wave numbers |k| > 0 [1/length].
+    coeffs : HydroCoefficients
+        The state point.
+
+    Returns
+    -------
+    numpy.ndarray
+        Hermitian S(k), shape ``k.shape + (4, 4)``, complex, fields ordered
+        (n, T, v_l, v_t); S_nn [1/length^2], S_nT [energy], S_ll [velocity^2]
+        (S as defined in ``Eq:StructDef``).
+    """
+    k = np.asarray(k, dtype=float)
+    if np.any(k <= 0):
+        raise ValueError("structure factors need k > 0")
+    M = m_matrix(k, coeffs)
+    C = c_matrix(k, coeffs).astype(complex)
+    eye = np.eye(4)
+    lhs = np.einsum("...ij,kl->...ikjl", M, eye) + np.einsum("ij,...kl->...ikjl", eye, M.conj())
+    lhs = lhs.reshape(k.shape + (16, 16))
+    vec = np.linalg.solve(lhs, C.reshape(k.shape + (16, 1)))
+    S = vec.reshape(k.shape + (4, 4))
+    return 0.5 * (S + np.swapaxes(S.conj(), -1, -2))
+
+
+def _full_denominator(e: dict[str, np.ndarray]) -> np.ndarray:
+    M13, M21, M22, M23, M31, M32, M33 = (
+        e[x] for x in ("M13", "M21", "M22", "M23", "M31", "M32", "M33")
+    )
+    return (
+        2.0
+        * (M22 * M31 - M21 * M32)
+        * ((M22 + M33) * (M23 * M32 - M22 * M33) + M13 * (M21 * M32 + M31 * M33))
+    )
+
+
+def snn_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """S_nn(k) in closed form, ``Eq:SnnFull`` [1/length^2].
+
+    The paper's expression, evaluated with the complex M_ij of ``Eq:Mmatrix``
+    (M22 corrected).  Its sign as printed is correct: this function equals the
+    (n, n) element of :func:`structure_factors` to round-off at every k,
+    including the equilibrium limit (tests/test_hydro.py).
+    """
+    k = np.asarray(k, dtype=float)
+    e = _matrix_elements(k, coeffs)
+    c = _noise_elements(k, coeffs)
+    M13, M21, M22, M31, M32, M33 = (e[x] for x in ("M13", "M21", "M22", "M31", "M32", "M33"))
+    C22, C33 = c["C22"], c["C33"]
+    num = M13 * (
+        M22 * M32**2 * C22
+        + M32**2 * M33 * C22
+        - M22**3 * C33
+        + M13 * M22 * M31 * C33
+        - M13 * M21 * M32 * C33
+        - M22**2 * M33 * C33
+    )
+    return np.real(num / _full_denominator(e))
+
+
+def snt_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """S_nT(k) in closed form, ``Eq:SnTFull`` [energy]; conventions as :func:`snn_full`."""
+    k = np.asarray(k, dtype=float)
+    e = _matrix_elements(k, coeffs)
+    c = _noise_elements(k, coeffs)
+    M13, M21, M22, M23, M31, M32, M33 = (
+        e[x] for x in ("M13", "M21", "M22", "M23", "M31", "M32", "M33")
+    )
+    C22, C33 = c["C22"], c["C33"]
+    num = M13 * (
+        M31 * (-M32 * M33 * C22 + M22 * M23 * C33)
+        + M21 * (-(M32**2) * C22 - M23 * M32 * C33 + M22 * (M22 + M33) * C33)
+    )
+    return np.real(num / _full_denominator(e))
+
+
+def _leading_bracket(c: HydroCoefficients) -> float:
+    # The common denominator bracket of Eq:SnnApp and Eq:SnTApp.
+    n, p, T, rho = c.n, c.pressure, c.temperature, c.rho
+    first = 2.0 * n * p * c.dlnf_dn - 3.0 * rho * c.dp_drho
+    second = (
+        6.0 * p**2
+        + 2.0 * D * n**2 * p * T * c.dlnf_dn
+        + 9.0 * (1.0 - c.alpha**2) * n * c.nu_l * c.omega * rho * T / 2.0
+    )
+    return first * second
+
+
+def snn_leading_coefficient(coeffs: HydroCoefficients) -> float:
+    """A_nn = lim_{k->0} k^2 S_nn(k), the coefficient of ``Eq:SnnApp`` [1/length^4].
+
+    Independent of Gamma at fixed T_MF-scaled state, as the paper notes.
+    """
+    c = coeffs
+    num = -27.0 * c.omega**2 * c.temperature**2 * c.n**3 * c.rho * (1.0 - c.alpha**2) ** 2
+    return num / (4.0 * D * _leading_bracket(c))
+
+
+def snt_leading_coefficient(coeffs: HydroCoefficients) -> float:
+    """A_nT = lim_{k->0} k^2 S_nT(k), the coefficient of ``Eq:SnTApp`` [energy/length^2]."""
+    c = coeffs
+    num = (
+        9.0
+        * c.omega**2
+        * c.temperature**3
+        * c.n**3
+        * c.rho
+        * (1.0 - c.alpha**2) ** 2
+        * c.dlnf_dn
+    )
+    return num / (2.0 * D * _leading_bracket(c))
+
+
+def snn_leading(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """S_nn(k) ~ A_nn / k^2, ``Eq:SnnApp`` [1/length^2]."""
+    return snn_leading_coefficient(coeffs) / np.asarray(k, dtype=float) ** 2
+
+
+def snt_leading(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """S_nT(k) ~ A_nT / k^2, ``Eq:SnTApp`` [energy]."""
+    return snt_leading_coefficient(coeffs) / np.asarray(k, dtype=float) ** 2
+
+
+def equilibrium_structure_factors(coeffs: HydroCoefficients) -> dict[str, float]:
+    """Equilibrium values at temperature T: S_nn = n / g'(n), S_TT = 2 T^2 / (D n), S_ll = S_tt = T / rho.
+
+    These are also the k -> infinity limits of the driven S(k), where the
+    noise terms of C(k) that grow as k^2 dominate.  S_nT = 0.
+    """
+    c = coeffs
+    return {
+        "nn": c.n / float(enskog.dg_dn(c.phi)),
+        "TT": 2.0 * c.temperature**2 / (D * c.n),
+        "ll": c.temperature / c.rho,
+        "tt": c.temperature / c.rho,
+        "nT": 0.0,
+    }
+
+
+def transverse_velocity_structure_factor(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """S_perp(k) = T / rho + n Gamma / (rho^2 nu k^2) [velocity^2] (van Noije et al. 1999)."""
+    c = coeffs
+    k = np.asarray(k, dtype=float)
+    return c.temperature / c.rho + c.n * c.noise / (c.rho**2 * c.nu * k**2)
