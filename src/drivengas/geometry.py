@@ -119,6 +119,8 @@ class _Conic:
             offset = np.asarray(coordinate, dtype=float) - self.y
             centre = self.x
         disc = c1 + (c3 * c3 - c1 * c2) * offset**2
+        # A line at the very end of the range (to round-off) touches the shape.
+        disc = np.where((disc < 0) & (disc > -1e-12 * c1), 0.0, disc)
         root = np.sqrt(np.where(disc >= 0, disc, np.nan)) / c1
         mid = centre - (c3 / c1) * offset
         return mid - root, mid + root
@@ -256,9 +258,10 @@ def overlap(first: Intruder, second: Intruder, box: Box | None = None) -> bool:
         seps = np.array([[second.x - first.x, second.y - first.y]])
     else:
         seps = periodic_separation(first, second, box)
-    reach = first.half_extent("x") + second.half_extent("x"), first.half_extent(
-        "y"
-    ) + second.half_extent("y")
+    reach = (
+        first.half_extent("x") + second.half_extent("x"),
+        first.half_extent("y") + second.half_extent("y"),
+    )
     for r in seps:
         if abs(r[0]) >= reach[0] or abs(r[1]) >= reach[1]:
             continue  # bounding boxes apart

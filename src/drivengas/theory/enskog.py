@@ -105,9 +105,7 @@ def dp_drho(phi: ArrayLike, T: ArrayLike, m: float = 1.0) -> np.ndarray:
     return np.asarray(T, dtype=float) * dg_dn(phi) / m
 
 
-def collision_frequency(
-    phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
-) -> np.ndarray:
+def collision_frequency(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
     """Enskog collision frequency per particle omega = 2 sqrt(pi) n sigma chi sqrt(T/m) [1/time].
 
     With sigma = 2R this is omega = 4 sqrt(pi) R f(n) sqrt(T/m), the omega of
@@ -175,9 +173,7 @@ def thermal_conductivity(
     return kappa0 * (1.0 / chi + 3.0 * phi + (9.0 / 4.0 + 4.0 / np.pi) * phi**2 * chi)
 
 
-def kinematic_viscosity(
-    phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
-) -> np.ndarray:
+def kinematic_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
     """Kinematic shear viscosity nu = eta_s / rho [length^2/time]: the paper's "eta".
 
     REFERENCE.md 1.3: in ``Eq:Mmatrix`` and ``Eq:C22C33C44`` the viscosities

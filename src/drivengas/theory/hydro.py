@@ -20,9 +20,8 @@ every odd power of k in M comes with a factor i.  Choices and corrections
   ``Eq:SnnFull``/``Eq:SnTFull``.
 * "eta", "eta_l" are kinematic viscosities nu = eta_s / rho and
   nu_l = (eta_s + eta_b) / rho; "c" is the thermal conductivity kappa.
-* ``Eq:SnnFull``/``Eq:SnTFull`` hold with the M_ij as printed (complex); the
-  overall sign of their denominator is fixed by the Lyapunov solution, see
-  :func:`snn_full`.
+* ``Eq:SnnFull``/``Eq:SnTFull`` hold as printed, with the complex M_ij
+  (:func:`closed_form_structure_factors`).
 * The temperature of the coefficients is the steady temperature of the
   theory, T_MF in the paper (the gas's T_s - T_MF ~ ln L is neglected), and
   Gamma is the noise strength that makes it steady (REFERENCE.md 1.4) unless
@@ -230,31 +229,30 @@ def structure_factors(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
     return 0.5 * (S + np.swapaxes(S.conj(), -1, -2))
 
 
-def _full_denominator(e: dict[str, np.ndarray]) -> np.ndarray:
-    M13, M21, M22, M23, M31, M32, M33 = (
-        e[x] for x in ("M13", "M21", "M22", "M23", "M31", "M32", "M33")
-    )
-    return (
-        2.0
-        * (M22 * M31 - M21 * M32)
-        * ((M22 + M33) * (M23 * M32 - M22 * M33) + M13 * (M21 * M32 + M31 * M33))
-    )
+def closed_form_structure_factors(
+    k: ArrayLike, coeffs: HydroCoefficients
+) -> tuple[np.ndarray, np.ndarray]:
+    """(S_nn, S_nT) in closed form, ``Eq:SnnFull`` and ``Eq:SnTFull``.
 
-
-def snn_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
-    """S_nn(k) in closed form, ``Eq:SnnFull`` [1/length^2].
-
-    The paper's expression, evaluated with the complex M_ij of ``Eq:Mmatrix``
-    (M22 corrected).  Its sign as printed is correct: this function equals the
-    (n, n) element of :func:`structure_factors` to round-off at every k,
-    including the equilibrium limit (tests/test_hydro.py).
+    The paper's expressions, evaluated with the complex M_ij of
+    ``Eq:Mmatrix`` (M22 corrected); they share one denominator.  As printed
+    (signs included) they equal the (n, n) and (n, T) elements of
+    :func:`structure_factors` to round-off at every k, equilibrium limit
+    included (tests/test_hydro.py).
     """
     k = np.asarray(k, dtype=float)
     e = _matrix_elements(k, coeffs)
     c = _noise_elements(k, coeffs)
-    M13, M21, M22, M31, M32, M33 = (e[x] for x in ("M13", "M21", "M22", "M31", "M32", "M33"))
+    M13, M21, M22, M23, M31, M32, M33 = (
+        e[x] for x in ("M13", "M21", "M22", "M23", "M31", "M32", "M33")
+    )
     C22, C33 = c["C22"], c["C33"]
-    num = M13 * (
+    denominator = (
+        2.0
+        * (M22 * M31 - M21 * M32)
+        * ((M22 + M33) * (M23 * M32 - M22 * M33) + M13 * (M21 * M32 + M31 * M33))
+    )
+    snn = M13 * (
         M22 * M32**2 * C22
         + M32**2 * M33 * C22
         - M22**3 * C33
@@ -262,23 +260,21 @@ def snn_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
         - M13 * M21 * M32 * C33
         - M22**2 * M33 * C33
     )
-    return np.real(num / _full_denominator(e))
-
-
-def snt_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
-    """S_nT(k) in closed form, ``Eq:SnTFull`` [energy]; conventions as :func:`snn_full`."""
-    k = np.asarray(k, dtype=float)
-    e = _matrix_elements(k, coeffs)
-    c = _noise_elements(k, coeffs)
-    M13, M21, M22, M23, M31, M32, M33 = (
-        e[x] for x in ("M13", "M21", "M22", "M23", "M31", "M32", "M33")
-    )
-    C22, C33 = c["C22"], c["C33"]
-    num = M13 * (
+    snt = M13 * (
         M31 * (-M32 * M33 * C22 + M22 * M23 * C33)
         + M21 * (-(M32**2) * C22 - M23 * M32 * C33 + M22 * (M22 + M33) * C33)
     )
-    return np.real(num / _full_denominator(e))
+    return np.real(snn / denominator), np.real(snt / denominator)
+
+
+def snn_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """S_nn(k) in closed form, ``Eq:SnnFull`` [1/length^2]."""
+    return closed_form_structure_factors(k, coeffs)[0]
+
+
+def snt_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """S_nT(k) in closed form, ``Eq:SnTFull`` [energy]."""
+    return closed_form_structure_factors(k, coeffs)[1]
 
 
 def _leading_bracket(c: HydroCoefficients) -> float:
@@ -306,15 +302,7 @@ def snn_leading_coefficient(coeffs: HydroCoefficients) -> float:
 def snt_leading_coefficient(coeffs: HydroCoefficients) -> float:
     """A_nT = lim_{k->0} k^2 S_nT(k), the coefficient of ``Eq:SnTApp`` [energy/length^2]."""
     c = coeffs
-    num = (
-        9.0
-        * c.omega**2
-        * c.temperature**3
-        * c.n**3
-        * c.rho
-        * (1.0 - c.alpha**2) ** 2
-        * c.dlnf_dn
-    )
+    num = 9.0 * c.omega**2 * c.temperature**3 * c.n**3 * c.rho * (1.0 - c.alpha**2) ** 2 * c.dlnf_dn
     return num / (2.0 * D * _leading_bracket(c))
 
 
@@ -329,7 +317,7 @@ def snt_leading(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
 
 
 def equilibrium_structure_factors(coeffs: HydroCoefficients) -> dict[str, float]:
-    """Equilibrium values at temperature T: S_nn = n / g'(n), S_TT = 2 T^2 / (D n), S_ll = S_tt = T / rho.
+    """Equilibrium S at temperature T: S_nn = n/g'(n), S_TT = 2T^2/(D n), S_ll = S_tt = T/rho.
 
     These are also the k -> infinity limits of the driven S(k), where the
     noise terms of C(k) that grow as k^2 dominate.  S_nT = 0.

@@ -1,0 +1,5 @@
+"""``python -m drivengas``: the same as the ``drivengas`` command."""
+
+from drivengas.cli import main
+
+main()

@@ -1,0 +1,266 @@
+"""Plots of drivengas results: ``plot_*(data, ax=None) -> Axes``, ``figure_*(data) -> Figure``.
+
+Contract: a ``plot_*`` function draws one Dataset of :mod:`drivengas.theory.figures`
+(or a layout) on the given Axes, or on a new one, and returns the Axes; a
+``figure_*`` function lays out a whole figure and returns it.  Nothing here
+calls ``plt.show()``; axis labels carry units.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import matplotlib as mpl
+import numpy as np
+import xarray as xr
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from drivengas.geometry import Box, Disk, Ellipse, Intruder
+
+STRUCTURE_STYLE = {
+    "leading": {"color": "tab:blue", "linestyle": "--", "label": "leading (1/k$^2$)"},
+    "full": {"color": "tab:red", "linestyle": "-.", "label": "full S(k)"},
+    "nonequilibrium": {"color": "tab:green", "linestyle": "-", "label": "nonequilibrium part"},
+}
+FORCE_LABEL = r"$F_B$ [$T_{\rm MF}/R$]"
+
+
+def _axes(ax: Axes | None) -> Axes:
+    if ax is not None:
+        return ax
+    fig = Figure(figsize=(5.0, 3.8), layout="constrained")
+    return fig.add_subplot()
+
+
+def _structures(ds: xr.Dataset, structures: Sequence[str] | None) -> list[str]:
+    available = [str(s) for s in ds["structure"].values]
+    return available if structures is None else [s for s in structures if s in available]
+
+
+def _mean_force(ds: xr.Dataset, structures: Sequence[str] | None) -> float:
+    shown = _structures(ds, structures)
+    return float(ds["force"].sel(structure=shown).mean()) if shown else 0.0
+
+
+def _style(structure: str, **kw: Any) -> dict[str, Any]:
+    return {**STRUCTURE_STYLE.get(structure, {"label": structure}), **kw}
+
+
+def plot_force_vs_distance(
+    ds: xr.Dataset,
+    ax: Axes | None = None,
+    structures: Sequence[str] | None = None,
+    inset: bool = True,
+) -> Axes:
+    """Force on B against D_AB (Fig. 3a), with a log-log inset of |F| and a D^-2 guide."""
+    ax = _axes(ax)
+    d = ds["distance"].values
+    for s in _structures(ds, structures):
+        ax.plot(d, ds["force"].sel(structure=s).values, **_style(s))
+    ax.axhline(0.0, color="0.6", linewidth=0.8)
+    ax.set_xlabel(r"$D_{AB}$ [$R$]")
+    ax.set_ylabel(FORCE_LABEL)
+    ax.legend(
+        fontsize="small", loc="upper left" if _mean_force(ds, structures) > 0 else "lower left"
+    )
+    if inset:
+        # Put the inset where the curve is not: above a falling one, below a rising one.
+        upper = _mean_force(ds, structures) > 0
+        sub = ax.inset_axes((0.5, 0.5, 0.45, 0.42) if upper else (0.5, 0.1, 0.45, 0.42))
+        for s in _structures(ds, structures):
+            f = np.abs(ds["force"].sel(structure=s).values)
+            keep = (f > 0) & (d < 0.9 * d.max())
+            sub.loglog(d[keep], f[keep], **_style(s, label=None))
+        ref = d[(d > d.min() * 1.3) & (d < 0.6 * d.max())]
+        if ref.size:
+            s0 = _structures(ds, structures)[-1]
+            f0 = abs(float(ds["force"].sel(structure=s0).interp(distance=ref[0])))
+            sub.loglog(ref, f0 * (ref / ref[0]) ** -2, color="0.3", linestyle=":", linewidth=1)
+            sub.text(ref[-1], f0 * (ref[-1] / ref[0]) ** -2, r"$D^{-2}$", fontsize="x-small")
+        from matplotlib.ticker import NullFormatter
+
+        sub.xaxis.set_minor_formatter(NullFormatter())
+        sub.yaxis.set_minor_formatter(NullFormatter())
+        sub.tick_params(labelsize="x-small")
+        sub.set_xlabel(r"$D_{AB}$", fontsize="x-small")
+        sub.set_ylabel(r"$|F|$", fontsize="x-small")
+    return ax
+
+
+def plot_force_vs_phi(
+    ds: xr.Dataset, ax: Axes | None = None, structures: Sequence[str] | None = None
+) -> Axes:
+    """Force on B against the area fraction (Fig. 3b), phi_c marked per reading."""
+    ax = _axes(ax)
+    for s in _structures(ds, structures):
+        ax.plot(ds["phi"].values, ds["force"].sel(structure=s).values, **_style(s))
+        phi_c = float(ds["phi_c"].sel(structure=s))
+        if np.isfinite(phi_c):
+            ax.axvline(phi_c, **_style(s, label=None, linewidth=0.8, alpha=0.7))
+    ax.axhline(0.0, color="0.6", linewidth=0.8)
+    ax.set_xlabel(r"area fraction $\phi$")
+    ax.set_ylabel(FORCE_LABEL)
+    ax.legend(fontsize="small")
+    return ax
+
+
+def plot_force_vs_eccentricity(
+    ds: xr.Dataset,
+    ax: Axes | None = None,
+    x: str = "eccentricity",
+    structures: Sequence[str] | None = None,
+) -> Axes:
+    """Force between ellipses of constant area over the disk force, against ``x`` (Fig. 5)."""
+    ax = _axes(ax)
+    for s in _structures(ds, structures):
+        ratio = ds["force_ratio"].sel(structure=s)
+        ax.plot(ds[x].values, ratio.values, **_style(s))
+    ax.set_xlabel(r"eccentricity $\epsilon$" if x == "eccentricity" else r"$b$ [$R$]")
+    ax.set_ylabel(r"$F / F_{\rm disks}$")
+    ax.legend(fontsize="small")
+    return ax
+
+
+def plot_force_vs_orientation(
+    ds: xr.Dataset, ax: Axes | None = None, structures: Sequence[str] | None = None
+) -> Axes:
+    """Force against theta_A for theta_B = theta_A (solid) and pi - theta_A (dotted) (Fig. 6)."""
+    ax = _axes(ax)
+    deg = np.degrees(ds["theta_a"].values)
+    for s in _structures(ds, structures):
+        for mode, ls in (("parallel", "-"), ("mirror", ":")):
+            label = f"{STRUCTURE_STYLE.get(s, {}).get('label', s)}, " + (
+                r"$\theta_B=\theta_A$" if mode == "parallel" else r"$\theta_B=\pi-\theta_A$"
+            )
+            ratio = ds["force_ratio"].sel(structure=s, mode=mode).values
+            ax.plot(deg, ratio, **_style(s, linestyle=ls, label=label))
+    ax.set_xlabel(r"$\theta_A$ [degrees]")
+    ax.set_ylabel(r"$F / F(\theta_A=\theta_B=0)$")
+    ax.set_xticks(np.arange(0, 181, 45))
+    ax.legend(fontsize="x-small")
+    return ax
+
+
+def plot_orientation_map(ds: xr.Dataset, ax: Axes | None = None, **kw: Any) -> Axes:
+    """Force over theta_A x theta_B as a colour map (Fig. 7)."""
+    ax = _axes(ax)
+    ta, tb = np.degrees(ds["theta_a"].values), np.degrees(ds["theta_b"].values)
+    mesh = ax.pcolormesh(ta, tb, ds["force"].values.T, shading="nearest", **kw)
+    cbar = ax.figure.colorbar(mesh, ax=ax)
+    cbar.set_label(FORCE_LABEL)
+    ax.set_xlabel(r"$\theta_A$ [degrees]")
+    ax.set_ylabel(r"$\theta_B$ [degrees]")
+    ax.set_aspect("equal")
+    ax.set_xticks(np.arange(0, 181, 45))
+    ax.set_yticks(np.arange(0, 181, 45))
+    ax.set_title(f"{ds.attrs.get('structure', '')}", fontsize="small")
+    return ax
+
+
+def plot_transition_diagram(
+    ds: xr.Dataset, ax: Axes | None = None, structures: Sequence[str] | None = None
+) -> Axes:
+    """phi_c against alpha, one line per D_AB, line style per reading (the phase diagram).
+
+    Below a curve the force is repulsive, above it attractive.
+    """
+    ax = _axes(ax)
+    distances = ds["distance"].values
+    cmap = mpl.colormaps["viridis"]
+    for s in _structures(ds, structures):
+        for j, d in enumerate(distances):
+            color = cmap(j / max(1, distances.size - 1))
+            ax.plot(
+                ds["alpha"].values,
+                ds["phi_c"].sel(structure=s, distance=d).values,
+                color=color,
+                linestyle=STRUCTURE_STYLE.get(s, {}).get("linestyle", "-"),
+                label=f"{s}" if j == 0 else None,
+            )
+    norm = mpl.colors.Normalize(distances.min(), distances.max())
+    cbar = ax.figure.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax)
+    cbar.set_label(r"$D_{AB}$ [$R$]")
+    ax.set_xlabel(r"restitution coefficient $\alpha$")
+    ax.set_ylabel(r"$\phi_c$")
+    ax.legend(fontsize="small")
+    return ax
+
+
+def plot_layout(intruders: Sequence[Intruder], box: Box, ax: Axes | None = None) -> Axes:
+    """The intruders in the periodic box (the paper's Figs. 1 and 4), labelled A, B, ..."""
+    from matplotlib.patches import Ellipse as EllipsePatch
+    from matplotlib.patches import Rectangle
+
+    from drivengas.geometry import label
+
+    ax = _axes(ax)
+    ax.add_patch(Rectangle((0, 0), box.lx, box.ly, fill=False, edgecolor="0.4"))
+    for i, body in enumerate(intruders):
+        if isinstance(body, Disk):
+            w = h = 2 * body.radius
+            angle = 0.0
+        elif isinstance(body, Ellipse):
+            w, h, angle = 2 * body.a, 2 * body.b, float(np.degrees(body.theta))
+        for sx in (-box.lx, 0.0, box.lx):
+            for sy in (-box.ly, 0.0, box.ly):
+                ax.add_patch(
+                    EllipsePatch(
+                        (body.x + sx, body.y + sy), w, h, angle=angle, color="0.3", alpha=0.8
+                    )
+                )
+        ax.text(body.x, body.y, label(i), color="white", ha="center", va="center")
+    ax.set_xlim(0, box.lx)
+    ax.set_ylim(0, box.ly)
+    ax.set_aspect("equal")
+    ax.set_xlabel(r"$x$ [$R$]")
+    ax.set_ylabel(r"$y$ [$R$]")
+    return ax
+
+
+def _per_structure(ds: xr.Dataset, draw: Any, width: float = 4.2, **kw: Any) -> Figure:
+    structures = _structures(ds, None)
+    fig = Figure(figsize=(width * len(structures), 3.6), layout="constrained")
+    axes = fig.subplots(1, len(structures), squeeze=False)[0]
+    for ax, s in zip(axes, structures, strict=True):
+        draw(ds, ax=ax, structures=[s], **kw)
+    return fig
+
+
+def figure_force_vs_distance(ds: xr.Dataset) -> Figure:
+    """Fig. 3a: one panel per structure reading (their magnitudes differ by ~100)."""
+    return _per_structure(ds, plot_force_vs_distance)
+
+
+def figure_force_vs_phi(ds: xr.Dataset) -> Figure:
+    """Fig. 3b: one panel per structure reading."""
+    return _per_structure(ds, plot_force_vs_phi)
+
+
+def figure_force_vs_eccentricity(ds: xr.Dataset) -> Figure:
+    """Fig. 5: (a) against the eccentricity, (b) against b."""
+    fig = Figure(figsize=(8.4, 3.6), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    plot_force_vs_eccentricity(ds, ax=left, x="eccentricity")
+    plot_force_vs_eccentricity(ds, ax=right, x="b")
+    return fig
+
+
+def figure_force_vs_orientation(ds: xr.Dataset) -> Figure:
+    """Fig. 6: one panel per structure reading."""
+    return _per_structure(ds, plot_force_vs_orientation)
+
+
+def figure_orientation_map(ds: xr.Dataset) -> Figure:
+    """Fig. 7."""
+    fig = Figure(figsize=(5.2, 4.4), layout="constrained")
+    plot_orientation_map(ds, ax=fig.add_subplot())
+    return fig
+
+
+def figure_transition_diagram(ds: xr.Dataset) -> Figure:
+    """phi_c(alpha, D_AB)."""
+    fig = Figure(figsize=(5.6, 4.2), layout="constrained")
+    plot_transition_diagram(ds, ax=fig.add_subplot())
+    return fig

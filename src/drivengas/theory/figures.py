@@ -1,0 +1,328 @@
+"""The paper's theory figures as xarray Datasets.
+
+Contract: each ``force_vs_*`` / ``*_map`` / ``transition_diagram`` function
+computes one figure's data and returns a Dataset whose variables carry
+``units`` and ``long_name`` and whose attributes record the state point, so
+that :func:`drivengas.io.write_dataset` stores it with its provenance and
+:mod:`drivengas.plot` draws it.
+
+Forces are on intruder B along x [T_MF/R], positive = repulsive, for the
+paper's pair (:func:`drivengas.theory.force.pair_layout`): A and B on the x
+axis, D_AB apart, in a square box of side 200 R, gas at phi = 3000 pi / 200^2,
+alpha = 0.8 unless given.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import xarray as xr
+
+from drivengas.geometry import Box
+from drivengas.theory import hydro
+from drivengas.theory.force import (
+    REFERENCE_ALPHA,
+    REFERENCE_BOX,
+    REFERENCE_DISTANCE,
+    REFERENCE_INTRUDER_RADIUS,
+    REFERENCE_PHI,
+    STRUCTURES,
+    ForceCalculator,
+    QuadratureOptions,
+    Structure,
+    pair_layout,
+)
+from drivengas.theory.transition import transition_density
+
+FORCE_ATTRS = {"units": "T_MF/R", "long_name": "force on intruder B along x (positive: repulsive)"}
+
+
+def _structure_coord(structures: Sequence[Structure]) -> xr.DataArray:
+    return xr.DataArray(
+        list(structures),
+        dims="structure",
+        attrs={"long_name": "structure-factor reading"},
+    )
+
+
+def _state_attrs(
+    phi: float | None, alpha: float | None, box: Box, **extra: object
+) -> dict[str, object]:
+    attrs: dict[str, object] = {
+        "box_lx": box.lx,
+        "box_ly": box.ly,
+        "length_unit": "R (gas-disk radius)",
+        "force_unit": "T_MF/R",
+        "k_space": "d^2k/(2 pi)^2 over both signs of k_x, k_y; k_perp = 2 pi/L; "
+        "k_max = 2 pi/max(l*, 2R)",
+    }
+    extra.update(phi=phi, alpha=alpha)
+    attrs.update({k: v for k, v in extra.items() if v is not None})
+    return attrs
+
+
+def force_vs_distance(
+    distances: Sequence[float] | None = None,
+    phi: float = REFERENCE_PHI,
+    alpha: float = REFERENCE_ALPHA,
+    structures: Sequence[Structure] = STRUCTURES,
+    box_side: float = REFERENCE_BOX,
+    radius: float = REFERENCE_INTRUDER_RADIUS,
+    options: QuadratureOptions | None = None,
+) -> xr.Dataset:
+    """Force between two disks against their distance D_AB (paper Fig. 3a, and its log-log inset).
+
+    Default distances: 80 values from just over contact (2 R_I + 0.5 R) to
+    L/2, where the force vanishes by symmetry.
+    """
+    box = Box.square(box_side)
+    if distances is None:
+        distances = np.linspace(2 * radius + 0.5, 0.5 * box_side, 80)
+    distances = np.asarray(distances, dtype=float)
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    force = np.empty((len(structures), distances.size))
+    for i, structure in enumerate(structures):
+        calc = ForceCalculator(coeffs, box, structure, options)
+        for j, d in enumerate(distances):
+            layout = pair_layout(float(d), box, radius=radius)
+            force[i, j] = calc.forces(layout, indices=[1], axes=["x"])[1, 0]
+    return xr.Dataset(
+        {"force": (("structure", "distance"), force, FORCE_ATTRS)},
+        coords={
+            "structure": _structure_coord(structures),
+            "distance": ("distance", distances, {"units": "R", "long_name": "D_AB"}),
+        },
+        attrs=_state_attrs(phi, alpha, box, figure="3a", intruder_radius=radius),
+    )
+
+
+def force_vs_phi(
+    phis: Sequence[float] | None = None,
+    alpha: float = REFERENCE_ALPHA,
+    distance: float = REFERENCE_DISTANCE,
+    structures: Sequence[Structure] = STRUCTURES,
+    box_side: float = REFERENCE_BOX,
+    radius: float = REFERENCE_INTRUDER_RADIUS,
+    options: QuadratureOptions | None = None,
+) -> xr.Dataset:
+    """Force between two disks against the area fraction (paper Fig. 3b), with phi_c per reading."""
+    box = Box.square(box_side)
+    if phis is None:
+        phis = np.linspace(0.02, 0.74, 73)
+    phis = np.asarray(phis, dtype=float)
+    layout = pair_layout(distance, box, radius=radius)
+    force = np.empty((len(structures), phis.size))
+    phi_c = np.full(len(structures), np.nan)
+    for i, structure in enumerate(structures):
+        for j, phi in enumerate(phis):
+            coeffs = hydro.HydroCoefficients.from_state(float(phi), alpha)
+            calc = ForceCalculator(coeffs, box, structure, options)
+            force[i, j] = calc.forces(layout, validate=j == 0, indices=[1], axes=["x"])[1, 0]
+        root = transition_density(alpha, distance, structure, box, layout, options)
+        phi_c[i] = np.nan if root is None else root
+    return xr.Dataset(
+        {
+            "force": (("structure", "phi"), force, FORCE_ATTRS),
+            "phi_c": (
+                "structure",
+                phi_c,
+                {"units": "1", "long_name": "area fraction where the force changes sign"},
+            ),
+        },
+        coords={
+            "structure": _structure_coord(structures),
+            "phi": ("phi", phis, {"units": "1", "long_name": "area fraction"}),
+        },
+        attrs=_state_attrs(
+            None, alpha, box, figure="3b", distance=distance, intruder_radius=radius
+        ),
+    )
+
+
+def force_vs_eccentricity(
+    b_values: Sequence[float] | None = None,
+    area_radius: float = REFERENCE_INTRUDER_RADIUS,
+    theta: float = 0.5 * np.pi,
+    phi: float = REFERENCE_PHI,
+    alpha: float = REFERENCE_ALPHA,
+    distance: float = REFERENCE_DISTANCE,
+    structures: Sequence[Structure] = STRUCTURES,
+    box_side: float = REFERENCE_BOX,
+    options: QuadratureOptions | None = None,
+) -> xr.Dataset:
+    """Force between two ellipses of constant area pi a b = pi R_I^2 (paper Fig. 5).
+
+    Both ellipses at orientation ``theta`` [rad] (paper: pi/2, major axes
+    along y); ``force_ratio`` is the force over that between the two disks of
+    radius R_I.  Plot it against ``eccentricity`` (Fig. 5a) or ``b`` (5b).
+    """
+    box = Box.square(box_side)
+    if b_values is None:
+        b_values = np.linspace(2.0, area_radius, 41)
+    b = np.asarray(b_values, dtype=float)
+    a = area_radius**2 / b
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    force = np.empty((len(structures), b.size))
+    circle = np.empty(len(structures))
+    for i, structure in enumerate(structures):
+        calc = ForceCalculator(coeffs, box, structure, options)
+        circle[i] = calc.forces(pair_layout(distance, box, radius=area_radius), indices=[1])[1, 0]
+        for j in range(b.size):
+            layout = pair_layout(
+                distance, box, "ellipse", a=a[j], b=b[j], theta_a=theta, theta_b=theta
+            )
+            force[i, j] = calc.forces(layout, indices=[1], axes=["x"])[1, 0]
+    return xr.Dataset(
+        {
+            "force": (("structure", "b"), force, FORCE_ATTRS),
+            "force_ratio": (
+                ("structure", "b"),
+                force / circle[:, None],
+                {"units": "1", "long_name": "F / F(two disks of equal area)"},
+            ),
+            "circle_force": ("structure", circle, FORCE_ATTRS),
+        },
+        coords={
+            "structure": _structure_coord(structures),
+            "b": ("b", b, {"units": "R", "long_name": "semi-minor axis b"}),
+            "a": ("b", a, {"units": "R", "long_name": "semi-major axis a"}),
+            "eccentricity": (
+                "b",
+                np.sqrt(1.0 - (b / a) ** 2),
+                {"units": "1", "long_name": "eccentricity"},
+            ),
+        },
+        attrs=_state_attrs(phi, alpha, box, figure="5", distance=distance, theta=theta),
+    )
+
+
+def force_vs_orientation(
+    thetas: Sequence[float] | None = None,
+    a: float = 10.0,
+    b: float = 5.0,
+    phi: float = REFERENCE_PHI,
+    alpha: float = REFERENCE_ALPHA,
+    distance: float = REFERENCE_DISTANCE,
+    structures: Sequence[Structure] = STRUCTURES,
+    box_side: float = REFERENCE_BOX,
+    options: QuadratureOptions | None = None,
+) -> xr.Dataset:
+    """Force between two ellipses against theta_A (paper Fig. 6).
+
+    ``mode`` "parallel" is theta_B = theta_A, "mirror" is theta_B = pi -
+    theta_A; ``force_ratio`` is over the force at theta_A = theta_B = 0.
+    Angles in radians.
+    """
+    box = Box.square(box_side)
+    if thetas is None:
+        thetas = np.linspace(0.0, np.pi, 91)
+    thetas = np.asarray(thetas, dtype=float)
+    modes = ("parallel", "mirror")
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    force = np.empty((len(structures), len(modes), thetas.size))
+    at_zero = np.empty(len(structures))
+    for i, structure in enumerate(structures):
+        calc = ForceCalculator(coeffs, box, structure, options)
+        zero = pair_layout(distance, box, "ellipse", a=a, b=b, theta_a=0.0, theta_b=0.0)
+        at_zero[i] = calc.forces(zero, indices=[1], axes=["x"])[1, 0]
+        for m, mode in enumerate(modes):
+            for j, ta in enumerate(thetas):
+                tb = ta if mode == "parallel" else np.pi - ta
+                layout = pair_layout(distance, box, "ellipse", a=a, b=b, theta_a=ta, theta_b=tb)
+                force[i, m, j] = calc.forces(layout, indices=[1], axes=["x"])[1, 0]
+    return xr.Dataset(
+        {
+            "force": (("structure", "mode", "theta_a"), force, FORCE_ATTRS),
+            "force_ratio": (
+                ("structure", "mode", "theta_a"),
+                force / at_zero[:, None, None],
+                {"units": "1", "long_name": "F / F(theta_A = theta_B = 0)"},
+            ),
+        },
+        coords={
+            "structure": _structure_coord(structures),
+            "mode": ("mode", list(modes), {"long_name": "theta_B = theta_A or pi - theta_A"}),
+            "theta_a": ("theta_a", thetas, {"units": "rad", "long_name": "theta_A"}),
+        },
+        attrs=_state_attrs(phi, alpha, box, figure="6", distance=distance, a=a, b=b),
+    )
+
+
+def orientation_map(
+    n_angles: int = 91,
+    a: float = 10.0,
+    b: float = 5.0,
+    phi: float = REFERENCE_PHI,
+    alpha: float = REFERENCE_ALPHA,
+    distance: float = REFERENCE_DISTANCE,
+    structure: Structure = "nonequilibrium",
+    box_side: float = REFERENCE_BOX,
+    options: QuadratureOptions | None = None,
+) -> xr.Dataset:
+    """Force between two ellipses over theta_A x theta_B in [0, pi]^2 (paper Fig. 7).
+
+    ``n_angles`` = 91 samples each angle every 2 degrees.  Only the x force
+    on B is computed (the paper's F).
+    """
+    box = Box.square(box_side)
+    thetas = np.linspace(0.0, np.pi, n_angles)
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    calc = ForceCalculator(coeffs, box, structure, options)
+    force = np.empty((n_angles, n_angles))
+    for i, ta in enumerate(thetas):
+        for j, tb in enumerate(thetas):
+            layout = pair_layout(distance, box, "ellipse", a=a, b=b, theta_a=ta, theta_b=tb)
+            force[i, j] = calc.forces(layout, validate=False, indices=[1], axes=["x"])[1, 0]
+    return xr.Dataset(
+        {"force": (("theta_a", "theta_b"), force, FORCE_ATTRS)},
+        coords={
+            "theta_a": ("theta_a", thetas, {"units": "rad", "long_name": "theta_A"}),
+            "theta_b": ("theta_b", thetas, {"units": "rad", "long_name": "theta_B"}),
+        },
+        attrs=_state_attrs(
+            phi, alpha, box, figure="7", distance=distance, a=a, b=b, structure=structure
+        ),
+    )
+
+
+def transition_diagram(
+    alphas: Sequence[float] | None = None,
+    distances: Sequence[float] | None = None,
+    structures: Sequence[Structure] = ("leading", "nonequilibrium"),
+    box_side: float = REFERENCE_BOX,
+    radius: float = REFERENCE_INTRUDER_RADIUS,
+    options: QuadratureOptions | None = None,
+) -> xr.Dataset:
+    """phi_c(alpha, D_AB): where the force between two disks changes sign (NaN: never).
+
+    The ``full`` reading is attractive at every density (no phi_c), so it
+    is left out by default.
+    """
+    box = Box.square(box_side)
+    alphas = np.asarray(np.linspace(0.5, 0.98, 13) if alphas is None else alphas, dtype=float)
+    if distances is None:
+        distances = np.linspace(2 * radius + 2.0, 0.45 * box_side, 12)
+    distances = np.asarray(distances, dtype=float)
+    phi_c = np.full((len(structures), alphas.size, distances.size), np.nan)
+    for s, structure in enumerate(structures):
+        for i, alpha in enumerate(alphas):
+            for j, d in enumerate(distances):
+                layout = pair_layout(float(d), box, radius=radius)
+                root = transition_density(float(alpha), float(d), structure, box, layout, options)
+                phi_c[s, i, j] = np.nan if root is None else root
+    return xr.Dataset(
+        {
+            "phi_c": (
+                ("structure", "alpha", "distance"),
+                phi_c,
+                {"units": "1", "long_name": "transition area fraction phi_c"},
+            )
+        },
+        coords={
+            "structure": _structure_coord(structures),
+            "alpha": ("alpha", alphas, {"units": "1", "long_name": "restitution coefficient"}),
+            "distance": ("distance", distances, {"units": "R", "long_name": "D_AB"}),
+        },
+        attrs=_state_attrs(None, None, box, figure="phase diagram", intruder_radius=radius),
+    )
