@@ -172,6 +172,37 @@ def theory_force(
     )
 
 
+def _check_pair_geometry(layout: tuple[Any, Any], box: Any) -> None:
+    """Name the option and its allowed range when the pair A-B does not fit or touches."""
+    from scipy.optimize import brentq
+
+    from drivengas.geometry import contact_function, validate_intruders
+
+    first, second = layout
+    distance = second.x - first.x
+    # Contact distance along x: the smallest D at which the pair stops overlapping.
+    reach = first.half_extent("x") + second.half_extent("x")
+    if first.shape == "disk":
+        contact = reach
+    else:
+        contact = brentq(
+            lambda d: contact_function(first, second, (d, 0.0)) - 1.0, 1e-9, reach, xtol=1e-10
+        )
+    if not distance > contact:
+        raise UsageError(
+            f"--distance = {distance:g} leaves no gap between intruders A and B: "
+            f"it must be > {contact:.6g} R for these shapes"
+        )
+    width_y = 2.0 * max(first.half_extent("y"), second.half_extent("y"))
+    need = max(distance + contact, width_y)
+    if not box.lx > need:
+        raise UsageError(
+            f"--box = {box.lx:g} is too small for this pair: it must be > {need:.6g} R "
+            "(the gap across the periodic boundary and the intruders' height must fit)"
+        )
+    validate_intruders(list(layout), box)
+
+
 def _shape_unit(result: dict[str, Any]) -> str:
     if result["shape"] == "disk":
         return f"R_I = {result['intruder_radius']:g} R"
@@ -210,14 +241,7 @@ def _force_result(
         theta_a=math.radians(theta_a),
         theta_b=math.radians(theta_b),
     )
-    try:
-        from drivengas.geometry import validate_intruders
-
-        validate_intruders(list(layout), box)
-    except ValueError as err:
-        raise UsageError(
-            f"{err} (check --distance, --box, --intruder-radius, --a, --b, --theta-a/-b)"
-        ) from None
+    _check_pair_geometry(layout, box)
     coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
     forces = intruder_forces(layout, box, coeffs, structure, validate=False)  # type: ignore[arg-type]
     t_mf = 1.0 if noise is None else float(enskog.t_mf(phi, alpha, noise))
@@ -257,7 +281,7 @@ def theory_transition(
     as_json: JsonOption = False,
 ) -> None:
     """Area fraction phi_c in (0, 0.75) where the force between two disks changes sign."""
-    from drivengas.geometry import Box, validate_intruders
+    from drivengas.geometry import Box
     from drivengas.theory.force import pair_layout
     from drivengas.theory.transition import transition_densities
 
@@ -272,10 +296,7 @@ def theory_transition(
             raise UsageError(f"--intruder-radius = {intruder_radius:g} must be > 0 (in R)")
         the_box = Box.square(box)
         layout = pair_layout(distance, the_box, radius=intruder_radius)
-        try:
-            validate_intruders(list(layout), the_box)
-        except ValueError as err:
-            raise UsageError(f"{err} (check --distance, --box, --intruder-radius)") from None
+        _check_pair_geometry(layout, the_box)
         start = time.perf_counter()
         roots = transition_densities(alpha, distance, structure, the_box, layout)  # type: ignore[arg-type]
         seconds = time.perf_counter() - start

@@ -1,0 +1,44 @@
+"""netCDF results: round trip, provenance, atomic writes."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from drivengas import io
+
+
+def small_dataset() -> xr.Dataset:
+    return xr.Dataset(
+        {"force": ("d", np.array([1.0, 2.0]), {"units": "T_MF/R", "long_name": "force"})},
+        coords={"d": ("d", [20.0, 30.0], {"units": "R"})},
+        attrs={"phi": 0.2},
+    )
+
+
+def test_round_trip_keeps_units_and_adds_provenance(tmp_path):
+    path = io.write_dataset(small_dataset(), tmp_path / "a" / "r.nc", config={"phi": 0.2})
+    back = io.read_dataset(path)
+    xr.testing.assert_identical(back["force"], small_dataset()["force"])
+    assert back.attrs["phi"] == 0.2
+    assert back.attrs["config_json"] == '{"phi": 0.2}'
+    assert back.attrs["drivengas_version"]
+
+
+def test_failed_write_leaves_nothing(tmp_path):
+    ds = small_dataset()
+    ds.attrs["bad"] = {"a": object()}  # not storable in netCDF
+    target = tmp_path / "r.nc"
+    with pytest.raises((TypeError, ValueError)):
+        io.write_dataset(ds, target)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_write_keeps_the_old_file(tmp_path):
+    target = io.write_dataset(small_dataset(), tmp_path / "r.nc")
+    before = target.read_bytes()
+    ds = small_dataset()
+    ds.attrs["bad"] = {"a": object()}
+    with pytest.raises((TypeError, ValueError)):
+        io.write_dataset(ds, target)
+    assert target.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.nc"]
