@@ -1,0 +1,514 @@
+"""Validated, frozen configuration of a simulation: TOML in, TOML out.
+
+Contract: :data:`KEYS` is the one place where every configuration key is
+declared, with its type, default, unit, allowed range and meaning;
+:func:`load_config` / :func:`config_from_mapping` turn TOML into a frozen
+:class:`Config` or raise :class:`ConfigError` naming the key, the value and
+the allowed range; :meth:`Config.to_toml` writes it back so that a result
+file can carry the exact input that produced it.
+
+Units are drivengas's reduced units (:mod:`drivengas.units`): lengths in the
+gas-disk radius R, masses in m, energies in the unit of
+``system.temperature``; intruder angles in degrees.  The area fraction is
+phi = N pi R^2 / (Lx Ly), the box area including the intruders (the paper's
+convention: 3000 pi / 200^2 = 0.2356).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+
+class ConfigError(ValueError):
+    """A configuration key with a bad value; the message names key, value and allowed range."""
+
+
+@dataclass(frozen=True)
+class Key:
+    """Declaration of one configuration key."""
+
+    path: str
+    kind: str  # "int", "float", "bool", "str", "box", "intruders"
+    default: Any
+    unit: str
+    doc: str
+    low: float | None = None
+    high: float | None = None
+    closed_low: bool = True
+    closed_high: bool = True
+    choices: tuple[str, ...] = ()
+
+    def range_text(self) -> str:
+        """The allowed range, as it appears in error messages."""
+        if self.choices:
+            return "one of " + ", ".join(self.choices)
+        if self.low is None and self.high is None:
+            return "any"
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        right = "]" if self.closed_high and self.high is not None else ")"
+        return f"{'[' if self.closed_low and self.low is not None else '('}{lo}, {hi}{right}"
+
+
+REFERENCE_INTRUDERS: tuple[dict[str, Any], ...] = (
+    {"shape": "disk", "x": 85.0, "y": 100.0, "radius": 10.0},
+    {"shape": "disk", "x": 115.0, "y": 100.0, "radius": 10.0},
+)
+
+KEYS: tuple[Key, ...] = (
+    Key("system.n_particles", "int", 3000, "1", "number of gas disks N", 1, 10**8),
+    Key(
+        "system.phi",
+        "float",
+        None,
+        "1",
+        "area fraction N pi R^2 / (Lx Ly), instead of n_particles (N rounded)",
+        0.0,
+        0.70,
+        closed_low=False,
+    ),
+    Key(
+        "system.box",
+        "box",
+        200.0,
+        "R",
+        "periodic box side L, or [Lx, Ly]",
+        0.0,
+        None,
+        closed_low=False,
+    ),
+    Key(
+        "system.alpha",
+        "float",
+        0.8,
+        "1",
+        "normal restitution coefficient between gas disks",
+        0.0,
+        1.0,
+        closed_low=False,
+    ),
+    Key(
+        "system.alpha_wall",
+        "float",
+        None,
+        "1",
+        "restitution coefficient of gas-intruder collisions (default: system.alpha)",
+        0.0,
+        1.0,
+        closed_low=False,
+    ),
+    Key(
+        "system.temperature",
+        "float",
+        1.0,
+        "E",
+        "initial temperature T0 (sets the energy unit E)",
+        0.0,
+        None,
+        closed_low=False,
+    ),
+    Key(
+        "bath.noise",
+        "float",
+        None,
+        "m^(1/2) E^(3/2) / R",
+        "noise strength Gamma, <xi xi> = 2 Gamma delta(t); 0 = undriven; "
+        "default: the Gamma whose mean-field temperature T_MF is system.temperature",
+        0.0,
+        None,
+    ),
+    Key(
+        "bath.dt",
+        "float",
+        0.05,
+        "mean free times",
+        "bath step: every particle is kicked once per dt (variance 2 Gamma dt / m^2 per component)",
+        0.0,
+        10.0,
+        closed_low=False,
+    ),
+    Key(
+        "bath.remove_mean_kick",
+        "bool",
+        False,
+        "",
+        "subtract the mean kick so that total momentum is conserved",
+    ),
+    Key(
+        "intruders",
+        "intruders",
+        REFERENCE_INTRUDERS,
+        "R, degrees",
+        "fixed intruders: array of tables with shape = 'disk' (x, y, radius) or "
+        "'ellipse' (x, y, a, b, theta)",
+    ),
+    Key(
+        "run.collisions_per_particle",
+        "float",
+        2000.0,
+        "collisions per particle",
+        "length of the measured run, after equilibration",
+        0.0,
+        None,
+        closed_low=False,
+    ),
+    Key(
+        "run.equilibration",
+        "float",
+        500.0,
+        "collisions per particle",
+        "run discarded before measuring",
+        0.0,
+        None,
+    ),
+    Key(
+        "run.interval",
+        "float",
+        250.0,
+        "collisions per particle",
+        "interval tau over which one intruder-force sample is averaged (paper: 250)",
+        0.0,
+        None,
+        closed_low=False,
+    ),
+    Key(
+        "run.seed",
+        "int",
+        0,
+        "",
+        "random seed: same config and seed give the same bits",
+        0,
+        2**63 - 1,
+    ),
+)
+KEY_BY_PATH = {key.path: key for key in KEYS}
+SECTIONS = ("system", "bath", "run")
+
+
+@dataclass(frozen=True)
+class IntruderSpec:
+    """One fixed intruder: a disk (``radius``) or an ellipse (``a``, ``b``, ``theta`` [degrees])."""
+
+    shape: str
+    x: float
+    y: float
+    radius: float | None = None
+    a: float | None = None
+    b: float | None = None
+    theta: float = 0.0
+
+    def to_geometry(self) -> Any:
+        """The :mod:`drivengas.geometry` shape (theta converted to radians)."""
+        from drivengas.geometry import Disk, Ellipse
+
+        if self.shape == "disk":
+            return Disk(self.x, self.y, float(self.radius))  # type: ignore[arg-type]
+        return Ellipse(self.x, self.y, float(self.a), float(self.b), math.radians(self.theta))  # type: ignore[arg-type]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The TOML table of this intruder."""
+        out: dict[str, Any] = {"shape": self.shape, "x": self.x, "y": self.y}
+        if self.shape == "disk":
+            out["radius"] = self.radius
+        else:
+            out.update(a=self.a, b=self.b, theta=self.theta)
+        return out
+
+
+@dataclass(frozen=True)
+class Config:
+    """A complete, validated simulation configuration (see :data:`KEYS`)."""
+
+    n_particles: int
+    box: tuple[float, float]
+    alpha: float
+    alpha_wall: float
+    temperature: float
+    noise: float | None
+    dt: float
+    remove_mean_kick: bool
+    intruders: tuple[IntruderSpec, ...]
+    collisions_per_particle: float
+    equilibration: float
+    interval: float
+    seed: int
+    phi_requested: float | None = field(default=None)
+
+    @property
+    def phi(self) -> float:
+        """Area fraction N pi R^2 / (Lx Ly)."""
+        return self.n_particles * math.pi / (self.box[0] * self.box[1])
+
+    def geometry(self) -> tuple[Any, Any]:
+        """(Box, tuple of intruder shapes) of :mod:`drivengas.geometry`."""
+        from drivengas.geometry import Box
+
+        return Box(*self.box), tuple(spec.to_geometry() for spec in self.intruders)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nested mapping with the sections of the TOML file (None values left out)."""
+        system: dict[str, Any] = {
+            "n_particles": self.n_particles,
+            "box": list(self.box) if self.box[0] != self.box[1] else self.box[0],
+            "alpha": self.alpha,
+            "alpha_wall": self.alpha_wall,
+            "temperature": self.temperature,
+        }
+        bath: dict[str, Any] = {"dt": self.dt, "remove_mean_kick": self.remove_mean_kick}
+        if self.noise is not None:
+            bath["noise"] = self.noise
+        return {
+            "system": system,
+            "bath": bath,
+            "run": {
+                "collisions_per_particle": self.collisions_per_particle,
+                "equilibration": self.equilibration,
+                "interval": self.interval,
+                "seed": self.seed,
+            },
+            "intruders": [spec.to_dict() for spec in self.intruders],
+        }
+
+    def to_toml(self) -> str:
+        """TOML text that :func:`load_config` reads back to an equal Config."""
+        return tomli_w.dumps(self.to_dict())
+
+
+def _lookup(data: Mapping[str, Any], path: str) -> tuple[bool, Any]:
+    node: Any = data
+    for part in path.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return False, None
+        node = node[part]
+    return True, node
+
+
+def _check_number(key: Key, value: Any, label: str | None = None) -> float:
+    name = label or key.path
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{name} = {value!r} must be a number ({key.unit})")
+    value = float(value)
+    ok = math.isfinite(value)
+    if ok and key.low is not None:
+        ok = value >= key.low if key.closed_low else value > key.low
+    if ok and key.high is not None:
+        ok = value <= key.high if key.closed_high else value < key.high
+    if not ok:
+        raise ConfigError(f"{name} = {value:g} is outside the allowed range {key.range_text()}")
+    return value
+
+
+def _parse_value(key: Key, value: Any) -> Any:
+    if key.kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key.path} = {value!r} must be an integer")
+        return int(_check_number(key, value))
+    if key.kind == "float":
+        return _check_number(key, value)
+    if key.kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key.path} = {value!r} must be true or false")
+        return value
+    if key.kind == "box":
+        sides = value if isinstance(value, list | tuple) else [value, value]
+        if len(sides) != 2:
+            raise ConfigError(f"{key.path} = {value!r} must be L or [Lx, Ly] (in R)")
+        return tuple(_check_number(key, s) for s in sides)
+    if key.kind == "intruders":
+        return _parse_intruders(value)
+    raise AssertionError(key.kind)
+
+
+_INTRUDER_FIELDS = {
+    "disk": {"shape", "x", "y", "radius"},
+    "ellipse": {"shape", "x", "y", "a", "b", "theta"},
+}
+_POSITIVE = Key("", "float", None, "R", "", 0.0, None, closed_low=False)
+_ANY = Key("", "float", None, "", "")
+
+
+def _parse_intruders(value: Any) -> tuple[IntruderSpec, ...]:
+    if not isinstance(value, list | tuple):
+        raise ConfigError(f"intruders = {value!r} must be an array of tables")
+    specs = []
+    for i, table in enumerate(value):
+        where = f"intruders[{i}]"
+        if not isinstance(table, Mapping):
+            raise ConfigError(f"{where} = {table!r} must be a table")
+        shape = table.get("shape", "disk")
+        if shape not in _INTRUDER_FIELDS:
+            raise ConfigError(f"{where}.shape = {shape!r} is not one of disk, ellipse")
+        unknown = sorted(set(table) - _INTRUDER_FIELDS[shape])
+        if unknown:
+            allowed = ", ".join(sorted(_INTRUDER_FIELDS[shape]))
+            raise ConfigError(f"{where}.{unknown[0]} is not a key of a {shape} ({allowed})")
+        for needed in ("x", "y") + (("radius",) if shape == "disk" else ("a", "b")):
+            if needed not in table:
+                raise ConfigError(f"{where}.{needed} is missing ({shape} intruders need it)")
+        x = _check_number(_ANY, table["x"], f"{where}.x")
+        y = _check_number(_ANY, table["y"], f"{where}.y")
+        if shape == "disk":
+            radius = _check_number(_POSITIVE, table["radius"], f"{where}.radius")
+            specs.append(IntruderSpec("disk", x, y, radius=radius))
+        else:
+            a = _check_number(_POSITIVE, table["a"], f"{where}.a")
+            b = _check_number(_POSITIVE, table["b"], f"{where}.b")
+            if b > a:
+                raise ConfigError(
+                    f"{where}.b = {b:g} must be <= a = {a:g} (a is the semi-major axis)"
+                )
+            theta = _check_number(_ANY, table.get("theta", 0.0), f"{where}.theta")
+            specs.append(IntruderSpec("ellipse", x, y, a=a, b=b, theta=theta))
+    return tuple(specs)
+
+
+def _reject_unknown(data: Mapping[str, Any]) -> None:
+    for section, content in data.items():
+        if section == "intruders":
+            continue
+        if section not in SECTIONS:
+            raise ConfigError(
+                f"[{section}] is not a configuration section "
+                f"(sections: {', '.join(SECTIONS)}, intruders)"
+            )
+        if not isinstance(content, Mapping):
+            raise ConfigError(f"{section} = {content!r} must be a table")
+        for name in content:
+            if f"{section}.{name}" not in KEY_BY_PATH:
+                known = ", ".join(k.path for k in KEYS if k.path.startswith(section + "."))
+                raise ConfigError(f"{section}.{name} is not a configuration key (known: {known})")
+
+
+def config_from_mapping(data: Mapping[str, Any]) -> Config:
+    """Validate a nested mapping (parsed TOML) into a :class:`Config`; defaults fill the rest."""
+    _reject_unknown(data)
+    values: dict[str, Any] = {}
+    for key in KEYS:
+        present, raw = _lookup(data, key.path)
+        if not present:
+            raw = key.default
+        values[key.path] = (
+            None
+            if raw is None
+            else _parse_value(key, list(raw) if key.kind == "intruders" else raw)
+        )
+    box = values["system.box"]
+    phi = values["system.phi"]
+    n_given, _ = _lookup(data, "system.n_particles")
+    if phi is not None and n_given:
+        raise ConfigError("give system.n_particles or system.phi, not both")
+    n = values["system.n_particles"]
+    if phi is not None:
+        n = max(1, round(phi * box[0] * box[1] / math.pi))
+    intruders = values["intruders"]
+    alpha = values["system.alpha"]
+    config = Config(
+        n_particles=int(n),
+        box=box,
+        alpha=alpha,
+        alpha_wall=alpha if values["system.alpha_wall"] is None else values["system.alpha_wall"],
+        temperature=values["system.temperature"],
+        noise=values["bath.noise"],
+        dt=values["bath.dt"],
+        remove_mean_kick=values["bath.remove_mean_kick"],
+        intruders=intruders,
+        collisions_per_particle=values["run.collisions_per_particle"],
+        equilibration=values["run.equilibration"],
+        interval=values["run.interval"],
+        seed=values["run.seed"],
+        phi_requested=phi,
+    )
+    _check_geometry(config)
+    return config
+
+
+def _check_geometry(config: Config) -> None:
+    from drivengas.geometry import validate_intruders
+
+    lx, ly = config.box
+    for i, spec in enumerate(config.intruders):
+        for coord, side in (("x", lx), ("y", ly)):
+            value = getattr(spec, coord)
+            if not 0.0 <= value < side:
+                raise ConfigError(
+                    f"intruders[{i}].{coord} = {value:g} is outside the box [0, {side:g}) "
+                    "(changing system.box? set the intruders too)"
+                )
+    box, shapes = config.geometry()
+    try:
+        validate_intruders(list(shapes), box)
+    except ValueError as err:
+        raise ConfigError(f"intruders: {err}") from None
+    if config.interval > config.collisions_per_particle:
+        raise ConfigError(
+            f"run.interval = {config.interval:g} is longer than run.collisions_per_particle = "
+            f"{config.collisions_per_particle:g}: no force sample would be complete"
+        )
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """``section.key=value`` with the value read as TOML (``--set intruders=[]``)."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r} must look like section.key=value")
+    path, raw = (part.strip() for part in text.split("=", 1))
+    if path not in KEY_BY_PATH:
+        raise ConfigError(
+            f"--set {path} is not a configuration key (known: {', '.join(KEY_BY_PATH)})"
+        )
+    try:
+        value = tomllib.loads(f"value = {raw}")["value"]
+    except tomllib.TOMLDecodeError:
+        raise ConfigError(f"--set {path}={raw}: {raw!r} is not a TOML value") from None
+    return path, value
+
+
+def apply_assignments(data: Mapping[str, Any], assignments: Sequence[str]) -> dict[str, Any]:
+    """A copy of ``data`` with each ``section.key=value`` of ``assignments`` set."""
+    out: dict[str, Any] = {k: dict(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+    for text in assignments:
+        path, value = parse_assignment(text)
+        parts = path.split(".")
+        if len(parts) == 1:
+            out[parts[0]] = value
+        else:
+            section = out.setdefault(parts[0], {})
+            section[parts[1]] = value
+            if parts[1] == "phi":
+                section.pop("n_particles", None)
+            if parts[1] == "n_particles":
+                section.pop("phi", None)
+    return out
+
+
+def load_config(path: str | Path | None = None, assignments: Sequence[str] = ()) -> Config:
+    """Read a TOML file (or the defaults, the paper's reference state), apply ``--set`` items."""
+    data: dict[str, Any] = {}
+    if path is not None:
+        try:
+            data = tomllib.loads(Path(path).read_text())
+        except FileNotFoundError:
+            raise ConfigError(f"configuration file {str(path)!r} does not exist") from None
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"{path}: not valid TOML: {err}") from None
+    return config_from_mapping(apply_assignments(data, assignments))
+
+
+def describe_keys(wrap: Callable[[str], str] = str) -> str:
+    """A plain-text table of every key with its unit, default, range and meaning."""
+    lines = []
+    for key in KEYS:
+        default = "(see doc)" if key.default is None else key.default
+        if key.path == "intruders":
+            default = "two disks of radius 10 at (85, 100) and (115, 100)"
+        lines.append(
+            f"{key.path}  [{key.unit or '-'}]  default {default}  range {key.range_text()}\n"
+            f"    {wrap(key.doc)}"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,100 @@
+"""Configuration: defaults are the paper's reference state, errors name key/value/range."""
+
+import math
+import tomllib
+
+import pytest
+
+from drivengas import config as C
+
+
+def test_defaults_are_the_reference_state():
+    cfg = C.load_config()
+    assert cfg.n_particles == 3000
+    assert cfg.box == (200.0, 200.0)
+    assert cfg.alpha == 0.8 and cfg.alpha_wall == 0.8
+    assert cfg.phi == pytest.approx(3000 * math.pi / 200**2)
+    box, shapes = cfg.geometry()
+    assert [s.radius for s in shapes] == [10.0, 10.0]
+    assert shapes[1].x - shapes[0].x == 30.0
+
+
+def test_toml_round_trip(tmp_path):
+    cfg = C.load_config(
+        assignments=[
+            "system.box=[150.0, 120.0]",
+            'intruders=[{shape="ellipse", x=50, y=60, a=10, b=5, theta=30}]',
+            "bath.noise=0.2",
+            "run.seed=7",
+        ]
+    )
+    path = tmp_path / "c.toml"
+    path.write_text(cfg.to_toml())
+    assert C.load_config(path) == cfg
+    assert C.config_from_mapping(tomllib.loads(cfg.to_toml())) == cfg
+    shape = cfg.geometry()[1][0]
+    assert shape.theta == pytest.approx(math.radians(30))
+
+
+def test_phi_sets_n_particles():
+    cfg = C.load_config(assignments=["system.phi=0.3", "intruders=[]"])
+    assert cfg.n_particles == round(0.3 * 200**2 / math.pi)
+    assert cfg.intruders == ()
+
+
+@pytest.mark.parametrize(
+    ("assignment", "words"),
+    [
+        ("system.alpha=2", ["system.alpha", "2", "(0, 1]"]),
+        ("system.alpha=0", ["system.alpha", "(0, 1]"]),
+        ("bath.dt=-1", ["bath.dt", "-1"]),
+        ("system.n_particles=2.5", ["system.n_particles", "integer"]),
+        ("system.box=[1, 2, 3]", ["system.box"]),
+        ('intruders=[{shape="disk", x=1, y=1}]', ["intruders[0].radius"]),
+        ('intruders=[{shape="cube", x=1, y=1}]', ["intruders[0].shape", "cube"]),
+        ('intruders=[{shape="ellipse", x=50, y=50, a=2, b=5}]', ["intruders[0].b"]),
+        ("intruders=[{x=50, y=50, radius=10}, {x=60, y=50, radius=10}]", ["overlap"]),
+        ("system.box=100", ["intruders[0].y = 100", "outside the box"]),
+        ("run.interval=1e5", ["run.interval"]),
+        ("system.temperature=0", ["system.temperature"]),
+    ],
+)
+def test_bad_values(assignment, words):
+    with pytest.raises(C.ConfigError) as info:
+        C.load_config(assignments=[assignment])
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_unknown_keys_and_sections(tmp_path):
+    with pytest.raises(C.ConfigError, match="system.foo"):
+        C.load_config(assignments=["system.foo=1"])
+    path = tmp_path / "c.toml"
+    path.write_text("[sytem]\nalpha = 0.5\n")
+    with pytest.raises(C.ConfigError, match=r"\[sytem\]"):
+        C.load_config(path)
+    path.write_text("[system]\nalpah = 0.5\n")
+    with pytest.raises(C.ConfigError, match="system.alpah"):
+        C.load_config(path)
+    path.write_text("[system]\nphi = 0.3\nn_particles = 10\n")
+    with pytest.raises(C.ConfigError, match="not both"):
+        C.load_config(path)
+    path.write_text("[system\n")
+    with pytest.raises(C.ConfigError, match="TOML"):
+        C.load_config(path)
+    with pytest.raises(C.ConfigError, match="does not exist"):
+        C.load_config(tmp_path / "missing.toml")
+
+
+def test_set_value_must_be_toml():
+    with pytest.raises(C.ConfigError, match="TOML value"):
+        C.parse_assignment("system.alpha=zero point eight")
+    with pytest.raises(C.ConfigError, match="section.key=value"):
+        C.parse_assignment("system.alpha")
+
+
+def test_every_key_is_documented():
+    text = C.describe_keys()
+    for key in C.KEYS:
+        assert key.path in text and key.doc
+        assert key.unit is not None
