@@ -329,6 +329,7 @@ def theory_transition(
 
 
 FIGURES: dict[str, tuple[str, str]] = {
+    "structure_factors": ("structure_factor_curves", "figure_structure_factors"),
     "fig3a_force_vs_distance": ("force_vs_distance", "figure_force_vs_distance"),
     "fig3b_force_vs_phi": ("force_vs_phi", "figure_force_vs_phi"),
     "fig5_force_vs_eccentricity": ("force_vs_eccentricity", "figure_force_vs_eccentricity"),

@@ -188,6 +188,42 @@ def plot_transition_diagram(
     return ax
 
 
+def plot_structure_factors(
+    ds: xr.Dataset, ax: Axes | None = None, components: Sequence[str] = ("nn", "nT", "tt")
+) -> Axes:
+    """|S_ab(k)| on log-log axes: full (solid), leading 1/k^2 (dashed), equilibrium (dotted).
+
+    S_nT is negative; its magnitude is drawn.
+    """
+    ax = _axes(ax)
+    k = ds["k"].values
+    cmap = mpl.colormaps["tab10"]
+    for c, name in enumerate(components):
+        var = ds[f"S_{name}"]
+        color = cmap(c)
+        for model, ls in (("full", "-"), ("leading", "--"), ("equilibrium", ":")):
+            values = np.abs(var.sel(model=model).values)
+            if np.all(~np.isfinite(values)):
+                continue
+            label = f"{var.attrs['long_name']} [{var.attrs['units']}]" if model == "full" else None
+            ax.loglog(k, values, color=color, linestyle=ls, label=label)
+    ax.set_xlabel(r"$k$ [$1/R$]")
+    ax.set_ylabel(r"$|S_{ab}(k)|$")
+    ax.legend(
+        fontsize="x-small",
+        title=r"solid: full, dashed: 1/k$^2$, dotted: k$\to\infty$",
+        title_fontsize="x-small",
+    )
+    return ax
+
+
+def figure_structure_factors(ds: xr.Dataset) -> Figure:
+    """S(k) of the driven gas against its 1/k^2 and equilibrium limits."""
+    fig = Figure(figsize=(5.6, 4.2), layout="constrained")
+    plot_structure_factors(ds, ax=fig.add_subplot())
+    return fig
+
+
 def plot_layout(intruders: Sequence[Intruder], box: Box, ax: Axes | None = None) -> Axes:
     """The intruders in the periodic box (the paper's Figs. 1 and 4), labelled A, B, ..."""
     from matplotlib.patches import Ellipse as EllipsePatch

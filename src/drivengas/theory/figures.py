@@ -62,6 +62,67 @@ def _state_attrs(
     return attrs
 
 
+def structure_factor_curves(
+    k: Sequence[float] | None = None,
+    phi: float = REFERENCE_PHI,
+    alpha: float = REFERENCE_ALPHA,
+    box_side: float = REFERENCE_BOX,
+) -> xr.Dataset:
+    """S_nn, S_nT, S_TT, S_ll (longitudinal) and S_tt (transverse velocity) against k.
+
+    ``full`` is the Lyapunov solution, ``leading`` the 1/k^2 forms of
+    ``Eq:SnnApp``/``Eq:SnTApp`` (NaN for the other components), and
+    ``equilibrium`` the k -> infinity limit.  Default k: from 2 pi / L to 2 pi / R.
+    """
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    if k is None:
+        k = np.geomspace(2.0 * np.pi / box_side, 2.0 * np.pi, 200)
+    k = np.asarray(k, dtype=float)
+    S = hydro.structure_factors(k, coeffs).real
+    eq = hydro.equilibrium_structure_factors(coeffs)
+    names = {"nn": (0, 0), "nT": (0, 1), "TT": (1, 1), "ll": (2, 2), "tt": (3, 3)}
+    units = {
+        "nn": "1/R^2",
+        "nT": "T_MF",
+        "TT": "T_MF^2 R^2",
+        "ll": "T_MF R^2/m",
+        "tt": "T_MF R^2/m",
+    }
+    long_names = {
+        "nn": "density-density S_nn",
+        "nT": "density-temperature S_nT",
+        "TT": "temperature-temperature S_TT",
+        "ll": "longitudinal velocity S_par",
+        "tt": "transverse velocity S_perp",
+    }
+    leading = {
+        "nn": hydro.snn_leading(k, coeffs),
+        "nT": hydro.snt_leading(k, coeffs),
+    }
+    data = {}
+    for name, (i, j) in names.items():
+        values = np.stack(
+            (
+                S[:, i, j],
+                leading.get(name, np.full(k.size, np.nan)),
+                np.full(k.size, eq[name]),
+            )
+        )
+        data[f"S_{name}"] = (
+            ("model", "k"),
+            values,
+            {"units": units[name], "long_name": long_names[name]},
+        )
+    return xr.Dataset(
+        data,
+        coords={
+            "model": ("model", ["full", "leading", "equilibrium"]),
+            "k": ("k", k, {"units": "1/R", "long_name": "wave number |k|"}),
+        },
+        attrs=_state_attrs(phi, alpha, Box.square(box_side), figure="S(k)", t_mf=1.0),
+    )
+
+
 def force_vs_distance(
     distances: Sequence[float] | None = None,
     phi: float = REFERENCE_PHI,
