@@ -1,0 +1,155 @@
+"""Static structure factors of a particle configuration on the box's wave vectors.
+
+Contract: :class:`StructureFactorAccumulator` collects samples of the
+fluctuating fields' Fourier modes and returns S_nn, S_nT, S_TT, S_par (v_l)
+and S_perp (v_t) binned in shells of |k|, with errors, directly comparable
+with :func:`drivengas.theory.figures.structure_factor_curves`.
+
+Definitions (``Eq:StructDef``, S = <delta a(k) delta b(-k)> / V, V = Lx Ly):
+
+    delta n(k)  = sum_j exp(-i k.r_j)                              (k != 0)
+    delta T(k)  = sum_j (e_j - T) exp(-i k.r_j) / n,   e_j = m |c_j|^2 / 2
+    delta v(k)  = sum_j c_j exp(-i k.r_j) / n,         c_j = v_j - <v>
+
+with T the sample's kinetic temperature and n = N / V; v_l = khat . delta v,
+v_t = khat x delta v.  These are the linearised microscopic fields: an ideal
+gas gives S_nn = n, S_TT = T^2 / n, S_par = S_perp = T / (n m), the values
+the theory reaches as k -> infinity (with n / g'(n) for S_nn of hard disks).
+Wave vectors are k = 2 pi (i / Lx, j / Ly), one of each pair +-k.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+from numpy.typing import ArrayLike
+
+from drivengas.analysis.statistics import block_average
+
+FIELDS = ("nn", "nT", "TT", "ll", "tt")
+
+
+def box_wave_vectors(lx: float, ly: float, k_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Integer mode indices (i, j) with 0 < |k| <= k_max, one of each +-k pair.
+
+    Returns
+    -------
+    i, j : numpy.ndarray of int
+        k = 2 pi (i / lx, j / ly), with j > 0, or j = 0 and i > 0.
+    """
+    i_max, j_max = int(k_max * lx / (2 * np.pi)), int(k_max * ly / (2 * np.pi))
+    i, j = np.meshgrid(np.arange(-i_max, i_max + 1), np.arange(0, j_max + 1), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    k = 2 * np.pi * np.hypot(i / lx, j / ly)
+    keep = ((j > 0) | (i > 0)) & (k <= k_max)
+    return i[keep], j[keep]
+
+
+class StructureFactorAccumulator:
+    """Accumulate S(k) samples; read binned results with :meth:`to_dataset`.
+
+    Parameters
+    ----------
+    lx, ly : float
+        Box sides [R].
+    k_max : float
+        Largest |k| kept [1/R].
+    m : float, default 1
+        Particle mass.
+    """
+
+    def __init__(self, lx: float, ly: float, k_max: float, m: float = 1.0) -> None:
+        if not k_max >= 2 * np.pi / max(lx, ly):
+            raise ValueError(
+                f"k_max = {k_max:g} is below the smallest box mode {2 * np.pi / max(lx, ly):g}"
+            )
+        self.lx, self.ly, self.m = float(lx), float(ly), float(m)
+        self.i, self.j = box_wave_vectors(lx, ly, k_max)
+        self.k_vectors = 2 * np.pi * np.column_stack((self.i / lx, self.j / ly))
+        self.k = np.hypot(self.k_vectors[:, 0], self.k_vectors[:, 1])
+        # Shells of width 2 pi / max(L): on a square box each holds the modes of one |k| band.
+        width = 2 * np.pi / max(lx, ly)
+        self.shell = np.rint(self.k / width).astype(int)
+        self.shells, self._shell_index = np.unique(self.shell, return_inverse=True)
+        self._count = np.bincount(self._shell_index)
+        self._samples: list[np.ndarray] = []
+
+    def modes(self, positions: ArrayLike, velocities: ArrayLike) -> dict[str, np.ndarray]:
+        """Fourier modes delta n, delta T, v_l, v_t of one sample at each wave vector."""
+        r = np.asarray(positions, dtype=float)
+        v = np.asarray(velocities, dtype=float)
+        N = r.shape[0]
+        n = N / (self.lx * self.ly)
+        c = v - v.mean(axis=0)
+        e = 0.5 * self.m * np.sum(c * c, axis=1)
+        T = float(e.mean())
+        # exp(-i k.r) = exp(-i kx x) exp(-i ky y): two small tables and a matrix product.
+        ix = np.arange(self.i.min(), self.i.max() + 1)
+        jy = np.arange(0, self.j.max() + 1)
+        ex = np.exp(-2j * np.pi * np.outer(r[:, 0], ix) / self.lx)
+        ey = np.exp(-2j * np.pi * np.outer(r[:, 1], jy) / self.ly)
+        weights = np.column_stack((np.ones(N), e - T, c[:, 0], c[:, 1]))
+        grids = np.einsum("nw,ni,nj->wij", weights, ex, ey, optimize=True)
+        sel = grids[:, self.i - ix[0], self.j]
+        dn, de, vx, vy = sel
+        khat = self.k_vectors / self.k[:, None]
+        return {
+            "n": dn,
+            "T": de / n,
+            "l": (khat[:, 0] * vx + khat[:, 1] * vy) / n,
+            "t": (-khat[:, 1] * vx + khat[:, 0] * vy) / n,
+        }
+
+    def add(self, positions: ArrayLike, velocities: ArrayLike) -> StructureFactorAccumulator:
+        """Add one configuration (positions [R], velocities); returns self."""
+        f = self.modes(positions, velocities)
+        V = self.lx * self.ly
+        values = (
+            np.stack(
+                (
+                    np.abs(f["n"]) ** 2,
+                    np.real(f["n"] * np.conj(f["T"])),
+                    np.abs(f["T"]) ** 2,
+                    np.abs(f["l"]) ** 2,
+                    np.abs(f["t"]) ** 2,
+                )
+            )
+            / V
+        )
+        # Average the modes of each shell now: the samples keep only shell means.
+        shell_means = np.stack(
+            [np.bincount(self._shell_index, weights=row) / self._count for row in values]
+        )
+        self._samples.append(shell_means)
+        return self
+
+    @property
+    def n_samples(self) -> int:
+        """Number of configurations added."""
+        return len(self._samples)
+
+    def to_dataset(self) -> xr.Dataset:
+        """Shell-averaged S_ab(k) with standard errors from block averaging over samples."""
+        if not self._samples:
+            raise ValueError("no samples added")
+        data = np.stack(self._samples)  # (sample, field, shell)
+        mean = data.mean(axis=0)
+        error = np.full_like(mean, np.nan)
+        if data.shape[0] >= 2:
+            for f in range(mean.shape[0]):
+                for s in range(mean.shape[1]):
+                    error[f, s] = block_average(data[:, f, s], min_blocks=4).error
+        k_shell = np.bincount(self._shell_index, weights=self.k) / self._count
+        units = {"nn": "1/R^2", "nT": "E", "TT": "E^2 R^2", "ll": "E R^2/m", "tt": "E R^2/m"}
+        variables = {}
+        for f, name in enumerate(FIELDS):
+            variables[f"S_{name}"] = ("k", mean[f], {"units": units[name]})
+            variables[f"S_{name}_err"] = ("k", error[f], {"units": units[name]})
+        return xr.Dataset(
+            variables,
+            coords={
+                "k": ("k", k_shell, {"units": "1/R", "long_name": "mean |k| of the shell"}),
+                "n_modes": ("k", self._count, {"long_name": "wave vectors in the shell"}),
+            },
+            attrs={"n_samples": self.n_samples, "box_lx": self.lx, "box_ly": self.ly},
+        )
