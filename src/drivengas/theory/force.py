@@ -373,9 +373,7 @@ def free_lengths(
 
 
 @lru_cache(maxsize=8)
-def _surface_rule(
-    n: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _surface_rule(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Nested Gauss-Legendre rules with n and 2n nodes in theta of y = c + h sin theta.
 
     Returns sin theta, the weights times dy/dtheta / h for both rules
@@ -385,13 +383,7 @@ def _surface_rule(
     x2, w2 = _gauss_legendre(2 * n)
     theta = 0.5 * np.pi * np.concatenate((x1, x2))
     jacobian = 0.5 * np.pi * np.cos(theta)
-    return (
-        np.sin(theta),
-        w1 * jacobian[:n],
-        w2 * jacobian[n:],
-        np.argsort(np.sin(theta)),
-        theta,
-    )
+    return np.sin(theta), w1 * jacobian[:n], w2 * jacobian[n:], np.argsort(np.sin(theta))
 
 
 def axis_force(
@@ -417,7 +409,7 @@ def axis_force(
     n = opts.surface_nodes
     images = facing_images(intruders, index, axis, box)
     if not images:
-        return 0.0
+        return 0.0  # free lengths equal on both sides at every line
     perp = _other_axis(axis)
     body = intruders[index]
     centre, half = _centre(body, perp), body.half_extent(perp)
@@ -430,34 +422,25 @@ def axis_force(
     edges = edges[np.concatenate(([True], np.diff(edges) > 1e-12 * (2.0 * half)))]
     edges[-1] = centre + half
     pieces = np.column_stack((edges[:-1], edges[1:]))
-    sin_t, w1, w2, order, _ = _surface_rule(n)
-    cutoff = 2.0 * np.pi / pressure.k_max
-    total, kinks_found = 0.0, False
-    for depth in range(opts.max_depth + 1):
-        c = 0.5 * (pieces[:, 0] + pieces[:, 1])
+    sin_t, w1, w2, order = _surface_rule(n)
+
+    def evaluate(pieces: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Half-widths, nodes and free lengths on both sides at the nodes of each piece."""
         h = 0.5 * (pieces[:, 1] - pieces[:, 0])
-        s = c[:, None] + h[:, None] * sin_t[None, :]
-        before, after = free_lengths(intruders, index, s, axis, box, images)
-        if not kinks_found:
-            kinks_found = True
-            kinks = _cutoff_crossings(
-                intruders,
-                index,
-                axis,
-                box,
-                images,
-                s[:, order],
-                before[:, order],
-                after[:, order],
-                cutoff,
-            )
-            if kinks:
-                edges = np.unique(np.concatenate((pieces.ravel(), kinks)))
-                pieces = np.column_stack((edges[:-1], edges[1:]))
-                c = 0.5 * (pieces[:, 0] + pieces[:, 1])
-                h = 0.5 * (pieces[:, 1] - pieces[:, 0])
-                s = c[:, None] + h[:, None] * sin_t[None, :]
-                before, after = free_lengths(intruders, index, s, axis, box, images)
+        s = 0.5 * (pieces[:, 0] + pieces[:, 1])[:, None] + h[:, None] * sin_t[None, :]
+        return (h, s, *free_lengths(intruders, index, s, axis, box, images))
+
+    h, s, before, after = evaluate(pieces)
+    kinks = _cutoff_crossings(
+        intruders, index, axis, box, images,
+        s[:, order], before[:, order], after[:, order], 2.0 * np.pi / pressure.k_max,
+    )  # fmt: skip
+    if kinks:
+        edges = np.unique(np.concatenate((pieces.ravel(), kinks)))
+        pieces = np.column_stack((edges[:-1], edges[1:]))
+        h, s, before, after = evaluate(pieces)
+    total = 0.0
+    for depth in range(opts.max_depth + 1):
         p = pressure(np.stack((before, after)))
         diff = (p[0] - p[1]) * h[:, None]
         coarse, fine = diff[:, :n] @ w1, diff[:, n:] @ w2
@@ -471,6 +454,7 @@ def axis_force(
         pieces = np.concatenate(
             (np.column_stack((left[:, 0], mid)), np.column_stack((mid, left[:, 1])))
         )
+        h, s, before, after = evaluate(pieces)
     return total
 
 
