@@ -280,7 +280,7 @@ def theory_transition(
     intruder_radius: RadiusOption = REFERENCE_INTRUDER_RADIUS,
     as_json: JsonOption = False,
 ) -> None:
-    """Area fraction phi_c in (0, 0.75) where the force between two disks changes sign."""
+    """Area fraction phi_c in [0.01, 0.75] where the force between two disks changes sign."""
     from drivengas.geometry import Box
     from drivengas.theory.force import pair_layout
     from drivengas.theory.transition import transition_densities
@@ -321,7 +321,7 @@ def theory_transition(
             ("structure reading", structure, ""),
             (
                 "phi_c",
-                "none in (0, 0.75)" if not roots else ", ".join(f"{r:.6f}" for r in roots),
+                "none in [0.01, 0.75]" if not roots else ", ".join(f"{r:.6f}" for r in roots),
                 "(repulsive below, attractive above)" if roots else "",
             ),
         ],

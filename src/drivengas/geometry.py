@@ -263,8 +263,8 @@ def overlap(first: Intruder, second: Intruder, box: Box | None = None) -> bool:
         first.half_extent("y") + second.half_extent("y"),
     )
     for r in seps:
-        if abs(r[0]) >= reach[0] or abs(r[1]) >= reach[1]:
-            continue  # bounding boxes apart
+        if abs(r[0]) > reach[0] or abs(r[1]) > reach[1]:
+            continue  # bounding boxes apart (touching ones are checked: touching counts)
         if contact_function(first, second, r) <= 1.0 + 1e-12:
             return True
     return False

@@ -213,7 +213,7 @@ def structure_factors(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
     -------
     numpy.ndarray
         Hermitian S(k), shape ``k.shape + (4, 4)``, complex, fields ordered
-        (n, T, v_l, v_t); S_nn [1/length^2], S_nT [energy], S_ll [velocity^2]
+        (n, T, v_l, v_t); S_nn [1/length^2], S_nT [energy], S_ll [velocity^2 length^2]
         (S as defined in ``Eq:StructDef``).
     """
     k = np.asarray(k, dtype=float)
@@ -333,7 +333,7 @@ def equilibrium_structure_factors(coeffs: HydroCoefficients) -> dict[str, float]
 
 
 def transverse_velocity_structure_factor(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
-    """S_perp(k) = T / rho + n Gamma / (rho^2 nu k^2) [velocity^2] (van Noije et al. 1999)."""
+    """S_perp(k) = T/rho + n Gamma/(rho^2 nu k^2) [velocity^2 length^2] (van Noije et al. 1999)."""
     c = coeffs
     k = np.asarray(k, dtype=float)
     return c.temperature / c.rho + c.n * c.noise / (c.rho**2 * c.nu * k**2)

@@ -1,7 +1,8 @@
 """The transition density phi_c where the force between two intruders changes sign.
 
 Contract: :func:`transition_densities` lists every sign change of the force
-on intruder B in phi in (0, 0.75]; :func:`transition_density` returns the
+on intruder B in phi in [0.01, 0.75] (below 0.01 the mean free path
+outgrows the paper's box); :func:`transition_density` returns the
 first (the repulsion-to-attraction threshold of the paper's Fig. 3b), or None.
 """
 
