@@ -1,0 +1,274 @@
+"""Scalar collision physics: when two bodies touch, and what the collision does.
+
+Contract: pure functions of a few floats (no arrays), so that each can be
+tested against the slow references in ``tests/md/naive.py``.  Lengths in R,
+velocities in R / time, masses in m.  A time of ``inf`` means "no collision".
+
+- :func:`pair_time`: first time two disks reach a centre distance ``sigma``
+  (disk-disk with sigma = 2R, disk-fixed-disk with sigma = R + R_I);
+- :func:`ellipse_distance`: distance from a point to an ellipse and the
+  outward unit normal at the closest point;
+- :func:`ellipse_time`: first time a moving disk touches a fixed ellipse;
+- :func:`pair_rule`, :func:`wall_rule`: smooth inelastic collision rules.
+"""
+
+from __future__ import annotations
+
+import math
+
+from drivengas.md._kernels._jit import jit
+
+INF = math.inf
+
+ELLIPSE_TOL = 1e-11
+"""Contact tolerance [R] of the ellipse solver: a collision is declared when
+the gap between disk and ellipse is below this (the disk never overlaps)."""
+
+ELLIPSE_MAXITER = 200
+"""Newton iterations allowed in :func:`ellipse_time` (it converges in a handful)."""
+
+
+@jit
+def pair_time(dx, dy, dvx, dvy, sigma2):
+    """Time until |r + v t| = sigma for the relative motion r + v t [time].
+
+    Parameters
+    ----------
+    dx, dy : float
+        Relative position r = r_j - r_i now [R].
+    dvx, dvy : float
+        Relative velocity v = v_j - v_i [R / time].
+    sigma2 : float
+        Squared contact distance sigma^2 [R^2].
+
+    Returns
+    -------
+    float
+        The smaller root of |r + v t|^2 = sigma^2 if the bodies approach
+        (r . v < 0) and the root is real, else ``inf``.  An overlap from
+        round-off (|r| < sigma) while approaching gives 0: collide now.
+        The root is written c / (-b + sqrt(b^2 - v^2 c)), which does not
+        lose digits when the bodies are nearly touching.
+    """
+    b = dx * dvx + dy * dvy
+    if b >= 0.0:
+        return INF
+    c = dx * dx + dy * dy - sigma2
+    if c <= 0.0:
+        return 0.0
+    dv2 = dvx * dvx + dvy * dvy
+    disc = b * b - dv2 * c
+    if disc <= 0.0:
+        return INF
+    return c / (-b + math.sqrt(disc))
+
+
+@jit
+def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
+    """Smooth-disk collision of two equal masses m = 1 with normal restitution.
+
+    Parameters
+    ----------
+    dx, dy : float
+        r_j - r_i at contact [R].
+    dvx, dvy : float
+        v_j - v_i before the collision [R / time].
+    alpha : float
+        Normal coefficient of restitution, 0 < alpha <= 1.
+    v_threshold : float
+        Elastic threshold [R / time]: a collision with normal approach speed
+        |v_n| < v_threshold is elastic (guard against inelastic collapse).
+
+    Returns
+    -------
+    fx, fy : float
+        Velocity change of particle i (particle j gets minus this): with the
+        unit normal n = r / |r| and v_n = (v_j - v_i) . n < 0,
+        Delta v_i = (1 + alpha) v_n n / 2 (reduced mass m / 2).
+    loss : float
+        Kinetic energy lost, (1 - alpha^2) m v_n^2 / 4 [m R^2 / time^2].
+    virial : float
+        m Delta v_i . (r_i - r_j) = -(1 + alpha) m v_n |r| / 2 >= 0, the
+        collision's contribution to the virial pressure [m R^2 / time].
+    approaching : bool
+        False if v_n >= 0 (round-off at a grazing contact): nothing happens.
+    """
+    r = math.sqrt(dx * dx + dy * dy)
+    nx = dx / r
+    ny = dy / r
+    vn = dvx * nx + dvy * ny
+    if vn >= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, False
+    eps = alpha if -vn >= v_threshold else 1.0
+    f = 0.5 * (1.0 + eps) * vn
+    loss = 0.25 * (1.0 - eps * eps) * vn * vn
+    return f * nx, f * ny, loss, -f * r, True
+
+
+@jit
+def wall_rule(vx, vy, nx, ny, alpha_w, v_threshold):
+    """Collision of a disk (m = 1) with a fixed body of infinite mass.
+
+    Parameters
+    ----------
+    vx, vy : float
+        Disk velocity before [R / time].
+    nx, ny : float
+        Unit normal of the body's surface at the contact, pointing to the disk.
+    alpha_w : float
+        Restitution with the body; v_n -> -alpha_w v_n.
+    v_threshold : float
+        Elastic threshold [R / time], as in :func:`pair_rule`.
+
+    Returns
+    -------
+    dvx, dvy : float
+        Velocity change of the disk, -(1 + alpha_w) v_n n.  The impulse on the
+        body is minus this (times m = 1).
+    loss : float
+        Energy lost, (1 - alpha_w^2) m v_n^2 / 2 (reduced mass m).
+    approaching : bool
+        False if v_n >= 0 (nothing happens).
+    """
+    vn = vx * nx + vy * ny
+    if vn >= 0.0:
+        return 0.0, 0.0, 0.0, False
+    eps = alpha_w if -vn >= v_threshold else 1.0
+    f = -(1.0 + eps) * vn
+    return f * nx, f * ny, 0.5 * (1.0 - eps * eps) * vn * vn, True
+
+
+@jit
+def ellipse_distance(u, w, a, b):
+    """Distance from a point to an ellipse, in the ellipse's own frame.
+
+    Parameters
+    ----------
+    u, w : float
+        The point, in coordinates along the major and minor axes [R].
+    a, b : float
+        Semi-axes, a >= b > 0 [R].
+
+    Returns
+    -------
+    d : float
+        Euclidean distance to the ellipse (0 for a point inside) [R].
+    nu, nw : float
+        Outward unit normal of the ellipse at the closest point (for a point
+        inside: the normal of the level set through it).
+
+    Notes
+    -----
+    The closest point is (a^2 u / (a^2 + s), b^2 w / (b^2 + s)) with s >= 0 the
+    root of G(s) = (a u / (a^2 + s))^2 + (b w / (b^2 + s))^2 - 1.  G is convex
+    and decreasing for s >= 0, so Newton's method started left of the root
+    climbs to it monotonically and never overshoots.  The start
+    max(0, b |p| - a^2) is a lower bound of the root (G >= b^2 |p|^2 /
+    (a^2 + s)^2 - 1), which keeps far points from taking many steps.
+    """
+    au = abs(u)
+    aw = abs(w)
+    su = 1.0 if u >= 0.0 else -1.0
+    sw = 1.0 if w >= 0.0 else -1.0
+    a2 = a * a
+    b2 = b * b
+    q = au * au / a2 + aw * aw / b2
+    if q <= 1.0:
+        gu = au / a2
+        gw = aw / b2
+        g = math.sqrt(gu * gu + gw * gw)
+        if g == 0.0:
+            return 0.0, 0.0, 1.0
+        return 0.0, su * gu / g, sw * gw / g
+    rho = math.sqrt(au * au + aw * aw)
+    s = b * rho - a2
+    if s < 0.0:
+        s = 0.0
+    A = a * au
+    B = b * aw
+    for _ in range(100):
+        pa = A / (a2 + s)
+        pb = B / (b2 + s)
+        G = pa * pa + pb * pb - 1.0
+        if G <= 0.0:
+            break
+        dG = -2.0 * (pa * pa / (a2 + s) + pb * pb / (b2 + s))
+        ds = -G / dG
+        s += ds
+        if ds <= 1e-16 * (s + b2):
+            break
+    # p - closest = s (u / (a^2 + s), w / (b^2 + s)): normalise the bracket so
+    # the normal stays accurate as s -> 0 (point on the ellipse).
+    eu = au / (a2 + s)
+    ew = aw / (b2 + s)
+    e = math.sqrt(eu * eu + ew * ew)
+    return s * e, su * eu / e, sw * ew / e
+
+
+@jit
+def ellipse_time(dx, dy, vx, vy, a, b, cos_t, sin_t, R, t_max):
+    """First time a moving disk touches a fixed ellipse [time].
+
+    Parameters
+    ----------
+    dx, dy : float
+        Disk centre minus ellipse centre now (nearest periodic image) [R].
+    vx, vy : float
+        Disk velocity [R / time].
+    a, b : float
+        Semi-axes of the ellipse, a >= b [R].
+    cos_t, sin_t : float
+        cos and sin of the angle of the major axis from the x axis.
+    R : float
+        Disk radius [R].
+    t_max : float
+        Prediction window: collisions later than this are not reported [time].
+
+    Returns
+    -------
+    t : float
+        Time of contact (gap below :data:`ELLIPSE_TOL`, the disk still just
+        outside), or ``inf`` for no contact before ``t_max``.
+    nx, ny : float
+        Outward unit normal of the ellipse at the contact (lab frame).
+    iterations : int
+        Newton steps taken; ELLIPSE_MAXITER + 1 flags non-convergence.
+
+    Notes
+    -----
+    The gap g(t) = dist(p + v t, ellipse) - R is a convex function of t: the
+    distance to a convex set is convex, and p + v t is affine.  Two facts
+    follow.  (1) If g'(t) = v . n >= 0 with g(t) > 0 the disk never touches.
+    (2) Newton's step t - g / g' from a point left of the first root lands
+    left of it again (a convex function lies above its tangents), so the
+    iteration climbs monotonically to the first root and cannot jump over
+    it: no collision is ever missed.  The iteration starts where the disk
+    enters the bounding circle of radius a + R (conservative lower bound).
+    """
+    # the ellipse's frame: u along the major axis
+    u = cos_t * dx + sin_t * dy
+    w = -sin_t * dx + cos_t * dy
+    vu = cos_t * vx + sin_t * vy
+    vw = -sin_t * vx + cos_t * vy
+    reach = a + R
+    if u * u + w * w > reach * reach:
+        t = pair_time(u, w, vu, vw, reach * reach)
+        if t >= t_max:
+            return INF, 0.0, 0.0, 0
+    else:
+        t = 0.0
+    for it in range(ELLIPSE_MAXITER):
+        d, nu, nw = ellipse_distance(u + vu * t, w + vw * t, a, b)
+        g = d - R
+        gp = vu * nu + vw * nw
+        if g <= ELLIPSE_TOL:
+            if gp < 0.0:
+                return t, cos_t * nu - sin_t * nw, sin_t * nu + cos_t * nw, it
+            return INF, 0.0, 0.0, it
+        if gp >= 0.0:
+            return INF, 0.0, 0.0, it
+        t = t - g / gp
+        if t >= t_max:
+            return INF, 0.0, 0.0, it
+    d, nu, nw = ellipse_distance(u + vu * t, w + vw * t, a, b)
+    return t, cos_t * nu - sin_t * nw, sin_t * nu + cos_t * nw, ELLIPSE_MAXITER + 1

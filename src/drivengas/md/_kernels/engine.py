@@ -1,0 +1,603 @@
+"""The event loop: cell lists, event prediction, collisions, crossings and bath kicks.
+
+Contract: :func:`run_events` advances a state (plain arrays, laid out in
+:mod:`drivengas.md.state`) until a target number of particle-particle
+collisions or a target time, inside one compiled call, and returns a status
+code (:data:`OK`, :data:`COLLAPSE`, ...); it never raises and never grows an
+array.  Everything else here is a helper of that loop.
+
+Scheme (Rapaport's / Lubachevsky's, with a fixed bath-step grid):
+
+- delayed states: row i of ``pf`` is (x, y, vx, vy, t_i), the particle's
+  position at its own last-update time t_i; it is advanced only when it
+  takes part in an event;
+- each particle holds one collision candidate (time, partner, the partner's
+  collision counter at prediction) and one cell-crossing time; its heap key
+  is the earlier of the two.  A candidate is stale when the partner's counter
+  has moved on (lazy invalidation): it is then re-predicted on the spot.
+  Every pair's next collision is held by whichever of the two was predicted
+  last, which is why one candidate per particle suffices;
+- cells of side >= 2R: after a crossing only the newly entered row or column
+  of three cells is scanned, the rest of the neighbourhood having been
+  scanned before;
+- intruders are listed in every cell their R-offset shape overlaps (CSR
+  arrays ``cstart``, ``clist``); a particle checks only the intruders of its
+  own cell (at contact its centre lies in a cell that lists the intruder);
+- local time: times run from 0 to ``dt`` within a bath step.  At the end of
+  each step all particles are advanced to it, kicked (if driven), the clock
+  is reset to 0 and the queue rebuilt in O(N).  Predictions never look past
+  the end of the step (the horizon).
+"""
+
+from __future__ import annotations
+
+import math
+
+from drivengas.md._kernels._jit import jit
+from drivengas.md._kernels.collision import (
+    ELLIPSE_MAXITER,
+    ellipse_distance,
+    ellipse_time,
+    pair_rule,
+    pair_time,
+    wall_rule,
+)
+from drivengas.md._kernels.heap import heap_update, heapify
+
+INF = math.inf
+
+# status codes returned by run_events
+OK = 0
+COLLAPSE = 1
+NO_EVENTS = 2
+ELLIPSE_FAILURE = 3
+
+# columns of pf (float64, N x 5)
+X, Y, VX, VY, T = 0, 1, 2, 3, 4
+# columns of pint (int32, N x 4): cell, own collision counter, cell-list links
+CELL, NCOLL, NEXT, PREV = 0, 1, 2, 3
+# columns of ef (float64, N x 2): collision-candidate time, crossing time
+CT, XT = 0, 1
+# columns of ei (int32, N x 4): candidate kind, partner, partner's counter,
+# crossing direction (0 +x, 1 -x, 2 +y, 3 -y)
+KIND, PARTNER, PCOUNT, XDIR = 0, 1, 2, 3
+NONE, PARTICLE, INTRUDER = 0, 1, 2
+# geo (float64): Lx, Ly, cell width wx, wy, disk radius R, sigma^2 = (2R)^2
+LX, LY, WX, WY, RAD, SIG2 = 0, 1, 2, 3, 4, 5
+# gi (int64): cells along x, along y
+NCX, NCY = 0, 1
+# params (float64)
+ALPHA, ALPHA_W, V_THR, DT, KICK_SIGMA, REMOVE_MEAN, COLLAPSE_FACTOR, OMEGA_COEF, CHECK_EVERY = (
+    0, 1, 2, 3, 4, 5, 6, 7, 8,
+)
+N_PARAMS = 9
+# intr (float64, K x 7): x, y, kind (0 disk, 1 ellipse), a (radius), b, cos, sin
+IX, IY, IKIND, IA, IB, ICOS, ISIN = 0, 1, 2, 3, 4, 5, 6
+# counters (int64)
+C_PP, C_WALL, C_CROSS, C_STEPS, C_INVALID, C_STEP_INDEX, C_NULL, C_ELLIPSE, C_EVENTS = (
+    0, 1, 2, 3, 4, 5, 6, 7, 8,
+)
+C_REBUILDS, C_CHECK_COUNT, C_READY = 9, 10, 11
+N_COUNTERS = 12
+# accum (float64): virial sum, energy injected, lost pp, lost to intruders
+A_VIRIAL, A_INJECTED, A_LOST_PP, A_LOST_WALL = 0, 1, 2, 3
+N_ACCUM = 4
+# clock (float64): local time, absolute time at the last collapse check
+K_TIME, K_CHECK_TIME = 0, 1
+N_CLOCK = 2
+
+
+@jit
+def _wrap(d, L):
+    # nearest image of a separation that is at most one box length off
+    if d > 0.5 * L:
+        return d - L
+    if d < -0.5 * L:
+        return d + L
+    return d
+
+
+@jit
+def _scan_cell(i, cc, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, cell_head, geo):
+    """Earliest collision of i with the particles of cell cc before ``best``."""
+    Lx = geo[LX]
+    Ly = geo[LY]
+    sigma2 = geo[SIG2]
+    j = cell_head[cc]
+    while j >= 0:
+        if j != i and j != excl:
+            s = t - pf[j, T]
+            dx = _wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
+            dy = _wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
+            dt = pair_time(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2)
+            tc = t + dt
+            if tc < best:
+                best = tc
+                partner = j
+        j = pint[j, NEXT]
+    return best, partner
+
+
+@jit
+def _scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo, counters):
+    """Earliest collision with the intruders listed in cell cc before ``best``."""
+    Lx = geo[LX]
+    Ly = geo[LY]
+    R = geo[RAD]
+    found = -1
+    for m in range(cstart[cc], cstart[cc + 1]):
+        k = clist[m]
+        if k == excl:
+            continue
+        dx = _wrap(xi - intr[k, IX], Lx)
+        dy = _wrap(yi - intr[k, IY], Ly)
+        if intr[k, IKIND] == 0.0:
+            reach = intr[k, IA] + R
+            dt = pair_time(dx, dy, vxi, vyi, reach * reach)
+        else:
+            dt, _, _, it = ellipse_time(
+                dx, dy, vxi, vyi, intr[k, IA], intr[k, IB], intr[k, ICOS], intr[k, ISIN],
+                R, best - t,
+            )
+            if it > ELLIPSE_MAXITER:
+                counters[C_ELLIPSE] += 1
+        tc = t + dt
+        if tc < best:
+            best = tc
+            found = k
+    return best, found
+
+
+@jit
+def _crossing(i, t, horizon, pf, pint, ei, geo, gi):
+    """Time at which i leaves its cell (``inf`` if not before the horizon)."""
+    ncx = gi[NCX]
+    c = pint[i, CELL]
+    cx = c % ncx
+    cy = c // ncx
+    tp = pf[i, T]
+    vx = pf[i, VX]
+    vy = pf[i, VY]
+    tx = INF
+    dx = 0
+    if vx > 0.0:
+        tx = tp + ((cx + 1) * geo[WX] - pf[i, X]) / vx
+    elif vx < 0.0:
+        tx = tp + (cx * geo[WX] - pf[i, X]) / vx
+        dx = 1
+    ty = INF
+    dy = 2
+    if vy > 0.0:
+        ty = tp + ((cy + 1) * geo[WY] - pf[i, Y]) / vy
+    elif vy < 0.0:
+        ty = tp + (cy * geo[WY] - pf[i, Y]) / vy
+        dy = 3
+    if ty < tx:
+        tx = ty
+        dx = dy
+    if tx < t:  # round-off: already on the boundary
+        tx = t
+    ei[i, XDIR] = dx
+    if tx >= horizon:
+        return INF
+    return tx
+
+
+@jit
+def _predict(i, t, excl_p, excl_w, horizon, pf, pint, ef, ei, cell_head, geo, gi,
+             intr, cstart, clist, counters):
+    """Full prediction for particle i at time t: 3x3 cells, own cell's intruders, crossing.
+
+    ``excl_p`` / ``excl_w``: the partner / intruder i has just collided with
+    (a pair that just collided cannot meet again before another event).
+    Returns the new heap key.
+    """
+    s = t - pf[i, T]
+    vxi = pf[i, VX]
+    vyi = pf[i, VY]
+    xi = pf[i, X] + vxi * s
+    yi = pf[i, Y] + vyi * s
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    c = pint[i, CELL]
+    cx = c % ncx
+    cy = c // ncx
+    best = horizon
+    partner = -1
+    for ddy in range(-1, 2):
+        yy = cy + ddy
+        if yy < 0:
+            yy += ncy
+        elif yy >= ncy:
+            yy -= ncy
+        for ddx in range(-1, 2):
+            xx = cx + ddx
+            if xx < 0:
+                xx += ncx
+            elif xx >= ncx:
+                xx -= ncx
+            best, partner = _scan_cell(
+                i, yy * ncx + xx, t, xi, yi, vxi, vyi, excl_p, best, partner,
+                pf, pint, cell_head, geo,
+            )
+    kind = NONE
+    if partner >= 0:
+        kind = PARTICLE
+    if cstart[c + 1] > cstart[c]:
+        best, k = _scan_intruders(c, t, xi, yi, vxi, vyi, excl_w, best, intr, cstart,
+                                  clist, geo, counters)
+        if k >= 0:
+            kind = INTRUDER
+            partner = k
+    ei[i, KIND] = kind
+    if kind == NONE:
+        ef[i, CT] = INF
+    else:
+        ef[i, CT] = best
+        ei[i, PARTNER] = partner
+        if kind == PARTICLE:
+            ei[i, PCOUNT] = pint[partner, NCOLL]
+    xt = _crossing(i, t, horizon, pf, pint, ei, geo, gi)
+    ef[i, XT] = xt
+    return min(ef[i, CT], xt)
+
+
+@jit
+def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist,
+           counters):
+    """Move i into the next cell and scan only the newly entered cells. Returns the key."""
+    s = t - pf[i, T]
+    pf[i, X] += pf[i, VX] * s
+    pf[i, Y] += pf[i, VY] * s
+    pf[i, T] = t
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    c = pint[i, CELL]
+    cx = c % ncx
+    cy = c // ncx
+    # unlink from the old cell
+    nx_ = pint[i, NEXT]
+    pv = pint[i, PREV]
+    if pv >= 0:
+        pint[pv, NEXT] = nx_
+    else:
+        cell_head[c] = nx_
+    if nx_ >= 0:
+        pint[nx_, PREV] = pv
+    d = ei[i, XDIR]
+    if d == 0:
+        cx += 1
+        if cx == ncx:
+            cx = 0
+            pf[i, X] -= geo[LX]
+    elif d == 1:
+        cx -= 1
+        if cx < 0:
+            cx = ncx - 1
+            pf[i, X] += geo[LX]
+    elif d == 2:
+        cy += 1
+        if cy == ncy:
+            cy = 0
+            pf[i, Y] -= geo[LY]
+    else:
+        cy -= 1
+        if cy < 0:
+            cy = ncy - 1
+            pf[i, Y] += geo[LY]
+    c = cy * ncx + cx
+    pint[i, CELL] = c
+    h = cell_head[c]
+    pint[i, NEXT] = h
+    pint[i, PREV] = -1
+    if h >= 0:
+        pint[h, PREV] = i
+    cell_head[c] = i
+    # the three newly entered cells: one step further in the direction of motion
+    best = min(ef[i, CT], horizon)
+    partner = -1
+    xi = pf[i, X]
+    yi = pf[i, Y]
+    vxi = pf[i, VX]
+    vyi = pf[i, VY]
+    for m in range(-1, 2):
+        if d < 2:
+            xx = cx + 1 if d == 0 else cx - 1
+            yy = cy + m
+        else:
+            xx = cx + m
+            yy = cy + 1 if d == 2 else cy - 1
+        if xx < 0:
+            xx += ncx
+        elif xx >= ncx:
+            xx -= ncx
+        if yy < 0:
+            yy += ncy
+        elif yy >= ncy:
+            yy -= ncy
+        best, partner = _scan_cell(
+            i, yy * ncx + xx, t, xi, yi, vxi, vyi, -1, best, partner, pf, pint,
+            cell_head, geo,
+        )
+    if partner >= 0:
+        ei[i, KIND] = PARTICLE
+        ei[i, PARTNER] = partner
+        ei[i, PCOUNT] = pint[partner, NCOLL]
+        ef[i, CT] = best
+    if cstart[c + 1] > cstart[c]:
+        best, k = _scan_intruders(c, t, xi, yi, vxi, vyi, -1, best, intr, cstart, clist,
+                                  geo, counters)
+        if k >= 0:
+            ei[i, KIND] = INTRUDER
+            ei[i, PARTNER] = k
+            ef[i, CT] = best
+    xt = _crossing(i, t, horizon, pf, pint, ei, geo, gi)
+    ef[i, XT] = xt
+    return min(ef[i, CT], xt)
+
+
+@jit
+def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, intr,
+            cstart, clist, counters):
+    """Predict every particle afresh at time t and rebuild the heap (O(N))."""
+    n = pf.shape[0]
+    for i in range(n):
+        hkey[i] = _predict(i, t, -1, -1, horizon, pf, pint, ef, ei, cell_head, geo, gi,
+                           intr, cstart, clist, counters)
+    heapify(hkey, heap, hkey, hpos)
+    counters[C_REBUILDS] += 1
+
+
+@jit
+def build_cells(pf, pint, cell_head, geo, gi):
+    """Assign every particle to its cell and build the linked lists (O(N)).
+
+    Positions must lie in [0, Lx) x [0, Ly).
+    """
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    cell_head[:] = -1
+    for i in range(pf.shape[0]):
+        cx = int(pf[i, X] / geo[WX])
+        cy = int(pf[i, Y] / geo[WY])
+        cx = min(max(cx, 0), ncx - 1)
+        cy = min(max(cy, 0), ncy - 1)
+        c = cy * ncx + cx
+        pint[i, CELL] = c
+        h = cell_head[c]
+        pint[i, NEXT] = h
+        pint[i, PREV] = -1
+        if h >= 0:
+            pint[h, PREV] = i
+        cell_head[c] = i
+
+
+@jit
+def _bath_step(t_step, pf, params, accum, scratch, rng):
+    """Advance all particles to the end of the step, kick them, reset the clock.
+
+    The kick is Gaussian with variance 2 Gamma dt / m^2 per component
+    (REFERENCE.md 1.6), drawn x then y for particles 0, 1, ..., N-1 so the
+    stream is fixed; with ``REMOVE_MEAN`` the mean kick is subtracted (total
+    momentum conserved).  The exact kinetic-energy change is added to the
+    injected energy.
+    """
+    n = pf.shape[0]
+    for i in range(n):
+        s = t_step - pf[i, T]
+        pf[i, X] += pf[i, VX] * s
+        pf[i, Y] += pf[i, VY] * s
+        pf[i, T] = 0.0
+    sig = params[KICK_SIGMA]
+    if sig == 0.0:
+        return
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        kx = sig * rng.standard_normal()
+        ky = sig * rng.standard_normal()
+        scratch[i, 0] = kx
+        scratch[i, 1] = ky
+        mx += kx
+        my += ky
+    if params[REMOVE_MEAN] == 0.0:
+        mx = 0.0
+        my = 0.0
+    else:
+        mx /= n
+        my /= n
+    gain = 0.0
+    for i in range(n):
+        kx = scratch[i, 0] - mx
+        ky = scratch[i, 1] - my
+        vx = pf[i, VX]
+        vy = pf[i, VY]
+        gain += vx * kx + vy * ky + 0.5 * (kx * kx + ky * ky)
+        pf[i, VX] = vx + kx
+        pf[i, VY] = vy + ky
+    accum[A_INJECTED] += gain
+
+
+@jit
+def _collapse_check(pf, params, counters, clock, t_abs):
+    """True if the collision rate per particle is far above Enskog's at the current T."""
+    n = pf.shape[0]
+    ncoll = counters[C_PP] - counters[C_CHECK_COUNT]
+    elapsed = t_abs - clock[K_CHECK_TIME]
+    ke = 0.0
+    for i in range(n):
+        ke += pf[i, VX] * pf[i, VX] + pf[i, VY] * pf[i, VY]
+    T_kin = 0.5 * ke / n  # 2D, m = 1: kinetic energy per particle = T
+    counters[C_CHECK_COUNT] = counters[C_PP]
+    clock[K_CHECK_TIME] = t_abs
+    if elapsed <= 0.0:
+        return True
+    rate = 2.0 * ncoll / (n * elapsed)
+    return rate > params[COLLAPSE_FACTOR] * params[OMEGA_COEF] * math.sqrt(T_kin)
+
+
+@jit
+def run_events(pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, params, intr,
+               cstart, clist, impulse, counters, accum, clock, scratch, rng,
+               target_pp, t_end):
+    """Run the event loop until ``target_pp`` particle collisions or time ``t_end``.
+
+    Parameters
+    ----------
+    pf, pint, ef, ei, heap, hkey, hpos, cell_head : numpy.ndarray
+        Particle, event and cell arrays (see the module docstring), modified.
+    geo, gi, params, intr, cstart, clist : numpy.ndarray
+        Box and cells, physical parameters, intruders and their cell lists.
+    impulse : numpy.ndarray
+        (K, 2) impulse given to each intruder [m R / time], accumulated.
+    counters, accum, clock : numpy.ndarray
+        Event counters, energy / virial sums, and the clock, accumulated.
+    scratch : numpy.ndarray
+        (N, 2) float64 work space for the kicks.
+    rng : numpy.random.Generator
+        Source of the kicks; advanced in place.
+    target_pp : int
+        Stop right after the collision that brings ``counters[C_PP]`` to it.
+    t_end : float
+        Absolute time at which to stop (``inf``: none) [time].
+
+    Returns
+    -------
+    int
+        :data:`OK`, :data:`COLLAPSE` (collision rate per particle above
+        ``COLLAPSE_FACTOR`` x Enskog's), :data:`NO_EVENTS` (nothing will ever
+        happen) or :data:`ELLIPSE_FAILURE` (the ellipse solver did not
+        converge; the collision was handled at its last iterate).
+    """
+    dt = params[DT]
+    bath = dt < INF
+    horizon = dt if bath else INF
+    alpha = params[ALPHA]
+    alpha_w = params[ALPHA_W]
+    v_thr = params[V_THR]
+    check_every = int(params[CHECK_EVERY])
+    Lx = geo[LX]
+    Ly = geo[LY]
+    t_off = counters[C_STEP_INDEX] * dt if bath else 0.0
+    t_end_local = t_end - t_off
+    if counters[C_READY] == 0:
+        rebuild(clock[K_TIME], horizon, pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo,
+                gi, intr, cstart, clist, counters)
+        counters[C_READY] = 1
+    status = OK
+    ell0 = counters[C_ELLIPSE]
+    while counters[C_PP] < target_pp:
+        i = heap[0]
+        tev = hkey[0]
+        if bath and tev >= dt:
+            if dt > t_end_local:
+                clock[K_TIME] = t_end_local
+                break
+            _bath_step(dt, pf, params, accum, scratch, rng)
+            if params[KICK_SIGMA] > 0.0:
+                counters[C_STEPS] += 1
+            counters[C_STEP_INDEX] += 1
+            t_off = counters[C_STEP_INDEX] * dt
+            t_end_local = t_end - t_off
+            clock[K_TIME] = 0.0
+            rebuild(0.0, horizon, pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi,
+                    intr, cstart, clist, counters)
+            continue
+        if tev > t_end_local:
+            clock[K_TIME] = t_end_local
+            break
+        if tev == INF:
+            status = NO_EVENTS
+            break
+        t = tev
+        clock[K_TIME] = t
+        counters[C_EVENTS] += 1
+        if ef[i, CT] <= ef[i, XT]:
+            kind = ei[i, KIND]
+            if kind == PARTICLE:
+                j = ei[i, PARTNER]
+                if pint[j, NCOLL] != ei[i, PCOUNT]:
+                    counters[C_INVALID] += 1
+                    key = _predict(i, t, -1, -1, horizon, pf, pint, ef, ei, cell_head, geo,
+                                   gi, intr, cstart, clist, counters)
+                    heap_update(i, key, heap, hkey, hpos)
+                    continue
+                s = t - pf[i, T]
+                pf[i, X] += pf[i, VX] * s
+                pf[i, Y] += pf[i, VY] * s
+                pf[i, T] = t
+                s = t - pf[j, T]
+                pf[j, X] += pf[j, VX] * s
+                pf[j, Y] += pf[j, VY] * s
+                pf[j, T] = t
+                dx = _wrap(pf[j, X] - pf[i, X], Lx)
+                dy = _wrap(pf[j, Y] - pf[i, Y], Ly)
+                fx, fy, loss, vir, ok = pair_rule(
+                    dx, dy, pf[j, VX] - pf[i, VX], pf[j, VY] - pf[i, VY], alpha, v_thr
+                )
+                if ok:
+                    pf[i, VX] += fx
+                    pf[i, VY] += fy
+                    pf[j, VX] -= fx
+                    pf[j, VY] -= fy
+                    accum[A_VIRIAL] += vir
+                    accum[A_LOST_PP] += loss
+                    counters[C_PP] += 1
+                else:
+                    counters[C_NULL] += 1
+                pint[i, NCOLL] += 1
+                pint[j, NCOLL] += 1
+                key = _predict(i, t, j, -1, horizon, pf, pint, ef, ei, cell_head, geo, gi,
+                               intr, cstart, clist, counters)
+                heap_update(i, key, heap, hkey, hpos)
+                key = _predict(j, t, i, -1, horizon, pf, pint, ef, ei, cell_head, geo, gi,
+                               intr, cstart, clist, counters)
+                heap_update(j, key, heap, hkey, hpos)
+                if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
+                    if _collapse_check(pf, params, counters, clock, t + t_off):
+                        status = COLLAPSE
+                        break
+            elif kind == INTRUDER:
+                k = ei[i, PARTNER]
+                s = t - pf[i, T]
+                pf[i, X] += pf[i, VX] * s
+                pf[i, Y] += pf[i, VY] * s
+                pf[i, T] = t
+                dx = _wrap(pf[i, X] - intr[k, IX], Lx)
+                dy = _wrap(pf[i, Y] - intr[k, IY], Ly)
+                if intr[k, IKIND] == 0.0:
+                    r = math.sqrt(dx * dx + dy * dy)
+                    nx = dx / r
+                    ny = dy / r
+                else:
+                    ct = intr[k, ICOS]
+                    st = intr[k, ISIN]
+                    _, nu, nw = ellipse_distance(ct * dx + st * dy, -st * dx + ct * dy,
+                                                 intr[k, IA], intr[k, IB])
+                    nx = ct * nu - st * nw
+                    ny = st * nu + ct * nw
+                dvx, dvy, loss, ok = wall_rule(pf[i, VX], pf[i, VY], nx, ny, alpha_w, v_thr)
+                if ok:
+                    pf[i, VX] += dvx
+                    pf[i, VY] += dvy
+                    impulse[k, 0] -= dvx
+                    impulse[k, 1] -= dvy
+                    accum[A_LOST_WALL] += loss
+                    counters[C_WALL] += 1
+                else:
+                    counters[C_NULL] += 1
+                pint[i, NCOLL] += 1
+                key = _predict(i, t, -1, k, horizon, pf, pint, ef, ei, cell_head, geo, gi,
+                               intr, cstart, clist, counters)
+                heap_update(i, key, heap, hkey, hpos)
+            else:  # no candidate and no crossing before the horizon: cannot pop
+                status = NO_EVENTS
+                break
+        else:
+            counters[C_CROSS] += 1
+            key = _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart,
+                         clist, counters)
+            heap_update(i, key, heap, hkey, hpos)
+    if status == OK and counters[C_ELLIPSE] > ell0:
+        status = ELLIPSE_FAILURE
+    return status

@@ -1,0 +1,512 @@
+"""Event-driven simulation of a randomly driven gas of inelastic hard disks with fixed intruders.
+
+Contract: :class:`Simulation` sets up a state from physical parameters (or
+takes a :class:`~drivengas.md.state.State`), and :meth:`Simulation.run`
+advances it by a number of collisions or a span of time in one compiled call,
+returning the :class:`RunResult` of that call.  A run is a pure function of
+(parameters, seed): the same inputs give the same bits, however the run is cut
+into calls.
+
+Reduced units: disk radius R = 1, mass m = 1, k_B = 1; temperatures [energy]
+and times [R sqrt(m / energy)] in whatever energy unit ``temperature`` and
+``noise`` share (drivengas.units proposes T_MF).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+
+from drivengas.geometry import Box, Disk, Ellipse, validate_intruders
+from drivengas.md._kernels import engine as k
+from drivengas.md.initial import MELT_COLLISIONS, initial_positions
+from drivengas.md.state import State
+from drivengas.theory import enskog
+
+R = 1.0
+"""Disk radius [R] (reduced units)."""
+
+SIGMA = 2.0 * R
+"""Disk diameter [R]."""
+
+DEFAULT_ELASTIC_THRESHOLD = 1e-3
+"""Elastic threshold in units of the thermal speed sqrt(T_ref / m): collisions
+approaching slower than this are elastic.  A fraction ~ threshold^2 / 4 = 2.5e-7
+of collisions is affected, whose energy share is ~ threshold^4: invisible in
+any measurement, but it rules out inelastic collapse (McNamara & Young's
+infinite sequence of ever weaker collisions)."""
+
+DEFAULT_COLLAPSE_FACTOR = 100.0
+"""The run stops with :class:`InelasticCollapseError` when the collision rate per
+particle exceeds this multiple of Enskog's at the current kinetic temperature."""
+
+DEFAULT_SYNC_INTERVAL = 100.0
+"""Undriven runs: all particles are brought to a common time and the queue
+rebuilt every this many mean free times (keeps the local clock small, so
+event times keep their digits)."""
+
+
+class InelasticCollapseError(RuntimeError):
+    """The collision rate per particle blew up (inelastic collapse)."""
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What one :meth:`Simulation.run` call did (differences over the call).
+
+    Attributes
+    ----------
+    collisions, wall_collisions : int
+        Particle-particle and particle-intruder collisions.
+    crossings : int
+        Cell crossings.
+    bath_steps : int
+        Bath steps with kicks; ``kicks`` = bath_steps x N velocity kicks.
+    kicks : int
+        Individual particle kicks.
+    invalid_events : int
+        Stale collision candidates popped and re-predicted.
+    duration : float
+        Simulated time covered [time].
+    virial : float
+        Sum over collisions of m Delta v_i . r_ij [m R^2 / time].
+    energy_injected, energy_lost_pp, energy_lost_wall : float
+        Kinetic energy put in by kicks, lost in particle and intruder collisions [energy].
+    energy_start, energy_end : float
+        Total kinetic energy at the start and end of the call [energy].
+    impulse : numpy.ndarray
+        (K, 2) impulse received by each intruder [m R / time].
+    cpu_seconds : float
+        Process CPU time of the call (time.process_time) [s].
+    n_particles : int
+        N.
+    box_area : float
+        Lx Ly [R^2].
+    """
+
+    collisions: int
+    wall_collisions: int
+    crossings: int
+    bath_steps: int
+    kicks: int
+    invalid_events: int
+    duration: float
+    virial: float
+    energy_injected: float
+    energy_lost_pp: float
+    energy_lost_wall: float
+    energy_start: float
+    energy_end: float
+    impulse: np.ndarray
+    cpu_seconds: float
+    n_particles: int
+    box_area: float
+
+    @property
+    def energy_balance(self) -> float:
+        """(E_end - E_start) - (injected - lost): zero up to round-off [energy]."""
+        return (self.energy_end - self.energy_start) - (
+            self.energy_injected - self.energy_lost_pp - self.energy_lost_wall
+        )
+
+    @property
+    def collision_frequency(self) -> float:
+        """Collisions per particle per unit time, omega = 2 N_coll / (N t) [1 / time]."""
+        return 2.0 * self.collisions / (self.n_particles * self.duration)
+
+    def compressibility_factor(self, temperature: float) -> float:
+        """Z = p / (n T) from the collision virial at temperature T [energy].
+
+        p A = N T + W / (2 t), W = sum over collisions of m Delta v_i . r_ij
+        (2D virial theorem for impulsive forces), so Z = 1 + W / (2 N T t).
+        Exact for elastic disks (T constant); for a driven gas pass the
+        time-averaged temperature.  With intruders, the gas-intruder virial
+        is not included.
+        """
+        return 1.0 + self.virial / (2.0 * self.n_particles * temperature * self.duration)
+
+    @property
+    def force(self) -> np.ndarray:
+        """(K, 2) mean force on each intruder, impulse / duration [m R / time^2]."""
+        return self.impulse / self.duration
+
+
+def _intruder_table(intruders) -> np.ndarray:
+    table = np.zeros((max(len(intruders), 0), 7))
+    for n, body in enumerate(intruders):
+        if isinstance(body, Disk):
+            table[n] = (body.x, body.y, 0.0, body.radius, body.radius, 1.0, 0.0)
+        elif isinstance(body, Ellipse):
+            table[n] = (body.x, body.y, 1.0, body.a, body.b, math.cos(body.theta),
+                        math.sin(body.theta))
+        else:
+            raise TypeError(f"intruder {n} is a {type(body).__name__}, not a Disk or Ellipse")
+    return table
+
+
+def _intruder_cells(intruders, table, lx, ly, ncx, ncy) -> tuple[np.ndarray, np.ndarray]:
+    """CSR lists of the intruders whose R-offset shape overlaps each cell.
+
+    Disks: exact circle-rectangle test with radius R_I + R (nearest image).
+    Ellipses: every cell in the bounding box of the offset shape
+    (conservative; cells inside the ellipse never hold a particle).
+    """
+    wx, wy = lx / ncx, ly / ncy
+    pairs = []
+    for n, body in enumerate(intruders):
+        hx, hy = body.half_extent("x") + R, body.half_extent("y") + R
+        x0, y0 = table[n, 0], table[n, 1]
+        for cy in range(math.floor((y0 - hy) / wy), math.floor((y0 + hy) / wy) + 1):
+            for cx in range(math.floor((x0 - hx) / wx), math.floor((x0 + hx) / wx) + 1):
+                if table[n, 2] == 0.0:
+                    # nearest point of the (unwrapped) cell rectangle to the centre
+                    px = min(max(x0, cx * wx), (cx + 1) * wx)
+                    py = min(max(y0, cy * wy), (cy + 1) * wy)
+                    if (px - x0) ** 2 + (py - y0) ** 2 > (body.radius + R) ** 2:
+                        continue
+                pairs.append(((cy % ncy) * ncx + (cx % ncx), n))
+    pairs = sorted(set(pairs))
+    cstart = np.zeros(ncx * ncy + 1, dtype=np.int32)
+    clist = np.array([p[1] for p in pairs], dtype=np.int32)
+    for c, _ in pairs:
+        cstart[c + 1] += 1
+    cstart = np.cumsum(cstart).astype(np.int32)
+    return cstart, clist
+
+
+class Simulation:
+    """Driven (or free) inelastic hard disks in a periodic box around fixed intruders.
+
+    Parameters
+    ----------
+    box : Box or float
+        The periodic box, or the side of a square one [R].
+    n_particles : int, optional
+        Number of gas disks N (give this or ``phi``).
+    phi : float, optional
+        Gas area fraction N pi R^2 / (box area - intruder area), <= 0.70.
+    alpha : float
+        Normal restitution between disks, 0 < alpha <= 1.
+    alpha_wall : float, optional
+        Normal restitution with intruders (default ``alpha``).
+    temperature : float
+        Initial temperature T_0 [energy]: velocities are Gaussian, with zero
+        total momentum, rescaled to kinetic energy exactly N T_0.
+    noise : float
+        White-noise strength Gamma [m^2 R^2 / time^3]; 0: undriven.  Kicks of
+        variance 2 Gamma dt / m^2 per component every bath step dt.
+    dt : float
+        Bath step in mean free times t_mf = 1 / omega_Enskog(phi, T_ref), with
+        T_ref = T_MF(phi, alpha, Gamma) when driven inelastically, else T_0.
+    intruders : sequence of Disk or Ellipse
+        Fixed intruders of infinite mass (from :mod:`drivengas.geometry`).
+    seed : int
+        Seed of a numpy SeedSequence; spawns the initial-state and the
+        bath-kick streams.
+    remove_mean_kick : bool
+        Subtract the mean kick at every bath step (total momentum conserved).
+    elastic_threshold : float
+        Elastic threshold in units of sqrt(T_ref / m) (see
+        :data:`DEFAULT_ELASTIC_THRESHOLD`); 0 switches the guard off.
+    collapse_factor : float
+        See :data:`DEFAULT_COLLAPSE_FACTOR`.
+    sync_interval : float
+        Undriven runs only: resynchronisation interval in mean free times.
+    positions, velocities : array_like, optional
+        (N, 2) initial state instead of a random one [R], [R / time].
+
+    Notes
+    -----
+    Order of operations of :meth:`run` (one compiled call, no Python per event)::
+
+        rebuild the queue if the state is new or was edited
+        while collisions < target:
+            e = earliest pending event (heap top)
+            if the bath step ends before e:            # kicks come first
+                if the step end is after t_end: clock = t_end; stop
+                advance all particles to the step end; kick each (x, then y)
+                clock = 0; rebuild all predictions up to the next step end
+                continue
+            if e is after t_end: clock = t_end; stop
+            clock = time of e
+            collision with a stale partner -> re-predict that particle
+            disk-disk collision -> advance both, apply the rule, count, virial,
+                                   re-predict both (3 x 3 cells)
+            disk-intruder       -> advance, reflect, add the impulse, re-predict
+            cell crossing       -> advance, move cell, scan the 3 new cells
+            every CHECK_EVERY collisions: collapse check
+
+    A measurement made between calls (positions(), velocities()) sees the
+    state after the last processed event, or at t_end exactly; the kicks
+    of a bath step that ends exactly at t_end have not been applied yet.
+    """
+
+    def __init__(
+        self,
+        box: Box | float,
+        n_particles: int | None = None,
+        *,
+        phi: float | None = None,
+        alpha: float = 1.0,
+        alpha_wall: float | None = None,
+        temperature: float = 1.0,
+        noise: float = 0.0,
+        dt: float = 0.1,
+        intruders=(),
+        seed: int = 0,
+        remove_mean_kick: bool = False,
+        elastic_threshold: float = DEFAULT_ELASTIC_THRESHOLD,
+        collapse_factor: float = DEFAULT_COLLAPSE_FACTOR,
+        sync_interval: float = DEFAULT_SYNC_INTERVAL,
+        positions=None,
+        velocities=None,
+    ) -> None:
+        if not isinstance(box, Box):
+            box = Box.square(float(box))
+        intruders = tuple(intruders)
+        validate_intruders(intruders, box)
+        for n, body in enumerate(intruders):
+            for axis, side in (("x", box.lx), ("y", box.ly)):
+                if not body.half_extent(axis) + 2 * R < 0.5 * side:
+                    raise ValueError(
+                        f"intruder {n} reaches {body.half_extent(axis):g} R along {axis}: "
+                        f"must be < {0.5 * side - 2 * R:g} R (half the box side minus 2R)"
+                    )
+        if not 0.0 < alpha <= 1.0:
+            raise ValueError(f"alpha = {alpha} must be in (0, 1]")
+        alpha_wall = alpha if alpha_wall is None else float(alpha_wall)
+        if not 0.0 < alpha_wall <= 1.0:
+            raise ValueError(f"alpha_wall = {alpha_wall} must be in (0, 1]")
+        if not (temperature > 0 and math.isfinite(temperature)):
+            raise ValueError(f"temperature = {temperature} must be > 0")
+        if not (noise >= 0 and math.isfinite(noise)):
+            raise ValueError(f"noise = {noise} must be >= 0")
+        if not dt > 0:
+            raise ValueError(f"dt = {dt} must be > 0 (in mean free times)")
+        lx, ly = box.lx, box.ly
+        ncx, ncy = int(lx / (SIGMA * (1 + 1e-9))), int(ly / (SIGMA * (1 + 1e-9)))
+        if ncx < 3 or ncy < 3:
+            raise ValueError(f"box {lx:g} x {ly:g} R is too small: each side must be >= {3 * SIGMA * (1 + 1e-9):.6g} R")
+        area_free = box.area - sum(b.area for b in intruders)
+        if (n_particles is None) == (phi is None):
+            raise ValueError("give exactly one of n_particles and phi")
+        if n_particles is None:
+            n_particles = int(round(phi * area_free / (math.pi * R * R)))
+        n_particles = int(n_particles)
+        if n_particles < 2:
+            raise ValueError(f"n_particles = {n_particles} must be >= 2")
+        self.box = box
+        self.intruders = intruders
+        self.phi = n_particles * math.pi * R * R / area_free
+        self.alpha, self.alpha_wall = float(alpha), alpha_wall
+        self.noise = float(noise)
+        self.seed = seed
+        driven = noise > 0
+        if driven and alpha < 1:
+            self.t_ref = float(enskog.t_mf(self.phi, alpha, noise))
+        else:
+            self.t_ref = float(temperature)
+        self.mean_free_time = float(enskog.mean_free_time(self.phi, self.t_ref))
+        self.dt = (dt if driven else sync_interval) * self.mean_free_time
+        """Bath step (driven) or resynchronisation interval (undriven) [time]."""
+
+        table = _intruder_table(intruders)
+        if len(table):
+            table[:, 0] %= lx
+            table[:, 1] %= ly
+        cstart, clist = _intruder_cells(intruders, table, lx, ly, ncx, ncy)
+        init_seq, dyn_seq = np.random.SeedSequence(seed).spawn(2)
+        rng_init = np.random.default_rng(init_seq)
+
+        params = np.zeros(k.N_PARAMS)
+        params[k.ALPHA] = alpha
+        params[k.ALPHA_W] = alpha_wall
+        params[k.V_THR] = elastic_threshold * math.sqrt(self.t_ref)
+        params[k.DT] = self.dt
+        params[k.KICK_SIGMA] = math.sqrt(2.0 * noise * self.dt) if driven else 0.0
+        params[k.REMOVE_MEAN] = float(bool(remove_mean_kick))
+        params[k.COLLAPSE_FACTOR] = collapse_factor
+        params[k.OMEGA_COEF] = float(enskog.collision_frequency(self.phi, 1.0))
+        params[k.CHECK_EVERY] = max(4 * n_particles, 1000)
+
+        melt = False
+        if positions is None:
+            positions, method = initial_positions(lx, ly, n_particles, table, rng_init,
+                                                  self.phi, R)
+            melt = method == "lattice"
+        positions = np.mod(np.asarray(positions, dtype=float), [lx, ly])
+        if positions.shape != (n_particles, 2):
+            raise ValueError(f"positions must have shape ({n_particles}, 2), got {positions.shape}")
+
+        n = n_particles
+        geo = np.array([lx, ly, lx / ncx, ly / ncy, R, SIGMA * SIGMA])
+        self._state = State(
+            pf=np.zeros((n, 5)), pint=np.zeros((n, 4), dtype=np.int32),
+            ef=np.zeros((n, 2)), ei=np.zeros((n, 4), dtype=np.int32),
+            heap=np.zeros(n, dtype=np.int32), hkey=np.zeros(n), hpos=np.zeros(n, dtype=np.int32),
+            cell_head=np.zeros(ncx * ncy, dtype=np.int32), geo=geo,
+            gi=np.array([ncx, ncy], dtype=np.int64), params=params, intr=table,
+            cstart=cstart, clist=clist, impulse=np.zeros((len(table), 2)),
+            counters=np.zeros(k.N_COUNTERS, dtype=np.int64), accum=np.zeros(k.N_ACCUM),
+            clock=np.zeros(k.N_CLOCK), rng=np.random.default_rng(dyn_seq),
+        )
+        self._state.pf[:, :2] = positions
+        k.build_cells(self._state.pf, self._state.pint, self._state.cell_head, geo, self._state.gi)
+        if melt:
+            self._melt(rng_init)
+        if velocities is None:
+            velocities = self._thermal_velocities(rng_init, n, temperature)
+        self.set_velocities(velocities)
+
+    # -- state --------------------------------------------------------------
+    @classmethod
+    def from_state(cls, state: State) -> Simulation:
+        """Continue from a :class:`State` (e.g. a checkpoint); only ``run`` and readers work."""
+        sim = cls.__new__(cls)
+        sim._state = state
+        return sim
+
+    @property
+    def state(self) -> State:
+        """The engine state (plain arrays + Generator)."""
+        return self._state
+
+    @property
+    def n_particles(self) -> int:
+        """N."""
+        return self._state.n_particles
+
+    @property
+    def time(self) -> float:
+        """Simulated time [time]."""
+        return self._state.time
+
+    def positions(self) -> np.ndarray:
+        """Positions at the current time, (N, 2) [R]."""
+        return self._state.positions()
+
+    def velocities(self) -> np.ndarray:
+        """Velocities, (N, 2) [R / time]."""
+        return self._state.velocities()
+
+    def temperature(self) -> float:
+        """Kinetic temperature (kinetic energy per particle, 2D) [energy]."""
+        return self._state.temperature()
+
+    def set_velocities(self, velocities) -> None:
+        """Replace all velocities [R / time]; predictions are redone at the next run."""
+        s = self._state
+        v = np.asarray(velocities, dtype=float)
+        if v.shape != (s.n_particles, 2):
+            raise ValueError(f"velocities must have shape ({s.n_particles}, 2), got {v.shape}")
+        self._synchronise()
+        s.pf[:, k.VX : k.VY + 1] = v
+        s.counters[k.C_READY] = 0
+
+    def _synchronise(self) -> None:
+        # bring every particle to the current time (only when the state is edited)
+        s = self._state
+        r = s.positions(wrap=False)
+        s.pf[:, :2] = r
+        s.pf[:, k.T] = s.local_time
+
+    @staticmethod
+    def _thermal_velocities(rng, n, temperature) -> np.ndarray:
+        v = rng.standard_normal((n, 2))
+        v -= v.mean(axis=0)
+        return v * math.sqrt(n * temperature / (0.5 * np.sum(v * v)))
+
+    def _melt(self, rng) -> None:
+        """Forget a lattice start: elastic, undriven run of MELT_COLLISIONS per particle."""
+        s = self._state
+        saved = s.params.copy()
+        s.params[k.ALPHA] = s.params[k.ALPHA_W] = 1.0
+        s.params[k.KICK_SIGMA] = 0.0
+        s.params[k.DT] = math.inf
+        s.params[k.COLLAPSE_FACTOR] = math.inf
+        self.set_velocities(self._thermal_velocities(rng, s.n_particles, 1.0))
+        self.run(collisions=MELT_COLLISIONS * s.n_particles // 2)
+        self._synchronise()
+        s.pf[:, :2] = s.positions()  # wrapped; cells stay valid up to round-off
+        k.build_cells(s.pf, s.pint, s.cell_head, s.geo, s.gi)
+        s.pf[:, k.T] = 0.0
+        s.params[:] = saved
+        s.counters[:] = 0
+        s.accum[:] = 0.0
+        s.clock[:] = 0.0
+        s.impulse[:] = 0.0
+
+    # -- running ------------------------------------------------------------
+    def run(self, collisions: int | None = None, time: float | None = None) -> RunResult:
+        """Advance by ``collisions`` particle-particle collisions and/or ``time`` [time].
+
+        Stops at whichever comes first.  Raises :class:`InelasticCollapseError`
+        if the collision rate explodes, RuntimeError if nothing can ever happen.
+        """
+        if collisions is None and time is None:
+            raise ValueError("give collisions and/or time")
+        s = self._state
+        c0 = s.counters.copy()
+        a0 = s.accum.copy()
+        imp0 = s.impulse.copy()
+        t0 = s.time
+        e0 = s.kinetic_energy()
+        target = int(c0[k.C_PP] + collisions) if collisions is not None else np.iinfo(np.int64).max
+        t_end = t0 + time if time is not None else math.inf
+        cpu0 = _time.process_time()
+        status = k.run_events(
+            s.pf, s.pint, s.ef, s.ei, s.heap, s.hkey, s.hpos, s.cell_head, s.geo, s.gi,
+            s.params, s.intr, s.cstart, s.clist, s.impulse, s.counters, s.accum, s.clock,
+            s.scratch, s.rng, target, t_end,
+        )
+        cpu = _time.process_time() - cpu0
+        dc = s.counters - c0
+        da = s.accum - a0
+        result = RunResult(
+            collisions=int(dc[k.C_PP]), wall_collisions=int(dc[k.C_WALL]),
+            crossings=int(dc[k.C_CROSS]), bath_steps=int(dc[k.C_STEPS]),
+            kicks=int(dc[k.C_STEPS]) * s.n_particles, invalid_events=int(dc[k.C_INVALID]),
+            duration=s.time - t0, virial=float(da[k.A_VIRIAL]),
+            energy_injected=float(da[k.A_INJECTED]), energy_lost_pp=float(da[k.A_LOST_PP]),
+            energy_lost_wall=float(da[k.A_LOST_WALL]), energy_start=e0,
+            energy_end=s.kinetic_energy(), impulse=s.impulse - imp0, cpu_seconds=cpu,
+            n_particles=s.n_particles, box_area=float(s.geo[k.LX] * s.geo[k.LY]),
+        )
+        if status == k.COLLAPSE:
+            raise InelasticCollapseError(
+                f"inelastic collapse at t = {s.time:.6g}: the collision rate per particle "
+                f"exceeded {s.params[k.COLLAPSE_FACTOR]:g} x Enskog's; raise the elastic "
+                "threshold, alpha, or the noise (the state is kept for inspection)"
+            )
+        if status == k.NO_EVENTS:
+            raise RuntimeError("no event will ever happen (all particles at rest?)")
+        if status == k.ELLIPSE_FAILURE:
+            raise RuntimeError("the disk-ellipse contact solver did not converge")
+        return result
+
+    # -- checks -------------------------------------------------------------
+    def overlaps(self, tol: float = 1e-9) -> int:
+        """Number of disk pairs closer than 2R - tol, plus disks within R - tol of an intruder."""
+        from scipy.spatial import cKDTree
+
+        from drivengas.md._kernels.initial import clear_of_intruders
+
+        s = self._state
+        r = s.positions()
+        lx, ly = s.box
+        r = np.mod(r, [lx, ly])
+        r[r >= [lx, ly]] = 0.0  # mod can round up to the side itself
+        tree = cKDTree(r, boxsize=(lx, ly))
+        count = len(tree.query_pairs(SIGMA - tol))
+        if len(s.intr):
+            count += int(np.sum(~clear_of_intruders(r, s.intr, lx, ly, R - tol)))
+        return count
+
+    def check_no_overlap(self, tol: float = 1e-9) -> None:
+        """Raise AssertionError if any two bodies overlap by more than ``tol`` [R]."""
+        n = self.overlaps(tol)
+        if n:
+            raise AssertionError(f"{n} overlapping pairs at t = {self.time:.6g}")

@@ -1,0 +1,147 @@
+"""The complete state of a run: plain numpy arrays plus one random-number generator.
+
+Contract: a :class:`State` holds everything the event loop reads or writes,
+so that ``State.from_arrays(state.to_arrays())`` continues the run bit for bit
+(a checkpoint is that dictionary written to disk).  Positions and velocities
+are read through :meth:`State.positions` / :meth:`State.velocities`, which
+bring the delayed per-particle states to the current time without touching
+the state.
+
+Reduced units: lengths in R, masses in m, so the disk radius and mass are 1
+and the diameter sigma = 2; times in R sqrt(m / T_unit) for whatever energy
+unit the temperatures use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drivengas.md._kernels import engine as k
+
+ARRAY_FIELDS = (
+    "pf", "pint", "ef", "ei", "heap", "hkey", "hpos", "cell_head", "geo", "gi",
+    "params", "intr", "cstart", "clist", "impulse", "counters", "accum", "clock",
+)
+
+
+@dataclass
+class State:
+    """Arrays of the event-driven engine (layout: :mod:`drivengas.md._kernels.engine`).
+
+    Attributes
+    ----------
+    pf : numpy.ndarray
+        (N, 5) float64: x, y [R], vx, vy [R / time] and the particle's own
+        update time (local to the bath step) [time].
+    pint : numpy.ndarray
+        (N, 4) int32: cell index, own collision counter, cell-list links.
+    ef, ei : numpy.ndarray
+        Per-particle event: candidate collision time and crossing time;
+        candidate kind, partner, partner's counter, crossing direction.
+    heap, hkey, hpos : numpy.ndarray
+        Event queue (binary heap indexed by particle).
+    cell_head : numpy.ndarray
+        First particle of each cell (-1: empty).
+    geo, gi : numpy.ndarray
+        Box sides, cell widths, R, sigma^2; cells along x and y.
+    params : numpy.ndarray
+        alpha, alpha_w, elastic threshold, bath step dt, kick sigma, remove
+        mean kick, collapse factor, Enskog omega / sqrt(T), check interval.
+    intr, cstart, clist : numpy.ndarray
+        Intruder table (x, y, kind, a, b, cos theta, sin theta) and the
+        intruders listed in each cell (CSR).
+    impulse : numpy.ndarray
+        (K, 2) impulse received by each intruder since the start [m R / time].
+    counters, accum, clock : numpy.ndarray
+        Event counts, energy and virial sums, local time.
+    rng : numpy.random.Generator
+        Source of the bath kicks.
+    """
+
+    pf: np.ndarray
+    pint: np.ndarray
+    ef: np.ndarray
+    ei: np.ndarray
+    heap: np.ndarray
+    hkey: np.ndarray
+    hpos: np.ndarray
+    cell_head: np.ndarray
+    geo: np.ndarray
+    gi: np.ndarray
+    params: np.ndarray
+    intr: np.ndarray
+    cstart: np.ndarray
+    clist: np.ndarray
+    impulse: np.ndarray
+    counters: np.ndarray
+    accum: np.ndarray
+    clock: np.ndarray
+    rng: np.random.Generator
+    scratch: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.scratch = np.zeros((self.pf.shape[0], 2))
+
+    @property
+    def n_particles(self) -> int:
+        """Number of gas particles N."""
+        return int(self.pf.shape[0])
+
+    @property
+    def box(self) -> tuple[float, float]:
+        """Box sides (Lx, Ly) [R]."""
+        return float(self.geo[k.LX]), float(self.geo[k.LY])
+
+    @property
+    def local_time(self) -> float:
+        """Time since the start of the current bath step [time]."""
+        return float(self.clock[k.K_TIME])
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the start [time]."""
+        dt = float(self.params[k.DT])
+        offset = int(self.counters[k.C_STEP_INDEX]) * dt if np.isfinite(dt) else 0.0
+        return offset + self.local_time
+
+    def positions(self, wrap: bool = True) -> np.ndarray:
+        """Positions at the current time, shape (N, 2) [R], wrapped into the box."""
+        s = self.local_time - self.pf[:, k.T]
+        r = self.pf[:, k.X : k.Y + 1] + self.pf[:, k.VX : k.VY + 1] * s[:, None]
+        if wrap:
+            r = np.mod(r, self.geo[[k.LX, k.LY]])
+        return r
+
+    def velocities(self) -> np.ndarray:
+        """Velocities (constant between events), shape (N, 2) [R / time], a copy."""
+        return self.pf[:, k.VX : k.VY + 1].copy()
+
+    def kinetic_energy(self) -> float:
+        """Total kinetic energy sum m v^2 / 2 [m R^2 / time^2]."""
+        v = self.pf[:, k.VX : k.VY + 1]
+        return 0.5 * float(np.sum(v * v))
+
+    def temperature(self) -> float:
+        """Granular temperature T = kinetic energy per particle (2D, k_B = 1) [energy]."""
+        return self.kinetic_energy() / self.n_particles
+
+    def momentum(self) -> np.ndarray:
+        """Total momentum [m R / time]."""
+        return self.pf[:, k.VX : k.VY + 1].sum(axis=0)
+
+    def to_arrays(self) -> dict:
+        """Everything needed to continue bit for bit: copies of the arrays, RNG state."""
+        out = {name: getattr(self, name).copy() for name in ARRAY_FIELDS}
+        out["rng_state"] = self.rng.bit_generator.state
+        return out
+
+    @classmethod
+    def from_arrays(cls, arrays: dict) -> State:
+        """Inverse of :meth:`to_arrays` (the bit generator is rebuilt from its state)."""
+        rng_state = arrays["rng_state"]
+        bitgen = getattr(np.random, rng_state["bit_generator"])()
+        bitgen.state = rng_state
+        return cls(**{n: np.array(arrays[n]) for n in ARRAY_FIELDS},
+                   rng=np.random.Generator(bitgen))
