@@ -22,7 +22,7 @@ import numpy as np
 
 from drivengas.geometry import Box, Disk, Ellipse, validate_intruders
 from drivengas.md._kernels import engine as k
-from drivengas.md.initial import MELT_COLLISIONS, initial_positions
+from drivengas.md.initial import MAX_PHI, MELT_COLLISIONS, initial_positions
 from drivengas.md.state import State
 from drivengas.theory import enskog
 
@@ -295,6 +295,8 @@ class Simulation:
             raise ValueError("give exactly one of n_particles and phi")
         if n_particles is None:
             n_particles = int(round(phi * area_free / (math.pi * R * R)))
+            if phi <= MAX_PHI:  # rounding N must not push phi over the limit
+                n_particles = min(n_particles, int(MAX_PHI * area_free / (math.pi * R * R)))
         n_particles = int(n_particles)
         if n_particles < 2:
             raise ValueError(f"n_particles = {n_particles} must be >= 2")

@@ -1,0 +1,166 @@
+"""The event loop: conservation, no overlaps, reproducibility, pressure, driven steady state."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drivengas.geometry import Box, Disk, Ellipse
+from drivengas.md import InelasticCollapseError, Simulation, State
+from drivengas.md._kernels import engine as k
+from drivengas.theory import enskog
+
+
+def test_elastic_undriven_conserves_energy_momentum_and_never_overlaps():
+    sim = Simulation(40.0, phi=0.35, temperature=1.3, seed=11)
+    e0, p0 = sim.state.kinetic_energy(), sim.state.momentum()
+    assert np.allclose(p0, 0, atol=1e-12)
+    total = 0
+    for _ in range(10):
+        r = sim.run(collisions=20_000)
+        total += r.collisions
+        sim.check_no_overlap()
+    assert total == 200_000
+    assert sim.state.kinetic_energy() == pytest.approx(e0, rel=1e-12)
+    np.testing.assert_allclose(sim.state.momentum(), p0, atol=1e-10)
+    c = sim.state.counters
+    assert c[k.C_PP] == total and c[k.C_WALL] == 0 and c[k.C_ELLIPSE] == 0
+    assert c[k.C_EVENTS] == c[k.C_PP] + c[k.C_CROSS] + c[k.C_INVALID] + c[k.C_NULL]
+    assert sim.temperature() == pytest.approx(1.3, rel=1e-12)
+
+
+def test_same_seed_same_bits_and_chunking_is_invisible():
+    def make():
+        return Simulation(30.0, phi=0.3, alpha=0.8, noise=0.5, dt=0.2, seed=5)
+
+    a, b, c = make(), make(), make()
+    np.testing.assert_array_equal(a.positions(), b.positions())
+    a.run(collisions=30_000)
+    for _ in range(6):
+        b.run(collisions=5_000)
+    c.run(time=a.time)  # by time, up to the same instant
+    c.run(collisions=30_000 - c.state.counters[k.C_PP])
+    for other in (b, c):
+        np.testing.assert_array_equal(a.state.pf, other.state.pf)
+        np.testing.assert_array_equal(a.state.accum, other.state.accum)
+    assert a.state.rng.bit_generator.state == b.state.rng.bit_generator.state
+    d = Simulation(30.0, phi=0.3, alpha=0.8, noise=0.5, dt=0.2, seed=6)
+    assert not np.array_equal(a.positions(), d.positions())
+
+
+def test_state_round_trip_continues_bit_for_bit():
+    sim = Simulation(30.0, phi=0.3, alpha=0.8, noise=0.5, dt=0.2, seed=2,
+                     intruders=[Disk(15.0, 15.0, 4.0)])
+    sim.run(collisions=10_000)
+    saved = sim.state.to_arrays()
+    sim.run(collisions=10_000)
+    resumed = Simulation.from_state(State.from_arrays(saved))
+    resumed.run(collisions=10_000)
+    for name in ("pf", "pint", "accum", "impulse", "counters", "heap"):
+        np.testing.assert_array_equal(getattr(sim.state, name), getattr(resumed.state, name))
+
+
+def test_time_target_stops_exactly():
+    sim = Simulation(30.0, phi=0.2, seed=1)
+    sim.run(time=1.2345)
+    assert sim.time == pytest.approx(1.2345, abs=1e-12)
+    sim.check_no_overlap()
+
+
+@pytest.mark.parametrize("alpha", [1.0, 0.7])
+def test_driven_energy_balance_to_round_off(alpha):
+    sim = Simulation(30.0, phi=0.3, alpha=alpha, noise=1.0, dt=0.1, seed=3,
+                     intruders=[Disk(10.0, 10.0, 3.0), Ellipse(22.0, 20.0, 5.0, 2.0, 0.4)],
+                     alpha_wall=0.9)
+    r = sim.run(collisions=50_000)
+    assert r.bath_steps > 10 and r.wall_collisions > 100 and r.kicks == r.bath_steps * sim.n_particles
+    scale = r.energy_injected + r.energy_start
+    assert abs(r.energy_balance) < 1e-11 * scale
+    if alpha < 1:
+        assert r.energy_lost_pp > 0 and r.energy_lost_wall > 0
+    sim.check_no_overlap()
+
+
+def test_mean_kick_removal_conserves_momentum_without_intruders():
+    sim = Simulation(30.0, phi=0.3, alpha=0.8, noise=1.0, dt=0.1, seed=4, remove_mean_kick=True)
+    sim.run(collisions=20_000)
+    np.testing.assert_allclose(sim.state.momentum(), 0, atol=1e-10)
+
+
+@pytest.mark.parametrize("shape", ["disk", "ellipse"])
+def test_intruder_impulse_balances_gas_momentum(shape):
+    body = Disk(20.0, 20.0, 6.0) if shape == "disk" else Ellipse(20.0, 20.0, 8.0, 2.5, 0.7)
+    sim = Simulation(40.0, phi=0.3, alpha=0.9, alpha_wall=0.8, seed=8, intruders=[body],
+                     temperature=1.0)
+    p0 = sim.state.momentum()
+    for _ in range(4):
+        r = sim.run(collisions=10_000)
+        sim.check_no_overlap()
+    # undriven: the gas's momentum change is minus the impulse given to the intruder
+    np.testing.assert_allclose(sim.state.momentum() - p0, -sim.state.impulse.sum(axis=0),
+                               atol=1e-9)
+    assert sim.state.counters[k.C_WALL] > 200
+    assert sim.state.counters[k.C_ELLIPSE] == 0
+
+
+def test_intruders_in_cells_not_scanned_everywhere():
+    sim = Simulation(40.0, phi=0.1, seed=1, intruders=[Disk(10.0, 10.0, 3.0)])
+    s = sim.state
+    listed = np.diff(s.cstart)
+    assert 0 < listed.sum() < 0.1 * len(listed)
+
+
+def test_pressure_and_collision_frequency_identity_phi_03():
+    phi = 0.3
+    sim = Simulation(60.0, phi=phi, seed=21)
+    sim.run(collisions=100_000)  # forget the RSA start
+    T = sim.temperature()
+    zs, ws = [], []
+    for _ in range(8):
+        r = sim.run(collisions=100_000)
+        z = r.compressibility_factor(T)
+        zs.append(z)
+        ws.append(r.collision_frequency * 2.0 * math.sqrt(1.0 / T) / (4 * (z - 1) / math.sqrt(math.pi)))
+    z, dz = np.mean(zs), np.std(zs, ddof=1) / math.sqrt(len(zs))
+    henderson = float(enskog.compressibility_factor(phi))
+    assert abs(z / henderson - 1) < 0.02, (z, dz, henderson)
+    assert dz < 0.005 * z
+    # omega sigma sqrt(m/T) = 4 (Z - 1) / sqrt(pi), both measured
+    assert np.mean(ws) == pytest.approx(1.0, abs=0.01)
+
+
+def test_driven_steady_temperature_near_t_mf():
+    phi, alpha, noise = 0.24, 0.8, 1.0
+    sim = Simulation(50.0, phi=phi, alpha=alpha, noise=noise, dt=0.05, seed=9, temperature=1.0)
+    t_mf = float(enskog.t_mf(sim.phi, alpha, noise))
+    n = sim.n_particles
+    sim.run(collisions=60 * n)  # relax from T0 towards T_s
+    temps = []
+    balance = []
+    for _ in range(40):
+        r = sim.run(collisions=5 * n)
+        temps.append(sim.temperature())
+        balance.append(abs(r.energy_balance) / (r.energy_injected + r.energy_start))
+    ratio = np.mean(temps) / t_mf
+    assert 0.98 < ratio < 1.10, ratio
+    assert max(balance) < 1e-11
+
+
+def test_collapse_detector_stops_instead_of_hanging():
+    # alpha tiny and no elastic threshold: a free-cooling dense gas collapses
+    sim = Simulation(20.0, phi=0.5, alpha=0.05, elastic_threshold=0.0, collapse_factor=20.0,
+                     seed=1)
+    with pytest.raises(InelasticCollapseError, match="collapse"):
+        for _ in range(50):
+            sim.run(collisions=200_000)
+
+
+def test_bad_input_messages():
+    with pytest.raises(ValueError, match="phi"):
+        Simulation(20.0, phi=0.8)
+    with pytest.raises(ValueError, match="alpha"):
+        Simulation(20.0, phi=0.2, alpha=1.5)
+    with pytest.raises(ValueError, match="exactly one"):
+        Simulation(20.0)
+    with pytest.raises(ValueError, match="too small"):
+        Simulation(5.0, 2)

@@ -1,0 +1,25 @@
+import numpy as np
+import pytest
+
+from drivengas.geometry import Disk, Ellipse
+from drivengas.md import Simulation
+
+
+@pytest.mark.parametrize("phi", [0.05, 0.4, 0.55, 0.70])
+def test_initial_states_do_not_overlap_up_to_070(phi):
+    intruders = [Disk(8.0, 8.0, 3.0), Ellipse(22.0, 20.0, 6.0, 2.0, 1.0)]
+    sim = Simulation(30.0, phi=phi, intruders=intruders, seed=4, temperature=2.0)
+    sim.check_no_overlap()
+    assert sim.phi == pytest.approx(phi, abs=np.pi / 800)  # one particle
+    assert sim.temperature() == pytest.approx(2.0)
+    np.testing.assert_allclose(sim.state.momentum(), 0, atol=1e-10)
+    again = Simulation(30.0, phi=phi, intruders=intruders, seed=4, temperature=2.0)
+    np.testing.assert_array_equal(sim.positions(), again.positions())
+    np.testing.assert_array_equal(sim.velocities(), again.velocities())
+
+
+def test_impossible_state_is_a_clear_error():
+    with pytest.raises(ValueError, match="0.7"):
+        Simulation(30.0, phi=0.71)
+    with pytest.raises(ValueError, match="intruder"):
+        Simulation(30.0, phi=0.3, intruders=[Disk(15.0, 15.0, 14.0)])
