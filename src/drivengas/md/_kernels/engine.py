@@ -337,13 +337,93 @@ def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, cl
 
 
 @jit
+def _pair_candidate(i, j, t, xi, yi, vxi, vyi, pf, pint, ef, ei, geo):
+    """Offer the collision of i and j (both at time t) to both particles' candidates."""
+    dx = _wrap(pf[j, X] + pf[j, VX] * (t - pf[j, T]) - xi, geo[LX])
+    dy = _wrap(pf[j, Y] + pf[j, VY] * (t - pf[j, T]) - yi, geo[LY])
+    dvx = pf[j, VX] - vxi
+    dvy = pf[j, VY] - vyi
+    if dx * dvx + dy * dvy >= 0.0:  # receding: most pairs stop here
+        return
+    tc = t + pair_time(dx, dy, dvx, dvy, geo[SIG2])
+    if tc < ef[i, CT]:
+        ef[i, CT] = tc
+        ei[i, PARTNER] = j
+    if tc < ef[j, CT]:
+        ef[j, CT] = tc
+        ei[j, PARTNER] = i
+
+
+@jit
 def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, intr,
             cstart, clist, counters):
-    """Predict every particle afresh at time t and rebuild the heap (O(N))."""
+    """Predict every particle afresh at time t and rebuild the heap (O(N)).
+
+    Pairs are visited once (half shell: own cell, then the E, NE, N, NW
+    neighbour cells), and the collision offered to both particles, which
+    halves the work of a full prediction per particle; cells are walked in
+    memory order.  The result is the same candidate set as :func:`_predict`
+    for every particle.
+    """
     n = pf.shape[0]
+    ncx = gi[NCX]
+    ncy = gi[NCY]
     for i in range(n):
-        hkey[i] = _predict(i, t, -1, -1, horizon, pf, pint, ef, ei, cell_head, geo, gi,
-                           intr, cstart, clist, counters)
+        ef[i, CT] = horizon
+        ei[i, PARTNER] = -1
+    for cy in range(ncy):
+        yn = cy + 1 if cy + 1 < ncy else 0
+        for cx in range(ncx):
+            xe = cx + 1 if cx + 1 < ncx else 0
+            xw = cx - 1 if cx > 0 else ncx - 1
+            c = cy * ncx + cx
+            i = cell_head[c]
+            while i >= 0:
+                s = t - pf[i, T]
+                vxi = pf[i, VX]
+                vyi = pf[i, VY]
+                xi = pf[i, X] + vxi * s
+                yi = pf[i, Y] + vyi * s
+                j = pint[i, NEXT]
+                while j >= 0:
+                    _pair_candidate(i, j, t, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
+                    j = pint[j, NEXT]
+                for m in range(4):
+                    if m == 0:
+                        cc = cy * ncx + xe
+                    elif m == 1:
+                        cc = yn * ncx + xe
+                    elif m == 2:
+                        cc = yn * ncx + cx
+                    else:
+                        cc = yn * ncx + xw
+                    j = cell_head[cc]
+                    while j >= 0:
+                        _pair_candidate(i, j, t, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
+                        j = pint[j, NEXT]
+                i = pint[i, NEXT]
+    for i in range(n):
+        partner = ei[i, PARTNER]
+        if partner >= 0:
+            ei[i, KIND] = PARTICLE
+            ei[i, PCOUNT] = pint[partner, NCOLL]
+        else:
+            ei[i, KIND] = NONE
+            ef[i, CT] = INF
+        c = pint[i, CELL]
+        if cstart[c + 1] > cstart[c]:
+            s = t - pf[i, T]
+            best = ef[i, CT] if ef[i, CT] < horizon else horizon
+            best, k = _scan_intruders(c, t, pf[i, X] + pf[i, VX] * s, pf[i, Y] + pf[i, VY] * s,
+                                      pf[i, VX], pf[i, VY], -1, best, intr, cstart, clist,
+                                      geo, counters)
+            if k >= 0:
+                ei[i, KIND] = INTRUDER
+                ei[i, PARTNER] = k
+                ef[i, CT] = best
+        xt = _crossing(i, t, horizon, pf, pint, ei, geo, gi)
+        ef[i, XT] = xt
+        hkey[i] = min(ef[i, CT], xt)
     heapify(hkey, heap, hkey, hpos)
     counters[C_REBUILDS] += 1
 
