@@ -2,24 +2,42 @@
 
 Options (the same for every kernel, so that they can call each other):
 
-- ``cache=True``: compile once per machine (4-5 s from an empty cache, 0.3 s after);
+- ``cache=True``: compile once per machine (the cache lives beside the sources);
 - ``error_model="numpy"``: division by zero gives inf/nan, never a Python
   exception (event times use 1/0 = inf on purpose, and an exception would
   need the GIL);
 - ``fastmath=False``: no reassociation, so event times, and hence the whole
   trajectory, are bit-reproducible;
-- ``nogil=True``: kernels can run in threads (Dask workers).
+- ``nogil=True``: kernels can run in threads (Dask workers);
+- numba's reference counting (NRT) *off*, unless ``allocates=True``.  The
+  engine's kernels only read and write arrays sized by Python; with NRT on,
+  numba wraps every use of an array inside inlined helpers in atomic
+  incref / decref pairs, measured at ~20 % of the event loop's time (perf:
+  ``lock incq`` / ``lock decq`` in NRT_incref / NRT_decref).  A kernel that
+  creates an array (``np.empty`` ...) must say ``allocates=True``.
 
 Numba treats globals as compile-time constants: pass options as arguments.
 """
 
 from __future__ import annotations
 
-import functools
-
 import numba
 
-jit = functools.partial(
-    numba.njit, cache=True, error_model="numpy", fastmath=False, nogil=True
-)
-"""``numba.njit`` with drivengas's fixed options (use as ``@jit``)."""
+
+def jit(func=None, *, allocates: bool = False, inline: str = "never"):
+    """``numba.njit`` with drivengas's fixed options; use as ``@jit`` or ``@jit(...)``.
+
+    Parameters
+    ----------
+    allocates : bool
+        The kernel creates arrays, so it needs numba's reference counting.
+    inline : {"never", "always"}
+        ``"always"`` inlines a small hot helper into its callers at numba-IR
+        level (longer compilation, measured faster event loop).
+    """
+    options = dict(cache=True, error_model="numpy", fastmath=False, nogil=True, inline=inline)
+    if not allocates:
+        options["_nrt"] = False
+    if func is None:
+        return lambda f: numba.njit(**options)(f)
+    return numba.njit(**options)(func)

@@ -28,7 +28,7 @@ ELLIPSE_MAXITER = 200
 """Newton iterations allowed in :func:`ellipse_time` (it converges in a handful)."""
 
 
-@jit
+@jit(inline="always")
 def pair_time(dx, dy, dvx, dvy, sigma2):
     """Time until |r + v t| = sigma for the relative motion r + v t [time].
 

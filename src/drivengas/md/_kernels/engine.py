@@ -87,7 +87,7 @@ K_TIME, K_CHECK_TIME = 0, 1
 N_CLOCK = 2
 
 
-@jit
+@jit(inline="always")
 def _wrap(d, L):
     # nearest image of a separation that is at most one box length off
     if d > 0.5 * L:
@@ -97,7 +97,7 @@ def _wrap(d, L):
     return d
 
 
-@jit
+@jit(inline="always")
 def _scan_cell(i, cc, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, cell_head, geo):
     """Earliest collision of i with the particles of cell cc before ``best``."""
     Lx = geo[LX]
@@ -118,7 +118,7 @@ def _scan_cell(i, cc, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, cell_h
     return best, partner
 
 
-@jit
+@jit(inline="always")
 def _scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo, counters):
     """Earliest collision with the intruders listed in cell cc before ``best``."""
     Lx = geo[LX]
@@ -148,7 +148,7 @@ def _scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, ge
     return best, found
 
 
-@jit
+@jit(inline="always")
 def _crossing(i, t, horizon, pf, pint, ei, geo, gi):
     """Time at which i leaves its cell (``inf`` if not before the horizon)."""
     ncx = gi[NCX]
@@ -183,7 +183,7 @@ def _crossing(i, t, horizon, pf, pint, ei, geo, gi):
     return tx
 
 
-@jit
+@jit(inline="always")
 def _predict(i, t, excl_p, excl_w, horizon, pf, pint, ef, ei, cell_head, geo, gi,
              intr, cstart, clist, counters):
     """Full prediction for particle i at time t: 3x3 cells, own cell's intruders, crossing.
@@ -242,7 +242,7 @@ def _predict(i, t, excl_p, excl_w, horizon, pf, pint, ef, ei, cell_head, geo, gi
     return min(ef[i, CT], xt)
 
 
-@jit
+@jit(inline="always")
 def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist,
            counters):
     """Move i into the next cell and scan only the newly entered cells. Returns the key."""
@@ -336,7 +336,7 @@ def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, cl
     return min(ef[i, CT], xt)
 
 
-@jit
+@jit(inline="always")
 def _pair_candidate(i, j, t, xi, yi, vxi, vyi, pf, pint, ef, ei, geo):
     """Offer the collision of i and j (both at time t) to both particles' candidates."""
     dx = _wrap(pf[j, X] + pf[j, VX] * (t - pf[j, T]) - xi, geo[LX])

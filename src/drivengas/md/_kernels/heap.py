@@ -11,7 +11,7 @@ from __future__ import annotations
 from drivengas.md._kernels._jit import jit
 
 
-@jit
+@jit(inline="always")
 def _sift_up(p, i, key, heap, hkey, hpos):
     while p > 0:
         parent = (p - 1) >> 1
@@ -27,7 +27,7 @@ def _sift_up(p, i, key, heap, hkey, hpos):
     hpos[i] = p
 
 
-@jit
+@jit(inline="always")
 def _sift_down(p, i, key, heap, hkey, hpos):
     n = heap.shape[0]
     while True:
@@ -48,7 +48,7 @@ def _sift_down(p, i, key, heap, hkey, hpos):
     hpos[i] = p
 
 
-@jit
+@jit(inline="always")
 def heap_update(i, key, heap, hkey, hpos):
     """Set particle ``i``'s event time to ``key`` and restore the heap order."""
     p = hpos[i]

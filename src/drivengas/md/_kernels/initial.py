@@ -14,7 +14,7 @@ from drivengas.md._kernels.collision import ellipse_distance
 from drivengas.md._kernels.engine import IA, IB, ICOS, IKIND, ISIN, IX, IY, _wrap
 
 
-@jit
+@jit(allocates=True)
 def _clear(x, y, intr, Lx, Ly, clearance):
     """True if a point is at least ``clearance`` from every intruder's surface."""
     for k in range(intr.shape[0]):
@@ -37,7 +37,7 @@ def _clear(x, y, intr, Lx, Ly, clearance):
     return True
 
 
-@jit
+@jit(allocates=True)
 def clear_of_intruders(points, intr, Lx, Ly, clearance):
     """Boolean mask: which of ``points`` (M, 2) [R] are >= ``clearance`` from all intruders."""
     out = points[:, 0] == points[:, 0]
@@ -46,7 +46,7 @@ def clear_of_intruders(points, intr, Lx, Ly, clearance):
     return out
 
 
-@jit
+@jit(allocates=True)
 def rsa(n, Lx, Ly, R, intr, rng, max_attempts, out):
     """Random sequential addition of ``n`` disks of radius R in the periodic box.
 

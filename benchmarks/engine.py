@@ -1,0 +1,102 @@
+"""Throughput of the event-driven engine: one JSON line per case.
+
+    PYTHONPATH=src python benchmarks/engine.py [--cases elastic_n3000,reference_driven]
+        [--seconds 3] [--large]
+
+Each case is built, warmed up (compilation and the first rebuild excluded),
+then run for about ``--seconds`` of CPU time; ``collisions_per_cpu_second``
+uses time.process_time.  ``--large`` adds elastic_n1e6 (N = 10^6, ~150 MB,
+a minute of set-up).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+from drivengas.geometry import Box, Disk
+from drivengas.md import Simulation
+from drivengas.theory import enskog
+
+
+def _bytes_per_particle(sim: Simulation) -> float:
+    s = sim.state
+    arrays = [s.pf, s.pint, s.ef, s.ei, s.heap, s.hkey, s.hpos, s.cell_head, s.scratch]
+    return sum(a.nbytes for a in arrays) / s.n_particles
+
+
+def elastic(n: int) -> Simulation:
+    phi = 0.24
+    side = math.sqrt(n * math.pi / phi)
+    return Simulation(side, n, seed=1)
+
+
+def reference_driven(dt: float = 0.1) -> Simulation:
+    """The paper's reference state: N = 3000, L = 200 R, alpha = 0.8, two disks R_I = 10 R at 30 R."""
+    box = Box.square(200.0)
+    intruders = [Disk(85.0, 100.0, 10.0), Disk(115.0, 100.0, 10.0)]
+    phi = 3000 * math.pi / (box.area - sum(b.area for b in intruders))
+    noise = float(enskog.noise_for_temperature(phi, 0.8, 1.0))  # T_MF = 1
+    return Simulation(box, 3000, alpha=0.8, noise=noise, dt=dt, intruders=intruders, seed=1)
+
+
+def measure(case: str, sim: Simulation, seconds: float) -> dict:
+    n = sim.n_particles
+    sim.run(collisions=20 * n)  # warm-up: compile, relax
+    chunk = max(n, 100_000)
+    totals = dict(collisions=0, crossings=0, wall_collisions=0, kicks=0, bath_steps=0,
+                  invalid_events=0, cpu=0.0)
+    wall0 = time.perf_counter()
+    while totals["cpu"] < seconds:
+        r = sim.run(collisions=chunk)
+        for key in ("collisions", "crossings", "wall_collisions", "kicks", "bath_steps",
+                    "invalid_events"):
+            totals[key] += getattr(r, key)
+        totals["cpu"] += r.cpu_seconds
+    wall = time.perf_counter() - wall0
+    out = {
+        "case": case,
+        "n_particles": n,
+        "collisions_per_cpu_second": totals["collisions"] / totals["cpu"],
+        "collisions": totals["collisions"],
+        "cell_crossings": totals["crossings"],
+        "intruder_collisions": totals["wall_collisions"],
+        "kicks": totals["kicks"],
+        "bath_steps": totals["bath_steps"],
+        "invalid_events": totals["invalid_events"],
+        "cpu_seconds": round(totals["cpu"], 3),
+        "wall_seconds": round(wall, 3),
+        "bytes_per_particle": round(_bytes_per_particle(sim), 1),
+    }
+    if sim.noise > 0:
+        out["dt_mean_free_times"] = sim.dt / sim.mean_free_time
+        out["temperature_over_t_ref"] = sim.temperature() / sim.t_ref
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--cases", default="elastic_n3000,reference_driven")
+    p.add_argument("--seconds", type=float, default=3.0)
+    p.add_argument("--dt", type=float, default=0.1, help="bath step of reference_driven [t_mf]")
+    p.add_argument("--large", action="store_true", help="also elastic_n1e6")
+    args = p.parse_args(argv)
+    cases = args.cases.split(",") + (["elastic_n1e6"] if args.large else [])
+    for case in cases:
+        if case == "elastic_n3000":
+            sim = elastic(3000)
+        elif case == "elastic_n1e6":
+            sim = elastic(1_000_000)
+        elif case == "reference_driven":
+            sim = reference_driven(args.dt)
+        else:
+            sys.exit(f"unknown case {case!r}")
+        print(json.dumps(measure(case, sim, args.seconds)), flush=True)
+        del sim
+
+
+if __name__ == "__main__":
+    main()
