@@ -164,3 +164,14 @@ def test_bad_input_messages():
         Simulation(20.0)
     with pytest.raises(ValueError, match="too small"):
         Simulation(5.0, 2)
+
+
+def test_energy_injection_rate_is_2_gamma_per_particle():
+    noise = 0.7
+    sim = Simulation(30.0, phi=0.25, alpha=0.8, noise=noise, dt=0.1, seed=12)
+    r = sim.run(time=400 * sim.dt)
+    n = sim.n_particles
+    assert r.bath_steps == 400
+    # <Delta E> per kick = m <k^2> / 2 = 2 Gamma dt per particle (v . k averages out)
+    rate = r.energy_injected / (r.duration * n)
+    assert rate == pytest.approx(2 * noise, rel=0.05)
