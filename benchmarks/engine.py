@@ -24,7 +24,8 @@ from drivengas.theory import enskog
 
 def _bytes_per_particle(sim: Simulation) -> float:
     s = sim.state
-    arrays = [s.pf, s.pint, s.ef, s.ei, s.heap, s.hkey, s.hpos, s.cell_head, s.scratch]
+    arrays = [s.pf, s.pint, s.ef, s.ei, s.heap, s.hkey, s.hpos, s.qhead, s.qlink, s.qbin, s.qkey,
+              s.cell_head, s.scratch]
     return sum(a.nbytes for a in arrays) / s.n_particles
 
 

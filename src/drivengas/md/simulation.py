@@ -49,6 +49,10 @@ rebuilt every this many mean free times (keeps the local clock small, so
 event times keep their digits)."""
 
 
+DEFAULT_CALENDAR_WIDTH = 4.0
+"""Calendar-queue bin width in units of t_mf / N (measured fastest near 1-4)."""
+
+
 class InelasticCollapseError(RuntimeError):
     """The collision rate per particle blew up (inelastic collapse)."""
 
@@ -217,6 +221,13 @@ class Simulation:
         Undriven runs only: resynchronisation interval in mean free times.
     positions, velocities : array_like, optional
         (N, 2) initial state instead of a random one [R], [R / time].
+    queue : {"calendar", "heap"}
+        Event queue: calendar queue (O(1), default, faster) or binary heap.
+        Both give exact event order; ties break differently, so the two
+        give different (equally valid) trajectories.
+    calendar_width : float
+        Calendar bin width in units of t_mf / N (about the mean time between
+        events of the whole system); affects speed only.
 
     Notes
     -----
@@ -263,6 +274,8 @@ class Simulation:
         sync_interval: float = DEFAULT_SYNC_INTERVAL,
         positions=None,
         velocities=None,
+        queue: str = "calendar",
+        calendar_width: float = DEFAULT_CALENDAR_WIDTH,
     ) -> None:
         if not isinstance(box, Box):
             box = Box.square(float(box))
@@ -333,6 +346,11 @@ class Simulation:
         params[k.COLLAPSE_FACTOR] = collapse_factor
         params[k.OMEGA_COEF] = float(enskog.collision_frequency(self.phi, 1.0))
         params[k.CHECK_EVERY] = max(4 * n_particles, 1000)
+        if queue not in ("calendar", "heap"):
+            raise ValueError(f"queue = {queue!r} must be 'calendar' or 'heap'")
+        params[k.QUEUE] = 1.0 if queue == "calendar" else 0.0
+        params[k.Q_INV_W] = n_particles / (calendar_width * self.mean_free_time)
+        n_buckets = 1 << max(int(n_particles - 1).bit_length(), 4)
 
         melt = False
         if positions is None:
@@ -349,6 +367,8 @@ class Simulation:
             pf=np.zeros((n, 5)), pint=np.zeros((n, 4), dtype=np.int32),
             ef=np.zeros((n, 2)), ei=np.zeros((n, 4), dtype=np.int32),
             heap=np.zeros(n, dtype=np.int32), hkey=np.zeros(n), hpos=np.zeros(n, dtype=np.int32),
+            qhead=np.full(n_buckets, -1, dtype=np.int32), qlink=np.zeros((n, 2), dtype=np.int32),
+            qbin=np.full(n, -1, dtype=np.int64), qkey=np.zeros(n), qmeta=np.zeros(1, dtype=np.int64),
             cell_head=np.zeros(ncx * ncy, dtype=np.int32), geo=geo,
             gi=np.array([ncx, ncy], dtype=np.int64), params=params, intr=table,
             cstart=cstart, clist=clist, impulse=np.zeros((len(table), 2)),
@@ -460,7 +480,8 @@ class Simulation:
         t_end = t0 + time if time is not None else math.inf
         cpu0 = _time.process_time()
         status = k.run_events(
-            s.pf, s.pint, s.ef, s.ei, s.heap, s.hkey, s.hpos, s.cell_head, s.geo, s.gi,
+            s.pf, s.pint, s.ef, s.ei, s.heap, s.hkey, s.hpos, s.qhead, s.qlink, s.qbin, s.qkey,
+            s.qmeta, s.cell_head, s.geo, s.gi,
             s.params, s.intr, s.cstart, s.clist, s.impulse, s.counters, s.accum, s.clock,
             s.scratch, s.rng, target, t_end,
         )

@@ -21,7 +21,8 @@ import numpy as np
 from drivengas.md._kernels import engine as k
 
 ARRAY_FIELDS = (
-    "pf", "pint", "ef", "ei", "heap", "hkey", "hpos", "cell_head", "geo", "gi",
+    "pf", "pint", "ef", "ei", "heap", "hkey", "hpos", "qhead", "qlink", "qbin", "qkey",
+    "qmeta", "cell_head", "geo", "gi",
     "params", "intr", "cstart", "clist", "impulse", "counters", "accum", "clock",
 )
 
@@ -41,7 +42,10 @@ class State:
         Per-particle event: candidate collision time and crossing time;
         candidate kind, partner, partner's counter, crossing direction.
     heap, hkey, hpos : numpy.ndarray
-        Event queue (binary heap indexed by particle).
+        Binary-heap event queue (indexed by particle); ``hkey`` is also the
+        rebuild's work space.
+    qhead, qlink, qbin, qkey, qmeta : numpy.ndarray
+        Calendar event queue (see :mod:`drivengas.md._kernels.calendar`).
     cell_head : numpy.ndarray
         First particle of each cell (-1: empty).
     geo, gi : numpy.ndarray
@@ -67,6 +71,11 @@ class State:
     heap: np.ndarray
     hkey: np.ndarray
     hpos: np.ndarray
+    qhead: np.ndarray
+    qlink: np.ndarray
+    qbin: np.ndarray
+    qkey: np.ndarray
+    qmeta: np.ndarray
     cell_head: np.ndarray
     geo: np.ndarray
     gi: np.ndarray

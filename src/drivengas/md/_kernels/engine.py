@@ -42,6 +42,7 @@ from drivengas.md._kernels.collision import (
     pair_time,
     wall_rule,
 )
+from drivengas.md._kernels.calendar import cq_fill, cq_top, cq_update
 from drivengas.md._kernels.heap import heap_update, heapify
 
 INF = math.inf
@@ -70,7 +71,8 @@ NCX, NCY = 0, 1
 ALPHA, ALPHA_W, V_THR, DT, KICK_SIGMA, REMOVE_MEAN, COLLAPSE_FACTOR, OMEGA_COEF, CHECK_EVERY = (
     0, 1, 2, 3, 4, 5, 6, 7, 8,
 )
-N_PARAMS = 9
+QUEUE, Q_INV_W = 9, 10  # 0: binary heap, 1: calendar queue; 1 / calendar bin width
+N_PARAMS = 11
 # intr (float64, K x 7): x, y, kind (0 disk, 1 ellipse), a (radius), b, cos, sin
 IX, IY, IKIND, IA, IB, ICOS, ISIN = 0, 1, 2, 3, 4, 5, 6
 # counters (int64)
@@ -95,6 +97,15 @@ def _wrap(d, L):
     if d < -0.5 * L:
         return d + L
     return d
+
+
+@jit(inline="always")
+def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w):
+    # the one place where the event loop talks to its queue
+    if use_cq:
+        cq_update(i, key, qhead, qlink, qbin, qkey, inv_w)
+    else:
+        heap_update(i, key, heap, hkey, hpos)
 
 
 @jit(inline="always")
@@ -355,8 +366,8 @@ def _pair_candidate(i, j, t, xi, yi, vxi, vyi, pf, pint, ef, ei, geo):
 
 
 @jit
-def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, intr,
-            cstart, clist, counters):
+def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qmeta,
+            cell_head, geo, gi, params, intr, cstart, clist, counters):
     """Predict every particle afresh at time t and rebuild the heap (O(N)).
 
     Pairs are visited once (half shell: own cell, then the E, NE, N, NW
@@ -424,7 +435,10 @@ def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, 
         xt = _crossing(i, t, horizon, pf, pint, ei, geo, gi)
         ef[i, XT] = xt
         hkey[i] = min(ef[i, CT], xt)
-    heapify(hkey, heap, hkey, hpos)
+    if params[QUEUE] == 1.0:
+        cq_fill(t, hkey, qhead, qlink, qbin, qkey, qmeta, params[Q_INV_W])
+    else:
+        heapify(hkey, heap, hkey, hpos)
     counters[C_REBUILDS] += 1
 
 
@@ -517,15 +531,19 @@ def _collapse_check(pf, params, counters, clock, t_abs):
 
 
 @jit
-def run_events(pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, params, intr,
-               cstart, clist, impulse, counters, accum, clock, scratch, rng,
-               target_pp, t_end):
+def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qmeta, cell_head,
+               geo, gi, params, intr, cstart, clist, impulse, counters, accum, clock, scratch,
+               rng, target_pp, t_end):
     """Run the event loop until ``target_pp`` particle collisions or time ``t_end``.
 
     Parameters
     ----------
-    pf, pint, ef, ei, heap, hkey, hpos, cell_head : numpy.ndarray
+    pf, pint, ef, ei, cell_head : numpy.ndarray
         Particle, event and cell arrays (see the module docstring), modified.
+    heap, hkey, hpos, qhead, qlink, qbin, qkey, qmeta : numpy.ndarray
+        The event queue: binary heap (:mod:`.heap`) or calendar queue
+        (:mod:`.calendar`), as ``params[QUEUE]`` says; ``hkey`` is also the
+        work space of the rebuild.
     geo, gi, params, intr, cstart, clist : numpy.ndarray
         Box and cells, physical parameters, intruders and their cell lists.
     impulse : numpy.ndarray
@@ -558,17 +576,22 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, params, i
     check_every = int(params[CHECK_EVERY])
     Lx = geo[LX]
     Ly = geo[LY]
+    use_cq = params[QUEUE] == 1.0
+    inv_w = params[Q_INV_W]
     t_off = counters[C_STEP_INDEX] * dt if bath else 0.0
     t_end_local = t_end - t_off
     if counters[C_READY] == 0:
-        rebuild(clock[K_TIME], horizon, pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo,
-                gi, intr, cstart, clist, counters)
+        rebuild(clock[K_TIME], horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin,
+                qkey, qmeta, cell_head, geo, gi, params, intr, cstart, clist, counters)
         counters[C_READY] = 1
     status = OK
     ell0 = counters[C_ELLIPSE]
     while counters[C_PP] < target_pp:
-        i = heap[0]
-        tev = hkey[0]
+        if use_cq:
+            i, tev = cq_top(qhead, qlink, qbin, qkey, qmeta)
+        else:
+            i = heap[0]
+            tev = hkey[0]
         if bath and tev >= dt:
             if dt > t_end_local:
                 clock[K_TIME] = t_end_local
@@ -580,8 +603,8 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, params, i
             t_off = counters[C_STEP_INDEX] * dt
             t_end_local = t_end - t_off
             clock[K_TIME] = 0.0
-            rebuild(0.0, horizon, pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi,
-                    intr, cstart, clist, counters)
+            rebuild(0.0, horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey,
+                    qmeta, cell_head, geo, gi, params, intr, cstart, clist, counters)
             continue
         if tev > t_end_local:
             clock[K_TIME] = t_end_local
@@ -600,7 +623,8 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, params, i
                     counters[C_INVALID] += 1
                     key = _predict(i, t, -1, -1, horizon, pf, pint, ef, ei, cell_head, geo,
                                    gi, intr, cstart, clist, counters)
-                    heap_update(i, key, heap, hkey, hpos)
+                    _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey,
+                              inv_w)
                     continue
                 s = t - pf[i, T]
                 pf[i, X] += pf[i, VX] * s
@@ -629,10 +653,10 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, params, i
                 pint[j, NCOLL] += 1
                 key = _predict(i, t, j, -1, horizon, pf, pint, ef, ei, cell_head, geo, gi,
                                intr, cstart, clist, counters)
-                heap_update(i, key, heap, hkey, hpos)
+                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w)
                 key = _predict(j, t, i, -1, horizon, pf, pint, ef, ei, cell_head, geo, gi,
                                intr, cstart, clist, counters)
-                heap_update(j, key, heap, hkey, hpos)
+                _q_update(j, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w)
                 if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
                     if _collapse_check(pf, params, counters, clock, t + t_off):
                         status = COLLAPSE
@@ -669,7 +693,7 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, params, i
                 pint[i, NCOLL] += 1
                 key = _predict(i, t, -1, k, horizon, pf, pint, ef, ei, cell_head, geo, gi,
                                intr, cstart, clist, counters)
-                heap_update(i, key, heap, hkey, hpos)
+                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w)
             else:  # no candidate and no crossing before the horizon: cannot pop
                 status = NO_EVENTS
                 break
@@ -677,7 +701,7 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, cell_head, geo, gi, params, i
             counters[C_CROSS] += 1
             key = _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart,
                          clist, counters)
-            heap_update(i, key, heap, hkey, hpos)
+            _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w)
     if status == OK and counters[C_ELLIPSE] > ell0:
         status = ELLIPSE_FAILURE
     return status
