@@ -348,13 +348,22 @@ def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, cl
 
 
 @jit(inline="always")
-def _pair_candidate(i, j, t, xi, yi, vxi, vyi, pf, pint, ef, ei, geo):
-    """Offer the collision of i and j (both at time t) to both particles' candidates."""
+def _pair_candidate(i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo):
+    """Offer the collision of i and j (both at time t) to both particles' candidates.
+
+    ``window``: time left before the horizon.  Since |r + v s|^2 >= r^2 + 2 b s
+    (b = r . v), a pair with r^2 - sigma^2 > -2 b window cannot touch before
+    the horizon: rejected without the square root (most pairs when the
+    window is a short bath step).
+    """
     dx = _wrap(pf[j, X] + pf[j, VX] * (t - pf[j, T]) - xi, geo[LX])
     dy = _wrap(pf[j, Y] + pf[j, VY] * (t - pf[j, T]) - yi, geo[LY])
     dvx = pf[j, VX] - vxi
     dvy = pf[j, VY] - vyi
-    if dx * dvx + dy * dvy >= 0.0:  # receding: most pairs stop here
+    b = dx * dvx + dy * dvy
+    if b >= 0.0:  # receding: half the pairs stop here
+        return
+    if dx * dx + dy * dy - geo[SIG2] > -2.0 * b * window:
         return
     tc = t + pair_time(dx, dy, dvx, dvy, geo[SIG2])
     if tc < ef[i, CT]:
@@ -379,6 +388,7 @@ def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, 
     n = pf.shape[0]
     ncx = gi[NCX]
     ncy = gi[NCY]
+    window = horizon - t
     for i in range(n):
         ef[i, CT] = horizon
         ei[i, PARTNER] = -1
@@ -397,7 +407,7 @@ def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, 
                 yi = pf[i, Y] + vyi * s
                 j = pint[i, NEXT]
                 while j >= 0:
-                    _pair_candidate(i, j, t, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
+                    _pair_candidate(i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
                     j = pint[j, NEXT]
                 for m in range(4):
                     if m == 0:
@@ -410,7 +420,7 @@ def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, 
                         cc = yn * ncx + xw
                     j = cell_head[cc]
                     while j >= 0:
-                        _pair_candidate(i, j, t, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
+                        _pair_candidate(i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
                         j = pint[j, NEXT]
                 i = pint[i, NEXT]
     for i in range(n):
@@ -477,14 +487,30 @@ def _bath_step(t_step, pf, params, accum, scratch, rng):
     injected energy.
     """
     n = pf.shape[0]
+    sig = params[KICK_SIGMA]
+    if sig == 0.0 or params[REMOVE_MEAN] == 0.0:
+        # one pass: advance, then kick (same draws, same order as below)
+        gain = 0.0
+        for i in range(n):
+            s = t_step - pf[i, T]
+            vx = pf[i, VX]
+            vy = pf[i, VY]
+            pf[i, X] += vx * s
+            pf[i, Y] += vy * s
+            pf[i, T] = 0.0
+            if sig != 0.0:
+                kx = sig * rng.standard_normal()
+                ky = sig * rng.standard_normal()
+                gain += vx * kx + vy * ky + 0.5 * (kx * kx + ky * ky)
+                pf[i, VX] = vx + kx
+                pf[i, VY] = vy + ky
+        accum[A_INJECTED] += gain
+        return
     for i in range(n):
         s = t_step - pf[i, T]
         pf[i, X] += pf[i, VX] * s
         pf[i, Y] += pf[i, VY] * s
         pf[i, T] = 0.0
-    sig = params[KICK_SIGMA]
-    if sig == 0.0:
-        return
     mx = 0.0
     my = 0.0
     for i in range(n):
@@ -494,12 +520,8 @@ def _bath_step(t_step, pf, params, accum, scratch, rng):
         scratch[i, 1] = ky
         mx += kx
         my += ky
-    if params[REMOVE_MEAN] == 0.0:
-        mx = 0.0
-        my = 0.0
-    else:
-        mx /= n
-        my /= n
+    mx /= n
+    my /= n
     gain = 0.0
     for i in range(n):
         kx = scratch[i, 0] - mx
