@@ -175,3 +175,25 @@ def test_energy_injection_rate_is_2_gamma_per_particle():
     # <Delta E> per kick = m <k^2> / 2 = 2 Gamma dt per particle (v . k averages out)
     rate = r.energy_injected / (r.duration * n)
     assert rate == pytest.approx(2 * noise, rel=0.05)
+
+
+@pytest.mark.parametrize("queue", ["heap", "calendar"])
+def test_both_event_queues_conserve_and_do_not_overlap(queue):
+    sim = Simulation(30.0, phi=0.4, seed=13, queue=queue,
+                     intruders=[Ellipse(15.0, 15.0, 5.0, 2.0, 0.3)])
+    e0 = sim.state.kinetic_energy()
+    for _ in range(5):
+        sim.run(collisions=20_000)
+        sim.check_no_overlap()
+    assert sim.state.kinetic_energy() == pytest.approx(e0, rel=1e-12)
+
+
+def test_heap_and_calendar_give_the_same_events():
+    # same events in the same order: the trajectories agree until chaos
+    # amplifies the round-off of tie-breaks (a few collisions per particle)
+    a = Simulation(30.0, phi=0.3, seed=14, queue="heap")
+    b = Simulation(30.0, phi=0.3, seed=14, queue="calendar")
+    a.run(collisions=150)
+    b.run(collisions=150)
+    assert a.time == pytest.approx(b.time, rel=1e-9)
+    np.testing.assert_allclose(a.positions(), b.positions(), atol=1e-7)
