@@ -25,7 +25,7 @@ from drivengas.theory import enskog
 def _bytes_per_particle(sim: Simulation) -> float:
     s = sim.state
     arrays = [s.pf, s.pint, s.ef, s.ei, s.heap, s.hkey, s.hpos, s.qhead, s.qlink, s.qbin, s.qkey,
-              s.cell_head, s.scratch]
+              s.cell_head, s.scratch, s.pid, s.work_f, s.work_i, s.work_pid]
     return sum(a.nbytes for a in arrays) / s.n_particles
 
 
@@ -46,7 +46,7 @@ def reference_driven(dt: float = 0.1) -> Simulation:
 
 def measure(case: str, sim: Simulation, seconds: float) -> dict:
     n = sim.n_particles
-    sim.run(collisions=20 * n)  # warm-up: compile, relax
+    sim.run(collisions=min(20 * n, 2_000_000))  # warm-up: compile, relax
     chunk = max(n, 100_000)
     totals = dict(collisions=0, crossings=0, wall_collisions=0, kicks=0, bath_steps=0,
                   invalid_events=0, cpu=0.0)

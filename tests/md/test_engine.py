@@ -197,3 +197,23 @@ def test_heap_and_calendar_give_the_same_events():
     b.run(collisions=150)
     assert a.time == pytest.approx(b.time, rel=1e-9)
     np.testing.assert_allclose(a.positions(), b.positions(), atol=1e-7)
+
+
+def test_spatial_sort_keeps_particle_identity():
+    a = Simulation(30.0, phi=0.3, seed=15, sort_particles=False)
+    b = Simulation(30.0, phi=0.3, seed=15, sort_particles=True)
+    assert not np.array_equal(b.state.pid, np.arange(b.n_particles))  # rows renumbered
+    np.testing.assert_array_equal(a.positions(), b.positions())
+    np.testing.assert_array_equal(a.velocities(), b.velocities())
+    a.run(collisions=150)
+    b.run(collisions=150)
+    np.testing.assert_allclose(a.positions(), b.positions(), atol=1e-7)
+
+
+def test_spatial_sort_during_a_driven_run():
+    sim = Simulation(30.0, phi=0.3, alpha=0.8, noise=1.0, dt=0.5, seed=16, sort_particles=True)
+    r = sim.run(collisions=40_000)
+    assert sim.state.counters[k.C_SORTS] > 2
+    assert abs(r.energy_balance) < 1e-11 * (r.energy_injected + r.energy_start)
+    sim.check_no_overlap()
+    assert sorted(sim.state.pid) == list(range(sim.n_particles))

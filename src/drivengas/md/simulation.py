@@ -53,6 +53,13 @@ DEFAULT_CALENDAR_WIDTH = 4.0
 """Calendar-queue bin width in units of t_mf / N (measured fastest near 1-4)."""
 
 
+SORT_MIN_PARTICLES = 20_000
+"""From this N on, particles are renumbered in cell order (cache locality)."""
+
+SORT_INTERVAL = 20.0
+"""Spatial re-sort interval [mean free times] (rounded to resynchronisations)."""
+
+
 class InelasticCollapseError(RuntimeError):
     """The collision rate per particle blew up (inelastic collapse)."""
 
@@ -225,6 +232,9 @@ class Simulation:
         Event queue: calendar queue (O(1), default, faster) or binary heap.
         Both give exact event order; ties break differently, so the two
         give different (equally valid) trajectories.
+    sort_particles : bool, optional
+        Renumber particles in cell order now and then (default: when N >=
+        :data:`SORT_MIN_PARTICLES`); speed only, readers keep the original order.
     calendar_width : float
         Calendar bin width in units of t_mf / N (about the mean time between
         events of the whole system); affects speed only.
@@ -275,6 +285,7 @@ class Simulation:
         positions=None,
         velocities=None,
         queue: str = "calendar",
+        sort_particles: bool | None = None,
         calendar_width: float = DEFAULT_CALENDAR_WIDTH,
     ) -> None:
         if not isinstance(box, Box):
@@ -351,6 +362,11 @@ class Simulation:
         params[k.QUEUE] = 1.0 if queue == "calendar" else 0.0
         params[k.Q_INV_W] = n_particles / (calendar_width * self.mean_free_time)
         n_buckets = 1 << max(int(n_particles - 1).bit_length(), 4)
+        if sort_particles is None:
+            sort_particles = n_particles >= SORT_MIN_PARTICLES
+        if sort_particles:
+            # every ~SORT_INTERVAL mean free times, at a resynchronisation
+            params[k.SORT_EVERY] = max(1, round(SORT_INTERVAL * self.mean_free_time / self.dt))
 
         melt = False
         if positions is None:
@@ -373,10 +389,12 @@ class Simulation:
             gi=np.array([ncx, ncy], dtype=np.int64), params=params, intr=table,
             cstart=cstart, clist=clist, impulse=np.zeros((len(table), 2)),
             counters=np.zeros(k.N_COUNTERS, dtype=np.int64), accum=np.zeros(k.N_ACCUM),
-            clock=np.zeros(k.N_CLOCK), rng=np.random.default_rng(dyn_seq),
+            clock=np.zeros(k.N_CLOCK), pid=np.arange(n, dtype=np.int64),
+            rng=np.random.default_rng(dyn_seq),
         )
         self._state.pf[:, :2] = positions
         k.build_cells(self._state.pf, self._state.pint, self._state.cell_head, geo, self._state.gi)
+        self._sort()
         if melt:
             self._melt(rng_init)
         if velocities is None:
@@ -425,14 +443,20 @@ class Simulation:
         if v.shape != (s.n_particles, 2):
             raise ValueError(f"velocities must have shape ({s.n_particles}, 2), got {v.shape}")
         self._synchronise()
-        s.pf[:, k.VX : k.VY + 1] = v
+        s.pf[:, k.VX : k.VY + 1] = v[s.pid]  # rows may be re-sorted
         s.counters[k.C_READY] = 0
+
+    def _sort(self) -> None:
+        # renumber rows in cell order when the spatial sort is on (large N)
+        s = self._state
+        if s.params[k.SORT_EVERY] > 0:
+            k.sort_by_cell(s.pf, s.pint, s.pid, s.cell_head, s.gi, s.work_f, s.work_i,
+                           s.work_pid)
 
     def _synchronise(self) -> None:
         # bring every particle to the current time (only when the state is edited)
         s = self._state
-        r = s.positions(wrap=False)
-        s.pf[:, :2] = r
+        s.pf[:, :2] = s.row_positions(wrap=False)
         s.pf[:, k.T] = s.local_time
 
     @staticmethod
@@ -452,8 +476,9 @@ class Simulation:
         self.set_velocities(self._thermal_velocities(rng, s.n_particles, 1.0))
         self.run(collisions=MELT_COLLISIONS * s.n_particles // 2)
         self._synchronise()
-        s.pf[:, :2] = s.positions()  # wrapped; cells stay valid up to round-off
+        s.pf[:, :2] = s.row_positions()  # wrapped
         k.build_cells(s.pf, s.pint, s.cell_head, s.geo, s.gi)
+        self._sort()
         s.pf[:, k.T] = 0.0
         s.params[:] = saved
         s.counters[:] = 0
@@ -483,7 +508,7 @@ class Simulation:
             s.pf, s.pint, s.ef, s.ei, s.heap, s.hkey, s.hpos, s.qhead, s.qlink, s.qbin, s.qkey,
             s.qmeta, s.cell_head, s.geo, s.gi,
             s.params, s.intr, s.cstart, s.clist, s.impulse, s.counters, s.accum, s.clock,
-            s.scratch, s.rng, target, t_end,
+            s.scratch, s.pid, s.work_f, s.work_i, s.work_pid, s.rng, target, t_end,
         )
         cpu = _time.process_time() - cpu0
         dc = s.counters - c0

@@ -23,7 +23,7 @@ from drivengas.md._kernels import engine as k
 ARRAY_FIELDS = (
     "pf", "pint", "ef", "ei", "heap", "hkey", "hpos", "qhead", "qlink", "qbin", "qkey",
     "qmeta", "cell_head", "geo", "gi",
-    "params", "intr", "cstart", "clist", "impulse", "counters", "accum", "clock",
+    "params", "intr", "cstart", "clist", "impulse", "counters", "accum", "clock", "pid",
 )
 
 
@@ -60,6 +60,9 @@ class State:
         (K, 2) impulse received by each intruder since the start [m R / time].
     counters, accum, clock : numpy.ndarray
         Event counts, energy and virial sums, local time.
+    pid : numpy.ndarray
+        Original number of the particle in each row (rows are re-sorted by
+        cell at large N); readers return particles in original order.
     rng : numpy.random.Generator
         Source of the bath kicks.
     """
@@ -87,11 +90,21 @@ class State:
     counters: np.ndarray
     accum: np.ndarray
     clock: np.ndarray
+    pid: np.ndarray
     rng: np.random.Generator
     scratch: np.ndarray = field(init=False, repr=False)
+    work_f: np.ndarray = field(init=False, repr=False)
+    work_i: np.ndarray = field(init=False, repr=False)
+    work_pid: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self.scratch = np.zeros((self.pf.shape[0], 2))
+        n = self.pf.shape[0]
+        self.scratch = np.zeros((n, 2))
+        # work space of the spatial sort, only when it is on
+        m = n if self.params[k.SORT_EVERY] > 0 else 0
+        self.work_f = np.zeros((m, 5))
+        self.work_i = np.zeros((m, 4), dtype=np.int32)
+        self.work_pid = np.zeros(m, dtype=np.int64)
 
     @property
     def n_particles(self) -> int:
@@ -115,17 +128,30 @@ class State:
         offset = int(self.counters[k.C_STEP_INDEX]) * dt if np.isfinite(dt) else 0.0
         return offset + self.local_time
 
-    def positions(self, wrap: bool = True) -> np.ndarray:
-        """Positions at the current time, shape (N, 2) [R], wrapped into the box."""
+    def row_positions(self, wrap: bool = True) -> np.ndarray:
+        """Positions at the current time in row (storage) order, (N, 2) [R]."""
         s = self.local_time - self.pf[:, k.T]
         r = self.pf[:, k.X : k.Y + 1] + self.pf[:, k.VX : k.VY + 1] * s[:, None]
         if wrap:
             r = np.mod(r, self.geo[[k.LX, k.LY]])
         return r
 
+    def positions(self, wrap: bool = True) -> np.ndarray:
+        """Positions at the current time, shape (N, 2) [R], wrapped into the box.
+
+        Particles in their original order (row ``pid[m]`` of the result is
+        storage row m).
+        """
+        r = self.row_positions(wrap)
+        out = np.empty_like(r)
+        out[self.pid] = r
+        return out
+
     def velocities(self) -> np.ndarray:
-        """Velocities (constant between events), shape (N, 2) [R / time], a copy."""
-        return self.pf[:, k.VX : k.VY + 1].copy()
+        """Velocities (constant between events), shape (N, 2) [R / time], original order."""
+        out = np.empty((self.n_particles, 2))
+        out[self.pid] = self.pf[:, k.VX : k.VY + 1]
+        return out
 
     def kinetic_energy(self) -> float:
         """Total kinetic energy sum m v^2 / 2 [m R^2 / time^2]."""

@@ -72,15 +72,16 @@ ALPHA, ALPHA_W, V_THR, DT, KICK_SIGMA, REMOVE_MEAN, COLLAPSE_FACTOR, OMEGA_COEF,
     0, 1, 2, 3, 4, 5, 6, 7, 8,
 )
 QUEUE, Q_INV_W = 9, 10  # 0: binary heap, 1: calendar queue; 1 / calendar bin width
-N_PARAMS = 11
+SORT_EVERY = 11  # re-sort particles by cell every this many resynchronisations (0: never)
+N_PARAMS = 12
 # intr (float64, K x 7): x, y, kind (0 disk, 1 ellipse), a (radius), b, cos, sin
 IX, IY, IKIND, IA, IB, ICOS, ISIN = 0, 1, 2, 3, 4, 5, 6
 # counters (int64)
 C_PP, C_WALL, C_CROSS, C_STEPS, C_INVALID, C_STEP_INDEX, C_NULL, C_ELLIPSE, C_EVENTS = (
     0, 1, 2, 3, 4, 5, 6, 7, 8,
 )
-C_REBUILDS, C_CHECK_COUNT, C_READY = 9, 10, 11
-N_COUNTERS = 12
+C_REBUILDS, C_CHECK_COUNT, C_READY, C_SORTS = 9, 10, 11, 12
+N_COUNTERS = 13
 # accum (float64): virial sum, energy injected, lost pp, lost to intruders
 A_VIRIAL, A_INJECTED, A_LOST_PP, A_LOST_WALL = 0, 1, 2, 3
 N_ACCUM = 4
@@ -477,6 +478,48 @@ def build_cells(pf, pint, cell_head, geo, gi):
 
 
 @jit
+def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
+    """Renumber particles in cell order (cells row by row), so neighbours sit close in memory.
+
+    Only between a resynchronisation and a rebuild: candidates, partners and
+    queue entries refer to particle numbers and are all recomputed.  Rows of
+    ``pf``, ``pint`` and the original identities ``pid`` move together; each
+    particle keeps its cell.  O(N), with (N, 5), (N, 4), (N,) work arrays.
+    At large N this keeps the event loop's memory accesses local (the rate
+    at N = 10^6 is limited by cache misses).
+    """
+    n = pf.shape[0]
+    m = 0
+    for c in range(cell_head.shape[0]):
+        i = cell_head[c]
+        while i >= 0:
+            for q in range(5):
+                work_f[m, q] = pf[i, q]
+            for q in range(4):
+                work_i[m, q] = pint[i, q]
+            work_pid[m] = pid[i]
+            m += 1
+            i = pint[i, NEXT]
+    for i in range(n):
+        for q in range(5):
+            pf[i, q] = work_f[i, q]
+        for q in range(4):
+            pint[i, q] = work_i[i, q]
+        pid[i] = work_pid[i]
+    # relink, smallest number first in each cell
+    cell_head[:] = -1
+    for i in range(n - 1, -1, -1):
+        c = pint[i, CELL]
+        h = cell_head[c]
+        pint[i, NEXT] = h
+        pint[i, PREV] = -1
+        if h >= 0:
+            pint[h, PREV] = i
+        cell_head[c] = i
+    _ = gi
+
+
+@jit
 def _bath_step(t_step, pf, params, accum, scratch, rng):
     """Advance all particles to the end of the step, kick them, reset the clock.
 
@@ -555,7 +598,7 @@ def _collapse_check(pf, params, counters, clock, t_abs):
 @jit
 def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qmeta, cell_head,
                geo, gi, params, intr, cstart, clist, impulse, counters, accum, clock, scratch,
-               rng, target_pp, t_end):
+               pid, work_f, work_i, work_pid, rng, target_pp, t_end):
     """Run the event loop until ``target_pp`` particle collisions or time ``t_end``.
 
     Parameters
@@ -574,6 +617,9 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qme
         Event counters, energy / virial sums, and the clock, accumulated.
     scratch : numpy.ndarray
         (N, 2) float64 work space for the kicks.
+    pid, work_f, work_i, work_pid : numpy.ndarray
+        Original particle numbers (permuted with the rows) and the work
+        space of :func:`sort_by_cell` (may be empty if sorting is off).
     rng : numpy.random.Generator
         Source of the kicks; advanced in place.
     target_pp : int
@@ -622,6 +668,10 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qme
             if params[KICK_SIGMA] > 0.0:
                 counters[C_STEPS] += 1
             counters[C_STEP_INDEX] += 1
+            sort_every = int(params[SORT_EVERY])
+            if sort_every > 0 and counters[C_STEP_INDEX] % sort_every == 0:
+                sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid)
+                counters[C_SORTS] += 1
             t_off = counters[C_STEP_INDEX] * dt
             t_end_local = t_end - t_off
             clock[K_TIME] = 0.0
