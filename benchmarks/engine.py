@@ -24,8 +24,25 @@ from drivengas.theory import enskog
 
 def _bytes_per_particle(sim: Simulation) -> float:
     s = sim.state
-    arrays = [s.pf, s.pint, s.ef, s.ei, s.heap, s.hkey, s.hpos, s.qhead, s.qlink, s.qbin, s.qkey,
-              s.cell_head, s.scratch, s.pid, s.work_f, s.work_i, s.work_pid]
+    arrays = [
+        s.pf,
+        s.pint,
+        s.ef,
+        s.ei,
+        s.heap,
+        s.hkey,
+        s.hpos,
+        s.qhead,
+        s.qlink,
+        s.qbin,
+        s.qkey,
+        s.cell_head,
+        s.scratch,
+        s.pid,
+        s.work_f,
+        s.work_i,
+        s.work_pid,
+    ]
     return sum(a.nbytes for a in arrays) / s.n_particles
 
 
@@ -41,20 +58,35 @@ def reference_driven(dt: float = 0.1) -> Simulation:
     intruders = [Disk(85.0, 100.0, 10.0), Disk(115.0, 100.0, 10.0)]
     phi = 3000 * math.pi / (box.area - sum(b.area for b in intruders))
     noise = float(enskog.noise_for_temperature(phi, 0.8, 1.0))  # T_MF = 1
-    return Simulation(box, 3000, alpha=0.8, noise=noise, dt=dt, intruders=intruders, seed=1)
+    return Simulation(
+        box, 3000, alpha=0.8, noise=noise, dt=dt, intruders=intruders, seed=1
+    )
 
 
 def measure(case: str, sim: Simulation, seconds: float) -> dict:
     n = sim.n_particles
     sim.run(collisions=min(20 * n, 2_000_000))  # warm-up: compile, relax
     chunk = max(n, 100_000)
-    totals = dict(collisions=0, crossings=0, wall_collisions=0, kicks=0, bath_steps=0,
-                  invalid_events=0, cpu=0.0)
+    totals = dict(
+        collisions=0,
+        crossings=0,
+        wall_collisions=0,
+        kicks=0,
+        bath_steps=0,
+        invalid_events=0,
+        cpu=0.0,
+    )
     wall0 = time.perf_counter()
     while totals["cpu"] < seconds:
         r = sim.run(collisions=chunk)
-        for key in ("collisions", "crossings", "wall_collisions", "kicks", "bath_steps",
-                    "invalid_events"):
+        for key in (
+            "collisions",
+            "crossings",
+            "wall_collisions",
+            "kicks",
+            "bath_steps",
+            "invalid_events",
+        ):
             totals[key] += getattr(r, key)
         totals["cpu"] += r.cpu_seconds
     wall = time.perf_counter() - wall0
@@ -82,7 +114,9 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cases", default="elastic_n3000,reference_driven")
     p.add_argument("--seconds", type=float, default=3.0)
-    p.add_argument("--dt", type=float, default=0.1, help="bath step of reference_driven [t_mf]")
+    p.add_argument(
+        "--dt", type=float, default=0.1, help="bath step of reference_driven [t_mf]"
+    )
     p.add_argument("--large", action="store_true", help="also elastic_n1e6")
     args = p.parse_args(argv)
     cases = args.cases.split(",") + (["elastic_n1e6"] if args.large else [])

@@ -17,7 +17,9 @@ def pair_time(r, v, sigma):
     if r @ v >= 0:
         return np.inf
     roots = np.roots([v @ v, 2 * (r @ v), r @ r - sigma**2])
-    real = [z.real for z in roots if abs(z.imag) < 1e-12 * (1 + abs(z.real)) and z.real >= 0]
+    real = [
+        z.real for z in roots if abs(z.imag) < 1e-12 * (1 + abs(z.real)) and z.real >= 0
+    ]
     return min(real) if real else np.inf
 
 
@@ -61,7 +63,9 @@ def ellipse_point_distance(p, a, b, theta, samples=4001):
     h = 2 * np.pi / (samples - 1)
     res = minimize_scalar(
         lambda t: (a * np.cos(t) - u) ** 2 + (b * np.sin(t) - w) ** 2,
-        bounds=(t0 - h, t0 + h), method="bounded", options={"xatol": 1e-13},
+        bounds=(t0 - h, t0 + h),
+        method="bounded",
+        options={"xatol": 1e-13},
     )
     inside = u * u / a**2 + w * w / b**2 < 1
     return -np.sqrt(res.fun) if inside else np.sqrt(res.fun)
@@ -73,11 +77,16 @@ def ellipse_gaps(r, v, a, b, theta, R, ts, samples=2001):
     Sampling overestimates the distance by at most ~ a (pi / samples)^2 / 2.
     """
     c, s = np.cos(theta), np.sin(theta)
-    p = np.asarray(r, float)[None, :] + np.asarray(v, float)[None, :] * np.asarray(ts)[:, None]
+    p = (
+        np.asarray(r, float)[None, :]
+        + np.asarray(v, float)[None, :] * np.asarray(ts)[:, None]
+    )
     u = c * p[:, 0] + s * p[:, 1]
     w = -s * p[:, 0] + c * p[:, 1]
     phase = np.linspace(0, 2 * np.pi, samples)
-    d2 = (a * np.cos(phase)[None, :] - u[:, None]) ** 2 + (b * np.sin(phase)[None, :] - w[:, None]) ** 2
+    d2 = (a * np.cos(phase)[None, :] - u[:, None]) ** 2 + (
+        b * np.sin(phase)[None, :] - w[:, None]
+    ) ** 2
     d = np.sqrt(d2.min(axis=1))
     inside = u * u / a**2 + w * w / b**2 < 1
     return np.where(inside, -d, d) - R

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from drivengas.geometry import Box, Disk, Ellipse
+from drivengas.geometry import Disk, Ellipse
 from drivengas.md import InelasticCollapseError, Simulation, State
 from drivengas.md._kernels import engine as k
 from drivengas.theory import enskog
@@ -49,15 +49,24 @@ def test_same_seed_same_bits_and_chunking_is_invisible():
 
 
 def test_state_round_trip_continues_bit_for_bit():
-    sim = Simulation(30.0, phi=0.3, alpha=0.8, noise=0.5, dt=0.2, seed=2,
-                     intruders=[Disk(15.0, 15.0, 4.0)])
+    sim = Simulation(
+        30.0,
+        phi=0.3,
+        alpha=0.8,
+        noise=0.5,
+        dt=0.2,
+        seed=2,
+        intruders=[Disk(15.0, 15.0, 4.0)],
+    )
     sim.run(collisions=10_000)
     saved = sim.state.to_arrays()
     sim.run(collisions=10_000)
     resumed = Simulation.from_state(State.from_arrays(saved))
     resumed.run(collisions=10_000)
     for name in ("pf", "pint", "accum", "impulse", "counters", "heap"):
-        np.testing.assert_array_equal(getattr(sim.state, name), getattr(resumed.state, name))
+        np.testing.assert_array_equal(
+            getattr(sim.state, name), getattr(resumed.state, name)
+        )
 
 
 def test_time_target_stops_exactly():
@@ -69,11 +78,22 @@ def test_time_target_stops_exactly():
 
 @pytest.mark.parametrize("alpha", [1.0, 0.7])
 def test_driven_energy_balance_to_round_off(alpha):
-    sim = Simulation(30.0, phi=0.3, alpha=alpha, noise=1.0, dt=0.1, seed=3,
-                     intruders=[Disk(10.0, 10.0, 3.0), Ellipse(22.0, 20.0, 5.0, 2.0, 0.4)],
-                     alpha_wall=0.9)
+    sim = Simulation(
+        30.0,
+        phi=0.3,
+        alpha=alpha,
+        noise=1.0,
+        dt=0.1,
+        seed=3,
+        intruders=[Disk(10.0, 10.0, 3.0), Ellipse(22.0, 20.0, 5.0, 2.0, 0.4)],
+        alpha_wall=0.9,
+    )
     r = sim.run(collisions=50_000)
-    assert r.bath_steps > 10 and r.wall_collisions > 100 and r.kicks == r.bath_steps * sim.n_particles
+    assert (
+        r.bath_steps > 10
+        and r.wall_collisions > 100
+        and r.kicks == r.bath_steps * sim.n_particles
+    )
     scale = r.energy_injected + r.energy_start
     assert abs(r.energy_balance) < 1e-11 * scale
     if alpha < 1:
@@ -82,23 +102,35 @@ def test_driven_energy_balance_to_round_off(alpha):
 
 
 def test_mean_kick_removal_conserves_momentum_without_intruders():
-    sim = Simulation(30.0, phi=0.3, alpha=0.8, noise=1.0, dt=0.1, seed=4, remove_mean_kick=True)
+    sim = Simulation(
+        30.0, phi=0.3, alpha=0.8, noise=1.0, dt=0.1, seed=4, remove_mean_kick=True
+    )
     sim.run(collisions=20_000)
     np.testing.assert_allclose(sim.state.momentum(), 0, atol=1e-10)
 
 
 @pytest.mark.parametrize("shape", ["disk", "ellipse"])
 def test_intruder_impulse_balances_gas_momentum(shape):
-    body = Disk(20.0, 20.0, 6.0) if shape == "disk" else Ellipse(20.0, 20.0, 8.0, 2.5, 0.7)
-    sim = Simulation(40.0, phi=0.3, alpha=0.9, alpha_wall=0.8, seed=8, intruders=[body],
-                     temperature=1.0)
+    body = (
+        Disk(20.0, 20.0, 6.0) if shape == "disk" else Ellipse(20.0, 20.0, 8.0, 2.5, 0.7)
+    )
+    sim = Simulation(
+        40.0,
+        phi=0.3,
+        alpha=0.9,
+        alpha_wall=0.8,
+        seed=8,
+        intruders=[body],
+        temperature=1.0,
+    )
     p0 = sim.state.momentum()
     for _ in range(4):
         r = sim.run(collisions=10_000)
         sim.check_no_overlap()
     # undriven: the gas's momentum change is minus the impulse given to the intruder
-    np.testing.assert_allclose(sim.state.momentum() - p0, -sim.state.impulse.sum(axis=0),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        sim.state.momentum() - p0, -sim.state.impulse.sum(axis=0), atol=1e-9
+    )
     assert sim.state.counters[k.C_WALL] > 200
     assert sim.state.counters[k.C_ELLIPSE] == 0
 
@@ -120,7 +152,12 @@ def test_pressure_and_collision_frequency_identity_phi_03():
         r = sim.run(collisions=100_000)
         z = r.compressibility_factor(T)
         zs.append(z)
-        ws.append(r.collision_frequency * 2.0 * math.sqrt(1.0 / T) / (4 * (z - 1) / math.sqrt(math.pi)))
+        ws.append(
+            r.collision_frequency
+            * 2.0
+            * math.sqrt(1.0 / T)
+            / (4 * (z - 1) / math.sqrt(math.pi))
+        )
     z, dz = np.mean(zs), np.std(zs, ddof=1) / math.sqrt(len(zs))
     henderson = float(enskog.compressibility_factor(phi))
     assert abs(z / henderson - 1) < 0.02, (z, dz, henderson)
@@ -131,7 +168,9 @@ def test_pressure_and_collision_frequency_identity_phi_03():
 
 def test_driven_steady_temperature_near_t_mf():
     phi, alpha, noise = 0.24, 0.8, 1.0
-    sim = Simulation(50.0, phi=phi, alpha=alpha, noise=noise, dt=0.05, seed=9, temperature=1.0)
+    sim = Simulation(
+        50.0, phi=phi, alpha=alpha, noise=noise, dt=0.05, seed=9, temperature=1.0
+    )
     t_mf = float(enskog.t_mf(sim.phi, alpha, noise))
     n = sim.n_particles
     sim.run(collisions=60 * n)  # relax from T0 towards T_s
@@ -148,8 +187,9 @@ def test_driven_steady_temperature_near_t_mf():
 
 def test_collapse_detector_stops_instead_of_hanging():
     # alpha tiny and no elastic threshold: a free-cooling dense gas collapses
-    sim = Simulation(20.0, phi=0.5, alpha=0.05, elastic_threshold=0.0, collapse_factor=20.0,
-                     seed=1)
+    sim = Simulation(
+        20.0, phi=0.5, alpha=0.05, elastic_threshold=0.0, collapse_factor=20.0, seed=1
+    )
     with pytest.raises(InelasticCollapseError, match="collapse"):
         for _ in range(50):
             sim.run(collisions=200_000)
@@ -179,8 +219,13 @@ def test_energy_injection_rate_is_2_gamma_per_particle():
 
 @pytest.mark.parametrize("queue", ["heap", "calendar"])
 def test_both_event_queues_conserve_and_do_not_overlap(queue):
-    sim = Simulation(30.0, phi=0.4, seed=13, queue=queue,
-                     intruders=[Ellipse(15.0, 15.0, 5.0, 2.0, 0.3)])
+    sim = Simulation(
+        30.0,
+        phi=0.4,
+        seed=13,
+        queue=queue,
+        intruders=[Ellipse(15.0, 15.0, 5.0, 2.0, 0.3)],
+    )
     e0 = sim.state.kinetic_energy()
     for _ in range(5):
         sim.run(collisions=20_000)
@@ -211,9 +256,25 @@ def test_spatial_sort_keeps_particle_identity():
 
 
 def test_spatial_sort_during_a_driven_run():
-    sim = Simulation(30.0, phi=0.3, alpha=0.8, noise=1.0, dt=0.5, seed=16, sort_particles=True)
+    sim = Simulation(
+        30.0, phi=0.3, alpha=0.8, noise=1.0, dt=0.5, seed=16, sort_particles=True
+    )
     r = sim.run(collisions=40_000)
     assert sim.state.counters[k.C_SORTS] > 2
     assert abs(r.energy_balance) < 1e-11 * (r.energy_injected + r.energy_start)
     sim.check_no_overlap()
     assert sorted(sim.state.pid) == list(range(sim.n_particles))
+
+
+def test_intruders_straddling_the_periodic_boundary():
+    # both shapes cross x = 0 and y = 0: cell lists and nearest images must wrap
+    bodies = [Disk(1.0, 2.0, 4.0), Ellipse(20.0, 39.0, 6.0, 2.0, 0.5)]
+    sim = Simulation(40.0, phi=0.35, alpha=0.9, seed=17, intruders=bodies)
+    p0 = sim.state.momentum()
+    for _ in range(4):
+        sim.run(collisions=15_000)
+        sim.check_no_overlap()
+    assert np.all(np.abs(sim.state.impulse) > 0)
+    np.testing.assert_allclose(
+        sim.state.momentum() - p0, -sim.state.impulse.sum(axis=0), atol=1e-9
+    )

@@ -25,7 +25,12 @@ def test_hard_disk_equation_of_state(case):
         r = sim.run(collisions=1_000_000)
         z = r.compressibility_factor(T)
         zs.append(z)
-        ratio.append(r.collision_frequency * 2.0 / math.sqrt(T) / (4 * (z - 1) / math.sqrt(math.pi)))
+        ratio.append(
+            r.collision_frequency
+            * 2.0
+            / math.sqrt(T)
+            / (4 * (z - 1) / math.sqrt(math.pi))
+        )
         sim.check_no_overlap()
     z, dz = np.mean(zs), np.std(zs, ddof=1) / math.sqrt(len(zs))
     assert abs(z / case["z"] - 1) < DATA["tolerance_relative"], (z, dz, case)

@@ -42,7 +42,9 @@ def free_area(box_area: float, intruder_area: float) -> float:
     return box_area - intruder_area
 
 
-def lattice_sites(lx: float, ly: float, n_min: int, intr: np.ndarray, R: float = 1.0) -> np.ndarray:
+def lattice_sites(
+    lx: float, ly: float, n_min: int, intr: np.ndarray, R: float = 1.0
+) -> np.ndarray:
     """A periodic triangular lattice with at least ``n_min`` sites clear of the intruders.
 
     The spacing starts at the ideal one for ``n_min`` sites in the whole box

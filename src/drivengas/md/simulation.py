@@ -137,7 +137,9 @@ class RunResult:
         time-averaged temperature.  With intruders, the gas-intruder virial
         is not included.
         """
-        return 1.0 + self.virial / (2.0 * self.n_particles * temperature * self.duration)
+        return 1.0 + self.virial / (
+            2.0 * self.n_particles * temperature * self.duration
+        )
 
     @property
     def force(self) -> np.ndarray:
@@ -151,14 +153,25 @@ def _intruder_table(intruders) -> np.ndarray:
         if isinstance(body, Disk):
             table[n] = (body.x, body.y, 0.0, body.radius, body.radius, 1.0, 0.0)
         elif isinstance(body, Ellipse):
-            table[n] = (body.x, body.y, 1.0, body.a, body.b, math.cos(body.theta),
-                        math.sin(body.theta))
+            table[n] = (
+                body.x,
+                body.y,
+                1.0,
+                body.a,
+                body.b,
+                math.cos(body.theta),
+                math.sin(body.theta),
+            )
         else:
-            raise TypeError(f"intruder {n} is a {type(body).__name__}, not a Disk or Ellipse")
+            raise TypeError(
+                f"intruder {n} is a {type(body).__name__}, not a Disk or Ellipse"
+            )
     return table
 
 
-def _intruder_cells(intruders, table, lx, ly, ncx, ncy) -> tuple[np.ndarray, np.ndarray]:
+def _intruder_cells(
+    intruders, table, lx, ly, ncx, ncy
+) -> tuple[np.ndarray, np.ndarray]:
     """CSR lists of the intruders whose R-offset shape overlaps each cell.
 
     Disks: exact circle-rectangle test with radius R_I + R (nearest image).
@@ -313,14 +326,18 @@ class Simulation:
         lx, ly = box.lx, box.ly
         ncx, ncy = int(lx / (SIGMA * (1 + 1e-9))), int(ly / (SIGMA * (1 + 1e-9)))
         if ncx < 3 or ncy < 3:
-            raise ValueError(f"box {lx:g} x {ly:g} R is too small: each side must be >= {3 * SIGMA * (1 + 1e-9):.6g} R")
+            raise ValueError(
+                f"box {lx:g} x {ly:g} R is too small: each side must be >= {3 * SIGMA * (1 + 1e-9):.6g} R"
+            )
         area_free = box.area - sum(b.area for b in intruders)
         if (n_particles is None) == (phi is None):
             raise ValueError("give exactly one of n_particles and phi")
         if n_particles is None:
             n_particles = int(round(phi * area_free / (math.pi * R * R)))
             if phi <= MAX_PHI:  # rounding N must not push phi over the limit
-                n_particles = min(n_particles, int(MAX_PHI * area_free / (math.pi * R * R)))
+                n_particles = min(
+                    n_particles, int(MAX_PHI * area_free / (math.pi * R * R))
+                )
         n_particles = int(n_particles)
         if n_particles < 2:
             raise ValueError(f"n_particles = {n_particles} must be >= 2")
@@ -366,34 +383,55 @@ class Simulation:
             sort_particles = n_particles >= SORT_MIN_PARTICLES
         if sort_particles:
             # every ~SORT_INTERVAL mean free times, at a resynchronisation
-            params[k.SORT_EVERY] = max(1, round(SORT_INTERVAL * self.mean_free_time / self.dt))
+            params[k.SORT_EVERY] = max(
+                1, round(SORT_INTERVAL * self.mean_free_time / self.dt)
+            )
 
         melt = False
         if positions is None:
-            positions, method = initial_positions(lx, ly, n_particles, table, rng_init,
-                                                  self.phi, R)
+            positions, method = initial_positions(
+                lx, ly, n_particles, table, rng_init, self.phi, R
+            )
             melt = method == "lattice"
         positions = np.mod(np.asarray(positions, dtype=float), [lx, ly])
         if positions.shape != (n_particles, 2):
-            raise ValueError(f"positions must have shape ({n_particles}, 2), got {positions.shape}")
+            raise ValueError(
+                f"positions must have shape ({n_particles}, 2), got {positions.shape}"
+            )
 
         n = n_particles
         geo = np.array([lx, ly, lx / ncx, ly / ncy, R, SIGMA * SIGMA])
         self._state = State(
-            pf=np.zeros((n, 5)), pint=np.zeros((n, 4), dtype=np.int32),
-            ef=np.zeros((n, 2)), ei=np.zeros((n, 4), dtype=np.int32),
-            heap=np.zeros(n, dtype=np.int32), hkey=np.zeros(n), hpos=np.zeros(n, dtype=np.int32),
-            qhead=np.full(n_buckets, -1, dtype=np.int32), qlink=np.zeros((n, 2), dtype=np.int32),
-            qbin=np.full(n, -1, dtype=np.int64), qkey=np.zeros(n), qmeta=np.zeros(1, dtype=np.int64),
-            cell_head=np.zeros(ncx * ncy, dtype=np.int32), geo=geo,
-            gi=np.array([ncx, ncy], dtype=np.int64), params=params, intr=table,
-            cstart=cstart, clist=clist, impulse=np.zeros((len(table), 2)),
-            counters=np.zeros(k.N_COUNTERS, dtype=np.int64), accum=np.zeros(k.N_ACCUM),
-            clock=np.zeros(k.N_CLOCK), pid=np.arange(n, dtype=np.int64),
+            pf=np.zeros((n, 5)),
+            pint=np.zeros((n, 4), dtype=np.int32),
+            ef=np.zeros((n, 2)),
+            ei=np.zeros((n, 4), dtype=np.int32),
+            heap=np.zeros(n, dtype=np.int32),
+            hkey=np.zeros(n),
+            hpos=np.zeros(n, dtype=np.int32),
+            qhead=np.full(n_buckets, -1, dtype=np.int32),
+            qlink=np.zeros((n, 2), dtype=np.int32),
+            qbin=np.full(n, -1, dtype=np.int64),
+            qkey=np.zeros(n),
+            qmeta=np.zeros(1, dtype=np.int64),
+            cell_head=np.zeros(ncx * ncy, dtype=np.int32),
+            geo=geo,
+            gi=np.array([ncx, ncy], dtype=np.int64),
+            params=params,
+            intr=table,
+            cstart=cstart,
+            clist=clist,
+            impulse=np.zeros((len(table), 2)),
+            counters=np.zeros(k.N_COUNTERS, dtype=np.int64),
+            accum=np.zeros(k.N_ACCUM),
+            clock=np.zeros(k.N_CLOCK),
+            pid=np.arange(n, dtype=np.int64),
             rng=np.random.default_rng(dyn_seq),
         )
         self._state.pf[:, :2] = positions
-        k.build_cells(self._state.pf, self._state.pint, self._state.cell_head, geo, self._state.gi)
+        k.build_cells(
+            self._state.pf, self._state.pint, self._state.cell_head, geo, self._state.gi
+        )
         self._sort()
         if melt:
             self._melt(rng_init)
@@ -441,7 +479,9 @@ class Simulation:
         s = self._state
         v = np.asarray(velocities, dtype=float)
         if v.shape != (s.n_particles, 2):
-            raise ValueError(f"velocities must have shape ({s.n_particles}, 2), got {v.shape}")
+            raise ValueError(
+                f"velocities must have shape ({s.n_particles}, 2), got {v.shape}"
+            )
         self._synchronise()
         s.pf[:, k.VX : k.VY + 1] = v[s.pid]  # rows may be re-sorted
         s.counters[k.C_READY] = 0
@@ -450,8 +490,9 @@ class Simulation:
         # renumber rows in cell order when the spatial sort is on (large N)
         s = self._state
         if s.params[k.SORT_EVERY] > 0:
-            k.sort_by_cell(s.pf, s.pint, s.pid, s.cell_head, s.gi, s.work_f, s.work_i,
-                           s.work_pid)
+            k.sort_by_cell(
+                s.pf, s.pint, s.pid, s.cell_head, s.gi, s.work_f, s.work_i, s.work_pid
+            )
 
     def _synchronise(self) -> None:
         # bring every particle to the current time (only when the state is edited)
@@ -487,7 +528,9 @@ class Simulation:
         s.impulse[:] = 0.0
 
     # -- running ------------------------------------------------------------
-    def run(self, collisions: int | None = None, time: float | None = None) -> RunResult:
+    def run(
+        self, collisions: int | None = None, time: float | None = None
+    ) -> RunResult:
         """Advance by ``collisions`` particle-particle collisions and/or ``time`` [time].
 
         Stops at whichever comes first.  Raises :class:`InelasticCollapseError`
@@ -501,27 +544,67 @@ class Simulation:
         imp0 = s.impulse.copy()
         t0 = s.time
         e0 = s.kinetic_energy()
-        target = int(c0[k.C_PP] + collisions) if collisions is not None else np.iinfo(np.int64).max
+        target = (
+            int(c0[k.C_PP] + collisions)
+            if collisions is not None
+            else np.iinfo(np.int64).max
+        )
         t_end = t0 + time if time is not None else math.inf
         cpu0 = _time.process_time()
         status = k.run_events(
-            s.pf, s.pint, s.ef, s.ei, s.heap, s.hkey, s.hpos, s.qhead, s.qlink, s.qbin, s.qkey,
-            s.qmeta, s.cell_head, s.geo, s.gi,
-            s.params, s.intr, s.cstart, s.clist, s.impulse, s.counters, s.accum, s.clock,
-            s.scratch, s.pid, s.work_f, s.work_i, s.work_pid, s.rng, target, t_end,
+            s.pf,
+            s.pint,
+            s.ef,
+            s.ei,
+            s.heap,
+            s.hkey,
+            s.hpos,
+            s.qhead,
+            s.qlink,
+            s.qbin,
+            s.qkey,
+            s.qmeta,
+            s.cell_head,
+            s.geo,
+            s.gi,
+            s.params,
+            s.intr,
+            s.cstart,
+            s.clist,
+            s.impulse,
+            s.counters,
+            s.accum,
+            s.clock,
+            s.scratch,
+            s.pid,
+            s.work_f,
+            s.work_i,
+            s.work_pid,
+            s.rng,
+            target,
+            t_end,
         )
         cpu = _time.process_time() - cpu0
         dc = s.counters - c0
         da = s.accum - a0
         result = RunResult(
-            collisions=int(dc[k.C_PP]), wall_collisions=int(dc[k.C_WALL]),
-            crossings=int(dc[k.C_CROSS]), bath_steps=int(dc[k.C_STEPS]),
-            kicks=int(dc[k.C_STEPS]) * s.n_particles, invalid_events=int(dc[k.C_INVALID]),
-            duration=s.time - t0, virial=float(da[k.A_VIRIAL]),
-            energy_injected=float(da[k.A_INJECTED]), energy_lost_pp=float(da[k.A_LOST_PP]),
-            energy_lost_wall=float(da[k.A_LOST_WALL]), energy_start=e0,
-            energy_end=s.kinetic_energy(), impulse=s.impulse - imp0, cpu_seconds=cpu,
-            n_particles=s.n_particles, box_area=float(s.geo[k.LX] * s.geo[k.LY]),
+            collisions=int(dc[k.C_PP]),
+            wall_collisions=int(dc[k.C_WALL]),
+            crossings=int(dc[k.C_CROSS]),
+            bath_steps=int(dc[k.C_STEPS]),
+            kicks=int(dc[k.C_STEPS]) * s.n_particles,
+            invalid_events=int(dc[k.C_INVALID]),
+            duration=s.time - t0,
+            virial=float(da[k.A_VIRIAL]),
+            energy_injected=float(da[k.A_INJECTED]),
+            energy_lost_pp=float(da[k.A_LOST_PP]),
+            energy_lost_wall=float(da[k.A_LOST_WALL]),
+            energy_start=e0,
+            energy_end=s.kinetic_energy(),
+            impulse=s.impulse - imp0,
+            cpu_seconds=cpu,
+            n_particles=s.n_particles,
+            box_area=float(s.geo[k.LX] * s.geo[k.LY]),
         )
         if status == k.COLLAPSE:
             raise InelasticCollapseError(

@@ -21,9 +21,30 @@ import numpy as np
 from drivengas.md._kernels import engine as k
 
 ARRAY_FIELDS = (
-    "pf", "pint", "ef", "ei", "heap", "hkey", "hpos", "qhead", "qlink", "qbin", "qkey",
-    "qmeta", "cell_head", "geo", "gi",
-    "params", "intr", "cstart", "clist", "impulse", "counters", "accum", "clock", "pid",
+    "pf",
+    "pint",
+    "ef",
+    "ei",
+    "heap",
+    "hkey",
+    "hpos",
+    "qhead",
+    "qlink",
+    "qbin",
+    "qkey",
+    "qmeta",
+    "cell_head",
+    "geo",
+    "gi",
+    "params",
+    "intr",
+    "cstart",
+    "clist",
+    "impulse",
+    "counters",
+    "accum",
+    "clock",
+    "pid",
 )
 
 
@@ -178,5 +199,7 @@ class State:
         rng_state = arrays["rng_state"]
         bitgen = getattr(np.random, rng_state["bit_generator"])()
         bitgen.state = rng_state
-        return cls(**{n: np.array(arrays[n]) for n in ARRAY_FIELDS},
-                   rng=np.random.Generator(bitgen))
+        return cls(
+            **{n: np.array(arrays[n]) for n in ARRAY_FIELDS},
+            rng=np.random.Generator(bitgen),
+        )

@@ -35,7 +35,9 @@ def jit(func=None, *, allocates: bool = False, inline: str = "never"):
         ``"always"`` inlines a small hot helper into its callers at numba-IR
         level (longer compilation, measured faster event loop).
     """
-    options = dict(cache=True, error_model="numpy", fastmath=False, nogil=True, inline=inline)
+    options = dict(
+        cache=True, error_model="numpy", fastmath=False, nogil=True, inline=inline
+    )
     if not allocates:
         options["_nrt"] = False
     if func is None:

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 
 from drivengas.md._kernels._jit import jit
+from drivengas.md._kernels.calendar import cq_fill, cq_top, cq_update
 from drivengas.md._kernels.collision import (
     ELLIPSE_MAXITER,
     ellipse_distance,
@@ -42,7 +43,6 @@ from drivengas.md._kernels.collision import (
     pair_time,
     wall_rule,
 )
-from drivengas.md._kernels.calendar import cq_fill, cq_top, cq_update
 from drivengas.md._kernels.heap import heap_update, heapify
 
 INF = math.inf
@@ -68,17 +68,45 @@ LX, LY, WX, WY, RAD, SIG2 = 0, 1, 2, 3, 4, 5
 # gi (int64): cells along x, along y
 NCX, NCY = 0, 1
 # params (float64)
-ALPHA, ALPHA_W, V_THR, DT, KICK_SIGMA, REMOVE_MEAN, COLLAPSE_FACTOR, OMEGA_COEF, CHECK_EVERY = (
-    0, 1, 2, 3, 4, 5, 6, 7, 8,
+(
+    ALPHA,
+    ALPHA_W,
+    V_THR,
+    DT,
+    KICK_SIGMA,
+    REMOVE_MEAN,
+    COLLAPSE_FACTOR,
+    OMEGA_COEF,
+    CHECK_EVERY,
+) = (
+    0,
+    1,
+    2,
+    3,
+    4,
+    5,
+    6,
+    7,
+    8,
 )
 QUEUE, Q_INV_W = 9, 10  # 0: binary heap, 1: calendar queue; 1 / calendar bin width
-SORT_EVERY = 11  # re-sort particles by cell every this many resynchronisations (0: never)
+SORT_EVERY = (
+    11  # re-sort particles by cell every this many resynchronisations (0: never)
+)
 N_PARAMS = 12
 # intr (float64, K x 7): x, y, kind (0 disk, 1 ellipse), a (radius), b, cos, sin
 IX, IY, IKIND, IA, IB, ICOS, ISIN = 0, 1, 2, 3, 4, 5, 6
 # counters (int64)
 C_PP, C_WALL, C_CROSS, C_STEPS, C_INVALID, C_STEP_INDEX, C_NULL, C_ELLIPSE, C_EVENTS = (
-    0, 1, 2, 3, 4, 5, 6, 7, 8,
+    0,
+    1,
+    2,
+    3,
+    4,
+    5,
+    6,
+    7,
+    8,
 )
 C_REBUILDS, C_CHECK_COUNT, C_READY, C_SORTS = 9, 10, 11, 12
 N_COUNTERS = 13
@@ -110,7 +138,9 @@ def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w)
 
 
 @jit(inline="always")
-def _scan_cell(i, cc, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, cell_head, geo):
+def _scan_cell(
+    i, cc, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, cell_head, geo
+):
     """Earliest collision of i with the particles of cell cc before ``best``."""
     Lx = geo[LX]
     Ly = geo[LY]
@@ -131,7 +161,9 @@ def _scan_cell(i, cc, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, cell_h
 
 
 @jit(inline="always")
-def _scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo, counters):
+def _scan_intruders(
+    cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo, counters
+):
     """Earliest collision with the intruders listed in cell cc before ``best``."""
     Lx = geo[LX]
     Ly = geo[LY]
@@ -148,8 +180,16 @@ def _scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, ge
             dt = pair_time(dx, dy, vxi, vyi, reach * reach)
         else:
             dt, _, _, it = ellipse_time(
-                dx, dy, vxi, vyi, intr[k, IA], intr[k, IB], intr[k, ICOS], intr[k, ISIN],
-                R, best - t,
+                dx,
+                dy,
+                vxi,
+                vyi,
+                intr[k, IA],
+                intr[k, IB],
+                intr[k, ICOS],
+                intr[k, ISIN],
+                R,
+                best - t,
             )
             if it > ELLIPSE_MAXITER:
                 counters[C_ELLIPSE] += 1
@@ -196,8 +236,24 @@ def _crossing(i, t, horizon, pf, pint, ei, geo, gi):
 
 
 @jit(inline="always")
-def _predict(i, t, excl_p, excl_w, horizon, pf, pint, ef, ei, cell_head, geo, gi,
-             intr, cstart, clist, counters):
+def _predict(
+    i,
+    t,
+    excl_p,
+    excl_w,
+    horizon,
+    pf,
+    pint,
+    ef,
+    ei,
+    cell_head,
+    geo,
+    gi,
+    intr,
+    cstart,
+    clist,
+    counters,
+):
     """Full prediction for particle i at time t: 3x3 cells, own cell's intruders, crossing.
 
     ``excl_p`` / ``excl_w``: the partner / intruder i has just collided with
@@ -229,15 +285,28 @@ def _predict(i, t, excl_p, excl_w, horizon, pf, pint, ef, ei, cell_head, geo, gi
             elif xx >= ncx:
                 xx -= ncx
             best, partner = _scan_cell(
-                i, yy * ncx + xx, t, xi, yi, vxi, vyi, excl_p, best, partner,
-                pf, pint, cell_head, geo,
+                i,
+                yy * ncx + xx,
+                t,
+                xi,
+                yi,
+                vxi,
+                vyi,
+                excl_p,
+                best,
+                partner,
+                pf,
+                pint,
+                cell_head,
+                geo,
             )
     kind = NONE
     if partner >= 0:
         kind = PARTICLE
     if cstart[c + 1] > cstart[c]:
-        best, k = _scan_intruders(c, t, xi, yi, vxi, vyi, excl_w, best, intr, cstart,
-                                  clist, geo, counters)
+        best, k = _scan_intruders(
+            c, t, xi, yi, vxi, vyi, excl_w, best, intr, cstart, clist, geo, counters
+        )
         if k >= 0:
             kind = INTRUDER
             partner = k
@@ -255,8 +324,9 @@ def _predict(i, t, excl_p, excl_w, horizon, pf, pint, ef, ei, cell_head, geo, gi
 
 
 @jit(inline="always")
-def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist,
-           counters):
+def _cross(
+    i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist, counters
+):
     """Move i into the next cell and scan only the newly entered cells. Returns the key."""
     s = t - pf[i, T]
     pf[i, X] += pf[i, VX] * s
@@ -328,8 +398,20 @@ def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, cl
         elif yy >= ncy:
             yy -= ncy
         best, partner = _scan_cell(
-            i, yy * ncx + xx, t, xi, yi, vxi, vyi, -1, best, partner, pf, pint,
-            cell_head, geo,
+            i,
+            yy * ncx + xx,
+            t,
+            xi,
+            yi,
+            vxi,
+            vyi,
+            -1,
+            best,
+            partner,
+            pf,
+            pint,
+            cell_head,
+            geo,
         )
     if partner >= 0:
         ei[i, KIND] = PARTICLE
@@ -337,8 +419,9 @@ def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, cl
         ei[i, PCOUNT] = pint[partner, NCOLL]
         ef[i, CT] = best
     if cstart[c + 1] > cstart[c]:
-        best, k = _scan_intruders(c, t, xi, yi, vxi, vyi, -1, best, intr, cstart, clist,
-                                  geo, counters)
+        best, k = _scan_intruders(
+            c, t, xi, yi, vxi, vyi, -1, best, intr, cstart, clist, geo, counters
+        )
         if k >= 0:
             ei[i, KIND] = INTRUDER
             ei[i, PARTNER] = k
@@ -376,8 +459,30 @@ def _pair_candidate(i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo):
 
 
 @jit
-def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qmeta,
-            cell_head, geo, gi, params, intr, cstart, clist, counters):
+def rebuild(
+    t,
+    horizon,
+    pf,
+    pint,
+    ef,
+    ei,
+    heap,
+    hkey,
+    hpos,
+    qhead,
+    qlink,
+    qbin,
+    qkey,
+    qmeta,
+    cell_head,
+    geo,
+    gi,
+    params,
+    intr,
+    cstart,
+    clist,
+    counters,
+):
     """Predict every particle afresh at time t and rebuild the heap (O(N)).
 
     Pairs are visited once (half shell: own cell, then the E, NE, N, NW
@@ -408,7 +513,9 @@ def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, 
                 yi = pf[i, Y] + vyi * s
                 j = pint[i, NEXT]
                 while j >= 0:
-                    _pair_candidate(i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
+                    _pair_candidate(
+                        i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo
+                    )
                     j = pint[j, NEXT]
                 for m in range(4):
                     if m == 0:
@@ -421,7 +528,9 @@ def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, 
                         cc = yn * ncx + xw
                     j = cell_head[cc]
                     while j >= 0:
-                        _pair_candidate(i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
+                        _pair_candidate(
+                            i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo
+                        )
                         j = pint[j, NEXT]
                 i = pint[i, NEXT]
     for i in range(n):
@@ -436,9 +545,21 @@ def rebuild(t, horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, 
         if cstart[c + 1] > cstart[c]:
             s = t - pf[i, T]
             best = ef[i, CT] if ef[i, CT] < horizon else horizon
-            best, k = _scan_intruders(c, t, pf[i, X] + pf[i, VX] * s, pf[i, Y] + pf[i, VY] * s,
-                                      pf[i, VX], pf[i, VY], -1, best, intr, cstart, clist,
-                                      geo, counters)
+            best, k = _scan_intruders(
+                c,
+                t,
+                pf[i, X] + pf[i, VX] * s,
+                pf[i, Y] + pf[i, VY] * s,
+                pf[i, VX],
+                pf[i, VY],
+                -1,
+                best,
+                intr,
+                cstart,
+                clist,
+                geo,
+                counters,
+            )
             if k >= 0:
                 ei[i, KIND] = INTRUDER
                 ei[i, PARTNER] = k
@@ -596,9 +717,39 @@ def _collapse_check(pf, params, counters, clock, t_abs):
 
 
 @jit
-def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qmeta, cell_head,
-               geo, gi, params, intr, cstart, clist, impulse, counters, accum, clock, scratch,
-               pid, work_f, work_i, work_pid, rng, target_pp, t_end):
+def run_events(
+    pf,
+    pint,
+    ef,
+    ei,
+    heap,
+    hkey,
+    hpos,
+    qhead,
+    qlink,
+    qbin,
+    qkey,
+    qmeta,
+    cell_head,
+    geo,
+    gi,
+    params,
+    intr,
+    cstart,
+    clist,
+    impulse,
+    counters,
+    accum,
+    clock,
+    scratch,
+    pid,
+    work_f,
+    work_i,
+    work_pid,
+    rng,
+    target_pp,
+    t_end,
+):
     """Run the event loop until ``target_pp`` particle collisions or time ``t_end``.
 
     Parameters
@@ -649,8 +800,30 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qme
     t_off = counters[C_STEP_INDEX] * dt if bath else 0.0
     t_end_local = t_end - t_off
     if counters[C_READY] == 0:
-        rebuild(clock[K_TIME], horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin,
-                qkey, qmeta, cell_head, geo, gi, params, intr, cstart, clist, counters)
+        rebuild(
+            clock[K_TIME],
+            horizon,
+            pf,
+            pint,
+            ef,
+            ei,
+            heap,
+            hkey,
+            hpos,
+            qhead,
+            qlink,
+            qbin,
+            qkey,
+            qmeta,
+            cell_head,
+            geo,
+            gi,
+            params,
+            intr,
+            cstart,
+            clist,
+            counters,
+        )
         counters[C_READY] = 1
     status = OK
     ell0 = counters[C_ELLIPSE]
@@ -675,8 +848,30 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qme
             t_off = counters[C_STEP_INDEX] * dt
             t_end_local = t_end - t_off
             clock[K_TIME] = 0.0
-            rebuild(0.0, horizon, pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey,
-                    qmeta, cell_head, geo, gi, params, intr, cstart, clist, counters)
+            rebuild(
+                0.0,
+                horizon,
+                pf,
+                pint,
+                ef,
+                ei,
+                heap,
+                hkey,
+                hpos,
+                qhead,
+                qlink,
+                qbin,
+                qkey,
+                qmeta,
+                cell_head,
+                geo,
+                gi,
+                params,
+                intr,
+                cstart,
+                clist,
+                counters,
+            )
             continue
         if tev > t_end_local:
             clock[K_TIME] = t_end_local
@@ -693,10 +888,37 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qme
                 j = ei[i, PARTNER]
                 if pint[j, NCOLL] != ei[i, PCOUNT]:
                     counters[C_INVALID] += 1
-                    key = _predict(i, t, -1, -1, horizon, pf, pint, ef, ei, cell_head, geo,
-                                   gi, intr, cstart, clist, counters)
-                    _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey,
-                              inv_w)
+                    key = _predict(
+                        i,
+                        t,
+                        -1,
+                        -1,
+                        horizon,
+                        pf,
+                        pint,
+                        ef,
+                        ei,
+                        cell_head,
+                        geo,
+                        gi,
+                        intr,
+                        cstart,
+                        clist,
+                        counters,
+                    )
+                    _q_update(
+                        i,
+                        key,
+                        use_cq,
+                        heap,
+                        hkey,
+                        hpos,
+                        qhead,
+                        qlink,
+                        qbin,
+                        qkey,
+                        inv_w,
+                    )
                     continue
                 s = t - pf[i, T]
                 pf[i, X] += pf[i, VX] * s
@@ -723,12 +945,48 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qme
                     counters[C_NULL] += 1
                 pint[i, NCOLL] += 1
                 pint[j, NCOLL] += 1
-                key = _predict(i, t, j, -1, horizon, pf, pint, ef, ei, cell_head, geo, gi,
-                               intr, cstart, clist, counters)
-                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w)
-                key = _predict(j, t, i, -1, horizon, pf, pint, ef, ei, cell_head, geo, gi,
-                               intr, cstart, clist, counters)
-                _q_update(j, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w)
+                key = _predict(
+                    i,
+                    t,
+                    j,
+                    -1,
+                    horizon,
+                    pf,
+                    pint,
+                    ef,
+                    ei,
+                    cell_head,
+                    geo,
+                    gi,
+                    intr,
+                    cstart,
+                    clist,
+                    counters,
+                )
+                _q_update(
+                    i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w
+                )
+                key = _predict(
+                    j,
+                    t,
+                    i,
+                    -1,
+                    horizon,
+                    pf,
+                    pint,
+                    ef,
+                    ei,
+                    cell_head,
+                    geo,
+                    gi,
+                    intr,
+                    cstart,
+                    clist,
+                    counters,
+                )
+                _q_update(
+                    j, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w
+                )
                 if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
                     if _collapse_check(pf, params, counters, clock, t + t_off):
                         status = COLLAPSE
@@ -748,11 +1006,14 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qme
                 else:
                     ct = intr[k, ICOS]
                     st = intr[k, ISIN]
-                    _, nu, nw = ellipse_distance(ct * dx + st * dy, -st * dx + ct * dy,
-                                                 intr[k, IA], intr[k, IB])
+                    _, nu, nw = ellipse_distance(
+                        ct * dx + st * dy, -st * dx + ct * dy, intr[k, IA], intr[k, IB]
+                    )
                     nx = ct * nu - st * nw
                     ny = st * nu + ct * nw
-                dvx, dvy, loss, ok = wall_rule(pf[i, VX], pf[i, VY], nx, ny, alpha_w, v_thr)
+                dvx, dvy, loss, ok = wall_rule(
+                    pf[i, VX], pf[i, VY], nx, ny, alpha_w, v_thr
+                )
                 if ok:
                     pf[i, VX] += dvx
                     pf[i, VY] += dvy
@@ -763,16 +1024,48 @@ def run_events(pf, pint, ef, ei, heap, hkey, hpos, qhead, qlink, qbin, qkey, qme
                 else:
                     counters[C_NULL] += 1
                 pint[i, NCOLL] += 1
-                key = _predict(i, t, -1, k, horizon, pf, pint, ef, ei, cell_head, geo, gi,
-                               intr, cstart, clist, counters)
-                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w)
+                key = _predict(
+                    i,
+                    t,
+                    -1,
+                    k,
+                    horizon,
+                    pf,
+                    pint,
+                    ef,
+                    ei,
+                    cell_head,
+                    geo,
+                    gi,
+                    intr,
+                    cstart,
+                    clist,
+                    counters,
+                )
+                _q_update(
+                    i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w
+                )
             else:  # no candidate and no crossing before the horizon: cannot pop
                 status = NO_EVENTS
                 break
         else:
             counters[C_CROSS] += 1
-            key = _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart,
-                         clist, counters)
+            key = _cross(
+                i,
+                t,
+                horizon,
+                pf,
+                pint,
+                ef,
+                ei,
+                cell_head,
+                geo,
+                gi,
+                intr,
+                cstart,
+                clist,
+                counters,
+            )
             _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w)
     if status == OK and counters[C_ELLIPSE] > ell0:
         status = ELLIPSE_FAILURE

@@ -119,4 +119,3 @@ def rsa(n, Lx, Ly, R, intr, rng, max_attempts, out):
         heads[c] = placed
         placed += 1
     return placed
-
