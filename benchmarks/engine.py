@@ -24,18 +24,15 @@ from drivengas.theory import enskog
 
 def _bytes_per_particle(sim: Simulation) -> float:
     s = sim.state
+    # ef, ei, qkey, qlink are views into pf / pint
     arrays = [
         s.pf,
         s.pint,
-        s.ef,
-        s.ei,
         s.heap,
         s.hkey,
         s.hpos,
         s.qhead,
-        s.qlink,
         s.qbin,
-        s.qkey,
         s.cell_head,
         s.scratch,
         s.pid,

@@ -402,17 +402,13 @@ class Simulation:
         n = n_particles
         geo = np.array([lx, ly, lx / ncx, ly / ncy, R, SIGMA * SIGMA])
         self._state = State(
-            pf=np.zeros((n, 5)),
-            pint=np.zeros((n, 4), dtype=np.int32),
-            ef=np.zeros((n, 2)),
-            ei=np.zeros((n, 4), dtype=np.int32),
+            pf=np.zeros((n, 8)),
+            pint=np.zeros((n, 10), dtype=np.int32),
             heap=np.zeros(n, dtype=np.int32),
             hkey=np.zeros(n),
             hpos=np.zeros(n, dtype=np.int32),
             qhead=np.full(n_buckets, -1, dtype=np.int32),
-            qlink=np.zeros((n, 2), dtype=np.int32),
             qbin=np.full(n, -1, dtype=np.int64),
-            qkey=np.zeros(n),
             qmeta=np.zeros(1, dtype=np.int64),
             cell_head=np.zeros(ncx * ncy, dtype=np.int32),
             geo=geo,

@@ -23,15 +23,11 @@ from drivengas.md._kernels import engine as k
 ARRAY_FIELDS = (
     "pf",
     "pint",
-    "ef",
-    "ei",
     "heap",
     "hkey",
     "hpos",
     "qhead",
-    "qlink",
     "qbin",
-    "qkey",
     "qmeta",
     "cell_head",
     "geo",
@@ -55,13 +51,18 @@ class State:
     Attributes
     ----------
     pf : numpy.ndarray
-        (N, 5) float64: x, y [R], vx, vy [R / time] and the particle's own
-        update time (local to the bath step) [time].
+        (N, 8) float64, one 64-byte row per particle: x, y [R], vx, vy
+        [R / time], the particle's own update time (local to the bath step)
+        [time], then the columns viewed as ``ef`` (2) and ``qkey`` (1).
     pint : numpy.ndarray
-        (N, 4) int32: cell index, own collision counter, cell-list links.
+        (N, 10) int32: cell index, own collision counter, cell-list links,
+        then the columns viewed as ``ei`` (4) and ``qlink`` (2).
     ef, ei : numpy.ndarray
-        Per-particle event: candidate collision time and crossing time;
-        candidate kind, partner, partner's counter, crossing direction.
+        Views into ``pf`` / ``pint`` (not stored separately): per-particle
+        event, candidate collision time and crossing time; candidate kind,
+        partner, partner's counter, crossing direction.  Everything the
+        event loop touches for one particle sits in two cache lines (with
+        separate arrays it was seven, which dominated at N = 10^6).
     heap, hkey, hpos : numpy.ndarray
         Binary-heap event queue (indexed by particle); ``hkey`` is also the
         rebuild's work space.
@@ -90,15 +91,11 @@ class State:
 
     pf: np.ndarray
     pint: np.ndarray
-    ef: np.ndarray
-    ei: np.ndarray
     heap: np.ndarray
     hkey: np.ndarray
     hpos: np.ndarray
     qhead: np.ndarray
-    qlink: np.ndarray
     qbin: np.ndarray
-    qkey: np.ndarray
     qmeta: np.ndarray
     cell_head: np.ndarray
     geo: np.ndarray
@@ -113,6 +110,10 @@ class State:
     clock: np.ndarray
     pid: np.ndarray
     rng: np.random.Generator
+    ef: np.ndarray = field(init=False, repr=False)
+    ei: np.ndarray = field(init=False, repr=False)
+    qkey: np.ndarray = field(init=False, repr=False)
+    qlink: np.ndarray = field(init=False, repr=False)
     scratch: np.ndarray = field(init=False, repr=False)
     work_f: np.ndarray = field(init=False, repr=False)
     work_i: np.ndarray = field(init=False, repr=False)
@@ -120,6 +121,11 @@ class State:
 
     def __post_init__(self) -> None:
         n = self.pf.shape[0]
+        # views: the per-particle event data lives in the particle's rows
+        self.ef = self.pf[:, 5:7]
+        self.qkey = self.pf[:, 7]
+        self.ei = self.pint[:, 4:8]
+        self.qlink = self.pint[:, 8:10]
         self.scratch = np.zeros((n, 2))
         # work space of the spatial sort, only when it is on
         m = n if self.params[k.SORT_EVERY] > 0 else 0
