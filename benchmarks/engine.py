@@ -32,7 +32,6 @@ def _bytes_per_particle(sim: Simulation) -> float:
         s.hkey,
         s.hpos,
         s.qhead,
-        s.qbin,
         s.cell_head,
         s.scratch,
         s.pid,

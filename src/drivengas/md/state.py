@@ -27,7 +27,6 @@ ARRAY_FIELDS = (
     "hkey",
     "hpos",
     "qhead",
-    "qbin",
     "qmeta",
     "cell_head",
     "geo",
@@ -66,7 +65,7 @@ class State:
     heap, hkey, hpos : numpy.ndarray
         Binary-heap event queue (indexed by particle); ``hkey`` is also the
         rebuild's work space.
-    qhead, qlink, qbin, qkey, qmeta : numpy.ndarray
+    qhead, qlink, qkey, qmeta : numpy.ndarray
         Calendar event queue (see :mod:`drivengas.md._kernels.calendar`).
     cell_head : numpy.ndarray
         First particle of each cell (-1: empty).
@@ -95,7 +94,6 @@ class State:
     hkey: np.ndarray
     hpos: np.ndarray
     qhead: np.ndarray
-    qbin: np.ndarray
     qmeta: np.ndarray
     cell_head: np.ndarray
     geo: np.ndarray

@@ -1,8 +1,9 @@
 """Event queue: a calendar queue (Brown 1988) indexed by particle, O(1) per operation.
 
 Contract: particle i's event time ``qkey[i]`` falls in the absolute bin
-B = floor(key / w) (``qbin[i]``, -1 when the particle has no event, key = inf),
-and sits in the doubly linked list of bucket B mod nb (``qhead``, ``qlink``).
+B = floor(key / w) and the particle sits in the doubly linked list of bucket
+B mod nb (``qhead``, ``qlink``); key = inf means no event (not in any list).
+The bin is recomputed from the key when needed rather than stored.
 :func:`cq_top` returns the particle with the earliest event without removing
 it; :func:`cq_update` moves a particle to its new key; :func:`cq_fill`
 rebuilds the queue in O(N + nb).  ``qmeta[0]`` is the current bin.
@@ -23,29 +24,26 @@ INF = math.inf
 
 
 @jit(inline="always")
-def _cq_unlink(i, qhead, qlink, qbin):
-    if qbin[i] < 0:
+def _cq_unlink(i, qhead, qlink, qkey, inv_w):
+    # the bucket is recomputed from the stored key: no per-particle bin array
+    if qkey[i] == INF:
         return
     nx = qlink[i, 0]
     pv = qlink[i, 1]
     if pv >= 0:
         qlink[pv, 0] = nx
     else:
-        qhead[qbin[i] & (qhead.shape[0] - 1)] = nx
+        qhead[int(qkey[i] * inv_w) & (qhead.shape[0] - 1)] = nx
     if nx >= 0:
         qlink[nx, 1] = pv
-    qbin[i] = -1
 
 
 @jit(inline="always")
-def _cq_link(i, key, qhead, qlink, qbin, qkey, inv_w):
+def _cq_link(i, key, qhead, qlink, qkey, inv_w):
     qkey[i] = key
     if key == INF:
-        qbin[i] = -1
         return
-    B = int(key * inv_w)
-    qbin[i] = B
-    b = B & (qhead.shape[0] - 1)
+    b = int(key * inv_w) & (qhead.shape[0] - 1)
     h = qhead[b]
     qlink[i, 0] = h
     qlink[i, 1] = -1
@@ -55,15 +53,15 @@ def _cq_link(i, key, qhead, qlink, qbin, qkey, inv_w):
 
 
 @jit(inline="always")
-def cq_update(i, key, qhead, qlink, qbin, qkey, inv_w):
+def cq_update(i, key, qhead, qlink, qkey, inv_w):
     """Give particle i the event time ``key`` (``inf``: no event)."""
-    _cq_unlink(i, qhead, qlink, qbin)
-    _cq_link(i, key, qhead, qlink, qbin, qkey, inv_w)
+    _cq_unlink(i, qhead, qlink, qkey, inv_w)
+    _cq_link(i, key, qhead, qlink, qkey, inv_w)
 
 
 @jit(inline="always")
-def cq_top(qhead, qlink, qbin, qkey, qmeta):
-    """The particle with the earliest event and its time; (-1, inf) if the queue is empty.
+def cq_top(qhead, qlink, qkey, qmeta, inv_w):
+    """Find the particle with the earliest event: (particle, time), (-1, inf) if none.
 
     Scans the current bin's bucket for entries of this bin; moves on bin by
     bin; after a whole empty year falls back to a direct search (rare: only
@@ -77,8 +75,9 @@ def cq_top(qhead, qlink, qbin, qkey, qmeta):
         found = -1
         j = qhead[B & mask]
         while j >= 0:
-            if qbin[j] == B and qkey[j] < best:
-                best = qkey[j]
+            key = qkey[j]
+            if key < best and int(key * inv_w) == B:
+                best = key
                 found = j
             j = qlink[j, 0]
         if found >= 0:
@@ -88,19 +87,18 @@ def cq_top(qhead, qlink, qbin, qkey, qmeta):
     best = INF
     found = -1
     for j in range(qkey.shape[0]):
-        if qbin[j] >= 0 and qkey[j] < best:
+        if qkey[j] < best:
             best = qkey[j]
             found = j
     if found >= 0:
-        qmeta[0] = qbin[found]
+        qmeta[0] = int(best * inv_w)
     return found, best
 
 
 @jit
-def cq_fill(t, keys, qhead, qlink, qbin, qkey, qmeta, inv_w):
+def cq_fill(t, keys, qhead, qlink, qkey, qmeta, inv_w):
     """Rebuild the queue from the particles' event times ``keys`` at time t (O(N + nb))."""
     qhead[:] = -1
     for i in range(keys.shape[0]):
-        qbin[i] = -1
-        _cq_link(i, keys[i], qhead, qlink, qbin, qkey, inv_w)
+        _cq_link(i, keys[i], qhead, qlink, qkey, inv_w)
     qmeta[0] = int(t * inv_w)

@@ -129,10 +129,10 @@ def _wrap(d, L):
 
 
 @jit(inline="always")
-def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w):
+def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w):
     # the one place where the event loop talks to its queue
     if use_cq:
-        cq_update(i, key, qhead, qlink, qbin, qkey, inv_w)
+        cq_update(i, key, qhead, qlink, qkey, inv_w)
     else:
         heap_update(i, key, heap, hkey, hpos)
 
@@ -471,7 +471,6 @@ def rebuild(
     hpos,
     qhead,
     qlink,
-    qbin,
     qkey,
     qmeta,
     cell_head,
@@ -568,7 +567,7 @@ def rebuild(
         ef[i, XT] = xt
         hkey[i] = min(ef[i, CT], xt)
     if params[QUEUE] == 1.0:
-        cq_fill(t, hkey, qhead, qlink, qbin, qkey, qmeta, params[Q_INV_W])
+        cq_fill(t, hkey, qhead, qlink, qkey, qmeta, params[Q_INV_W])
     else:
         heapify(hkey, heap, hkey, hpos)
     counters[C_REBUILDS] += 1
@@ -727,7 +726,6 @@ def run_events(
     hpos,
     qhead,
     qlink,
-    qbin,
     qkey,
     qmeta,
     cell_head,
@@ -756,7 +754,7 @@ def run_events(
     ----------
     pf, pint, ef, ei, cell_head : numpy.ndarray
         Particle, event and cell arrays (see the module docstring), modified.
-    heap, hkey, hpos, qhead, qlink, qbin, qkey, qmeta : numpy.ndarray
+    heap, hkey, hpos, qhead, qlink, qkey, qmeta : numpy.ndarray
         The event queue: binary heap (:mod:`.heap`) or calendar queue
         (:mod:`.calendar`), as ``params[QUEUE]`` says; ``hkey`` is also the
         work space of the rebuild.
@@ -812,7 +810,6 @@ def run_events(
             hpos,
             qhead,
             qlink,
-            qbin,
             qkey,
             qmeta,
             cell_head,
@@ -829,7 +826,7 @@ def run_events(
     ell0 = counters[C_ELLIPSE]
     while counters[C_PP] < target_pp:
         if use_cq:
-            i, tev = cq_top(qhead, qlink, qbin, qkey, qmeta)
+            i, tev = cq_top(qhead, qlink, qkey, qmeta, inv_w)
         else:
             i = heap[0]
             tev = hkey[0]
@@ -860,7 +857,6 @@ def run_events(
                 hpos,
                 qhead,
                 qlink,
-                qbin,
                 qkey,
                 qmeta,
                 cell_head,
@@ -915,7 +911,6 @@ def run_events(
                         hpos,
                         qhead,
                         qlink,
-                        qbin,
                         qkey,
                         inv_w,
                     )
@@ -964,7 +959,7 @@ def run_events(
                     counters,
                 )
                 _q_update(
-                    i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w
+                    i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w
                 )
                 key = _predict(
                     j,
@@ -985,7 +980,7 @@ def run_events(
                     counters,
                 )
                 _q_update(
-                    j, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w
+                    j, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w
                 )
                 if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
                     if _collapse_check(pf, params, counters, clock, t + t_off):
@@ -1043,7 +1038,7 @@ def run_events(
                     counters,
                 )
                 _q_update(
-                    i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w
+                    i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w
                 )
             else:  # no candidate and no crossing before the horizon: cannot pop
                 status = NO_EVENTS
@@ -1066,7 +1061,7 @@ def run_events(
                 clist,
                 counters,
             )
-            _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qbin, qkey, inv_w)
+            _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
     if status == OK and counters[C_ELLIPSE] > ell0:
         status = ELLIPSE_FAILURE
     return status
