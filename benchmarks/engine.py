@@ -49,7 +49,7 @@ def elastic(n: int) -> Simulation:
 
 
 def reference_driven(dt: float = 0.1) -> Simulation:
-    """The paper's reference state: N = 3000, L = 200 R, alpha = 0.8, two disks R_I = 10 R at 30 R."""
+    """The paper's reference: N = 3000, L = 200R, alpha = 0.8, R_I = 10R at 30R."""
     box = Box.square(200.0)
     intruders = [Disk(85.0, 100.0, 10.0), Disk(115.0, 100.0, 10.0)]
     phi = 3000 * math.pi / (box.area - sum(b.area for b in intruders))

@@ -15,7 +15,7 @@ def reference_state():
 
 
 def pytest_collection_modifyitems(config, items):
-    """Validation tests are opt in (``-m validation``), as the marker's description says."""
+    """Validation tests are opt in (``-m validation``), as the marker says."""
     if "validation" in (config.option.markexpr or ""):
         return
     skip = pytest.mark.skip(reason="long validation: run with -m validation")

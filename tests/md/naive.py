@@ -12,7 +12,7 @@ import numpy as np
 
 
 def pair_time(r, v, sigma):
-    """First t >= 0 with |r + v t| = sigma while approaching, from np.roots; inf if none."""
+    """First t >= 0 with |r + v t| = sigma, approaching, from np.roots; inf if none."""
     r, v = np.asarray(r, float), np.asarray(v, float)
     if r @ v >= 0:
         return np.inf
@@ -42,7 +42,7 @@ def pair_collision(ri, rj, vi, vj, alpha):
 
 
 def wall_collision(r, v, centre, alpha_w, normal=None):
-    """Reflection of a unit mass off a fixed body: v', impulse on the body, energy lost."""
+    """Reflect a unit mass off a fixed body: v', impulse on the body, energy lost."""
     r, v = np.asarray(r, float), np.asarray(v, float)
     n = normal if normal is not None else (r - centre) / np.linalg.norm(r - centre)
     vn = (v @ n) * n
@@ -51,7 +51,7 @@ def wall_collision(r, v, centre, alpha_w, normal=None):
 
 
 def ellipse_point_distance(p, a, b, theta, samples=4001):
-    """Distance from p to the ellipse (centred at 0), by dense sampling plus local refinement."""
+    """Distance from p to the ellipse (centre 0): dense sampling, then refinement."""
     from scipy.optimize import minimize_scalar
 
     c, s = np.cos(theta), np.sin(theta)

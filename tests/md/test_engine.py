@@ -1,4 +1,4 @@
-"""The event loop: conservation, no overlaps, reproducibility, pressure, driven steady state."""
+"""Event loop: conservation, no overlaps, reproducibility, pressure, driven state."""
 
 import math
 
@@ -125,7 +125,7 @@ def test_intruder_impulse_balances_gas_momentum(shape):
     )
     p0 = sim.state.momentum()
     for _ in range(4):
-        r = sim.run(collisions=10_000)
+        sim.run(collisions=10_000)
         sim.check_no_overlap()
     # undriven: the gas's momentum change is minus the impulse given to the intruder
     np.testing.assert_allclose(
@@ -278,3 +278,46 @@ def test_intruders_straddling_the_periodic_boundary():
     np.testing.assert_allclose(
         sim.state.momentum() - p0, -sim.state.impulse.sum(axis=0), atol=1e-9
     )
+
+
+@pytest.mark.parametrize("shape", ["disk", "ellipse"])
+def test_single_disk_hits_intruder_at_the_predicted_time(shape):
+    # one disk flying at an intruder (the other far away, at rest): the engine's
+    # collision time, velocity and impulse against the naive references
+    from tests.md import naive
+
+    if shape == "disk":
+        body = Disk(20.0, 20.0, 5.0)
+    else:
+        body = Ellipse(20.0, 20.0, 6.0, 2.0, 0.6)
+    start = np.array([[5.0, 17.0], [35.0, 35.0]])
+    v = np.array([[1.5, 0.4], [0.0, 0.0]])
+    sim = Simulation(
+        40.0, 2, intruders=[body], positions=start, velocities=v, alpha_wall=0.7
+    )
+    r0 = start[0] - [body.x, body.y]
+    if shape == "disk":
+        t_ref = naive.pair_time(r0, v[0], body.radius + 1.0)
+    else:
+        t_ref = naive.ellipse_time(r0, v[0], body.a, body.b, body.theta, 1.0, 20.0)
+    assert np.isfinite(t_ref)
+    sim.run(time=t_ref - 1e-6)
+    assert sim.state.counters[k.C_WALL] == 0
+    sim.run(time=2e-6)
+    assert sim.state.counters[k.C_WALL] == 1
+    # the impulse: m (v - v') along the contact normal, as the naive rule gives
+    p = r0 + v[0] * t_ref
+    if shape == "disk":
+        normal = p / np.linalg.norm(p)
+    else:
+        d0 = naive.ellipse_point_distance(p, body.a, body.b, body.theta)
+        eps = 1e-6
+        grad = [
+            (naive.ellipse_point_distance(p + dx, body.a, body.b, body.theta) - d0)
+            / eps
+            for dx in (np.array([eps, 0]), np.array([0, eps]))
+        ]
+        normal = np.array(grad) / np.linalg.norm(grad)
+    v_new, impulse, _ = naive.wall_collision(p, v[0], None, 0.7, normal=normal)
+    np.testing.assert_allclose(sim.velocities()[0], v_new, atol=1e-5)
+    np.testing.assert_allclose(sim.state.impulse[0], impulse, atol=1e-5)

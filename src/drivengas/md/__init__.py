@@ -1,4 +1,4 @@
-"""Event-driven molecular dynamics of the driven inelastic hard-disk gas with fixed intruders.
+"""Event-driven MD of the driven inelastic hard-disk gas with fixed intruders.
 
 Contract: :class:`Simulation` builds a state from physical parameters and
 runs it by collisions or time in compiled code; :class:`State` is the

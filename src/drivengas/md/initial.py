@@ -1,4 +1,4 @@
-"""Initial states: random non-overlapping disks outside the intruders, deterministic from a seed.
+"""Initial states: random non-overlapping disks outside the intruders, from a seed.
 
 Contract: :func:`initial_positions` returns N centres [R] in the periodic box,
 no two closer than 2R and none within R of an intruder, as a pure function of
@@ -45,7 +45,7 @@ def free_area(box_area: float, intruder_area: float) -> float:
 def lattice_sites(
     lx: float, ly: float, n_min: int, intr: np.ndarray, R: float = 1.0
 ) -> np.ndarray:
-    """A periodic triangular lattice with at least ``n_min`` sites clear of the intruders.
+    """Build a periodic triangular lattice, >= ``n_min`` sites clear of intruders.
 
     The spacing starts at the ideal one for ``n_min`` sites in the whole box
     and shrinks by 1 % until enough sites are clear of the intruders.
@@ -75,7 +75,8 @@ def lattice_sites(
         if d < 2.0 * R:
             break
     raise ValueError(
-        f"cannot place {n_min} disks of radius {R} in the {lx:g} x {ly:g} box outside the "
+        f"cannot place {n_min} disks of radius {R} in the {lx:g} x {ly:g} box "
+        "outside the "
         "intruders, even on a close-packed lattice: lower n_particles (or phi)"
     )
 
@@ -122,7 +123,8 @@ def initial_positions(
         raise ValueError(f"n_particles = {n} must be >= 1")
     if not phi <= MAX_PHI + 1e-12:
         raise ValueError(
-            f"phi = {phi:.4g} is above the largest area fraction {MAX_PHI} this engine can "
+            f"phi = {phi:.4g} is above the largest area fraction {MAX_PHI} this "
+            "engine can "
             "start from (the hard-disk fluid ends near 0.70): lower phi or n_particles"
         )
     if phi <= RSA_MAX_PHI:

@@ -1,4 +1,4 @@
-"""Event-driven simulation of a randomly driven gas of inelastic hard disks with fixed intruders.
+"""Event-driven simulation of randomly driven inelastic disks around fixed intruders.
 
 Contract: :class:`Simulation` sets up a state from physical parameters (or
 takes a :class:`~drivengas.md.state.State`), and :meth:`Simulation.run`
@@ -85,7 +85,8 @@ class RunResult:
     virial : float
         Sum over collisions of m Delta v_i . r_ij [m R^2 / time].
     energy_injected, energy_lost_pp, energy_lost_wall : float
-        Kinetic energy put in by kicks, lost in particle and intruder collisions [energy].
+        Kinetic energy put in by kicks, lost in particle and intruder collisions
+        [energy].
     energy_start, energy_end : float
         Total kinetic energy at the start and end of the call [energy].
     impulse : numpy.ndarray
@@ -125,7 +126,7 @@ class RunResult:
 
     @property
     def collision_frequency(self) -> float:
-        """Collisions per particle per unit time, omega = 2 N_coll / (N t) [1 / time]."""
+        """Collisions per particle per time, omega = 2 N_coll / (N t) [1 / time]."""
         return 2.0 * self.collisions / (self.n_particles * self.duration)
 
     def compressibility_factor(self, temperature: float) -> float:
@@ -309,8 +310,9 @@ class Simulation:
             for axis, side in (("x", box.lx), ("y", box.ly)):
                 if not body.half_extent(axis) + 2 * R < 0.5 * side:
                     raise ValueError(
-                        f"intruder {n} reaches {body.half_extent(axis):g} R along {axis}: "
-                        f"must be < {0.5 * side - 2 * R:g} R (half the box side minus 2R)"
+                        f"intruder {n} reaches {body.half_extent(axis):g} R along "
+                        f"{axis}: "
+                        f"must be < {0.5 * side - 2 * R:g} R (half the box side - 2R)"
                     )
         if not 0.0 < alpha <= 1.0:
             raise ValueError(f"alpha = {alpha} must be in (0, 1]")
@@ -327,12 +329,14 @@ class Simulation:
         ncx, ncy = int(lx / (SIGMA * (1 + 1e-9))), int(ly / (SIGMA * (1 + 1e-9)))
         if ncx < 3 or ncy < 3:
             raise ValueError(
-                f"box {lx:g} x {ly:g} R is too small: each side must be >= {3 * SIGMA * (1 + 1e-9):.6g} R"
+                f"box {lx:g} x {ly:g} R is too small: each side must be "
+                f">= {3 * SIGMA * (1 + 1e-9):.6g} R"
             )
         area_free = box.area - sum(b.area for b in intruders)
         if (n_particles is None) == (phi is None):
             raise ValueError("give exactly one of n_particles and phi")
         if n_particles is None:
+            assert phi is not None
             n_particles = int(round(phi * area_free / (math.pi * R * R)))
             if phi <= MAX_PHI:  # rounding N must not push phi over the limit
                 n_particles = min(
@@ -437,7 +441,7 @@ class Simulation:
     # -- state --------------------------------------------------------------
     @classmethod
     def from_state(cls, state: State) -> Simulation:
-        """Continue from a :class:`State` (e.g. a checkpoint); only ``run`` and readers work."""
+        """Continue from a :class:`State` (checkpoint); only ``run`` and readers."""
         sim = cls.__new__(cls)
         sim._state = state
         return sim
@@ -502,7 +506,7 @@ class Simulation:
         return v * math.sqrt(n * temperature / (0.5 * np.sum(v * v)))
 
     def _melt(self, rng) -> None:
-        """Forget a lattice start: elastic, undriven run of MELT_COLLISIONS per particle."""
+        """Forget a lattice start: elastic run, MELT_COLLISIONS per particle."""
         s = self._state
         saved = s.params.copy()
         s.params[k.ALPHA] = s.params[k.ALPHA_W] = 1.0
@@ -526,7 +530,7 @@ class Simulation:
     def run(
         self, collisions: int | None = None, time: float | None = None
     ) -> RunResult:
-        """Advance by ``collisions`` particle-particle collisions and/or ``time`` [time].
+        """Advance by ``collisions`` disk-disk collisions and/or by ``time`` [time].
 
         Stops at whichever comes first.  Raises :class:`InelasticCollapseError`
         if the collision rate explodes, RuntimeError if nothing can ever happen.
@@ -602,8 +606,10 @@ class Simulation:
         )
         if status == k.COLLAPSE:
             raise InelasticCollapseError(
-                f"inelastic collapse at t = {s.time:.6g}: the collision rate per particle "
-                f"exceeded {s.params[k.COLLAPSE_FACTOR]:g} x Enskog's; raise the elastic "
+                f"inelastic collapse at t = {s.time:.6g}: the collision rate per "
+                "particle "
+                f"exceeded {s.params[k.COLLAPSE_FACTOR]:g} x Enskog's; raise the "
+                "elastic "
                 "threshold, alpha, or the noise (the state is kept for inspection)"
             )
         if status == k.NO_EVENTS:
@@ -614,7 +620,7 @@ class Simulation:
 
     # -- checks -------------------------------------------------------------
     def overlaps(self, tol: float = 1e-9) -> int:
-        """Number of disk pairs closer than 2R - tol, plus disks within R - tol of an intruder."""
+        """Count disk pairs closer than 2R - tol, disks within R - tol of intruders."""
         from scipy.spatial import cKDTree
 
         from drivengas.md._kernels.initial import clear_of_intruders

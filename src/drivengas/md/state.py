@@ -173,7 +173,7 @@ class State:
         return out
 
     def velocities(self) -> np.ndarray:
-        """Velocities (constant between events), shape (N, 2) [R / time], original order."""
+        """Velocities (constant between events), (N, 2) [R / time], original order."""
         out = np.empty((self.n_particles, 2))
         out[self.pid] = self.pf[:, k.VX : k.VY + 1]
         return out
@@ -184,7 +184,7 @@ class State:
         return 0.5 * float(np.sum(v * v))
 
     def temperature(self) -> float:
-        """Granular temperature T = kinetic energy per particle (2D, k_B = 1) [energy]."""
+        """Granular temperature T = kinetic energy per particle (2D) [energy]."""
         return self.kinetic_energy() / self.n_particles
 
     def momentum(self) -> np.ndarray:
@@ -192,14 +192,14 @@ class State:
         return self.pf[:, k.VX : k.VY + 1].sum(axis=0)
 
     def to_arrays(self) -> dict:
-        """Everything needed to continue bit for bit: copies of the arrays, RNG state."""
+        """Everything needed to continue bit for bit: array copies, RNG state."""
         out = {name: getattr(self, name).copy() for name in ARRAY_FIELDS}
         out["rng_state"] = self.rng.bit_generator.state
         return out
 
     @classmethod
     def from_arrays(cls, arrays: dict) -> State:
-        """Inverse of :meth:`to_arrays` (the bit generator is rebuilt from its state)."""
+        """Inverse of :meth:`to_arrays` (the bit generator rebuilt from its state)."""
         rng_state = arrays["rng_state"]
         bitgen = getattr(np.random, rng_state["bit_generator"])()
         bitgen.state = rng_state

@@ -1,4 +1,4 @@
-"""Compiled kernels of the event-driven engine (numba; plain arrays in, status codes out).
+"""Compiled kernels of the event-driven engine (numba; arrays in, status codes out).
 
 Modules: :mod:`._jit` (the one jit wrapper), :mod:`.collision` (scalar
 collision-time solvers and collision rules), :mod:`.heap` (event queue),

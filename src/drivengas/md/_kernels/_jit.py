@@ -1,4 +1,4 @@
-"""The one jit wrapper: every compiled function of drivengas.md goes through :func:`jit`.
+"""The one jit wrapper: every compiled function of drivengas.md uses :func:`jit`.
 
 Options (the same for every kernel, so that they can call each other):
 
@@ -21,6 +21,8 @@ Numba treats globals as compile-time constants: pass options as arguments.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 
 
@@ -35,11 +37,11 @@ def jit(func=None, *, allocates: bool = False, inline: str = "never"):
         ``"always"`` inlines a small hot helper into its callers at numba-IR
         level (longer compilation, measured faster event loop).
     """
-    options = dict(
+    options: dict[str, Any] = dict(
         cache=True, error_model="numpy", fastmath=False, nogil=True, inline=inline
     )
     if not allocates:
         options["_nrt"] = False
     if func is None:
-        return lambda f: numba.njit(**options)(f)
-    return numba.njit(**options)(func)
+        return lambda f: numba.njit(**options)(f)  # type: ignore[call-overload]
+    return numba.njit(**options)(func)  # type: ignore[call-overload]

@@ -97,7 +97,7 @@ def cq_top(qhead, qlink, qkey, qmeta, inv_w):
 
 @jit
 def cq_fill(t, keys, qhead, qlink, qkey, qmeta, inv_w):
-    """Rebuild the queue from the particles' event times ``keys`` at time t (O(N + nb))."""
+    """Rebuild the queue from the event times ``keys`` at time t (O(N + nb))."""
     qhead[:] = -1
     for i in range(keys.shape[0]):
         _cq_link(i, keys[i], qhead, qlink, qkey, inv_w)

@@ -254,7 +254,7 @@ def _predict(
     clist,
     counters,
 ):
-    """Full prediction for particle i at time t: 3x3 cells, own cell's intruders, crossing.
+    """Predict particle i afresh at time t: 3x3 cells, own cell's intruders, crossing.
 
     ``excl_p`` / ``excl_w``: the partner / intruder i has just collided with
     (a pair that just collided cannot meet again before another event).
@@ -327,7 +327,7 @@ def _predict(
 def _cross(
     i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist, counters
 ):
-    """Move i into the next cell and scan only the newly entered cells. Returns the key."""
+    """Move i into the next cell, scan only the newly entered cells; return the key."""
     s = t - pf[i, T]
     pf[i, X] += pf[i, VX] * s
     pf[i, Y] += pf[i, VY] * s
@@ -599,7 +599,7 @@ def build_cells(pf, pint, cell_head, geo, gi):
 
 @jit
 def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
-    """Renumber particles in cell order (cells row by row), so neighbours sit close in memory.
+    """Renumber particles in cell order, so that neighbours sit close in memory.
 
     Only between a resynchronisation and a rebuild: candidates, partners and
     queue entries refer to particle numbers and are all recomputed.  Rows of
@@ -699,7 +699,7 @@ def _bath_step(t_step, pf, params, accum, scratch, rng):
 
 @jit
 def _collapse_check(pf, params, counters, clock, t_abs):
-    """True if the collision rate per particle is far above Enskog's at the current T."""
+    """Check whether the collision rate per particle is far above Enskog's at this T."""
     n = pf.shape[0]
     ncoll = counters[C_PP] - counters[C_CHECK_COUNT]
     elapsed = t_abs - clock[K_CHECK_TIME]
@@ -958,9 +958,7 @@ def run_events(
                     clist,
                     counters,
                 )
-                _q_update(
-                    i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w
-                )
+                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
                 key = _predict(
                     j,
                     t,
@@ -979,9 +977,7 @@ def run_events(
                     clist,
                     counters,
                 )
-                _q_update(
-                    j, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w
-                )
+                _q_update(j, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
                 if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
                     if _collapse_check(pf, params, counters, clock, t + t_off):
                         status = COLLAPSE
@@ -1037,9 +1033,7 @@ def run_events(
                     clist,
                     counters,
                 )
-                _q_update(
-                    i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w
-                )
+                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
             else:  # no candidate and no crossing before the horizon: cannot pop
                 status = NO_EVENTS
                 break

@@ -1,4 +1,4 @@
-"""Kernels for building initial states: random sequential addition and intruder clearance.
+"""Kernels for initial states: random sequential addition, intruder clearance.
 
 Contract: :func:`rsa` places disks one by one at uniform random points,
 rejecting overlaps, in O(1) per attempt (cell grid); :func:`clear_of_intruders`
@@ -16,7 +16,7 @@ from drivengas.md._kernels.engine import IA, IB, ICOS, IKIND, ISIN, IX, IY, _wra
 
 @jit(allocates=True)
 def _clear(x, y, intr, Lx, Ly, clearance):
-    """True if a point is at least ``clearance`` from every intruder's surface."""
+    """Check that a point is at least ``clearance`` from every intruder's surface."""
     for k in range(intr.shape[0]):
         dx = _wrap(x - intr[k, IX], Lx)
         dy = _wrap(y - intr[k, IY], Ly)
@@ -39,7 +39,7 @@ def _clear(x, y, intr, Lx, Ly, clearance):
 
 @jit(allocates=True)
 def clear_of_intruders(points, intr, Lx, Ly, clearance):
-    """Boolean mask: which of ``points`` (M, 2) [R] are >= ``clearance`` from all intruders."""
+    """Mask of the ``points`` (M, 2) [R] at least ``clearance`` from all intruders."""
     out = points[:, 0] == points[:, 0]
     for m in range(points.shape[0]):
         out[m] = _clear(points[m, 0], points[m, 1], intr, Lx, Ly, clearance)
