@@ -259,11 +259,12 @@ class Simulation:
 
         rebuild the queue if the state is new or was edited
         while collisions < target:
-            e = earliest pending event (heap top)
-            if the bath step ends before e:            # kicks come first
+            e = earliest pending event (calendar queue or heap top)
+            if the bath step ends at or before e:      # kicks come first
                 if the step end is after t_end: clock = t_end; stop
                 advance all particles to the step end; kick each (x, then y)
-                clock = 0; rebuild all predictions up to the next step end
+                clock = 0; every SORT_EVERY steps renumber particles by cell
+                rebuild all predictions up to the next step end (O(N))
                 continue
             if e is after t_end: clock = t_end; stop
             clock = time of e
@@ -272,11 +273,20 @@ class Simulation:
                                    re-predict both (3 x 3 cells)
             disk-intruder       -> advance, reflect, add the impulse, re-predict
             cell crossing       -> advance, move cell, scan the 3 new cells
-            every CHECK_EVERY collisions: collapse check
+            every CHECK_EVERY collisions: collapse check (stop with a status)
+
+    Undriven runs use the same loop with no kicks and a step of
+    ``sync_interval`` mean free times (resynchronisation only).
 
     A measurement made between calls (positions(), velocities()) sees the
     state after the last processed event, or at t_end exactly; the kicks
-    of a bath step that ends exactly at t_end have not been applied yet.
+    of a bath step that ends exactly at t_end have already been applied
+    (so ``run(time=k * sim.dt)`` makes exactly k bath steps).
+
+    Why this order: kicks at a step end come before any event at that
+    instant, so that all predictions of the new step use kicked velocities;
+    collision targets are checked after each collision, so a run cut into
+    calls processes exactly the same events as one call (bit for bit).
     """
 
     def __init__(
