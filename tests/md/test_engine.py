@@ -321,3 +321,8 @@ def test_single_disk_hits_intruder_at_the_predicted_time(shape):
     v_new, impulse, _ = naive.wall_collision(p, v[0], None, 0.7, normal=normal)
     np.testing.assert_allclose(sim.velocities()[0], v_new, atol=1e-5)
     np.testing.assert_allclose(sim.state.impulse[0], impulse, atol=1e-5)
+
+
+def test_overlapping_user_positions_are_refused():
+    with pytest.raises(ValueError, match="overlap"):
+        Simulation(20.0, 2, positions=[[5.0, 5.0], [6.0, 5.0]])

@@ -402,6 +402,7 @@ class Simulation:
             )
 
         melt = False
+        user_positions = positions is not None
         if positions is None:
             positions, method = initial_positions(
                 lx, ly, n_particles, table, rng_init, self.phi, R
@@ -442,6 +443,11 @@ class Simulation:
             self._state.pf, self._state.pint, self._state.cell_head, geo, self._state.gi
         )
         self._sort()
+        if user_positions and self.overlaps(tol=0.0):
+            raise ValueError(
+                f"the given positions overlap ({self.overlaps(tol=0.0)} pairs closer "
+                "than 2R, or disks within R of an intruder)"
+            )
         if melt:
             self._melt(rng_init)
         if velocities is None:
