@@ -17,10 +17,10 @@ def test_elastic_undriven_conserves_energy_momentum_and_never_overlaps():
     assert np.allclose(p0, 0, atol=1e-12)
     total = 0
     for _ in range(10):
-        r = sim.run(collisions=20_000)
+        r = sim.run(collisions=100_000)
         total += r.collisions
         sim.check_no_overlap()
-    assert total == 200_000
+    assert total == 1_000_000
     assert sim.state.kinetic_energy() == pytest.approx(e0, rel=1e-12)
     np.testing.assert_allclose(sim.state.momentum(), p0, atol=1e-10)
     c = sim.state.counters

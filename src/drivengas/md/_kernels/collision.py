@@ -92,17 +92,23 @@ def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
         collision's contribution to the virial pressure [m R^2 / time].
     approaching : bool
         False if v_n >= 0 (round-off at a grazing contact): nothing happens.
+
+    Notes
+    -----
+    Written with r itself, Delta v_i = (1 + alpha) (dv . r) r / (2 r . r),
+    never with a normalised n: (r / |r|)^2 exceeds 1 by ~0.2 ulp on average
+    after rounding, which made elastic runs gain energy linearly, ~1e-18
+    relative per collision (measured); this form conserves the energy of an
+    elastic collision up to unbiased rounding.
     """
-    r = math.sqrt(dx * dx + dy * dy)
-    nx = dx / r
-    ny = dy / r
-    vn = dvx * nx + dvy * ny
-    if vn >= 0.0:
+    b = dvx * dx + dvy * dy  # v_n |r|
+    if b >= 0.0:
         return 0.0, 0.0, 0.0, 0.0, False
-    eps = alpha if -vn >= v_threshold else 1.0
-    f = 0.5 * (1.0 + eps) * vn
-    loss = 0.25 * (1.0 - eps * eps) * vn * vn
-    return f * nx, f * ny, loss, -f * r, True
+    r2 = dx * dx + dy * dy
+    eps = alpha if b * b >= v_threshold * v_threshold * r2 else 1.0
+    c = 0.5 * (1.0 + eps) * b / r2
+    loss = 0.25 * (1.0 - eps * eps) * b * b / r2
+    return c * dx, c * dy, loss, -0.5 * (1.0 + eps) * b, True
 
 
 @jit
@@ -114,7 +120,8 @@ def wall_rule(vx, vy, nx, ny, alpha_w, v_threshold):
     vx, vy : float
         Disk velocity before [R / time].
     nx, ny : float
-        Unit normal of the body's surface at the contact, pointing to the disk.
+        Normal of the body's surface at the contact, pointing to the disk
+        (any length: the rule divides by n . n, see :func:`pair_rule`).
     alpha_w : float
         Restitution with the body; v_n -> -alpha_w v_n.
     v_threshold : float
@@ -123,19 +130,20 @@ def wall_rule(vx, vy, nx, ny, alpha_w, v_threshold):
     Returns
     -------
     dvx, dvy : float
-        Velocity change of the disk, -(1 + alpha_w) v_n n.  The impulse on the
-        body is minus this (times m = 1).
+        Velocity change of the disk, -(1 + alpha_w) v_n n / |n|.  The impulse on
+        the body is minus this (times m = 1).
     loss : float
         Energy lost, (1 - alpha_w^2) m v_n^2 / 2 (reduced mass m).
     approaching : bool
         False if v_n >= 0 (nothing happens).
     """
-    vn = vx * nx + vy * ny
-    if vn >= 0.0:
+    b = vx * nx + vy * ny  # v_n |n|
+    if b >= 0.0:
         return 0.0, 0.0, 0.0, False
-    eps = alpha_w if -vn >= v_threshold else 1.0
-    f = -(1.0 + eps) * vn
-    return f * nx, f * ny, 0.5 * (1.0 - eps * eps) * vn * vn, True
+    n2 = nx * nx + ny * ny
+    eps = alpha_w if b * b >= v_threshold * v_threshold * n2 else 1.0
+    c = -(1.0 + eps) * b / n2
+    return c * nx, c * ny, 0.5 * (1.0 - eps * eps) * b * b / n2, True
 
 
 @jit

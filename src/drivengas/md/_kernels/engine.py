@@ -991,9 +991,8 @@ def run_events(
                 dx = _wrap(pf[i, X] - intr[k, IX], Lx)
                 dy = _wrap(pf[i, Y] - intr[k, IY], Ly)
                 if intr[k, IKIND] == 0.0:
-                    r = math.sqrt(dx * dx + dy * dy)
-                    nx = dx / r
-                    ny = dy / r
+                    nx = dx  # unnormalised: wall_rule divides by n . n
+                    ny = dy
                 else:
                     ct = intr[k, ICOS]
                     st = intr[k, ISIN]
