@@ -326,3 +326,22 @@ def test_single_disk_hits_intruder_at_the_predicted_time(shape):
 def test_overlapping_user_positions_are_refused():
     with pytest.raises(ValueError, match="overlap"):
         Simulation(20.0, 2, positions=[[5.0, 5.0], [6.0, 5.0]])
+
+
+@pytest.mark.parametrize("phi", [0.3, 0.6])
+def test_stress_thin_ellipses_driven_never_overlap(phi):
+    # sharp ellipse tips (tip curvature radius b^2 / a < R), dense gas, driven
+    bodies = [
+        Ellipse(20.0, 20.0, 8.0, 1.0, 0.3),
+        Ellipse(5.0, 35.0, 3.0, 0.5, 2.0),
+        Disk(32.0, 8.0, 2.0),
+    ]
+    sim = Simulation(
+        40.0, phi=phi, alpha=0.8, noise=1.0, dt=0.2, seed=5, intruders=bodies
+    )
+    for _ in range(20):
+        r = sim.run(collisions=20_000)
+        sim.check_no_overlap()
+        assert abs(r.energy_balance) < 1e-11 * (r.energy_injected + r.energy_start)
+    c = sim.state.counters
+    assert c[k.C_ELLIPSE] == 0 and c[k.C_WALL] > 10_000

@@ -127,6 +127,8 @@ class RunResult:
     @property
     def collision_frequency(self) -> float:
         """Collisions per particle per time, omega = 2 N_coll / (N t) [1 / time]."""
+        if self.duration == 0:
+            return math.nan
         return 2.0 * self.collisions / (self.n_particles * self.duration)
 
     def compressibility_factor(self, temperature: float) -> float:
@@ -138,6 +140,8 @@ class RunResult:
         time-averaged temperature.  With intruders, the gas-intruder virial
         is not included.
         """
+        if self.duration == 0:
+            return math.nan
         return 1.0 + self.virial / (
             2.0 * self.n_particles * temperature * self.duration
         )
