@@ -422,7 +422,7 @@ class Simulation:
         geo = np.array([lx, ly, lx / ncx, ly / ncy, R, SIGMA * SIGMA])
         self._state = State(
             pf=np.zeros((n, 8)),
-            pint=np.zeros((n, 10), dtype=np.int32),
+            pint=np.zeros((n, 12), dtype=np.int32),
             heap=np.zeros(n, dtype=np.int32),
             hkey=np.zeros(n),
             hpos=np.zeros(n, dtype=np.int32),

@@ -54,8 +54,9 @@ class State:
         [R / time], the particle's own update time (local to the bath step)
         [time], then the columns viewed as ``ef`` (2) and ``qkey`` (1).
     pint : numpy.ndarray
-        (N, 10) int32: cell index, own collision counter, cell-list links,
-        then the columns viewed as ``ei`` (4) and ``qlink`` (2).
+        (N, 12) int32: cell index, own collision counter, cell-list links,
+        cell column and row, then the columns viewed as ``ei`` (4) and
+        ``qlink`` (2).
     ef, ei : numpy.ndarray
         Views into ``pf`` / ``pint`` (not stored separately): per-particle
         event, candidate collision time and crossing time; candidate kind,
@@ -122,13 +123,13 @@ class State:
         # views: the per-particle event data lives in the particle's rows
         self.ef = self.pf[:, 5:7]
         self.qkey = self.pf[:, 7]
-        self.ei = self.pint[:, 4:8]
-        self.qlink = self.pint[:, 8:10]
+        self.ei = self.pint[:, 6:10]
+        self.qlink = self.pint[:, 10:12]
         self.scratch = np.zeros((n, 2))
         # work space of the spatial sort, only when it is on
         m = n if self.params[k.SORT_EVERY] > 0 else 0
         self.work_f = np.zeros((m, 5))
-        self.work_i = np.zeros((m, 4), dtype=np.int32)
+        self.work_i = np.zeros((m, k.N_PINT_OWN), dtype=np.int32)
         self.work_pid = np.zeros(m, dtype=np.int64)
 
     @property

@@ -56,7 +56,8 @@ ELLIPSE_FAILURE = 3
 # columns of pf (float64, N x 5)
 X, Y, VX, VY, T = 0, 1, 2, 3, 4
 # columns of pint (int32, N x 4): cell, own collision counter, cell-list links
-CELL, NCOLL, NEXT, PREV = 0, 1, 2, 3
+CELL, NCOLL, NEXT, PREV, CX, CY = 0, 1, 2, 3, 4, 5
+N_PINT_OWN = 6  # columns 6-9: ei view, 10-11: calendar links (see state.py)
 # columns of ef (float64, N x 2): collision-candidate time, crossing time
 CT, XT = 0, 1
 # columns of ei (int32, N x 4): candidate kind, partner, partner's counter,
@@ -205,8 +206,8 @@ def _crossing(i, t, horizon, pf, pint, ei, geo, gi):
     """Time at which i leaves its cell (``inf`` if not before the horizon)."""
     ncx = gi[NCX]
     c = pint[i, CELL]
-    cx = c % ncx
-    cy = c // ncx
+    cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
+    cy = pint[i, CY]
     tp = pf[i, T]
     vx = pf[i, VX]
     vy = pf[i, VY]
@@ -268,8 +269,8 @@ def _predict(
     ncx = gi[NCX]
     ncy = gi[NCY]
     c = pint[i, CELL]
-    cx = c % ncx
-    cy = c // ncx
+    cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
+    cy = pint[i, CY]
     best = horizon
     partner = -1
     for ddy in range(-1, 2):
@@ -335,8 +336,8 @@ def _cross(
     ncx = gi[NCX]
     ncy = gi[NCY]
     c = pint[i, CELL]
-    cx = c % ncx
-    cy = c // ncx
+    cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
+    cy = pint[i, CY]
     # unlink from the old cell
     nx_ = pint[i, NEXT]
     pv = pint[i, PREV]
@@ -369,6 +370,8 @@ def _cross(
             pf[i, Y] += geo[LY]
     c = cy * ncx + cx
     pint[i, CELL] = c
+    pint[i, CX] = cx
+    pint[i, CY] = cy
     h = cell_head[c]
     pint[i, NEXT] = h
     pint[i, PREV] = -1
@@ -589,6 +592,8 @@ def build_cells(pf, pint, cell_head, geo, gi):
         cy = min(max(cy, 0), ncy - 1)
         c = cy * ncx + cx
         pint[i, CELL] = c
+        pint[i, CX] = cx
+        pint[i, CY] = cy
         h = cell_head[c]
         pint[i, NEXT] = h
         pint[i, PREV] = -1
@@ -604,7 +609,7 @@ def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
     Only between a resynchronisation and a rebuild: candidates, partners and
     queue entries refer to particle numbers and are all recomputed.  Rows of
     ``pf``, ``pint`` and the original identities ``pid`` move together; each
-    particle keeps its cell.  O(N), with (N, 5), (N, 4), (N,) work arrays.
+    particle keeps its cell.  O(N), with (N, 5), (N, 6), (N,) work arrays.
     At large N this keeps the event loop's memory accesses local (the rate
     at N = 10^6 is limited by cache misses).
     """
@@ -615,7 +620,7 @@ def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
         while i >= 0:
             for q in range(5):
                 work_f[m, q] = pf[i, q]
-            for q in range(4):
+            for q in range(N_PINT_OWN):
                 work_i[m, q] = pint[i, q]
             work_pid[m] = pid[i]
             m += 1
@@ -623,7 +628,7 @@ def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
     for i in range(n):
         for q in range(5):
             pf[i, q] = work_f[i, q]
-        for q in range(4):
+        for q in range(N_PINT_OWN):
             pint[i, q] = work_i[i, q]
         pid[i] = work_pid[i]
     # relink, smallest number first in each cell
