@@ -162,3 +162,15 @@ def test_ellipse_time_never_misses_grazing_and_window():
     assert np.isinf(t)  # outside the prediction window
     t, *_ = ellipse_time(-20.0, 0.0, -1.0, 0.0, 5.0, 1.0, 1.0, 0.0, 1.0, 100.0)
     assert np.isinf(t)  # moving away
+
+
+@given(coord, coord, vel, vel, st.floats(0.5, 3.0), st.floats(0.0, 5.0))
+def test_pair_time_before_is_pair_time_within_the_window(x, y, vx, vy, sigma, window):
+    from drivengas.md._kernels.collision import pair_time_before
+
+    t = pair_time(x, y, vx, vy, sigma * sigma)
+    tw = pair_time_before(x, y, vx, vy, sigma * sigma, window)
+    if t < window:
+        assert tw == t
+    else:
+        assert tw == math.inf

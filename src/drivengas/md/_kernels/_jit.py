@@ -17,6 +17,10 @@ Options (the same for every kernel, so that they can call each other):
   creates an array (``np.empty`` ...) must say ``allocates=True``.
 
 Numba treats globals as compile-time constants: pass options as arguments.
+
+Caching caveat: numba keys its cache on each kernel's own source file, so a
+change to this wrapper (or to a module a kernel inlines) is not always seen;
+after editing options here delete ``src/drivengas/md/_kernels/__pycache__``.
 """
 
 from __future__ import annotations

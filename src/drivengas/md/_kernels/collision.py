@@ -63,6 +63,30 @@ def pair_time(dx, dy, dvx, dvy, sigma2):
     return c / (-b + math.sqrt(disc))
 
 
+@jit(inline="always")
+def pair_time_before(dx, dy, dvx, dvy, sigma2, window):
+    """:func:`pair_time` if it is shorter than ``window`` [time], else ``inf``.
+
+    The cheap tests come first: receding (b = r . v >= 0); then, since the
+    root c / (-b + sqrt(b^2 - v^2 c)) >= c / (-2 b), a pair with
+    c >= -2 b window cannot meet in the window and is rejected without the
+    square root and the division (most pairs once a candidate is known).
+    """
+    b = dx * dvx + dy * dvy
+    if b >= 0.0:
+        return INF
+    c = dx * dx + dy * dy - sigma2
+    if c <= 0.0:
+        return 0.0
+    if c >= -2.0 * b * window:
+        return INF
+    disc = b * b - (dvx * dvx + dvy * dvy) * c
+    if disc <= 0.0:
+        return INF
+    t = c / (-b + math.sqrt(disc))
+    return t if t < window else INF
+
+
 @jit
 def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
     """Smooth-disk collision of two equal masses m = 1 with normal restitution.

@@ -41,6 +41,7 @@ from drivengas.md._kernels.collision import (
     ellipse_time,
     pair_rule,
     pair_time,
+    pair_time_before,
     wall_rule,
 )
 from drivengas.md._kernels.heap import heap_update, heapify
@@ -152,7 +153,9 @@ def _scan_cell(
             s = t - pf[j, T]
             dx = _wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
             dy = _wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
-            dt = pair_time(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2)
+            dt = pair_time_before(
+                dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t
+            )
             tc = t + dt
             if tc < best:
                 best = tc
@@ -204,8 +207,6 @@ def _scan_intruders(
 @jit(inline="always")
 def _crossing(i, t, horizon, pf, pint, ei, geo, gi):
     """Time at which i leaves its cell (``inf`` if not before the horizon)."""
-    ncx = gi[NCX]
-    c = pint[i, CELL]
     cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
     cy = pint[i, CY]
     tp = pf[i, T]
