@@ -77,7 +77,7 @@ def pair_time_before(dx, dy, dvx, dvy, sigma2, window):
         return INF
     c = dx * dx + dy * dy - sigma2
     if c <= 0.0:
-        return 0.0
+        return 0.0 if window > 0.0 else INF
     if c >= -2.0 * b * window:
         return INF
     disc = b * b - (dvx * dvx + dvy * dvy) * c
