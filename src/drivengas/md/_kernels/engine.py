@@ -8,12 +8,13 @@ array.  Everything else here is a helper of that loop.
 
 Scheme (Rapaport's / Lubachevsky's, with a fixed bath-step grid):
 
-- delayed states: row i of ``pf`` is (x, y, vx, vy, t_i), the particle's
-  position at its own last-update time t_i; it is advanced only when it
-  takes part in an event;
+- delayed states: row i of ``pf`` starts with (x, y, vx, vy, t_i), the
+  particle's position at its own last-update time t_i; it is advanced only
+  when it takes part in an event;
 - each particle holds one collision candidate (time, partner, the partner's
-  collision counter at prediction) and one cell-crossing time; its heap key
-  is the earlier of the two.  A candidate is stale when the partner's counter
+  collision counter at prediction) and one cell-crossing time; its queue key
+  (calendar queue, :mod:`.calendar`, or binary heap, :mod:`.heap`) is the
+  earlier of the two.  A candidate is stale when the partner's counter
   has moved on (lazy invalidation): it is then re-predicted on the spot.
   Every pair's next collision is held by whichever of the two was predicted
   last, which is why one candidate per particle suffices;
