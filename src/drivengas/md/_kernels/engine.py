@@ -1,0 +1,1067 @@
+"""The event loop: cell lists, event prediction, collisions, crossings and bath kicks.
+
+Contract: :func:`run_events` advances a state (plain arrays, laid out in
+:mod:`drivengas.md.state`) until a target number of particle-particle
+collisions or a target time, inside one compiled call, and returns a status
+code (:data:`OK`, :data:`COLLAPSE`, ...); it never raises and never grows an
+array.  Everything else here is a helper of that loop.
+
+Scheme (Rapaport's / Lubachevsky's, with a fixed bath-step grid):
+
+- delayed states: row i of ``pf`` starts with (x, y, vx, vy, t_i), the
+  particle's position at its own last-update time t_i; it is advanced only
+  when it takes part in an event;
+- each particle holds one collision candidate (time, partner, the partner's
+  collision counter at prediction) and one cell-crossing time; its queue key
+  (calendar queue, :mod:`.calendar`, or binary heap, :mod:`.heap`) is the
+  earlier of the two.  A candidate is stale when the partner's counter
+  has moved on (lazy invalidation): it is then re-predicted on the spot.
+  Every pair's next collision is held by whichever of the two was predicted
+  last, which is why one candidate per particle suffices;
+- cells of side >= 2R: after a crossing only the newly entered row or column
+  of three cells is scanned, the rest of the neighbourhood having been
+  scanned before;
+- intruders are listed in every cell their R-offset shape overlaps (CSR
+  arrays ``cstart``, ``clist``); a particle checks only the intruders of its
+  own cell (at contact its centre lies in a cell that lists the intruder);
+- local time: times run from 0 to ``dt`` within a bath step.  At the end of
+  each step all particles are advanced to it, kicked (if driven), the clock
+  is reset to 0 and the queue rebuilt in O(N).  Predictions never look past
+  the end of the step (the horizon).
+"""
+
+from __future__ import annotations
+
+import math
+
+from drivengas.md._kernels._jit import jit
+from drivengas.md._kernels.calendar import cq_fill, cq_top, cq_update
+from drivengas.md._kernels.collision import (
+    ELLIPSE_MAXITER,
+    ellipse_distance,
+    ellipse_time,
+    pair_rule,
+    pair_time,
+    pair_time_before,
+    wall_rule,
+)
+from drivengas.md._kernels.heap import heap_update, heapify
+
+INF = math.inf
+
+# status codes returned by run_events
+OK = 0
+COLLAPSE = 1
+NO_EVENTS = 2
+ELLIPSE_FAILURE = 3
+
+# columns of pf (float64, N x 5)
+X, Y, VX, VY, T = 0, 1, 2, 3, 4
+# columns of pint (int32, N x 4): cell, own collision counter, cell-list links
+CELL, NCOLL, NEXT, PREV, CX, CY = 0, 1, 2, 3, 4, 5
+N_PINT_OWN = 6  # columns 6-9: ei view, 10-11: calendar links (see state.py)
+# columns of ef (float64, N x 2): collision-candidate time, crossing time
+CT, XT = 0, 1
+# columns of ei (int32, N x 4): candidate kind, partner, partner's counter,
+# crossing direction (0 +x, 1 -x, 2 +y, 3 -y)
+KIND, PARTNER, PCOUNT, XDIR = 0, 1, 2, 3
+NONE, PARTICLE, INTRUDER = 0, 1, 2
+# geo (float64): Lx, Ly, cell width wx, wy, disk radius R, sigma^2 = (2R)^2
+LX, LY, WX, WY, RAD, SIG2 = 0, 1, 2, 3, 4, 5
+# gi (int64): cells along x, along y
+NCX, NCY = 0, 1
+# params (float64)
+(
+    ALPHA,
+    ALPHA_W,
+    V_THR,
+    DT,
+    KICK_SIGMA,
+    REMOVE_MEAN,
+    COLLAPSE_FACTOR,
+    OMEGA_COEF,
+    CHECK_EVERY,
+) = (
+    0,
+    1,
+    2,
+    3,
+    4,
+    5,
+    6,
+    7,
+    8,
+)
+QUEUE, Q_INV_W = 9, 10  # 0: binary heap, 1: calendar queue; 1 / calendar bin width
+SORT_EVERY = (
+    11  # re-sort particles by cell every this many resynchronisations (0: never)
+)
+N_PARAMS = 12
+# intr (float64, K x 7): x, y, kind (0 disk, 1 ellipse), a (radius), b, cos, sin
+IX, IY, IKIND, IA, IB, ICOS, ISIN = 0, 1, 2, 3, 4, 5, 6
+# counters (int64)
+C_PP, C_WALL, C_CROSS, C_STEPS, C_INVALID, C_STEP_INDEX, C_NULL, C_ELLIPSE, C_EVENTS = (
+    0,
+    1,
+    2,
+    3,
+    4,
+    5,
+    6,
+    7,
+    8,
+)
+C_REBUILDS, C_CHECK_COUNT, C_READY, C_SORTS = 9, 10, 11, 12
+N_COUNTERS = 13
+# accum (float64): virial sum, energy injected, lost pp, lost to intruders
+A_VIRIAL, A_INJECTED, A_LOST_PP, A_LOST_WALL = 0, 1, 2, 3
+N_ACCUM = 4
+# clock (float64): local time, absolute time at the last collapse check
+K_TIME, K_CHECK_TIME = 0, 1
+N_CLOCK = 2
+
+
+@jit(inline="always")
+def _wrap(d, L):
+    # nearest image of a separation that is at most one box length off
+    if d > 0.5 * L:
+        return d - L
+    if d < -0.5 * L:
+        return d + L
+    return d
+
+
+@jit(inline="always")
+def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w):
+    # the one place where the event loop talks to its queue
+    if use_cq:
+        cq_update(i, key, qhead, qlink, qkey, inv_w)
+    else:
+        heap_update(i, key, heap, hkey, hpos)
+
+
+@jit(inline="always")
+def _scan_cell(
+    i, cc, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, cell_head, geo
+):
+    """Earliest collision of i with the particles of cell cc before ``best``."""
+    Lx = geo[LX]
+    Ly = geo[LY]
+    sigma2 = geo[SIG2]
+    j = cell_head[cc]
+    while j >= 0:
+        if j != i and j != excl:
+            s = t - pf[j, T]
+            dx = _wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
+            dy = _wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
+            dt = pair_time_before(
+                dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t
+            )
+            tc = t + dt
+            if tc < best:
+                best = tc
+                partner = j
+        j = pint[j, NEXT]
+    return best, partner
+
+
+@jit(inline="always")
+def _scan_intruders(
+    cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo, counters
+):
+    """Earliest collision with the intruders listed in cell cc before ``best``."""
+    Lx = geo[LX]
+    Ly = geo[LY]
+    R = geo[RAD]
+    found = -1
+    for m in range(cstart[cc], cstart[cc + 1]):
+        k = clist[m]
+        if k == excl:
+            continue
+        dx = _wrap(xi - intr[k, IX], Lx)
+        dy = _wrap(yi - intr[k, IY], Ly)
+        if intr[k, IKIND] == 0.0:
+            reach = intr[k, IA] + R
+            dt = pair_time(dx, dy, vxi, vyi, reach * reach)
+        else:
+            dt, _, _, it = ellipse_time(
+                dx,
+                dy,
+                vxi,
+                vyi,
+                intr[k, IA],
+                intr[k, IB],
+                intr[k, ICOS],
+                intr[k, ISIN],
+                R,
+                best - t,
+            )
+            if it > ELLIPSE_MAXITER:
+                counters[C_ELLIPSE] += 1
+        tc = t + dt
+        if tc < best:
+            best = tc
+            found = k
+    return best, found
+
+
+@jit(inline="always")
+def _crossing(i, t, horizon, pf, pint, ei, geo, gi):
+    """Time at which i leaves its cell (``inf`` if not before the horizon)."""
+    cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
+    cy = pint[i, CY]
+    tp = pf[i, T]
+    vx = pf[i, VX]
+    vy = pf[i, VY]
+    tx = INF
+    dx = 0
+    if vx > 0.0:
+        tx = tp + ((cx + 1) * geo[WX] - pf[i, X]) / vx
+    elif vx < 0.0:
+        tx = tp + (cx * geo[WX] - pf[i, X]) / vx
+        dx = 1
+    ty = INF
+    dy = 2
+    if vy > 0.0:
+        ty = tp + ((cy + 1) * geo[WY] - pf[i, Y]) / vy
+    elif vy < 0.0:
+        ty = tp + (cy * geo[WY] - pf[i, Y]) / vy
+        dy = 3
+    if ty < tx:
+        tx = ty
+        dx = dy
+    if tx < t:  # round-off: already on the boundary
+        tx = t
+    ei[i, XDIR] = dx
+    if tx >= horizon:
+        return INF
+    return tx
+
+
+@jit(inline="always")
+def _predict(
+    i,
+    t,
+    excl_p,
+    excl_w,
+    horizon,
+    pf,
+    pint,
+    ef,
+    ei,
+    cell_head,
+    geo,
+    gi,
+    intr,
+    cstart,
+    clist,
+    counters,
+):
+    """Predict particle i afresh at time t: 3x3 cells, own cell's intruders, crossing.
+
+    ``excl_p`` / ``excl_w``: the partner / intruder i has just collided with
+    (a pair that just collided cannot meet again before another event).
+    Returns the new heap key.
+    """
+    s = t - pf[i, T]
+    vxi = pf[i, VX]
+    vyi = pf[i, VY]
+    xi = pf[i, X] + vxi * s
+    yi = pf[i, Y] + vyi * s
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    c = pint[i, CELL]
+    cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
+    cy = pint[i, CY]
+    best = horizon
+    partner = -1
+    for ddy in range(-1, 2):
+        yy = cy + ddy
+        if yy < 0:
+            yy += ncy
+        elif yy >= ncy:
+            yy -= ncy
+        for ddx in range(-1, 2):
+            xx = cx + ddx
+            if xx < 0:
+                xx += ncx
+            elif xx >= ncx:
+                xx -= ncx
+            best, partner = _scan_cell(
+                i,
+                yy * ncx + xx,
+                t,
+                xi,
+                yi,
+                vxi,
+                vyi,
+                excl_p,
+                best,
+                partner,
+                pf,
+                pint,
+                cell_head,
+                geo,
+            )
+    kind = NONE
+    if partner >= 0:
+        kind = PARTICLE
+    if cstart[c + 1] > cstart[c]:
+        best, k = _scan_intruders(
+            c, t, xi, yi, vxi, vyi, excl_w, best, intr, cstart, clist, geo, counters
+        )
+        if k >= 0:
+            kind = INTRUDER
+            partner = k
+    ei[i, KIND] = kind
+    if kind == NONE:
+        ef[i, CT] = INF
+    else:
+        ef[i, CT] = best
+        ei[i, PARTNER] = partner
+        if kind == PARTICLE:
+            ei[i, PCOUNT] = pint[partner, NCOLL]
+    xt = _crossing(i, t, horizon, pf, pint, ei, geo, gi)
+    ef[i, XT] = xt
+    return min(ef[i, CT], xt)
+
+
+@jit(inline="always")
+def _cross(
+    i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist, counters
+):
+    """Move i into the next cell, scan only the newly entered cells; return the key."""
+    s = t - pf[i, T]
+    pf[i, X] += pf[i, VX] * s
+    pf[i, Y] += pf[i, VY] * s
+    pf[i, T] = t
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    c = pint[i, CELL]
+    cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
+    cy = pint[i, CY]
+    # unlink from the old cell
+    nx_ = pint[i, NEXT]
+    pv = pint[i, PREV]
+    if pv >= 0:
+        pint[pv, NEXT] = nx_
+    else:
+        cell_head[c] = nx_
+    if nx_ >= 0:
+        pint[nx_, PREV] = pv
+    d = ei[i, XDIR]
+    if d == 0:
+        cx += 1
+        if cx == ncx:
+            cx = 0
+            pf[i, X] -= geo[LX]
+    elif d == 1:
+        cx -= 1
+        if cx < 0:
+            cx = ncx - 1
+            pf[i, X] += geo[LX]
+    elif d == 2:
+        cy += 1
+        if cy == ncy:
+            cy = 0
+            pf[i, Y] -= geo[LY]
+    else:
+        cy -= 1
+        if cy < 0:
+            cy = ncy - 1
+            pf[i, Y] += geo[LY]
+    c = cy * ncx + cx
+    pint[i, CELL] = c
+    pint[i, CX] = cx
+    pint[i, CY] = cy
+    h = cell_head[c]
+    pint[i, NEXT] = h
+    pint[i, PREV] = -1
+    if h >= 0:
+        pint[h, PREV] = i
+    cell_head[c] = i
+    # the three newly entered cells: one step further in the direction of motion
+    best = min(ef[i, CT], horizon)
+    partner = -1
+    xi = pf[i, X]
+    yi = pf[i, Y]
+    vxi = pf[i, VX]
+    vyi = pf[i, VY]
+    for m in range(-1, 2):
+        if d < 2:
+            xx = cx + 1 if d == 0 else cx - 1
+            yy = cy + m
+        else:
+            xx = cx + m
+            yy = cy + 1 if d == 2 else cy - 1
+        if xx < 0:
+            xx += ncx
+        elif xx >= ncx:
+            xx -= ncx
+        if yy < 0:
+            yy += ncy
+        elif yy >= ncy:
+            yy -= ncy
+        best, partner = _scan_cell(
+            i,
+            yy * ncx + xx,
+            t,
+            xi,
+            yi,
+            vxi,
+            vyi,
+            -1,
+            best,
+            partner,
+            pf,
+            pint,
+            cell_head,
+            geo,
+        )
+    if partner >= 0:
+        ei[i, KIND] = PARTICLE
+        ei[i, PARTNER] = partner
+        ei[i, PCOUNT] = pint[partner, NCOLL]
+        ef[i, CT] = best
+    if cstart[c + 1] > cstart[c]:
+        best, k = _scan_intruders(
+            c, t, xi, yi, vxi, vyi, -1, best, intr, cstart, clist, geo, counters
+        )
+        if k >= 0:
+            ei[i, KIND] = INTRUDER
+            ei[i, PARTNER] = k
+            ef[i, CT] = best
+    xt = _crossing(i, t, horizon, pf, pint, ei, geo, gi)
+    ef[i, XT] = xt
+    return min(ef[i, CT], xt)
+
+
+@jit(inline="always")
+def _pair_candidate(i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo):
+    """Offer the collision of i and j (both at time t) to both particles' candidates.
+
+    ``window``: time left before the horizon.  Since |r + v s|^2 >= r^2 + 2 b s
+    (b = r . v), a pair with r^2 - sigma^2 > -2 b window cannot touch before
+    the horizon: rejected without the square root (most pairs when the
+    window is a short bath step).
+    """
+    dx = _wrap(pf[j, X] + pf[j, VX] * (t - pf[j, T]) - xi, geo[LX])
+    dy = _wrap(pf[j, Y] + pf[j, VY] * (t - pf[j, T]) - yi, geo[LY])
+    dvx = pf[j, VX] - vxi
+    dvy = pf[j, VY] - vyi
+    b = dx * dvx + dy * dvy
+    if b >= 0.0:  # receding: half the pairs stop here
+        return
+    if dx * dx + dy * dy - geo[SIG2] > -2.0 * b * window:
+        return
+    tc = t + pair_time(dx, dy, dvx, dvy, geo[SIG2])
+    if tc < ef[i, CT]:
+        ef[i, CT] = tc
+        ei[i, PARTNER] = j
+    if tc < ef[j, CT]:
+        ef[j, CT] = tc
+        ei[j, PARTNER] = i
+
+
+@jit
+def rebuild(
+    t,
+    horizon,
+    pf,
+    pint,
+    ef,
+    ei,
+    heap,
+    hkey,
+    hpos,
+    qhead,
+    qlink,
+    qkey,
+    qmeta,
+    cell_head,
+    geo,
+    gi,
+    params,
+    intr,
+    cstart,
+    clist,
+    counters,
+):
+    """Predict every particle afresh at time t and rebuild the heap (O(N)).
+
+    Pairs are visited once (half shell: own cell, then the E, NE, N, NW
+    neighbour cells), and the collision offered to both particles, which
+    halves the work of a full prediction per particle; cells are walked in
+    memory order.  The result is the same candidate set as :func:`_predict`
+    for every particle.
+    """
+    n = pf.shape[0]
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    window = horizon - t
+    for i in range(n):
+        ef[i, CT] = horizon
+        ei[i, PARTNER] = -1
+    for cy in range(ncy):
+        yn = cy + 1 if cy + 1 < ncy else 0
+        for cx in range(ncx):
+            xe = cx + 1 if cx + 1 < ncx else 0
+            xw = cx - 1 if cx > 0 else ncx - 1
+            c = cy * ncx + cx
+            i = cell_head[c]
+            while i >= 0:
+                s = t - pf[i, T]
+                vxi = pf[i, VX]
+                vyi = pf[i, VY]
+                xi = pf[i, X] + vxi * s
+                yi = pf[i, Y] + vyi * s
+                j = pint[i, NEXT]
+                while j >= 0:
+                    _pair_candidate(
+                        i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo
+                    )
+                    j = pint[j, NEXT]
+                for m in range(4):
+                    if m == 0:
+                        cc = cy * ncx + xe
+                    elif m == 1:
+                        cc = yn * ncx + xe
+                    elif m == 2:
+                        cc = yn * ncx + cx
+                    else:
+                        cc = yn * ncx + xw
+                    j = cell_head[cc]
+                    while j >= 0:
+                        _pair_candidate(
+                            i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo
+                        )
+                        j = pint[j, NEXT]
+                i = pint[i, NEXT]
+    for i in range(n):
+        partner = ei[i, PARTNER]
+        if partner >= 0:
+            ei[i, KIND] = PARTICLE
+            ei[i, PCOUNT] = pint[partner, NCOLL]
+        else:
+            ei[i, KIND] = NONE
+            ef[i, CT] = INF
+        c = pint[i, CELL]
+        if cstart[c + 1] > cstart[c]:
+            s = t - pf[i, T]
+            best = ef[i, CT] if ef[i, CT] < horizon else horizon
+            best, k = _scan_intruders(
+                c,
+                t,
+                pf[i, X] + pf[i, VX] * s,
+                pf[i, Y] + pf[i, VY] * s,
+                pf[i, VX],
+                pf[i, VY],
+                -1,
+                best,
+                intr,
+                cstart,
+                clist,
+                geo,
+                counters,
+            )
+            if k >= 0:
+                ei[i, KIND] = INTRUDER
+                ei[i, PARTNER] = k
+                ef[i, CT] = best
+        xt = _crossing(i, t, horizon, pf, pint, ei, geo, gi)
+        ef[i, XT] = xt
+        hkey[i] = min(ef[i, CT], xt)
+    if params[QUEUE] == 1.0:
+        cq_fill(t, hkey, qhead, qlink, qkey, qmeta, params[Q_INV_W])
+    else:
+        heapify(hkey, heap, hkey, hpos)
+    counters[C_REBUILDS] += 1
+
+
+@jit
+def build_cells(pf, pint, cell_head, geo, gi):
+    """Assign every particle to its cell and build the linked lists (O(N)).
+
+    Positions must lie in [0, Lx) x [0, Ly).
+    """
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    cell_head[:] = -1
+    for i in range(pf.shape[0]):
+        cx = int(pf[i, X] / geo[WX])
+        cy = int(pf[i, Y] / geo[WY])
+        cx = min(max(cx, 0), ncx - 1)
+        cy = min(max(cy, 0), ncy - 1)
+        c = cy * ncx + cx
+        pint[i, CELL] = c
+        pint[i, CX] = cx
+        pint[i, CY] = cy
+        h = cell_head[c]
+        pint[i, NEXT] = h
+        pint[i, PREV] = -1
+        if h >= 0:
+            pint[h, PREV] = i
+        cell_head[c] = i
+
+
+@jit
+def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
+    """Renumber particles in cell order, so that neighbours sit close in memory.
+
+    Only between a resynchronisation and a rebuild: candidates, partners and
+    queue entries refer to particle numbers and are all recomputed.  Rows of
+    ``pf``, ``pint`` and the original identities ``pid`` move together; each
+    particle keeps its cell.  O(N), with (N, 5), (N, 6), (N,) work arrays.
+    At large N this keeps the event loop's memory accesses local (the rate
+    at N = 10^6 is limited by cache misses).
+    """
+    n = pf.shape[0]
+    m = 0
+    for c in range(cell_head.shape[0]):
+        i = cell_head[c]
+        while i >= 0:
+            for q in range(5):
+                work_f[m, q] = pf[i, q]
+            for q in range(N_PINT_OWN):
+                work_i[m, q] = pint[i, q]
+            work_pid[m] = pid[i]
+            m += 1
+            i = pint[i, NEXT]
+    for i in range(n):
+        for q in range(5):
+            pf[i, q] = work_f[i, q]
+        for q in range(N_PINT_OWN):
+            pint[i, q] = work_i[i, q]
+        pid[i] = work_pid[i]
+    # relink, smallest number first in each cell
+    cell_head[:] = -1
+    for i in range(n - 1, -1, -1):
+        c = pint[i, CELL]
+        h = cell_head[c]
+        pint[i, NEXT] = h
+        pint[i, PREV] = -1
+        if h >= 0:
+            pint[h, PREV] = i
+        cell_head[c] = i
+    _ = gi
+
+
+@jit
+def _bath_step(t_step, pf, params, accum, scratch, rng):
+    """Advance all particles to the end of the step, kick them, reset the clock.
+
+    The kick is Gaussian with variance 2 Gamma dt / m^2 per component
+    (REFERENCE.md 1.6), drawn x then y for particles 0, 1, ..., N-1 so the
+    stream is fixed; with ``REMOVE_MEAN`` the mean kick is subtracted (total
+    momentum conserved).  The exact kinetic-energy change is added to the
+    injected energy.
+    """
+    n = pf.shape[0]
+    sig = params[KICK_SIGMA]
+    if sig == 0.0 or params[REMOVE_MEAN] == 0.0:
+        # one pass: advance, then kick (same draws, same order as below)
+        gain = 0.0
+        for i in range(n):
+            s = t_step - pf[i, T]
+            vx = pf[i, VX]
+            vy = pf[i, VY]
+            pf[i, X] += vx * s
+            pf[i, Y] += vy * s
+            pf[i, T] = 0.0
+            if sig != 0.0:
+                kx = sig * rng.standard_normal()
+                ky = sig * rng.standard_normal()
+                gain += vx * kx + vy * ky + 0.5 * (kx * kx + ky * ky)
+                pf[i, VX] = vx + kx
+                pf[i, VY] = vy + ky
+        accum[A_INJECTED] += gain
+        return
+    for i in range(n):
+        s = t_step - pf[i, T]
+        pf[i, X] += pf[i, VX] * s
+        pf[i, Y] += pf[i, VY] * s
+        pf[i, T] = 0.0
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        kx = sig * rng.standard_normal()
+        ky = sig * rng.standard_normal()
+        scratch[i, 0] = kx
+        scratch[i, 1] = ky
+        mx += kx
+        my += ky
+    mx /= n
+    my /= n
+    gain = 0.0
+    for i in range(n):
+        kx = scratch[i, 0] - mx
+        ky = scratch[i, 1] - my
+        vx = pf[i, VX]
+        vy = pf[i, VY]
+        gain += vx * kx + vy * ky + 0.5 * (kx * kx + ky * ky)
+        pf[i, VX] = vx + kx
+        pf[i, VY] = vy + ky
+    accum[A_INJECTED] += gain
+
+
+@jit
+def _collapse_check(pf, params, counters, clock, t_abs):
+    """Check whether the collision rate per particle is far above Enskog's at this T."""
+    n = pf.shape[0]
+    ncoll = counters[C_PP] - counters[C_CHECK_COUNT]
+    elapsed = t_abs - clock[K_CHECK_TIME]
+    ke = 0.0
+    for i in range(n):
+        ke += pf[i, VX] * pf[i, VX] + pf[i, VY] * pf[i, VY]
+    T_kin = 0.5 * ke / n  # 2D, m = 1: kinetic energy per particle = T
+    counters[C_CHECK_COUNT] = counters[C_PP]
+    clock[K_CHECK_TIME] = t_abs
+    if elapsed <= 0.0:
+        return True
+    rate = 2.0 * ncoll / (n * elapsed)
+    return rate > params[COLLAPSE_FACTOR] * params[OMEGA_COEF] * math.sqrt(T_kin)
+
+
+@jit
+def run_events(
+    pf,
+    pint,
+    ef,
+    ei,
+    heap,
+    hkey,
+    hpos,
+    qhead,
+    qlink,
+    qkey,
+    qmeta,
+    cell_head,
+    geo,
+    gi,
+    params,
+    intr,
+    cstart,
+    clist,
+    impulse,
+    counters,
+    accum,
+    clock,
+    scratch,
+    pid,
+    work_f,
+    work_i,
+    work_pid,
+    rng,
+    target_pp,
+    t_end,
+):
+    """Run the event loop until ``target_pp`` particle collisions or time ``t_end``.
+
+    Parameters
+    ----------
+    pf, pint, ef, ei, cell_head : numpy.ndarray
+        Particle, event and cell arrays (see the module docstring), modified.
+    heap, hkey, hpos, qhead, qlink, qkey, qmeta : numpy.ndarray
+        The event queue: binary heap (:mod:`.heap`) or calendar queue
+        (:mod:`.calendar`), as ``params[QUEUE]`` says; ``hkey`` is also the
+        work space of the rebuild.
+    geo, gi, params, intr, cstart, clist : numpy.ndarray
+        Box and cells, physical parameters, intruders and their cell lists.
+    impulse : numpy.ndarray
+        (K, 2) impulse given to each intruder [m R / time], accumulated.
+    counters, accum, clock : numpy.ndarray
+        Event counters, energy / virial sums, and the clock, accumulated.
+    scratch : numpy.ndarray
+        (N, 2) float64 work space for the kicks.
+    pid, work_f, work_i, work_pid : numpy.ndarray
+        Original particle numbers (permuted with the rows) and the work
+        space of :func:`sort_by_cell` (may be empty if sorting is off).
+    rng : numpy.random.Generator
+        Source of the kicks; advanced in place.
+    target_pp : int
+        Stop right after the collision that brings ``counters[C_PP]`` to it.
+    t_end : float
+        Absolute time at which to stop (``inf``: none) [time].
+
+    Returns
+    -------
+    int
+        :data:`OK`, :data:`COLLAPSE` (collision rate per particle above
+        ``COLLAPSE_FACTOR`` x Enskog's), :data:`NO_EVENTS` (nothing will ever
+        happen) or :data:`ELLIPSE_FAILURE` (the ellipse solver did not
+        converge; the collision was handled at its last iterate).
+    """
+    dt = params[DT]
+    bath = dt < INF
+    horizon = dt if bath else INF
+    alpha = params[ALPHA]
+    alpha_w = params[ALPHA_W]
+    v_thr = params[V_THR]
+    check_every = int(params[CHECK_EVERY])
+    Lx = geo[LX]
+    Ly = geo[LY]
+    use_cq = params[QUEUE] == 1.0
+    inv_w = params[Q_INV_W]
+    t_off = counters[C_STEP_INDEX] * dt if bath else 0.0
+    t_end_local = t_end - t_off
+    if counters[C_READY] == 0:
+        rebuild(
+            clock[K_TIME],
+            horizon,
+            pf,
+            pint,
+            ef,
+            ei,
+            heap,
+            hkey,
+            hpos,
+            qhead,
+            qlink,
+            qkey,
+            qmeta,
+            cell_head,
+            geo,
+            gi,
+            params,
+            intr,
+            cstart,
+            clist,
+            counters,
+        )
+        counters[C_READY] = 1
+    status = OK
+    ell0 = counters[C_ELLIPSE]
+    while counters[C_PP] < target_pp:
+        if use_cq:
+            i, tev = cq_top(qhead, qlink, qkey, qmeta, inv_w)
+        else:
+            i = heap[0]
+            tev = hkey[0]
+        if bath and tev >= dt:
+            if dt > t_end_local:
+                clock[K_TIME] = t_end_local
+                break
+            _bath_step(dt, pf, params, accum, scratch, rng)
+            if params[KICK_SIGMA] > 0.0:
+                counters[C_STEPS] += 1
+            counters[C_STEP_INDEX] += 1
+            sort_every = int(params[SORT_EVERY])
+            if sort_every > 0 and counters[C_STEP_INDEX] % sort_every == 0:
+                sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid)
+                counters[C_SORTS] += 1
+            t_off = counters[C_STEP_INDEX] * dt
+            t_end_local = t_end - t_off
+            clock[K_TIME] = 0.0
+            rebuild(
+                0.0,
+                horizon,
+                pf,
+                pint,
+                ef,
+                ei,
+                heap,
+                hkey,
+                hpos,
+                qhead,
+                qlink,
+                qkey,
+                qmeta,
+                cell_head,
+                geo,
+                gi,
+                params,
+                intr,
+                cstart,
+                clist,
+                counters,
+            )
+            continue
+        if tev > t_end_local:
+            clock[K_TIME] = t_end_local
+            break
+        if tev == INF:
+            status = NO_EVENTS
+            break
+        t = tev
+        clock[K_TIME] = t
+        counters[C_EVENTS] += 1
+        if ef[i, CT] <= ef[i, XT]:
+            kind = ei[i, KIND]
+            if kind == PARTICLE:
+                j = ei[i, PARTNER]
+                if pint[j, NCOLL] != ei[i, PCOUNT]:
+                    counters[C_INVALID] += 1
+                    key = _predict(
+                        i,
+                        t,
+                        -1,
+                        -1,
+                        horizon,
+                        pf,
+                        pint,
+                        ef,
+                        ei,
+                        cell_head,
+                        geo,
+                        gi,
+                        intr,
+                        cstart,
+                        clist,
+                        counters,
+                    )
+                    _q_update(
+                        i,
+                        key,
+                        use_cq,
+                        heap,
+                        hkey,
+                        hpos,
+                        qhead,
+                        qlink,
+                        qkey,
+                        inv_w,
+                    )
+                    continue
+                s = t - pf[i, T]
+                pf[i, X] += pf[i, VX] * s
+                pf[i, Y] += pf[i, VY] * s
+                pf[i, T] = t
+                s = t - pf[j, T]
+                pf[j, X] += pf[j, VX] * s
+                pf[j, Y] += pf[j, VY] * s
+                pf[j, T] = t
+                dx = _wrap(pf[j, X] - pf[i, X], Lx)
+                dy = _wrap(pf[j, Y] - pf[i, Y], Ly)
+                fx, fy, loss, vir, ok = pair_rule(
+                    dx, dy, pf[j, VX] - pf[i, VX], pf[j, VY] - pf[i, VY], alpha, v_thr
+                )
+                if ok:
+                    pf[i, VX] += fx
+                    pf[i, VY] += fy
+                    pf[j, VX] -= fx
+                    pf[j, VY] -= fy
+                    accum[A_VIRIAL] += vir
+                    accum[A_LOST_PP] += loss
+                    counters[C_PP] += 1
+                else:
+                    counters[C_NULL] += 1
+                pint[i, NCOLL] += 1
+                pint[j, NCOLL] += 1
+                key = _predict(
+                    i,
+                    t,
+                    j,
+                    -1,
+                    horizon,
+                    pf,
+                    pint,
+                    ef,
+                    ei,
+                    cell_head,
+                    geo,
+                    gi,
+                    intr,
+                    cstart,
+                    clist,
+                    counters,
+                )
+                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
+                key = _predict(
+                    j,
+                    t,
+                    i,
+                    -1,
+                    horizon,
+                    pf,
+                    pint,
+                    ef,
+                    ei,
+                    cell_head,
+                    geo,
+                    gi,
+                    intr,
+                    cstart,
+                    clist,
+                    counters,
+                )
+                _q_update(j, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
+                if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
+                    if _collapse_check(pf, params, counters, clock, t + t_off):
+                        status = COLLAPSE
+                        break
+            elif kind == INTRUDER:
+                k = ei[i, PARTNER]
+                s = t - pf[i, T]
+                pf[i, X] += pf[i, VX] * s
+                pf[i, Y] += pf[i, VY] * s
+                pf[i, T] = t
+                dx = _wrap(pf[i, X] - intr[k, IX], Lx)
+                dy = _wrap(pf[i, Y] - intr[k, IY], Ly)
+                if intr[k, IKIND] == 0.0:
+                    nx = dx  # unnormalised: wall_rule divides by n . n
+                    ny = dy
+                else:
+                    ct = intr[k, ICOS]
+                    st = intr[k, ISIN]
+                    _, nu, nw = ellipse_distance(
+                        ct * dx + st * dy, -st * dx + ct * dy, intr[k, IA], intr[k, IB]
+                    )
+                    nx = ct * nu - st * nw
+                    ny = st * nu + ct * nw
+                dvx, dvy, loss, ok = wall_rule(
+                    pf[i, VX], pf[i, VY], nx, ny, alpha_w, v_thr
+                )
+                if ok:
+                    pf[i, VX] += dvx
+                    pf[i, VY] += dvy
+                    impulse[k, 0] -= dvx
+                    impulse[k, 1] -= dvy
+                    accum[A_LOST_WALL] += loss
+                    counters[C_WALL] += 1
+                else:
+                    counters[C_NULL] += 1
+                pint[i, NCOLL] += 1
+                key = _predict(
+                    i,
+                    t,
+                    -1,
+                    k,
+                    horizon,
+                    pf,
+                    pint,
+                    ef,
+                    ei,
+                    cell_head,
+                    geo,
+                    gi,
+                    intr,
+                    cstart,
+                    clist,
+                    counters,
+                )
+                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
+            else:  # no candidate and no crossing before the horizon: cannot pop
+                status = NO_EVENTS
+                break
+        else:
+            counters[C_CROSS] += 1
+            key = _cross(
+                i,
+                t,
+                horizon,
+                pf,
+                pint,
+                ef,
+                ei,
+                cell_head,
+                geo,
+                gi,
+                intr,
+                cstart,
+                clist,
+                counters,
+            )
+            _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
+    if status == OK and counters[C_ELLIPSE] > ell0:
+        status = ELLIPSE_FAILURE
+    return status

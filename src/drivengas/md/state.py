@@ -1,0 +1,210 @@
+"""The complete state of a run: plain numpy arrays plus one random-number generator.
+
+Contract: a :class:`State` holds everything the event loop reads or writes,
+so that ``State.from_arrays(state.to_arrays())`` continues the run bit for bit
+(a checkpoint is that dictionary written to disk).  Positions and velocities
+are read through :meth:`State.positions` / :meth:`State.velocities`, which
+bring the delayed per-particle states to the current time without touching
+the state.
+
+Reduced units: lengths in R, masses in m, so the disk radius and mass are 1
+and the diameter sigma = 2; times in R sqrt(m / T_unit) for whatever energy
+unit the temperatures use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drivengas.md._kernels import engine as k
+
+ARRAY_FIELDS = (
+    "pf",
+    "pint",
+    "heap",
+    "hkey",
+    "hpos",
+    "qhead",
+    "qmeta",
+    "cell_head",
+    "geo",
+    "gi",
+    "params",
+    "intr",
+    "cstart",
+    "clist",
+    "impulse",
+    "counters",
+    "accum",
+    "clock",
+    "pid",
+)
+
+
+@dataclass
+class State:
+    """Arrays of the event-driven engine (layout: :mod:`drivengas.md._kernels.engine`).
+
+    Attributes
+    ----------
+    pf : numpy.ndarray
+        (N, 8) float64, one 64-byte row per particle: x, y [R], vx, vy
+        [R / time], the particle's own update time (local to the bath step)
+        [time], then the columns viewed as ``ef`` (2) and ``qkey`` (1).
+    pint : numpy.ndarray
+        (N, 12) int32: cell index, own collision counter, cell-list links,
+        cell column and row, then the columns viewed as ``ei`` (4) and
+        ``qlink`` (2).
+    ef, ei : numpy.ndarray
+        Views into ``pf`` / ``pint`` (not stored separately): per-particle
+        event, candidate collision time and crossing time; candidate kind,
+        partner, partner's counter, crossing direction.  Everything the
+        event loop touches for one particle sits in two cache lines (with
+        separate arrays it was seven, which dominated at N = 10^6).
+    heap, hkey, hpos : numpy.ndarray
+        Binary-heap event queue (indexed by particle); ``hkey`` is also the
+        rebuild's work space.
+    qhead, qlink, qkey, qmeta : numpy.ndarray
+        Calendar event queue (see :mod:`drivengas.md._kernels.calendar`).
+    cell_head : numpy.ndarray
+        First particle of each cell (-1: empty).
+    geo, gi : numpy.ndarray
+        Box sides, cell widths, R, sigma^2; cells along x and y.
+    params : numpy.ndarray
+        alpha, alpha_w, elastic threshold, bath step dt, kick sigma, remove
+        mean kick, collapse factor, Enskog omega / sqrt(T), check interval.
+    intr, cstart, clist : numpy.ndarray
+        Intruder table (x, y, kind, a, b, cos theta, sin theta) and the
+        intruders listed in each cell (CSR).
+    impulse : numpy.ndarray
+        (K, 2) impulse received by each intruder since the start [m R / time].
+    counters, accum, clock : numpy.ndarray
+        Event counts, energy and virial sums, local time.
+    pid : numpy.ndarray
+        Original number of the particle in each row (rows are re-sorted by
+        cell at large N); readers return particles in original order.
+    rng : numpy.random.Generator
+        Source of the bath kicks.
+    """
+
+    pf: np.ndarray
+    pint: np.ndarray
+    heap: np.ndarray
+    hkey: np.ndarray
+    hpos: np.ndarray
+    qhead: np.ndarray
+    qmeta: np.ndarray
+    cell_head: np.ndarray
+    geo: np.ndarray
+    gi: np.ndarray
+    params: np.ndarray
+    intr: np.ndarray
+    cstart: np.ndarray
+    clist: np.ndarray
+    impulse: np.ndarray
+    counters: np.ndarray
+    accum: np.ndarray
+    clock: np.ndarray
+    pid: np.ndarray
+    rng: np.random.Generator
+    ef: np.ndarray = field(init=False, repr=False)
+    ei: np.ndarray = field(init=False, repr=False)
+    qkey: np.ndarray = field(init=False, repr=False)
+    qlink: np.ndarray = field(init=False, repr=False)
+    scratch: np.ndarray = field(init=False, repr=False)
+    work_f: np.ndarray = field(init=False, repr=False)
+    work_i: np.ndarray = field(init=False, repr=False)
+    work_pid: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        n = self.pf.shape[0]
+        # views: the per-particle event data lives in the particle's rows
+        self.ef = self.pf[:, 5:7]
+        self.qkey = self.pf[:, 7]
+        self.ei = self.pint[:, 6:10]
+        self.qlink = self.pint[:, 10:12]
+        self.scratch = np.zeros((n, 2))
+        # work space of the spatial sort, only when it is on
+        m = n if self.params[k.SORT_EVERY] > 0 else 0
+        self.work_f = np.zeros((m, 5))
+        self.work_i = np.zeros((m, k.N_PINT_OWN), dtype=np.int32)
+        self.work_pid = np.zeros(m, dtype=np.int64)
+
+    @property
+    def n_particles(self) -> int:
+        """Number of gas particles N."""
+        return int(self.pf.shape[0])
+
+    @property
+    def box(self) -> tuple[float, float]:
+        """Box sides (Lx, Ly) [R]."""
+        return float(self.geo[k.LX]), float(self.geo[k.LY])
+
+    @property
+    def local_time(self) -> float:
+        """Time since the start of the current bath step [time]."""
+        return float(self.clock[k.K_TIME])
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the start [time]."""
+        dt = float(self.params[k.DT])
+        offset = int(self.counters[k.C_STEP_INDEX]) * dt if np.isfinite(dt) else 0.0
+        return offset + self.local_time
+
+    def row_positions(self, wrap: bool = True) -> np.ndarray:
+        """Positions at the current time in row (storage) order, (N, 2) [R]."""
+        s = self.local_time - self.pf[:, k.T]
+        r = self.pf[:, k.X : k.Y + 1] + self.pf[:, k.VX : k.VY + 1] * s[:, None]
+        if wrap:
+            r = np.mod(r, self.geo[[k.LX, k.LY]])
+        return r
+
+    def positions(self, wrap: bool = True) -> np.ndarray:
+        """Positions at the current time, shape (N, 2) [R], wrapped into the box.
+
+        Particles in their original order (row ``pid[m]`` of the result is
+        storage row m).
+        """
+        r = self.row_positions(wrap)
+        out = np.empty_like(r)
+        out[self.pid] = r
+        return out
+
+    def velocities(self) -> np.ndarray:
+        """Velocities (constant between events), (N, 2) [R / time], original order."""
+        out = np.empty((self.n_particles, 2))
+        out[self.pid] = self.pf[:, k.VX : k.VY + 1]
+        return out
+
+    def kinetic_energy(self) -> float:
+        """Total kinetic energy sum m v^2 / 2 [m R^2 / time^2]."""
+        v = self.pf[:, k.VX : k.VY + 1]
+        return 0.5 * float(np.sum(v * v))
+
+    def temperature(self) -> float:
+        """Granular temperature T = kinetic energy per particle (2D) [energy]."""
+        return self.kinetic_energy() / self.n_particles
+
+    def momentum(self) -> np.ndarray:
+        """Total momentum [m R / time]."""
+        return self.pf[:, k.VX : k.VY + 1].sum(axis=0)
+
+    def to_arrays(self) -> dict:
+        """Everything needed to continue bit for bit: array copies, RNG state."""
+        out = {name: getattr(self, name).copy() for name in ARRAY_FIELDS}
+        out["rng_state"] = self.rng.bit_generator.state
+        return out
+
+    @classmethod
+    def from_arrays(cls, arrays: dict) -> State:
+        """Inverse of :meth:`to_arrays` (the bit generator rebuilt from its state)."""
+        rng_state = arrays["rng_state"]
+        bitgen = getattr(np.random, rng_state["bit_generator"])()
+        bitgen.state = rng_state
+        return cls(
+            **{n: np.array(arrays[n]) for n in ARRAY_FIELDS},
+            rng=np.random.Generator(bitgen),
+        )
