@@ -412,6 +412,152 @@ def _print_table(title: str, rows: list[tuple[str, Any, str]]) -> None:
     Console().print(table)
 
 
+@app.command("config")
+def config_command(
+    toml: Annotated[
+        bool, typer.Option("--toml", help="Print the default configuration as TOML.")
+    ] = False,
+) -> None:
+    """Every configuration key of `drivengas simulate`, with unit, default and range."""
+    from drivengas.config import describe_keys, load_config
+
+    typer.echo(load_config().to_toml() if toml else describe_keys())
+
+
+@app.command("simulate")
+def simulate(
+    config_file: Annotated[
+        Path | None,
+        typer.Argument(
+            help="TOML configuration (default: the paper's reference state, short run)."
+        ),
+    ] = None,
+    set_values: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="section.key=value (a TOML value); repeatable."),
+    ] = None,
+    out: Annotated[Path, typer.Option(help="Directory for result.nc and checkpoint.pkl.")] = Path(
+        "drivengas-run"
+    ),
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Continue from the checkpoint in --out.")
+    ] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Start afresh even if --out holds a run.")
+    ] = False,
+    as_json: JsonOption = False,
+) -> None:
+    """Event-driven simulation of the driven gas around fixed intruders.
+
+    Forces are on intruder B (the second) along the A->B axis, positive =
+    repulsive, in T_MF/R; `drivengas config` lists every key.
+    """
+    from drivengas.config import ConfigError, load_config
+    from drivengas.md.runner import CHECKPOINT_NAME, RESULT_NAME, RunInterrupted, run_simulation
+
+    with _user_errors():
+        try:
+            config = load_config(config_file, set_values or [])
+        except ConfigError as err:
+            raise UsageError(str(err)) from None
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out = {str(out)!r} exists and is not a directory")
+        existing = [n for n in (CHECKPOINT_NAME, RESULT_NAME) if (out / n).exists()]
+        if existing and not (resume or overwrite):
+            raise UsageError(
+                f"--out = {str(out)!r} already holds {', '.join(existing)}: "
+                "pass --resume to continue that run, --overwrite to replace it, "
+                "or choose another --out"
+            )
+        if resume and not (out / CHECKPOINT_NAME).exists():
+            raise UsageError(f"--resume: there is no {CHECKPOINT_NAME} in {str(out)!r}")
+    try:
+        with _simulation_progress() as progress:
+            output = run_simulation(config, out, resume=resume, progress=progress)
+    except RunInterrupted as err:
+        typer.echo(f"Interrupted: {err}. Continue with --resume.", err=True)
+        raise typer.Exit(130) from None
+    except ValueError as err:  # a checkpoint of another configuration, say
+        typer.echo(f"Error: {err}", err=True)
+        raise typer.Exit(2) from None
+    except RuntimeError as err:  # inelastic collapse and other engine failures
+        typer.echo(f"Error: {err}", err=True)
+        raise typer.Exit(1) from None
+    summary = output.summary
+    if as_json:
+        typer.echo(json.dumps(summary, default=float))
+        return
+    rows = [
+        ("gas disks N", summary["n_particles"], ""),
+        (
+            "area fraction phi (box) / phi_gas",
+            f"{summary['phi']:.4f} / {summary['phi_gas']:.4f}",
+            "",
+        ),
+        ("collisions per particle", summary["collisions_per_particle"], ""),
+        ("steady temperature T_s", summary["temperature"], "T_MF"),
+        ("T_MF", summary["t_mf"], "E"),
+        (
+            "Z = p / (n T) (Enskog)",
+            f"{summary['z']:.4f} ({summary['z_enskog']:.4f})",
+            "",
+        ),
+        ("a2 (van Noije & Ernst)", f"{summary['a2']:.4f} ({summary['a2_theory']:.4f})", ""),
+        ("energy balance", summary["energy_balance"], "E"),
+        ("collisions per second", summary["collisions_per_second"], "1/s"),
+    ]
+    if summary["force_x"] is not None:
+        rows.append(
+            (
+                "force on B along A->B",
+                f"{summary['force_x']:.4g} +- {summary['force_x_err']:.2g}",
+                "T_MF/R",
+            )
+        )
+        rows.append(
+            (
+                "force on B across",
+                f"{summary['force_y']:.4g} +- {summary['force_y_err']:.2g}",
+                "T_MF/R",
+            )
+        )
+    _print_table(f"drivengas simulate -> {out / RESULT_NAME}", rows)
+
+
+@contextmanager
+def _simulation_progress() -> Iterator[Callable[[Any], None] | None]:
+    """A rich progress bar (simulated time, cpp, collisions/s, time left) on a terminal."""
+    if not sys.stderr.isatty():
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("t = {task.fields[t]:.4g}"),
+        TextColumn("{task.fields[cpp]:.0f} coll/particle"),
+        TextColumn("{task.fields[rate]:.3g} coll/s"),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+    ) as bar:
+        task = bar.add_task("starting", total=1, t=0.0, cpp=0.0, rate=0.0)
+
+        def update(p: Any) -> None:
+            bar.update(
+                task,
+                completed=p.step,
+                total=p.total_steps,
+                description=p.phase,
+                t=p.time,
+                cpp=p.collisions_per_particle,
+                rate=p.collisions_per_second,
+            )
+
+        yield update
+
+
 def main() -> None:
     """Entry point of ``python -m drivengas``."""
     app()

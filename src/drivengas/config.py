@@ -127,7 +127,7 @@ KEYS: tuple[Key, ...] = (
     Key(
         "bath.dt",
         "float",
-        0.05,
+        0.1,
         "mean free times",
         "bath step: every particle is kicked once per dt (variance 2 Gamma dt / m^2 per component)",
         0.0,
@@ -152,7 +152,7 @@ KEYS: tuple[Key, ...] = (
     Key(
         "run.collisions_per_particle",
         "float",
-        2000.0,
+        5000.0,
         "collisions per particle",
         "length of the measured run, after equilibration",
         0.0,
@@ -174,6 +174,46 @@ KEYS: tuple[Key, ...] = (
         250.0,
         "collisions per particle",
         "interval tau over which one intruder-force sample is averaged (paper: 250)",
+        0.0,
+        None,
+        closed_low=False,
+    ),
+    Key(
+        "run.sample_every",
+        "float",
+        5.0,
+        "collisions per particle",
+        "step between samples of T, a2 and the velocity distribution; intervals and "
+        "equilibration are rounded to whole steps",
+        0.0,
+        None,
+        closed_low=False,
+    ),
+    Key(
+        "run.structure_every",
+        "int",
+        10,
+        "steps",
+        "sample S(k) every this many steps (0: never)",
+        0,
+        10**9,
+    ),
+    Key(
+        "run.structure_k_max",
+        "float",
+        1.0,
+        "1/R",
+        "largest |k| at which S(k) is measured",
+        0.0,
+        None,
+        closed_low=False,
+    ),
+    Key(
+        "run.checkpoint_minutes",
+        "float",
+        5.0,
+        "minutes",
+        "wall time between checkpoints (also written on Ctrl-C and at the end)",
         0.0,
         None,
         closed_low=False,
@@ -239,6 +279,10 @@ class Config:
     equilibration: float
     interval: float
     seed: int
+    sample_every: float = 5.0
+    structure_every: int = 10
+    structure_k_max: float = 1.0
+    checkpoint_minutes: float = 5.0
     phi_requested: float | None = field(default=None)
 
     @property
@@ -272,6 +316,10 @@ class Config:
                 "equilibration": self.equilibration,
                 "interval": self.interval,
                 "seed": self.seed,
+                "sample_every": self.sample_every,
+                "structure_every": self.structure_every,
+                "structure_k_max": self.structure_k_max,
+                "checkpoint_minutes": self.checkpoint_minutes,
             },
             "intruders": [spec.to_dict() for spec in self.intruders],
         }
@@ -423,6 +471,10 @@ def config_from_mapping(data: Mapping[str, Any]) -> Config:
         equilibration=values["run.equilibration"],
         interval=values["run.interval"],
         seed=values["run.seed"],
+        sample_every=values["run.sample_every"],
+        structure_every=values["run.structure_every"],
+        structure_k_max=values["run.structure_k_max"],
+        checkpoint_minutes=values["run.checkpoint_minutes"],
         phi_requested=phi,
     )
     _check_geometry(config)
@@ -446,6 +498,11 @@ def _check_geometry(config: Config) -> None:
         validate_intruders(list(shapes), box)
     except ValueError as err:
         raise ConfigError(f"intruders: {err}") from None
+    if config.interval < config.sample_every:
+        raise ConfigError(
+            f"run.interval = {config.interval:g} is shorter than run.sample_every = "
+            f"{config.sample_every:g}: an interval is a whole number of steps"
+        )
     if config.interval > config.collisions_per_particle:
         raise ConfigError(
             f"run.interval = {config.interval:g} is longer than run.collisions_per_particle = "

@@ -89,7 +89,9 @@ class StructureFactorAccumulator:
         ex = np.exp(-2j * np.pi * np.outer(r[:, 0], ix) / self.lx)
         ey = np.exp(-2j * np.pi * np.outer(r[:, 1], jy) / self.ly)
         weights = np.column_stack((np.ones(N), e - T, c[:, 0], c[:, 1]))
-        grids = np.einsum("nw,ni,nj->wij", weights, ex, ey, optimize=True)
+        # sum_n w_n ex_ni ey_nj for the four weights at once, as one complex matrix product
+        left = (weights[:, :, None] * ex[:, None, :]).reshape(N, -1)
+        grids = (left.T @ ey).reshape(weights.shape[1], ix.size, jy.size)
         sel = grids[:, self.i - ix[0], self.j]
         dn, de, vx, vy = sel
         khat = self.k_vectors / self.k[:, None]

@@ -42,9 +42,7 @@ def free_area(box_area: float, intruder_area: float) -> float:
     return box_area - intruder_area
 
 
-def lattice_sites(
-    lx: float, ly: float, n_min: int, intr: np.ndarray, R: float = 1.0
-) -> np.ndarray:
+def lattice_sites(lx: float, ly: float, n_min: int, intr: np.ndarray, R: float = 1.0) -> np.ndarray:
     """Build a periodic triangular lattice, >= ``n_min`` sites clear of intruders.
 
     The spacing starts at the ideal one for ``n_min`` sites in the whole box

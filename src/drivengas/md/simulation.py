@@ -142,9 +142,7 @@ class RunResult:
         """
         if self.duration == 0:
             return math.nan
-        return 1.0 + self.virial / (
-            2.0 * self.n_particles * temperature * self.duration
-        )
+        return 1.0 + self.virial / (2.0 * self.n_particles * temperature * self.duration)
 
     @property
     def force(self) -> np.ndarray:
@@ -168,15 +166,11 @@ def _intruder_table(intruders) -> np.ndarray:
                 math.sin(body.theta),
             )
         else:
-            raise TypeError(
-                f"intruder {n} is a {type(body).__name__}, not a Disk or Ellipse"
-            )
+            raise TypeError(f"intruder {n} is a {type(body).__name__}, not a Disk or Ellipse")
     return table
 
 
-def _intruder_cells(
-    intruders, table, lx, ly, ncx, ncy
-) -> tuple[np.ndarray, np.ndarray]:
+def _intruder_cells(intruders, table, lx, ly, ncx, ncy) -> tuple[np.ndarray, np.ndarray]:
     """CSR lists of the intruders whose R-offset shape overlaps each cell.
 
     Disks: exact circle-rectangle test with radius R_I + R (nearest image).
@@ -353,9 +347,7 @@ class Simulation:
             assert phi is not None
             n_particles = int(round(phi * area_free / (math.pi * R * R)))
             if phi <= MAX_PHI:  # rounding N must not push phi over the limit
-                n_particles = min(
-                    n_particles, int(MAX_PHI * area_free / (math.pi * R * R))
-                )
+                n_particles = min(n_particles, int(MAX_PHI * area_free / (math.pi * R * R)))
         n_particles = int(n_particles)
         if n_particles < 2:
             raise ValueError(f"n_particles = {n_particles} must be >= 2")
@@ -401,22 +393,16 @@ class Simulation:
             sort_particles = n_particles >= SORT_MIN_PARTICLES
         if sort_particles:
             # every ~SORT_INTERVAL mean free times, at a resynchronisation
-            params[k.SORT_EVERY] = max(
-                1, round(SORT_INTERVAL * self.mean_free_time / self.dt)
-            )
+            params[k.SORT_EVERY] = max(1, round(SORT_INTERVAL * self.mean_free_time / self.dt))
 
         melt = False
         user_positions = positions is not None
         if positions is None:
-            positions, method = initial_positions(
-                lx, ly, n_particles, table, rng_init, self.phi, R
-            )
+            positions, method = initial_positions(lx, ly, n_particles, table, rng_init, self.phi, R)
             melt = method == "lattice"
         positions = np.mod(np.asarray(positions, dtype=float), [lx, ly])
         if positions.shape != (n_particles, 2):
-            raise ValueError(
-                f"positions must have shape ({n_particles}, 2), got {positions.shape}"
-            )
+            raise ValueError(f"positions must have shape ({n_particles}, 2), got {positions.shape}")
 
         n = n_particles
         geo = np.array([lx, ly, lx / ncx, ly / ncy, R, SIGMA * SIGMA])
@@ -443,9 +429,7 @@ class Simulation:
             rng=np.random.default_rng(dyn_seq),
         )
         self._state.pf[:, :2] = positions
-        k.build_cells(
-            self._state.pf, self._state.pint, self._state.cell_head, geo, self._state.gi
-        )
+        k.build_cells(self._state.pf, self._state.pint, self._state.cell_head, geo, self._state.gi)
         self._sort()
         if user_positions and self.overlaps(tol=0.0):
             raise ValueError(
@@ -498,9 +482,7 @@ class Simulation:
         s = self._state
         v = np.asarray(velocities, dtype=float)
         if v.shape != (s.n_particles, 2):
-            raise ValueError(
-                f"velocities must have shape ({s.n_particles}, 2), got {v.shape}"
-            )
+            raise ValueError(f"velocities must have shape ({s.n_particles}, 2), got {v.shape}")
         self._synchronise()
         s.pf[:, k.VX : k.VY + 1] = v[s.pid]  # rows may be re-sorted
         s.counters[k.C_READY] = 0
@@ -509,9 +491,7 @@ class Simulation:
         # renumber rows in cell order when the spatial sort is on (large N)
         s = self._state
         if s.params[k.SORT_EVERY] > 0:
-            k.sort_by_cell(
-                s.pf, s.pint, s.pid, s.cell_head, s.gi, s.work_f, s.work_i, s.work_pid
-            )
+            k.sort_by_cell(s.pf, s.pint, s.pid, s.cell_head, s.gi, s.work_f, s.work_i, s.work_pid)
 
     def _synchronise(self) -> None:
         # bring every particle to the current time (only when the state is edited)
@@ -547,9 +527,7 @@ class Simulation:
         s.impulse[:] = 0.0
 
     # -- running ------------------------------------------------------------
-    def run(
-        self, collisions: int | None = None, time: float | None = None
-    ) -> RunResult:
+    def run(self, collisions: int | None = None, time: float | None = None) -> RunResult:
         """Advance by ``collisions`` disk-disk collisions and/or by ``time`` [time].
 
         Stops at whichever comes first.  Raises :class:`InelasticCollapseError`
@@ -563,11 +541,7 @@ class Simulation:
         imp0 = s.impulse.copy()
         t0 = s.time
         e0 = s.kinetic_energy()
-        target = (
-            int(c0[k.C_PP] + collisions)
-            if collisions is not None
-            else np.iinfo(np.int64).max
-        )
+        target = int(c0[k.C_PP] + collisions) if collisions is not None else np.iinfo(np.int64).max
         t_end = t0 + time if time is not None else math.inf
         cpu0 = _time.process_time()
         status = k.run_events(

@@ -78,6 +78,18 @@ def compressibility_factor(phi: ArrayLike) -> np.ndarray:
     return (1.0 + phi**2 / 8.0) / (1.0 - phi) ** 2
 
 
+def collisional_compressibility_factor(phi: ArrayLike, alpha: ArrayLike = 1.0) -> np.ndarray:
+    """Enskog Z = p / (n T) = 1 + (1 + alpha) phi chi(phi) of inelastic disks (2D).
+
+    A collision transfers (1 + alpha)/2 of the elastic momentum, so the
+    collisional part of the pressure scales by (1 + alpha)/2; at alpha = 1 it
+    is :func:`compressibility_factor` exactly.  The kinetic temperature is
+    T, the velocity distribution taken as Maxwellian.
+    """
+    phi = _phi(phi)
+    return 1.0 + (1.0 + np.asarray(alpha, dtype=float)) * phi * contact_value(phi)
+
+
 def g_n(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
     """g(n) = n Z = p / T [1/length^2] (``Eq:Verlet-Levesque``)."""
     return number_density(phi, R) * compressibility_factor(phi)

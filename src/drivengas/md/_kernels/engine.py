@@ -93,9 +93,7 @@ NCX, NCY = 0, 1
     8,
 )
 QUEUE, Q_INV_W = 9, 10  # 0: binary heap, 1: calendar queue; 1 / calendar bin width
-SORT_EVERY = (
-    11  # re-sort particles by cell every this many resynchronisations (0: never)
-)
+SORT_EVERY = 11  # re-sort particles by cell every this many resynchronisations (0: never)
 N_PARAMS = 12
 # intr (float64, K x 7): x, y, kind (0 disk, 1 ellipse), a (radius), b, cos, sin
 IX, IY, IKIND, IA, IB, ICOS, ISIN = 0, 1, 2, 3, 4, 5, 6
@@ -141,9 +139,7 @@ def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w):
 
 
 @jit(inline="always")
-def _scan_cell(
-    i, cc, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, cell_head, geo
-):
+def _scan_cell(i, cc, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, cell_head, geo):
     """Earliest collision of i with the particles of cell cc before ``best``."""
     Lx = geo[LX]
     Ly = geo[LY]
@@ -154,9 +150,7 @@ def _scan_cell(
             s = t - pf[j, T]
             dx = _wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
             dy = _wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
-            dt = pair_time_before(
-                dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t
-            )
+            dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
             tc = t + dt
             if tc < best:
                 best = tc
@@ -166,9 +160,7 @@ def _scan_cell(
 
 
 @jit(inline="always")
-def _scan_intruders(
-    cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo, counters
-):
+def _scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo, counters):
     """Earliest collision with the intruders listed in cell cc before ``best``."""
     Lx = geo[LX]
     Ly = geo[LY]
@@ -327,9 +319,7 @@ def _predict(
 
 
 @jit(inline="always")
-def _cross(
-    i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist, counters
-):
+def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist, counters):
     """Move i into the next cell, scan only the newly entered cells; return the key."""
     s = t - pf[i, T]
     pf[i, X] += pf[i, VX] * s
@@ -517,9 +507,7 @@ def rebuild(
                 yi = pf[i, Y] + vyi * s
                 j = pint[i, NEXT]
                 while j >= 0:
-                    _pair_candidate(
-                        i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo
-                    )
+                    _pair_candidate(i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
                     j = pint[j, NEXT]
                 for m in range(4):
                     if m == 0:
@@ -532,9 +520,7 @@ def rebuild(
                         cc = yn * ncx + xw
                     j = cell_head[cc]
                     while j >= 0:
-                        _pair_candidate(
-                            i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo
-                        )
+                        _pair_candidate(i, j, t, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
                         j = pint[j, NEXT]
                 i = pint[i, NEXT]
     for i in range(n):
@@ -1008,9 +994,7 @@ def run_events(
                     )
                     nx = ct * nu - st * nw
                     ny = st * nu + ct * nw
-                dvx, dvy, loss, ok = wall_rule(
-                    pf[i, VX], pf[i, VY], nx, ny, alpha_w, v_thr
-                )
+                dvx, dvy, loss, ok = wall_rule(pf[i, VX], pf[i, VY], nx, ny, alpha_w, v_thr)
                 if ok:
                     pf[i, VX] += dvx
                     pf[i, VY] += dvy
