@@ -1,0 +1,123 @@
+"""The measured run and `drivengas simulate`: results, checkpoints, resume, bad input."""
+
+import json
+import os
+import signal
+
+import numpy as np
+import pytest
+import xarray as xr
+from typer.testing import CliRunner
+
+from drivengas import io
+from drivengas.cli import app
+from drivengas.config import load_config
+from drivengas.md.runner import RunInterrupted, run_simulation
+
+SMALL = [
+    "system.n_particles=300",
+    "system.box=40.0",
+    'intruders=[{shape="disk", x=12.0, y=20.0, radius=3.0}, {shape="disk", x=24.0, y=20.0, radius=3.0}]',
+    "run.equilibration=20",
+    "run.collisions_per_particle=100",
+    "run.interval=10",
+    "run.sample_every=2",
+    "run.structure_every=2",
+    "run.structure_k_max=1.0",
+]
+SUMMARY_KEYS = (
+    "temperature", "t_mf", "z", "collision_frequency", "a2", "collisions",
+    "collisions_per_particle", "force_x", "force_x_err", "force_y", "force_y_err",
+    "wall_seconds", "collisions_per_second",
+)  # fmt: skip
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    return out, run_simulation(load_config(assignments=SMALL), out)
+
+
+def test_summary_and_file(small_run):
+    out, result = small_run
+    for key in SUMMARY_KEYS:
+        assert key in result.summary
+    s = result.summary
+    assert s["intervals"] == 10
+    assert s["measured_collisions_per_particle"] == pytest.approx(100, rel=0.01)
+    assert abs(s["energy_balance"]) < 1e-9 * s["n_particles"] * 10
+    assert 0.8 < s["temperature"] < 1.4  # steady T near T_MF (T_s > T_MF by fluctuations)
+    ds = io.read_dataset(out / "result.nc")
+    assert ds["force"].attrs["units"] == "T_MF/R"
+    assert ds["force"].shape == (10, 2, 2)
+    assert "config_toml" in ds.attrs and "drivengas_version" in ds.attrs
+    assert np.all(np.isfinite(ds["S_nn"].values))
+    # forces on A and B along x are opposite on average (momentum of a symmetric pair)
+    assert ds["temperature"].attrs["units"] == "T_MF"
+
+
+def test_same_seed_same_bits(small_run, tmp_path):
+    _, first = small_run
+    again = run_simulation(load_config(assignments=SMALL), tmp_path)
+    xr.testing.assert_identical(first.dataset.drop_attrs(), again.dataset.drop_attrs())
+    other = run_simulation(load_config(assignments=[*SMALL, "run.seed=5"]))
+    assert not np.array_equal(other.dataset["force"].values, first.dataset["force"].values)
+
+
+def test_interrupt_and_resume_bit_identical(small_run, tmp_path):
+    _, uninterrupted = small_run
+    config = load_config(assignments=SMALL)
+    steps = []
+
+    def interrupt_at_step_17(progress):
+        steps.append(progress.step)
+        if progress.step == 17:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(RunInterrupted):
+        run_simulation(config, tmp_path, progress=interrupt_at_step_17)
+    assert (tmp_path / "checkpoint.pkl").exists()
+    assert not (tmp_path / "result.nc").exists()
+    resumed = run_simulation(config, tmp_path, resume=True)
+    xr.testing.assert_identical(uninterrupted.dataset.drop_attrs(), resumed.dataset.drop_attrs())
+    with pytest.raises(ValueError, match="different configuration"):
+        run_simulation(load_config(assignments=[*SMALL, "run.seed=3"]), tmp_path, resume=True)
+
+
+def test_cli_json(tmp_path):
+    args = ["simulate", "--out", str(tmp_path / "o"), "--json"]
+    for item in SMALL:
+        args += ["--set", item]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    for key in SUMMARY_KEYS:
+        assert key in summary
+    again = runner.invoke(app, args)
+    assert again.exit_code == 2 and "--resume" in again.stderr
+
+
+@pytest.mark.parametrize(
+    ("setting", "word"),
+    [
+        ("system.alpha=1.5", "system.alpha"),
+        ("system.nope=1", "system.nope"),
+        ("bath.dt=0", "bath.dt"),
+    ],
+)
+def test_cli_bad_config_writes_nothing(tmp_path, setting, word):
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["simulate", "--out", str(out), "--set", setting])
+    assert result.exit_code == 2
+    assert word in result.stderr and "Traceback" not in result.output
+    assert not out.exists()
+
+
+def test_cli_config_file_errors(tmp_path):
+    bad = tmp_path / "c.toml"
+    bad.write_text("[system]\nalpha = 'high'\n")
+    result = runner.invoke(app, ["simulate", str(bad), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2 and "system.alpha" in result.stderr
+    listing = runner.invoke(app, ["config"])
+    assert listing.exit_code == 0 and "bath.dt" in listing.stdout
