@@ -17,7 +17,8 @@ from drivengas.md.runner import RunInterrupted, run_simulation
 SMALL = [
     "system.n_particles=300",
     "system.box=40.0",
-    'intruders=[{shape="disk", x=12.0, y=20.0, radius=3.0}, {shape="disk", x=24.0, y=20.0, radius=3.0}]',
+    'intruders=[{shape="disk", x=12.0, y=20.0, radius=3.0},'
+    ' {shape="disk", x=24.0, y=20.0, radius=3.0}]',
     "run.equilibration=20",
     "run.collisions_per_particle=100",
     "run.interval=10",
