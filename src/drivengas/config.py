@@ -154,7 +154,8 @@ KEYS: tuple[Key, ...] = (
         "float",
         5000.0,
         "collisions per particle",
-        "length of the measured run, after equilibration",
+        "length of the measured run, after equilibration (one collision per particle "
+        "is 2 disk-disk collisions / N)",
         0.0,
         None,
         closed_low=False,
