@@ -13,7 +13,8 @@ disk-disk collisions / N)::
         advance the engine by exactly round(sample_every N / 2) collisions
         add the step's impulse on each intruder to the current interval
         sample T (both phases); in the measurement phase also the
-            velocities (a2, histogram) and S(k) (every run.structure_every steps)
+            velocities (a2, histogram), and S(k) and the density and
+            temperature maps every run.structure_every steps
         when an interval of run.interval cpp is complete: force = impulse / duration
         every run.checkpoint_minutes of wall time, and on Ctrl-C: checkpoint
     write the results (netCDF, atomically)
@@ -39,6 +40,7 @@ import numpy as np
 import xarray as xr
 
 from drivengas import io
+from drivengas.analysis.maps import FieldMaps
 from drivengas.analysis.statistics import block_average, gaussian_fit
 from drivengas.analysis.structure import StructureFactorAccumulator
 from drivengas.analysis.velocity import peculiar
@@ -92,6 +94,7 @@ class _Accumulators:
     energy_change: float = 0.0
     velocity_counts: np.ndarray = field(default_factory=lambda: np.zeros(VELOCITY_BINS.size - 1))
     structure: StructureFactorAccumulator | None = None
+    maps: FieldMaps | None = None
     cpu_seconds: float = 0.0
     wall_seconds: float = 0.0
     total_collisions: int = 0
@@ -225,6 +228,7 @@ def run_simulation(
     box = config.box
     if acc.structure is None and config.structure_every > 0:
         acc.structure = StructureFactorAccumulator(box[0], box[1], config.structure_k_max)
+        acc.maps = FieldMaps(box[0], box[1])
     stop = {"requested": False}
 
     def request_stop(signum: int, frame: Any) -> None:
@@ -313,7 +317,10 @@ def _measure_step(
     acc.velocity_counts += np.histogram(c.ravel() / scale, VELOCITY_BINS)[0]
     acc.sample_a2.append(float(np.mean(c2 * c2) / (2.0 * np.mean(c2) ** 2) - 1.0))
     if acc.structure is not None and acc.step % config.structure_every == 0:
-        acc.structure.add(sim.positions(), velocities)
+        positions = sim.positions()
+        acc.structure.add(positions, velocities)
+        if acc.maps is not None:
+            acc.maps.add(positions, velocities)
     if acc.interval_steps == per_interval:
         acc.forces.append(acc.interval_impulse / acc.interval_duration)
         acc.interval_end_time.append(sim.time)
@@ -436,6 +443,12 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
             data[name] = (("k",), sk[name].values, dict(sk[name].attrs))
         coords["k"] = ("k", sk["k"].values, {"units": "1/R"})
         coords["n_modes"] = ("k", sk["n_modes"].values)
+    if acc.maps is not None and acc.maps.n_samples:
+        maps = acc.maps.to_dataset(temperature_unit=t_mf)
+        for name in maps.data_vars:
+            data[name] = (("y", "x"), maps[name].values, dict(maps[name].attrs))
+        coords["x"] = ("x", maps["x"].values, {"units": "R"})
+        coords["y"] = ("y", maps["y"].values, {"units": "R"})
     attrs = {
         **{k: v for k, v in summary.items() if isinstance(v, int | float | str) and v is not None},
         "config_toml": config.to_toml(),
