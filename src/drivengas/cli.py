@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import typer
 
 from drivengas.theory.force import (
@@ -484,6 +485,7 @@ def simulate(
         typer.echo(f"Error: {err}", err=True)
         raise typer.Exit(1) from None
     summary = output.summary
+    _write_simulation_figure(output.dataset, out / "result.png")
     if as_json:
         typer.echo(json.dumps(summary, default=float))
         return
@@ -522,6 +524,27 @@ def simulate(
             )
         )
     _print_table(f"drivengas simulate -> {out / RESULT_NAME}", rows)
+
+
+def _write_simulation_figure(ds: Any, path: Path) -> None:
+    """result.png: Fig. 2 panels, S(k) against the theory at the gas's phi_gas, maps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from drivengas import io, plot
+    from drivengas.theory.figures import structure_factor_curves
+
+    predicted = None
+    if "k" in ds.coords and float(ds.attrs.get("alpha", 1.0)) < 1.0:
+        k = ds["k"].values
+        # The theory at the measured steady temperature's state point (T in T_MF units).
+        predicted = structure_factor_curves(
+            k=np.geomspace(k.min(), k.max(), 100), phi=float(ds.attrs["phi_gas"]),
+            alpha=float(ds.attrs["alpha"]),
+        )  # fmt: skip
+    fig = plot.figure_simulation(ds, predicted)
+    with io.atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
 
 
 @contextmanager

@@ -224,6 +224,119 @@ def figure_structure_factors(ds: xr.Dataset) -> Figure:
     return fig
 
 
+def plot_temperature_series(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
+    """T(t) / T_MF of a simulation from its random start (paper Fig. 2a), steady mean dashed."""
+    ax = _axes(ax)
+    ax.plot(ds["sample_time"].values, ds["temperature"].values, color="tab:blue", linewidth=0.8)
+    steady = ds.attrs.get("temperature")
+    if steady is not None:
+        ax.axhline(float(steady), color="0.3", linestyle="--", linewidth=1, label="steady mean")
+        ax.legend(fontsize="small")
+    ax.set_xlabel(r"$t$ [$R\sqrt{m/E}$]")
+    ax.set_ylabel(r"$T / T_{\rm MF}$")
+    return ax
+
+
+def _along_pair(ds: xr.Dataset, intruder: int) -> np.ndarray:
+    """Force series on ``intruder`` along x (the paper's F), [T_MF/R]."""
+    return ds["force"].isel(intruder=intruder, component=0).values
+
+
+def plot_force_series(ds: xr.Dataset, ax: Axes | None = None, intruder: int = 1) -> Axes:
+    """Force on one intruder per interval against time (paper Fig. 2b)."""
+    ax = _axes(ax)
+    f = _along_pair(ds, intruder)
+    ax.plot(ds["interval_end"].values, f, color="tab:gray", linewidth=0.6)
+    ax.axhline(float(np.mean(f)) if f.size else 0.0, color="tab:red", linewidth=1)
+    ax.set_xlabel(r"$t$ [$R\sqrt{m/E}$]")
+    ax.set_ylabel(rf"$F_{{{chr(65 + intruder)},x}}$ [$T_{{\rm MF}}/R$]")
+    return ax
+
+
+def plot_force_distribution(ds: xr.Dataset, ax: Axes | None = None, intruder: int = 1) -> Axes:
+    """Distribution of the per-interval force with its Gaussian fit (paper Fig. 2c)."""
+    ax = _axes(ax)
+    f = _along_pair(ds, intruder)
+    if f.size >= 2:
+        mean, sd = float(np.mean(f)), float(np.std(f))
+        ax.hist(f, bins=max(10, int(np.sqrt(f.size))), density=True, color="0.75")
+        grid = np.linspace(mean - 4 * sd, mean + 4 * sd, 200)
+        gauss = np.exp(-0.5 * ((grid - mean) / sd) ** 2) / (sd * np.sqrt(2 * np.pi))
+        ax.plot(grid, gauss, "k--", label=f"Gaussian: mean {mean:.3g}, sd {sd:.3g}")
+        ax.legend(fontsize="x-small")
+    ax.set_xlabel(rf"$F_{{{chr(65 + intruder)},x}}$ [$T_{{\rm MF}}/R$]")
+    ax.set_ylabel("probability density")
+    return ax
+
+
+def plot_structure_comparison(
+    measured: xr.Dataset,
+    predicted: xr.Dataset | None = None,
+    ax: Axes | None = None,
+    components: Sequence[str] = ("nn", "tt", "ll"),
+) -> Axes:
+    """Measured S(k) (points with error bars) against the theory's full S(k) (lines)."""
+    ax = _axes(ax)
+    cmap = mpl.colormaps["tab10"]
+    for c, name in enumerate(components):
+        var = f"S_{name}"
+        if var not in measured:
+            continue
+        ax.errorbar(
+            measured["k"].values,
+            np.abs(measured[var].values),
+            yerr=measured[f"{var}_err"].values,
+            fmt="o",
+            markersize=3,
+            color=cmap(c),
+            label=f"{var} measured",
+        )
+        if predicted is not None and var in predicted:
+            ax.plot(
+                predicted["k"].values,
+                np.abs(predicted[var].sel(model="full").values),
+                color=cmap(c),
+                label=f"{var} theory",
+            )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"$k$ [$1/R$]")
+    ax.set_ylabel(r"$S(k)$")
+    ax.legend(fontsize="x-small")
+    return ax
+
+
+def plot_field_map(ds: xr.Dataset, name: str = "density_map", ax: Axes | None = None) -> Axes:
+    """A density or temperature map of the gas (bins inside intruders are blank)."""
+    ax = _axes(ax)
+    var = ds[name]
+    mesh = ax.pcolormesh(ds["x"].values, ds["y"].values, var.values, shading="nearest")
+    cbar = ax.figure.colorbar(mesh, ax=ax)
+    cbar.set_label(f"{var.attrs.get('long_name', name)} [{var.attrs.get('units', '')}]")
+    ax.set_aspect("equal")
+    ax.set_xlabel(r"$x$ [$R$]")
+    ax.set_ylabel(r"$y$ [$R$]")
+    return ax
+
+
+def figure_simulation(ds: xr.Dataset, predicted: xr.Dataset | None = None) -> Figure:
+    """Overview of one run: T(t), force series and distribution (Fig. 2), S(k), maps."""
+    fig = Figure(figsize=(13.0, 7.5), layout="constrained")
+    axes = fig.subplots(2, 3)
+    plot_temperature_series(ds, ax=axes[0, 0])
+    has_force = ds["force"].sizes.get("interval", 0) > 0 and ds["force"].sizes["intruder"] > 0
+    intruder = 1 if has_force and ds["force"].sizes["intruder"] > 1 else 0
+    if has_force:
+        plot_force_series(ds, ax=axes[0, 1], intruder=intruder)
+        plot_force_distribution(ds, ax=axes[0, 2], intruder=intruder)
+    if "S_nn" in ds:
+        plot_structure_comparison(ds, predicted, ax=axes[1, 0])
+    if "density_map" in ds:
+        plot_field_map(ds, "density_map", ax=axes[1, 1])
+        plot_field_map(ds, "temperature_map", ax=axes[1, 2])
+    return fig
+
+
 def plot_layout(intruders: Sequence[Intruder], box: Box, ax: Axes | None = None) -> Axes:
     """The intruders in the periodic box (the paper's Figs. 1 and 4), labelled A, B, ..."""
     from matplotlib.patches import Ellipse as EllipsePatch

@@ -15,7 +15,10 @@ with T the sample's kinetic temperature and n = N / V; v_l = khat . delta v,
 v_t = khat x delta v.  These are the linearised microscopic fields: an ideal
 gas gives S_nn = n, S_TT = T^2 / n, S_par = S_perp = T / (n m), the values
 the theory reaches as k -> infinity (with n / g'(n) for S_nn of hard disks).
-Wave vectors are k = 2 pi (i / Lx, j / Ly), one of each pair +-k.
+Wave vectors are k = 2 pi (i / Lx, j / Ly), one of each pair +-k.  The
+results are connected correlations, <|delta a|^2> - |<delta a>|^2: fixed
+intruders make <delta n(k)> nonzero, a static modulation that the theory
+of the homogeneous gas does not describe (it is stored as ``*_static``).
 """
 
 from __future__ import annotations
@@ -67,12 +70,14 @@ class StructureFactorAccumulator:
         self.i, self.j = box_wave_vectors(lx, ly, k_max)
         self.k_vectors = 2 * np.pi * np.column_stack((self.i / lx, self.j / ly))
         self.k = np.hypot(self.k_vectors[:, 0], self.k_vectors[:, 1])
-        # Shells of width 2 pi / max(L): on a square box each holds the modes of one |k| band.
-        width = 2 * np.pi / max(lx, ly)
+        # Shells a quarter of the smallest mode wide: on a square box the first ones hold
+        # one exact |k| each (1, sqrt 2, 2, sqrt 5, ... times 2 pi / L), where S(k) varies most.
+        width = 0.25 * 2 * np.pi / max(lx, ly)
         self.shell = np.rint(self.k / width).astype(int)
         self.shells, self._shell_index = np.unique(self.shell, return_inverse=True)
         self._count = np.bincount(self._shell_index)
         self._samples: list[np.ndarray] = []
+        self._mode_sums = {name: np.zeros(self.k.size, dtype=complex) for name in "nTlt"}
 
     def modes(self, positions: ArrayLike, velocities: ArrayLike) -> dict[str, np.ndarray]:
         """Fourier modes delta n, delta T, v_l, v_t of one sample at each wave vector."""
@@ -123,7 +128,34 @@ class StructureFactorAccumulator:
             [np.bincount(self._shell_index, weights=row) / self._count for row in values]
         )
         self._samples.append(shell_means)
+        for name in self._mode_sums:
+            self._mode_sums[name] += f[name]
         return self
+
+    def _static_part(self) -> np.ndarray:
+        """|<delta a(k)>|^2 / V per field and shell: the time-independent modulation.
+
+        Fixed intruders exclude the gas from parts of the box, so <delta n(k)>
+        is not zero (the holes' form factor); the theory's S(k) is that of the
+        homogeneous gas, the connected correlation <|delta a|^2> - |<delta a>|^2.
+        """
+        V, count = self.lx * self.ly, max(self.n_samples, 1)
+        m = {name: value / count for name, value in self._mode_sums.items()}
+        values = (
+            np.stack(
+                (
+                    np.abs(m["n"]) ** 2,
+                    np.real(m["n"] * np.conj(m["T"])),
+                    np.abs(m["T"]) ** 2,
+                    np.abs(m["l"]) ** 2,
+                    np.abs(m["t"]) ** 2,
+                )
+            )
+            / V
+        )
+        return np.stack(
+            [np.bincount(self._shell_index, weights=row) / self._count for row in values]
+        )
 
     @property
     def n_samples(self) -> int:
@@ -135,7 +167,8 @@ class StructureFactorAccumulator:
         if not self._samples:
             raise ValueError("no samples added")
         data = np.stack(self._samples)  # (sample, field, shell)
-        mean = data.mean(axis=0)
+        static = self._static_part()
+        mean = data.mean(axis=0) - static
         error = np.full_like(mean, np.nan)
         if data.shape[0] >= 2:
             for f in range(mean.shape[0]):
@@ -145,8 +178,17 @@ class StructureFactorAccumulator:
         units = {"nn": "1/R^2", "nT": "E", "TT": "E^2 R^2", "ll": "E R^2/m", "tt": "E R^2/m"}
         variables = {}
         for f, name in enumerate(FIELDS):
-            variables[f"S_{name}"] = ("k", mean[f], {"units": units[name]})
+            variables[f"S_{name}"] = (
+                "k",
+                mean[f],
+                {"units": units[name], "long_name": f"connected S_{name}"},
+            )
             variables[f"S_{name}_err"] = ("k", error[f], {"units": units[name]})
+            variables[f"S_{name}_static"] = (
+                "k",
+                static[f],
+                {"units": units[name], "long_name": f"|<delta a>|^2/V subtracted from S_{name}"},
+            )
         return xr.Dataset(
             variables,
             coords={

@@ -79,6 +79,9 @@ class _Accumulators:
     sample_time: list[float] = field(default_factory=list)
     sample_temperature: list[float] = field(default_factory=list)
     sample_a2: list[float] = field(default_factory=list)
+    step_virial: list[float] = field(default_factory=list)
+    step_duration: list[float] = field(default_factory=list)
+    step_temperature: list[float] = field(default_factory=list)
     interval_impulse: np.ndarray | None = None
     interval_duration: float = 0.0
     interval_steps: int = 0
@@ -302,6 +305,9 @@ def _measure_step(
     acc.measured_wall_collisions += result.wall_collisions
     acc.measured_duration += result.duration
     acc.virial += result.virial
+    acc.step_virial.append(result.virial)
+    acc.step_duration.append(result.duration)
+    acc.step_temperature.append(temperature)
     acc.temperature_time_integral += temperature * result.duration
     acc.energy_injected += result.energy_injected
     acc.energy_lost += result.energy_lost_pp + result.energy_lost_wall
@@ -354,6 +360,14 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
     free_area = n * math.pi / phi_gas
     z = 1.0 + acc.virial / (2.0 * n * steady_T * duration) if duration > 0 else math.nan
     coll_freq = 2.0 * acc.measured_collisions / (n * duration) if duration > 0 else math.nan
+    temperature_err = z_err = math.nan
+    if len(acc.step_temperature) >= 2:
+        temperature_err = block_average(acc.step_temperature).error / t_mf
+        # Z of each step at the run's mean temperature; its block error is Z's error.
+        z_steps = 1.0 + np.array(acc.step_virial) / (
+            2.0 * n * steady_T * np.array(acc.step_duration)
+        )
+        z_err = block_average(z_steps).error
     a2 = float(np.mean(acc.sample_a2)) if acc.sample_a2 else math.nan
     a2_err = block_average(acc.sample_a2).error if len(acc.sample_a2) >= 2 else math.nan
     data: dict[str, Any] = {
@@ -389,6 +403,7 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
     }
     summary: dict[str, Any] = {
         "temperature": steady_T / t_mf,
+        "temperature_err": temperature_err,
         "temperature_units": "T_MF",
         "t_mf": t_mf,
         "noise": noise,
@@ -397,6 +412,7 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         "n_particles": n,
         "alpha": config.alpha,
         "z": z,
+        "z_err": z_err,
         "z_enskog": float(enskog.collisional_compressibility_factor(phi_gas, config.alpha)),
         "collision_frequency": coll_freq / math.sqrt(t_mf),
         "collision_frequency_units": "1/(R sqrt(m/T_MF))",
