@@ -44,6 +44,8 @@ def main() -> None:
         row = {
             "dt": dt,
             "temperature": s["temperature"],
+            "temperature_err": s["temperature_err"],
+            "z_err": s["z_err"],
             "a2": s["a2"],
             "a2_err": s["a2_err"],
             "z": s["z"],
@@ -66,12 +68,16 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|")
     for r in rows:
-        print(
-            f"| {r['dt']:g} | {r['temperature']:.4f} | {r['a2']:.4f} +- {r['a2_err']:.4f} | "
-            f"{r['z']:.4f} | {r['S_nn_kmin']:.3f} +- {r['S_nn_kmin_err']:.3f} | "
-            f"{r['S_perp_kmin']:.0f} +- {r['S_perp_kmin_err']:.0f} | "
-            f"{r['force_antisymmetric']:.4f} +- {r['force_antisymmetric_err']:.4f} |"
-        )
+        cells = [
+            f"{r['dt']:g}",
+            f"{r['temperature']:.4f} +- {r['temperature_err']:.4f}",
+            f"{r['a2']:.4f} +- {r['a2_err']:.4f}",
+            f"{r['z']:.4f} +- {r['z_err']:.4f}",
+            f"{r['S_nn_kmin']:.3f} +- {r['S_nn_kmin_err']:.3f}",
+            f"{r['S_perp_kmin']:.0f} +- {r['S_perp_kmin_err']:.0f}",
+            f"{r['force_antisymmetric']:.4f} +- {r['force_antisymmetric_err']:.4f}",
+        ]
+        print("| " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
