@@ -472,6 +472,13 @@ def simulate(
             )
         if resume and not (out / CHECKPOINT_NAME).exists():
             raise UsageError(f"--resume: there is no {CHECKPOINT_NAME} in {str(out)!r}")
+    if sys.stderr.isatty():
+        typer.echo(
+            f"drivengas simulate: N = {config.n_particles}, "
+            f"{config.equilibration:g} + {config.collisions_per_particle:g} collisions per "
+            "particle (the very first run also compiles the engine, about 40 s)",
+            err=True,
+        )
     try:
         with _simulation_progress() as progress:
             output = run_simulation(config, out, resume=resume, progress=progress)

@@ -152,7 +152,7 @@ KEYS: tuple[Key, ...] = (
     Key(
         "run.collisions_per_particle",
         "float",
-        5000.0,
+        3000.0,
         "collisions per particle",
         "length of the measured run, after equilibration (one collision per particle "
         "is 2 disk-disk collisions / N)",
