@@ -19,7 +19,9 @@ disk-disk collisions / N)::
         every run.checkpoint_minutes of wall time, and on Ctrl-C: checkpoint
     write the results (netCDF, atomically)
 
-A measurement sees the state after the step's last collision.  Forces are
+A measurement sees the state after the step's last collision.  The
+temperature is that of the peculiar velocities (relative to the mean
+velocity of the gas, which the independent kicks make random-walk).  Forces are
 averages over each interval of simulated time, converted to T_MF / R with
 T_MF = T_MF(phi_gas, alpha, Gamma) of the gas's own area fraction
 phi_gas = N pi R^2 / (box area - intruder area).
@@ -43,7 +45,7 @@ from drivengas import io
 from drivengas.analysis.maps import FieldMaps
 from drivengas.analysis.statistics import block_average, gaussian_fit
 from drivengas.analysis.structure import StructureFactorAccumulator
-from drivengas.analysis.velocity import peculiar
+from drivengas.analysis.velocity import kinetic_temperature, peculiar
 from drivengas.config import Config
 from drivengas.theory import enskog
 
@@ -255,7 +257,9 @@ def run_simulation(
             acc.total_collisions += result.collisions
             acc.cpu_seconds += result.cpu_seconds
             acc.step += 1
-            temperature = sim.temperature()
+            # Peculiar temperature: the kicks random-walk the total momentum (fixed
+            # intruders only partly absorb it), and a drifting gas is not hotter.
+            temperature = kinetic_temperature(sim.velocities())
             acc.sample_time.append(sim.time)
             acc.sample_temperature.append(temperature)
             if measuring:
