@@ -1,0 +1,52 @@
+"""Driven gas without intruders against the theory (opt in: ``pytest -m validation``).
+
+Reference numbers from ``python validation/homogeneous.py`` (N = 3000, L = 200 R,
+alpha = 0.8, dt = 0.1 mean free times, 2 x 10^4 collisions per particle):
+T_s / T_MF = 1.0878 +- 0.0011, Z = 1.6015 +- 0.0002 (Enskog 1.651),
+a2 = +0.0039 +- 0.0004 (van Noije & Ernst: -0.0135), S_perp within 16 % of
+n Gamma / (rho^2 nu k^2) + T / rho at every shell, S_nn 20-25 % above the
+linear theory at k = 0.03-0.11 / R.  This test runs a smaller box (fast).
+"""
+
+import numpy as np
+import pytest
+
+from drivengas.config import load_config
+from drivengas.md.runner import run_simulation
+from drivengas.theory import enskog, hydro
+
+# The linear theory is not exact for the simulated gas (see the module docstring):
+# bounds are physical, not statistical.
+S_PERP_RELATIVE = 0.25
+Z_RELATIVE = 0.05
+
+
+@pytest.mark.validation
+def test_driven_homogeneous_gas_against_theory(tmp_path):
+    config = load_config(
+        assignments=[
+            "system.box=80.0",
+            f"system.n_particles={round(3000 * 80.0**2 / 200.0**2)}",
+            "intruders=[]",
+            "run.collisions_per_particle=20000",
+            "run.equilibration=500",
+            "run.structure_every=4",
+            "run.seed=4",
+        ]
+    )
+    out = run_simulation(config, tmp_path)
+    s, ds = out.summary, out.dataset
+    # T_s exceeds T_MF by the fluctuations (~ ln L), but not by much at L = 80 R.
+    assert 1.0 < s["temperature"] < 1.12
+    # Energy: kicks in, collisions out, kinetic energy change: balanced to round-off.
+    injected = s["t_mf"] * s["n_particles"]  # scale of the energy in the box
+    assert abs(s["energy_balance"]) < 1e-9 * injected * s["measured_collisions_per_particle"]
+    assert s["z"] == pytest.approx(s["z_enskog"], rel=Z_RELATIVE)
+    assert abs(s["a2"]) < 0.03
+    phi = s["phi_gas"]
+    noise = float(enskog.noise_for_temperature(phi, 0.8, 1.0))
+    coeffs = hydro.HydroCoefficients.from_state(phi, 0.8, temperature=s["temperature"], noise=noise)
+    k = ds["k"].values[1:6]
+    predicted = hydro.transverse_velocity_structure_factor(k, coeffs)
+    measured = ds["S_tt"].values[1:6]
+    np.testing.assert_allclose(measured, predicted, rtol=S_PERP_RELATIVE)
