@@ -122,3 +122,29 @@ def test_cli_config_file_errors(tmp_path):
     assert result.exit_code == 2 and "system.alpha" in result.stderr
     listing = runner.invoke(app, ["config"])
     assert listing.exit_code == 0 and "bath.dt" in listing.stdout
+
+
+def test_chunked_run_bit_identical(small_run, tmp_path):
+    """Stopping at until_step and resuming, chunk after chunk, changes no bit of the results."""
+    from drivengas.md.runner import Unfinished
+
+    _, uninterrupted = small_run
+    config = load_config(assignments=SMALL)
+    total = 60  # (20 + 100) / 2 steps
+    outputs = []
+    for target in (7, 7, 30, 59, 200):
+        outputs.append(
+            run_simulation(
+                config, tmp_path, resume=(tmp_path / "checkpoint.pkl").exists(), until_step=target
+            )
+        )
+        if target < total:
+            assert isinstance(outputs[-1], Unfinished)
+            assert outputs[-1].step == target and outputs[-1].total_steps == total
+            assert not (tmp_path / "result.nc").exists()
+    resumed = outputs[-1]
+    assert not isinstance(resumed, Unfinished)
+    xr.testing.assert_identical(uninterrupted.dataset.drop_attrs(), resumed.dataset.drop_attrs())
+    assert resumed.summary["collisions"] == uninterrupted.summary["collisions"]
+    with pytest.raises(ValueError, match="out_dir"):
+        run_simulation(config, until_step=3)

@@ -32,11 +32,12 @@ from __future__ import annotations
 import math
 import pickle
 import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 import xarray as xr
@@ -111,6 +112,20 @@ class RunOutput:
 
     dataset: xr.Dataset
     summary: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Unfinished:
+    """What :func:`run_simulation` returns when it stops at ``until_step`` before the end.
+
+    The checkpoint in ``out_dir`` holds the state; resuming continues the run bit for bit.
+    """
+
+    step: int
+    total_steps: int
+    collisions: int
+    wall_seconds: float
+    cpu_seconds: float
 
 
 def _gas_phi(config: Config) -> float:
@@ -189,13 +204,36 @@ def _load_checkpoint(path: Path, config: Config) -> tuple[Any, _Accumulators]:
     return Simulation.from_state(State.from_arrays(payload["state"])), payload["accumulators"]
 
 
+@overload
 def run_simulation(
     config: Config,
     out_dir: Path | None = None,
     resume: bool = False,
     progress: Callable[[Progress], None] | None = None,
     checkpoint_seconds: float | None = None,
-) -> RunOutput:
+    until_step: None = None,
+) -> RunOutput: ...
+
+
+@overload
+def run_simulation(
+    config: Config,
+    out_dir: Path | None = None,
+    resume: bool = False,
+    progress: Callable[[Progress], None] | None = None,
+    checkpoint_seconds: float | None = None,
+    until_step: int | None = None,
+) -> RunOutput | Unfinished: ...
+
+
+def run_simulation(
+    config: Config,
+    out_dir: Path | None = None,
+    resume: bool = False,
+    progress: Callable[[Progress], None] | None = None,
+    checkpoint_seconds: float | None = None,
+    until_step: int | None = None,
+) -> RunOutput | Unfinished:
     """Run ``config`` to the end, measuring as the module docstring says.
 
     Parameters
@@ -210,6 +248,13 @@ def run_simulation(
         Called with a :class:`Progress` after every step.
     checkpoint_seconds : float, optional
         Wall time between checkpoints (default ``run.checkpoint_minutes``).
+    until_step : int, optional
+        Stop once the run has done this many steps (equilibration and
+        measurement together, ``run.sample_every`` collisions per particle
+        each): write the checkpoint (``out_dir`` required) and return
+        :class:`Unfinished` instead of the results.  A run already at or past
+        it returns at once; at or past the last step the run finishes as
+        usual.  Stopping and resuming do not change a bit of the results.
 
     Raises
     ------
@@ -217,6 +262,8 @@ def run_simulation(
         On Ctrl-C, after the checkpoint is written.
     """
     checkpoint = None if out_dir is None else Path(out_dir) / CHECKPOINT_NAME
+    if until_step is not None and checkpoint is None:
+        raise ValueError("until_step needs out_dir: the checkpoint is where the run goes on")
     if resume:
         if checkpoint is None or not checkpoint.exists():
             raise ValueError(f"--resume: no checkpoint at {checkpoint}")
@@ -239,11 +286,15 @@ def run_simulation(
     def request_stop(signum: int, frame: Any) -> None:
         stop["requested"] = True
 
-    previous = signal.signal(signal.SIGINT, request_stop)
+    # Ctrl-C checkpoints; signal handlers exist only in the main thread (not in a
+    # Dask worker's task thread, where the run is stopped by its chunk's end instead).
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, request_stop) if in_main else None
+    stop_step = total if until_step is None else min(total, until_step)
     last_checkpoint = time.monotonic()
     wall_start, wall_before = time.perf_counter(), acc.wall_seconds
     try:
-        while acc.step < total:
+        while acc.step < stop_step:
             measuring = acc.step >= n_equil
             try:
                 result = sim.run(collisions=per_step)
@@ -288,7 +339,14 @@ def run_simulation(
                     else f"stopped at step {acc.step} of {total} (no --out: nothing saved)"
                 )
     finally:
-        signal.signal(signal.SIGINT, previous)
+        if in_main:
+            signal.signal(signal.SIGINT, previous)
+    if acc.step < total:
+        assert checkpoint is not None
+        _save_checkpoint(checkpoint, config, sim, acc)
+        return Unfinished(
+            acc.step, total, acc.total_collisions, acc.wall_seconds, acc.cpu_seconds
+        )
     output = _results(config, acc)
     if out_dir is not None:
         io.write_dataset(output.dataset, Path(out_dir) / RESULT_NAME, config=config.to_dict())
