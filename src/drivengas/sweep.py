@@ -1,0 +1,761 @@
+"""Parameter grids times replicas, run as checkpointed chunks on Dask, merged into one Dataset.
+
+Contract: :func:`load_sweep` reads a sweep file and validates every grid
+point before anything runs (errors name the key); :func:`run_sweep` runs, on
+a Dask client, every replica not yet finished in the output store, one chunk
+of ``chunk_collisions_per_particle`` per task; :func:`merge_sweep` gathers the
+finished replicas into one xarray Dataset over the grid and writes
+``OUT/sweep.nc``.
+
+A sweep file (TOML)::
+
+    replicas = 4                          # R replicas per state point
+    chunk_collisions_per_particle = 5000  # one task's length (default 10000)
+    base = "reference.toml"               # a config file (relative to this file) ...
+
+    [base.system]                         # ... or the config itself, in [base.*] tables
+    n_particles = 3000
+
+    [grid]                                # config keys as in --set; every combination runs
+    "system.phi" = [0.2, 0.3]
+    "system.alpha" = [0.7, 0.8, 0.9]
+    "intruders" = [[{shape = "disk", x = 85.0, y = 100.0, radius = 10.0},
+                    {shape = "disk", x = 115.0, y = 100.0, radius = 10.0}], [...]]
+
+The seed of replica r of a state point is drawn from
+``SeedSequence(entropy=run.seed of the base, spawn_key=(h, r))`` with h the
+first 64 bits of the SHA-256 of the state point's configuration TOML: the same
+state point gets the same seeds on any machine and in any grid, and every run
+is a pure function of (config, seed).
+
+The output store, content-addressed by the same hash::
+
+    OUT/points/<hash>/config.toml            the state point (base seed)
+    OUT/points/<hash>/replica-<r>/           checkpoint.pkl while running, then
+                                             result.nc (atomic: the replica is done)
+    OUT/sweep.nc                             the merged grid (atomic)
+
+A replica with a ``result.nc`` is never run again; one with a checkpoint
+continues from it, bit for bit, so that a killed sweep, rerun, gives exactly
+the results of an uninterrupted one.  Any config key changed (even
+``run.checkpoint_minutes``) makes a new state point.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+import os
+import time
+import tomllib
+import uuid
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from drivengas import io
+from drivengas.config import KEY_BY_PATH, Config, ConfigError, config_from_mapping
+
+DEFAULT_CHUNK = 10000.0
+"""Default length of one task [collisions per particle]."""
+WORKER_ENV = {
+    "OPENBLAS_NUM_THREADS": "1",
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "NUMBA_NUM_THREADS": "1",
+}
+"""Environment of every worker: BLAS spin threads would steal the engine's core."""
+SWEEP_KEYS = ("base", "grid", "replicas", "chunk_collisions_per_particle")
+MERGED_NAME = "sweep.nc"
+
+OBSERVABLES: dict[str, tuple[str, str]] = {
+    "temperature": ("T_MF", "steady kinetic temperature T_s / T_MF"),
+    "force_x": ("T_MF/R", "force on intruder B along A->B (+: repulsive)"),
+    "force_y": ("T_MF/R", "force on intruder B across A->B"),
+    "force_antisymmetric": ("T_MF/R", "(F_B - F_A) / 2 along A->B (cancels the drift drag)"),
+    "z": ("1", "compressibility factor Z = p / (n T)"),
+    "a2": ("1", "Sonine coefficient a2 of the velocity distribution"),
+}
+"""Summary quantities merged with errors: name -> (units, long_name); errors are ``name_err``."""
+REPLICA_SCALARS: dict[str, tuple[str, str]] = {
+    "collision_frequency": ("1/(R sqrt(m/T_MF))", "collision frequency per particle"),
+    "measured_collisions_per_particle": ("1", "measured run length"),
+    "intervals": ("1", "force intervals measured"),
+}
+POINT_SCALARS: dict[str, tuple[str, str]] = {
+    "n_particles": ("1", "number of gas disks N"),
+    "phi_gas": ("1", "area fraction of the gas in the free area"),
+    "t_mf": ("E", "mean-field temperature T_MF"),
+    "noise": ("m^(1/2) E^(3/2) / R", "noise strength Gamma"),
+    "z_enskog": ("1", "Enskog Z at phi_gas"),
+}
+
+
+class SweepError(ValueError):
+    """A bad sweep file; the message names the key, the value and what is allowed."""
+
+
+# --------------------------------------------------------------------------- the sweep
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One grid key: its values, and the dimension and coordinate it becomes."""
+
+    key: str
+    dim: str
+    values: tuple[Any, ...]
+
+    @property
+    def scalar(self) -> bool:
+        """Whether the values are plain numbers (else: an index and a description)."""
+        return all(isinstance(v, int | float | str) for v in self.values)
+
+    def label(self, i: int) -> str:
+        """Readable text of value ``i``."""
+        return describe_value(self.key, self.values[i])
+
+
+@dataclass(frozen=True)
+class StatePoint:
+    """One grid cell: its index on every axis and its configuration (seed: the base's)."""
+
+    index: tuple[int, ...]
+    config: Config
+    toml: str
+    digest: str
+
+    def replica_config(self, replica: int) -> Config:
+        """The configuration of replica ``replica`` (its own seed, see the module docstring)."""
+        return replace(self.config, seed=replica_seed(self.toml, replica, self.config.seed))
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep: grid axes, every state point, replicas and chunk length."""
+
+    axes: tuple[Axis, ...]
+    points: tuple[StatePoint, ...]
+    replicas: int
+    chunk_collisions_per_particle: float
+    base_seed: int
+
+    def describe(self, point: StatePoint) -> dict[str, str]:
+        """{key: readable value} of a state point."""
+        return {axis.key: axis.label(i) for axis, i in zip(self.axes, point.index, strict=True)}
+
+    def unique_points(self) -> list[StatePoint]:
+        """State points with distinct configurations (two grid cells may coincide)."""
+        seen: dict[str, StatePoint] = {}
+        for point in self.points:
+            seen.setdefault(point.digest, point)
+        return list(seen.values())
+
+
+def describe_value(key: str, value: Any) -> str:
+    """Short readable text of a grid value (an intruder layout: shapes and positions)."""
+    if key == "intruders":
+        parts = []
+        for spec in value:
+            t = dict(spec)
+            where = f"({t.get('x', 0):g}, {t.get('y', 0):g})"
+            if t.get("shape", "disk") == "disk":
+                parts.append(f"disk {where} r={t.get('radius', 0):g}")
+            else:
+                parts.append(
+                    f"ellipse {where} a={t.get('a', 0):g} b={t.get('b', 0):g} "
+                    f"theta={t.get('theta', 0):g}"
+                )
+        return "; ".join(parts) if parts else "none"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def replica_seed(point_toml: str, replica: int, base_seed: int = 0) -> int:
+    """Seed of replica ``replica`` of the state point whose config TOML is ``point_toml``.
+
+    ``SeedSequence(entropy=base_seed, spawn_key=(h, replica))``, h the first 64
+    bits of SHA-256(point_toml): stable across runs, machines and Python
+    versions (``hash()`` is salted per process); a value in [0, 2^63).
+    """
+    h = int.from_bytes(hashlib.sha256(point_toml.encode()).digest()[:8], "big")
+    sequence = np.random.SeedSequence(entropy=base_seed, spawn_key=(h, replica))
+    return int(sequence.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+def _flatten_grid(grid: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"system": {"phi": [...]}}`` (TOML dotted keys) -> ``{"system.phi": [...]}``."""
+    out: dict[str, Any] = {}
+    for name, value in grid.items():
+        path = f"{prefix}{name}"
+        if isinstance(value, Mapping):
+            out.update(_flatten_grid(value, path + "."))
+        else:
+            out[path] = value
+    return out
+
+
+def _set_key(data: dict[str, Any], path: str, value: Any) -> None:
+    """Set config key ``path`` in a nested mapping (the rule of config.apply_assignments)."""
+    parts = path.split(".")
+    if len(parts) == 1:
+        data[parts[0]] = value
+        return
+    section = dict(data.get(parts[0], {}))
+    section[parts[1]] = value
+    if parts[1] == "phi":
+        section.pop("n_particles", None)
+    if parts[1] == "n_particles":
+        section.pop("phi", None)
+    data[parts[0]] = section
+
+
+def _dim_name(key: str, taken: set[str]) -> str:
+    short = key.split(".")[-1]
+    name = short if short not in taken and short != "replica" else key.replace(".", "_")
+    taken.add(name)
+    return name
+
+
+def sweep_from_mapping(data: Mapping[str, Any], root: Path | None = None) -> Sweep:
+    """Validate a parsed sweep file (module docstring); ``root``: where ``base = "..."`` is."""
+    for name in data:
+        if name not in SWEEP_KEYS:
+            raise SweepError(
+                f"{name} is not a key of a sweep file (keys: {', '.join(SWEEP_KEYS)})"
+            )
+    replicas = data.get("replicas", 1)
+    if isinstance(replicas, bool) or not isinstance(replicas, int) or replicas < 1:
+        raise SweepError(f"replicas = {replicas!r} must be an integer >= 1")
+    chunk = data.get("chunk_collisions_per_particle", DEFAULT_CHUNK)
+    if (
+        isinstance(chunk, bool)
+        or not isinstance(chunk, int | float)
+        or not (math.isfinite(chunk) and chunk > 0)
+    ):
+        raise SweepError(
+            f"chunk_collisions_per_particle = {chunk!r} must be a number in (0, inf) "
+            "(collisions per particle)"
+        )
+    base_raw = data.get("base", {})
+    if isinstance(base_raw, str):
+        path = Path(base_raw)
+        if not path.is_absolute() and root is not None:
+            path = root / path
+        try:
+            base = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise SweepError(f"base = {base_raw!r}: the file {str(path)!r} does not exist") from None
+        except tomllib.TOMLDecodeError as err:
+            raise SweepError(f"base = {base_raw!r}: not valid TOML: {err}") from None
+    elif isinstance(base_raw, Mapping):
+        base = dict(base_raw)
+    else:
+        raise SweepError(f"base = {base_raw!r} must be a config table or a file name")
+    grid_raw = data.get("grid", {})
+    if not isinstance(grid_raw, Mapping):
+        raise SweepError(f"grid = {grid_raw!r} must be a table of config keys -> lists")
+    grid = _flatten_grid(grid_raw)
+    taken: set[str] = set()
+    axes = []
+    for key, values in grid.items():
+        if key not in KEY_BY_PATH:
+            raise SweepError(
+                f"grid.{key} is not a configuration key (known: {', '.join(KEY_BY_PATH)})"
+            )
+        if not isinstance(values, list) or not values:
+            raise SweepError(f"grid.{key} = {values!r} must be a non-empty list of values")
+        if key == "intruders" and not all(isinstance(v, list) for v in values):
+            raise SweepError(
+                "grid.intruders must be a list of intruder layouts, each an array of tables"
+            )
+        axes.append(Axis(key, _dim_name(key, taken), tuple(values)))
+    if "system.phi" in grid and "system.n_particles" in grid:
+        raise SweepError("grid: give system.n_particles or system.phi, not both")
+    points = []
+    for index in itertools.product(*(range(len(a.values)) for a in axes)):
+        mapping = {k: dict(v) if isinstance(v, Mapping) else v for k, v in base.items()}
+        for axis, i in zip(axes, index, strict=True):
+            _set_key(mapping, axis.key, axis.values[i])
+        try:
+            config = config_from_mapping(mapping)
+        except ConfigError as err:
+            where = ", ".join(
+                f"{a.key} = {a.label(i)}" for a, i in zip(axes, index, strict=True)
+            )
+            raise SweepError(f"grid point {{{where}}}: {err}" if axes else f"base: {err}") from None
+        toml = config.to_toml()
+        points.append(StatePoint(index, config, toml, hashlib.sha256(toml.encode()).hexdigest()))
+    # (the base alone need not be valid: the grid may set what it lacks, e.g. intruders
+    # that fit a smaller box; with an empty grid, the one point is the base)
+    return Sweep(tuple(axes), tuple(points), replicas, float(chunk), points[0].config.seed)
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and validate a sweep file (raises :class:`SweepError` naming the key)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise SweepError(f"sweep file {str(path)!r} does not exist") from None
+    except tomllib.TOMLDecodeError as err:
+        raise SweepError(f"{path}: not valid TOML: {err}") from None
+    return sweep_from_mapping(data, path.parent)
+
+
+def point_dir(out: Path, point: StatePoint) -> Path:
+    """Directory of a state point in the output store."""
+    return Path(out) / "points" / point.digest[:16]
+
+
+def replica_dir(out: Path, point: StatePoint, replica: int) -> Path:
+    """Directory of one replica (checkpoint.pkl, then result.nc)."""
+    return point_dir(out, point) / f"replica-{replica}"
+
+
+# --------------------------------------------------------------------------- one task
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """What a task reports: where its replica stands, and what this call did."""
+
+    finished: bool
+    step: int
+    total_steps: int
+    collisions: int
+    wall_seconds: float
+    cpu_seconds: float
+
+
+def run_chunk(
+    config: Config, directory: str, until_step: int, checkpoint_seconds: float | None = None
+) -> ChunkResult:
+    """One task: resume the replica in ``directory`` (if it has a checkpoint), run to ``until_step``.
+
+    Idempotent: a replica already past ``until_step`` returns at once, a
+    finished one (``result.nc``) is not touched.  The checkpoint of a
+    finished replica is removed (its ``result.nc`` is all that is needed).
+    """
+    from drivengas.md.runner import (
+        CHECKPOINT_NAME,
+        RESULT_NAME,
+        Unfinished,
+        _steps,
+        run_simulation,
+    )
+
+    out = Path(directory)
+    per_step, n_equil, _, n_measure = _steps(config)
+    if (out / RESULT_NAME).exists():
+        (out / CHECKPOINT_NAME).unlink(missing_ok=True)
+        total = n_equil + n_measure
+        return ChunkResult(True, total, total, 0, 0.0, 0.0)
+    steps: list[int] = []
+
+    def count(progress: Any) -> None:
+        steps.append(progress.step)
+
+    wall0, cpu0 = time.perf_counter(), time.thread_time()
+    output = run_simulation(
+        config,
+        out,
+        resume=(out / CHECKPOINT_NAME).exists(),
+        progress=count,
+        checkpoint_seconds=checkpoint_seconds,
+        until_step=until_step,
+    )
+    wall, cpu = time.perf_counter() - wall0, time.thread_time() - cpu0
+    done = (steps[-1] - steps[0] + 1) * per_step if steps else 0
+    if isinstance(output, Unfinished):
+        return ChunkResult(False, output.step, output.total_steps, done, wall, cpu)
+    (out / CHECKPOINT_NAME).unlink(missing_ok=True)
+    total = n_equil + n_measure
+    return ChunkResult(True, total, total, done, wall, cpu)
+
+
+# --------------------------------------------------------------------------- the driver
+
+
+@dataclass
+class SweepProgress:
+    """What a progress display needs after each task."""
+
+    tasks_done: int
+    tasks_total: int
+    collisions_per_second: float
+    seconds_left: float
+    failed: int
+
+
+@dataclass
+class SweepReport:
+    """What :func:`run_sweep` did."""
+
+    points: int
+    replicas: int
+    skipped: int = 0
+    finished: int = 0
+    tasks: int = 0
+    collisions: int = 0
+    wall_seconds: float = 0.0
+    cpu_seconds: float = 0.0
+    failures: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def collisions_per_second(self) -> float:
+        """Collisions per wall-clock second, summed over the workers."""
+        return self.collisions / self.wall_seconds if self.wall_seconds > 0 else math.nan
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        return {
+            "points": self.points,
+            "replicas": self.replicas,
+            "skipped": self.skipped,
+            "finished": self.finished,
+            "tasks": self.tasks,
+            "collisions": self.collisions,
+            "wall_seconds": self.wall_seconds,
+            "cpu_seconds": self.cpu_seconds,
+            "collisions_per_second": self.collisions_per_second,
+            "failed": len(self.failures),
+            "failures": self.failures,
+        }
+
+
+@dataclass
+class _Job:
+    point: StatePoint
+    replica: int
+    config: Config
+    directory: Path
+    per_step: int
+    total_steps: int
+    chunk_steps: int
+    step: int = 0
+
+    def chunks_done(self, finished: bool) -> int:
+        n = self.step / self.chunk_steps
+        return math.ceil(n) if finished else int(n)
+
+    def next_target(self) -> int:
+        return (self.step // self.chunk_steps + 1) * self.chunk_steps
+
+
+def _jobs(sweep: Sweep, out: Path) -> list[_Job]:
+    from drivengas.md.runner import _steps
+
+    jobs = []
+    for point in sweep.unique_points():
+        for r in range(sweep.replicas):
+            config = point.replica_config(r)
+            per_step, n_equil, _, n_measure = _steps(config)
+            chunk = max(1, round(sweep.chunk_collisions_per_particle / config.sample_every))
+            jobs.append(
+                _Job(point, r, config, replica_dir(out, point, r), per_step,
+                     n_equil + n_measure, chunk)
+            )  # fmt: skip
+    return jobs
+
+
+def run_sweep(
+    sweep: Sweep,
+    out: str | Path,
+    client: Any,
+    progress: Callable[[SweepProgress], None] | None = None,
+    retries: int = 2,
+    checkpoint_seconds: float | None = None,
+) -> SweepReport:
+    """Run every unfinished replica of ``sweep`` on the Dask ``client``; results into ``out``.
+
+    Tasks are submitted as chunks complete: each replica is a chain of
+    :func:`run_chunk` tasks, the next submitted when the previous returns.  A
+    task that raises is retried ``retries`` times by Dask (a lost worker's
+    task is rescheduled by the scheduler and resumes from the last
+    checkpoint); a task that still fails is recorded in
+    ``SweepReport.failures`` with its state point, replica and error, and the
+    other replicas go on.  Does not merge: see :func:`merge_sweep`.
+    """
+    from distributed import as_completed
+
+    out = Path(out)
+    for point in sweep.unique_points():
+        target = point_dir(out, point) / "config.toml"
+        if not target.exists():
+            io.atomic_write_bytes(target, point.toml.encode())
+    jobs = _jobs(sweep, out)
+    report = SweepReport(len(sweep.points), sweep.replicas)
+    tasks_total = sum(math.ceil(j.total_steps / j.chunk_steps) for j in jobs)
+    tasks_done = 0
+    remaining: dict[int, int] = {}
+    token = uuid.uuid4().hex[:8]
+    futures: dict[Any, _Job] = {}
+
+    def submit(job: _Job) -> Any:
+        target = job.next_target()
+        future = client.submit(
+            run_chunk,
+            job.config,
+            str(job.directory),
+            target,
+            checkpoint_seconds,
+            key=f"drivengas-chunk-{job.point.digest[:12]}-r{job.replica}-s{target}-{token}",
+            retries=retries,
+            pure=False,
+        )
+        futures[future] = job
+        return future
+
+    from drivengas.md.runner import RESULT_NAME
+
+    start = time.perf_counter()
+    pending = []
+    for i, job in enumerate(jobs):
+        if (job.directory / RESULT_NAME).exists():
+            report.skipped += 1
+            job.step = job.total_steps
+            tasks_done += job.chunks_done(True)
+            continue
+        remaining[i] = job.total_steps * job.per_step
+        pending.append(submit(job))
+    index = {id(job): i for i, job in enumerate(jobs)}
+    queue = as_completed(pending)
+    try:
+        for future in queue:
+            job = futures.pop(future)
+            before = job.chunks_done(False)
+            try:
+                result: ChunkResult = future.result()
+            except Exception as err:  # noqa: BLE001 - any task error is reported, the rest go on
+                report.failures.append(
+                    {
+                        "point": sweep.describe(job.point),
+                        "digest": job.point.digest[:16],
+                        "replica": job.replica,
+                        "seed": job.config.seed,
+                        "error": f"{type(err).__name__}: {err}",
+                    }
+                )
+                remaining.pop(index[id(job)], None)
+                continue
+            finally:
+                future.release()
+            job.step = result.step
+            report.tasks += 1
+            report.collisions += result.collisions
+            report.cpu_seconds += result.cpu_seconds
+            tasks_done += job.chunks_done(result.finished) - before
+            remaining[index[id(job)]] = (job.total_steps - job.step) * job.per_step
+            if result.finished:
+                report.finished += 1
+                remaining.pop(index[id(job)], None)
+            else:
+                queue.add(submit(job))
+            if progress is not None:
+                elapsed = time.perf_counter() - start
+                rate = report.collisions / elapsed if elapsed > 0 else math.nan
+                left = sum(remaining.values()) / rate if rate > 0 else math.inf
+                progress(
+                    SweepProgress(tasks_done, tasks_total, rate, left, len(report.failures))
+                )
+    finally:
+        for future in list(futures):
+            future.cancel()
+    report.wall_seconds = time.perf_counter() - start
+    return report
+
+
+# --------------------------------------------------------------------------- merging
+
+
+def _read_summary(path: Path) -> dict[str, Any]:
+    with xr.open_dataset(path, engine=io.ENGINE) as ds:
+        return dict(ds.attrs)
+
+
+def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset:
+    """One Dataset over the grid from the finished replicas in ``out`` (``OUT/sweep.nc``).
+
+    Per replica: each observable's mean over the run (``name_replica``) and
+    its block-averaged standard error (``name_replica_err``, correlation in
+    time).  Merged: the mean of the replica means (``name``) and its standard
+    error (``name_err``): the scatter of the replica means over sqrt(R) when
+    R >= 2 replicas finished (correlations across replicas are then counted
+    through the replicas' own scatter), else the one replica's block error.
+    Missing replicas are NaN; ``n_replicas`` counts the finished ones.
+    """
+    from drivengas.md.runner import RESULT_NAME
+
+    out = Path(out)
+    shape = tuple(len(a.values) for a in sweep.axes)
+    R = sweep.replicas
+    nan = np.full((*shape, R), np.nan)
+    per_replica = {name: nan.copy() for name in OBSERVABLES}
+    per_replica_err = {name: nan.copy() for name in OBSERVABLES}
+    scalars = {name: nan.copy() for name in REPLICA_SCALARS}
+    point_values = {name: np.full(shape, np.nan) for name in POINT_SCALARS}
+    seeds = np.zeros((*shape, R), dtype=np.int64)
+    done = np.zeros((*shape, R), dtype=bool)
+    for point in sweep.points:
+        for r in range(R):
+            seeds[(*point.index, r)] = point.replica_config(r).seed
+            path = replica_dir(out, point, r) / RESULT_NAME
+            if not path.exists():
+                continue
+            attrs = _read_summary(path)
+            where = (*point.index, r)
+            done[where] = True
+            for name in OBSERVABLES:
+                per_replica[name][where] = attrs.get(name, np.nan)
+                per_replica_err[name][where] = attrs.get(f"{name}_err", np.nan)
+            for name in REPLICA_SCALARS:
+                scalars[name][where] = attrs.get(name, np.nan)
+            for name in POINT_SCALARS:
+                point_values[name][point.index] = attrs.get(name, np.nan)
+    dims = tuple(a.dim for a in sweep.axes)
+    rdims = (*dims, "replica")
+    n_done = done.sum(axis=-1)
+    data: dict[str, Any] = {}
+    for name, (units, long_name) in OBSERVABLES.items():
+        values, errors = per_replica[name], per_replica_err[name]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ok = np.isfinite(values)
+            count = ok.sum(axis=-1)
+            total = np.where(ok, values, 0.0).sum(axis=-1)
+            mean = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+            dev = np.where(ok, values - mean[..., None], 0.0)
+            scatter = np.sqrt((dev**2).sum(axis=-1) / np.maximum(count - 1, 1) / count)
+            single = np.where(ok, errors, 0.0).sum(axis=-1)
+            err = np.where(count >= 2, scatter, np.where(count == 1, single, np.nan))
+        data[name] = (dims, mean, {"units": units, "long_name": long_name + ", replicas merged"})
+        data[f"{name}_err"] = (
+            dims,
+            err,
+            {
+                "units": units,
+                "long_name": f"standard error of {name}: replica scatter / sqrt(R) "
+                "(R >= 2), else the block-averaged error of the one replica",
+            },
+        )
+        data[f"{name}_replica"] = (rdims, values, {"units": units, "long_name": long_name})
+        data[f"{name}_replica_err"] = (
+            rdims,
+            errors,
+            {"units": units, "long_name": f"block-averaged standard error of {name}_replica"},
+        )
+    for name, (units, long_name) in REPLICA_SCALARS.items():
+        data[name] = (rdims, scalars[name], {"units": units, "long_name": long_name})
+    for name, (units, long_name) in POINT_SCALARS.items():
+        data[name] = (dims, point_values[name], {"units": units, "long_name": long_name})
+    data["n_replicas"] = (dims, n_done.astype(np.int64), {"long_name": "finished replicas"})
+    data["seed"] = (rdims, seeds, {"long_name": "run.seed of each replica"})
+    data["finished"] = (rdims, done.astype(np.int8), {"long_name": "replica finished (1)"})
+    data["point_digest"] = (
+        dims,
+        np.array([p.digest[:16] for p in sweep.points], dtype=object).reshape(shape)
+        if shape
+        else np.array(sweep.points[0].digest[:16], dtype=object),
+        {"long_name": "directory of the state point under OUT/points"},
+    )
+    coords: dict[str, Any] = {"replica": ("replica", np.arange(R))}
+    for axis in sweep.axes:
+        attrs = {"config_key": axis.key, "units": KEY_BY_PATH[axis.key].unit}
+        if axis.scalar:
+            coords[axis.dim] = (axis.dim, list(axis.values), attrs)
+        else:
+            coords[axis.dim] = (axis.dim, np.arange(len(axis.values)), attrs)
+            coords[f"{axis.dim}_description"] = (
+                axis.dim,
+                np.array([axis.label(i) for i in range(len(axis.values))], dtype=object),
+            )
+    ds = xr.Dataset(
+        data,
+        coords=coords,
+        attrs={
+            "replicas": R,
+            "chunk_collisions_per_particle": sweep.chunk_collisions_per_particle,
+            "base_seed": sweep.base_seed,
+            "grid_keys": ", ".join(a.key for a in sweep.axes),
+            "seed_rule": "SeedSequence(entropy=base_seed, spawn_key=(sha256(point TOML)[:8], r))",
+        },
+    )
+    if write:
+        io.write_dataset(ds, out / MERGED_NAME, config={"grid": [a.key for a in sweep.axes]})
+    return ds
+
+
+# --------------------------------------------------------------------------- clusters
+
+
+@contextmanager
+def dask_client(
+    scheduler: str | None = None,
+    workers: int | None = None,
+    slurm: Mapping[str, Any] | None = None,
+    dashboard_address: str | None = ":0",
+) -> Iterator[Any]:
+    """A Dask client: a running ``scheduler`` address, a Slurm cluster, or a LocalCluster.
+
+    The LocalCluster has ``workers`` worker processes (default: one per core
+    available), one thread each, with :data:`WORKER_ENV`.  ``slurm`` is
+    passed to ``dask_jobqueue.SLURMCluster`` (defaults: one core, one
+    process, 2 GB per job) and ``workers`` jobs are started.
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        client = Client(scheduler)
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    if slurm is not None:
+        try:
+            from dask_jobqueue import SLURMCluster
+        except ImportError:
+            raise SweepError(
+                "--slurm needs dask-jobqueue: pip install 'drivengas[slurm]'"
+            ) from None
+        options = {"cores": 1, "processes": 1, "memory": "2GB", **slurm}
+        prologue = [f"export {k}={v}" for k, v in WORKER_ENV.items()]
+        options["job_script_prologue"] = [*prologue, *options.get("job_script_prologue", [])]
+        cluster: Any = SLURMCluster(**options)
+        cluster.scale(jobs=workers or 1)
+    else:
+        n = workers or len(os.sched_getaffinity(0))
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            env=dict(WORKER_ENV),
+            dashboard_address=dashboard_address,
+        )
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def parse_slurm_options(items: Sequence[str]) -> dict[str, Any]:
+    """``key=value`` items (values read as TOML, else kept as text) for SLURMCluster."""
+    options: dict[str, Any] = {}
+    for item in items:
+        if "=" not in item:
+            raise SweepError(f"--slurm-option {item!r} must look like key=value")
+        key, raw = (part.strip() for part in item.split("=", 1))
+        try:
+            options[key] = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            options[key] = raw
+    return options
