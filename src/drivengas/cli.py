@@ -588,6 +588,161 @@ def _simulation_progress() -> Iterator[Callable[[Any], None] | None]:
         yield update
 
 
+@app.command("sweep")
+def sweep_command(
+    sweep_file: Annotated[
+        Path, typer.Argument(help="Sweep file: [base] config, [grid] key = [values], replicas.")
+    ],
+    scheduler: Annotated[
+        str | None, typer.Option(help="Address of a running Dask scheduler (tcp://host:port).")
+    ] = None,
+    slurm: Annotated[
+        bool, typer.Option("--slurm", help="Start workers as Slurm jobs (dask-jobqueue).")
+    ] = False,
+    slurm_option: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--slurm-option",
+            help="key=value passed to SLURMCluster (queue, account, walltime, memory, ...); "
+            "repeatable.",
+        ),
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(help="Worker processes (local: default one per core; --slurm: jobs)."),
+    ] = None,
+    out: Annotated[Path, typer.Option(help="Output store; rerunning skips what is done.")] = Path(
+        "drivengas-sweep"
+    ),
+    as_json: JsonOption = False,
+) -> None:
+    """Run a grid of state points times replicas on Dask; merge them into OUT/sweep.nc.
+
+    Each replica runs in checkpointed chunks; a killed sweep, rerun with the
+    same --out, finishes with the results an uninterrupted one would have.
+    """
+    from drivengas.sweep import SweepError, load_sweep, parse_slurm_options
+
+    with _user_errors():
+        if scheduler is not None and slurm:
+            raise UsageError("--scheduler and --slurm exclude each other: give one")
+        if slurm_option and not slurm:
+            raise UsageError("--slurm-option applies to --slurm only")
+        if workers is not None and scheduler is not None:
+            raise UsageError("--workers applies to the local cluster and --slurm, not --scheduler")
+        if workers is not None and workers < 1:
+            raise UsageError(f"--workers = {workers} is outside the allowed range [1, inf)")
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out = {str(out)!r} exists and is not a directory")
+        try:
+            sweep = load_sweep(sweep_file)
+            slurm_options = parse_slurm_options(slurm_option or []) if slurm else None
+        except SweepError as err:
+            raise UsageError(str(err)) from None
+        if slurm:
+            try:
+                import dask_jobqueue  # noqa: F401
+            except ImportError:
+                raise UsageError(
+                    "--slurm needs dask-jobqueue: pip install 'drivengas[slurm]'"
+                ) from None
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise UsageError("drivengas sweep needs Dask: pip install 'drivengas[sweep]'") from None
+    n_runs = len(sweep.unique_points()) * sweep.replicas
+    if sys.stderr.isatty():
+        typer.echo(
+            f"drivengas sweep: {len(sweep.points)} state points x {sweep.replicas} replicas "
+            f"({n_runs} runs) -> {out}",
+            err=True,
+        )
+    report, merged = _run_sweep(sweep, out, scheduler, workers, slurm_options)
+    result = {**report.to_dict(), "out": str(out), "merged": str(out / "sweep.nc")}
+    if as_json:
+        typer.echo(json.dumps(result, default=float))
+    else:
+        rows: list[tuple[str, Any, str]] = [
+            ("state points x replicas", f"{len(sweep.points)} x {sweep.replicas}", ""),
+            ("replicas already done (skipped)", report.skipped, ""),
+            ("replicas finished now", report.finished, ""),
+            ("tasks (chunks) run", report.tasks, ""),
+            ("collisions per second, all workers", report.collisions_per_second, "1/s"),
+            ("wall time", report.wall_seconds, "s"),
+            ("failed replicas", len(report.failures), ""),
+        ]
+        _print_table(f"drivengas sweep -> {out / 'sweep.nc'}", rows)
+    for failure in report.failures:
+        typer.echo(
+            f"Failed: {failure['point']} replica {failure['replica']} "
+            f"(seed {failure['seed']}): {failure['error']}",
+            err=True,
+        )
+    if report.failures:
+        raise typer.Exit(1)
+
+
+def _run_sweep(
+    sweep: Any, out: Path, scheduler: str | None, workers: int | None, slurm: Any
+) -> tuple[Any, Any]:
+    from drivengas.sweep import (
+        SweepReport,
+        dask_client,
+        merge_sweep,
+        run_sweep,
+        unfinished_replicas,
+    )
+
+    if unfinished_replicas(sweep, out) == 0:  # all done: no cluster needed
+        report = SweepReport(len(sweep.points), sweep.replicas)
+        report.skipped = len(sweep.unique_points()) * sweep.replicas
+    else:
+        with dask_client(scheduler, workers, slurm) as client, _sweep_progress() as progress:
+            report = run_sweep(sweep, out, client, progress=progress)
+    return report, merge_sweep(sweep, out)
+
+
+@contextmanager
+def _sweep_progress() -> Iterator[Callable[[Any], None] | None]:
+    """A rich progress bar (tasks done, collisions/s over all workers, time left) on a terminal."""
+    if not sys.stderr.isatty():
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn
+
+    with Progress(
+        TextColumn("sweep"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} tasks"),
+        TextColumn("{task.fields[rate]:.3g} coll/s"),
+        TextColumn("{task.fields[left]} left"),
+        TextColumn("{task.fields[failed]}"),
+        console=Console(stderr=True),
+    ) as bar:
+        task = bar.add_task("sweep", total=None, rate=0.0, left="?", failed="")
+
+        def update(p: Any) -> None:
+            left = "?" if not math.isfinite(p.seconds_left) else _duration(p.seconds_left)
+            bar.update(
+                task,
+                completed=p.tasks_done,
+                total=p.tasks_total,
+                rate=p.collisions_per_second,
+                left=left,
+                failed=f"{p.failed} failed" if p.failed else "",
+            )
+
+        yield update
+
+
+def _duration(seconds: float) -> str:
+    seconds = int(round(seconds))
+    h, rest = divmod(seconds, 3600)
+    m, s = divmod(rest, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
+
+
 def main() -> None:
     """Entry point of ``python -m drivengas``."""
     app()

@@ -320,6 +320,17 @@ def replica_dir(out: Path, point: StatePoint, replica: int) -> Path:
     return point_dir(out, point) / f"replica-{replica}"
 
 
+def unfinished_replicas(sweep: Sweep, out: str | Path) -> int:
+    """How many replicas of ``sweep`` have no ``result.nc`` in ``out`` yet."""
+    from drivengas.md.runner import RESULT_NAME
+
+    return sum(
+        not (replica_dir(Path(out), point, r) / RESULT_NAME).exists()
+        for point in sweep.unique_points()
+        for r in range(sweep.replicas)
+    )
+
+
 # --------------------------------------------------------------------------- one task
 
 

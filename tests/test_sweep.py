@@ -1,0 +1,249 @@
+"""`drivengas sweep`: sweep files, seeds, chunked replicas on a LocalCluster, lost workers."""
+
+import json
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+from typer.testing import CliRunner
+
+from drivengas import io
+from drivengas.cli import app
+from drivengas.sweep import (
+    SweepError,
+    dask_client,
+    load_sweep,
+    merge_sweep,
+    replica_dir,
+    replica_seed,
+    run_sweep,
+    sweep_from_mapping,
+)
+
+pytest.importorskip("distributed")
+
+LAYOUT_A = [
+    {"shape": "disk", "x": 12.0, "y": 18.0, "radius": 3.0},
+    {"shape": "disk", "x": 24.0, "y": 18.0, "radius": 3.0},
+]
+LAYOUT_B = [
+    {"shape": "disk", "x": 10.0, "y": 18.0, "radius": 3.0},
+    {"shape": "ellipse", "x": 26.0, "y": 18.0, "a": 3.0, "b": 2.0, "theta": 30.0},
+]
+SWEEP_TOML = """
+replicas = 2
+chunk_collisions_per_particle = 20
+
+[base.system]
+n_particles = 200
+box = 36.0
+[base.run]
+equilibration = 20
+collisions_per_particle = 80
+interval = 10
+sample_every = 2
+structure_every = 5
+
+[grid]
+"system.alpha" = [0.8]
+intruders = [
+  [{shape = "disk", x = 12.0, y = 18.0, radius = 3.0},
+   {shape = "disk", x = 24.0, y = 18.0, radius = 3.0}],
+  [{shape = "disk", x = 10.0, y = 18.0, radius = 3.0},
+   {shape = "ellipse", x = 26.0, y = 18.0, a = 3.0, b = 2.0, theta = 30.0}],
+]
+"""
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def sweep_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("sweepfile") / "sweep.toml"
+    path.write_text(SWEEP_TOML)
+    return path
+
+
+@pytest.fixture(scope="module")
+def client():
+    with dask_client(workers=2, dashboard_address=None) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def clean_run(sweep_file, client, tmp_path_factory):
+    out = tmp_path_factory.mktemp("clean")
+    sweep = load_sweep(sweep_file)
+    report = run_sweep(sweep, out, client)
+    return sweep, out, report, merge_sweep(sweep, out)
+
+
+def test_sweep_file_grid_and_coordinates(sweep_file):
+    sweep = load_sweep(sweep_file)
+    assert [a.key for a in sweep.axes] == ["system.alpha", "intruders"]
+    assert [a.dim for a in sweep.axes] == ["alpha", "intruders"]
+    assert len(sweep.points) == 2 and sweep.replicas == 2
+    assert sweep.points[1].config.intruders[1].shape == "ellipse"
+    assert sweep.axes[1].label(1).startswith("disk (10, 18) r=3; ellipse (26, 18)")
+    # TOML dotted keys in [grid] mean the same as quoted ones
+    dotted = sweep_from_mapping(
+        {
+            "base": {"system": {"n_particles": 50, "box": 30.0}, "intruders": []},
+            "grid": {"system": {"phi": [0.1]}},
+        }
+    )
+    assert dotted.axes[0].key == "system.phi" and dotted.points[0].config.n_particles == 29
+
+
+def test_seeds_stable():
+    # pinned: the derivation must not change between versions, runs or machines
+    assert replica_seed("x", 0, 0) == 9171691255938419241
+    assert replica_seed("x", 1, 0) != replica_seed("x", 0, 0)
+    assert replica_seed("y", 0, 0) != replica_seed("x", 0, 0)
+    assert replica_seed("x", 0, 1) != replica_seed("x", 0, 0)
+    sweep = sweep_from_mapping({"base": {"system": {"n_particles": 100}}, "replicas": 3})
+    point = sweep.points[0]
+    seeds = [point.replica_config(r).seed for r in range(3)]
+    assert len(set(seeds)) == 3 and all(0 <= s < 2**63 for s in seeds)
+    again = sweep_from_mapping({"base": {"system": {"n_particles": 100}}, "replicas": 3})
+    assert [again.points[0].replica_config(r).seed for r in range(3)] == seeds
+    # the same state point in another grid gets the same seeds
+    grid = sweep_from_mapping(
+        {"base": {"system": {"n_particles": 100}}, "grid": {"system.alpha": [0.7, 0.8]}}
+    )
+    assert grid.points[1].replica_config(0).seed == seeds[0]
+    assert grid.points[0].replica_config(0).seed != seeds[0]
+
+
+def test_clean_run_merged(clean_run):
+    sweep, out, report, ds = clean_run
+    assert report.finished == 4 and report.tasks == 4 * 5 and not report.failures
+    assert report.collisions == 4 * 100 * 200 // 2
+    assert ds["temperature"].dims == ("alpha", "intruders")
+    assert ds["force_x_replica"].dims == ("alpha", "intruders", "replica")
+    assert ds["intruders_description"].values[0] == "disk (12, 18) r=3; disk (24, 18) r=3"
+    assert np.all(ds["n_replicas"].values == 2)
+    values = ds["temperature_replica"].values
+    expected_err = values.std(axis=-1, ddof=1) / np.sqrt(2)
+    np.testing.assert_allclose(ds["temperature_err"].values, expected_err)
+    np.testing.assert_allclose(ds["temperature"].values, values.mean(axis=-1))
+    assert ds["temperature"].attrs["units"] == "T_MF"
+    stored = io.read_dataset(out / "sweep.nc")
+    xr.testing.assert_identical(stored.drop_attrs(), ds.drop_attrs())
+    for point in sweep.points:
+        for r in range(2):
+            directory = replica_dir(out, point, r)
+            assert (directory / "result.nc").exists()
+            assert not (directory / "checkpoint.pkl").exists()
+
+
+def test_lost_worker_and_killed_sweep_give_the_clean_result(clean_run, client, tmp_path):
+    sweep, clean_out, _, clean = clean_run
+    out = tmp_path / "out"
+    events = []
+
+    class DriverKilled(Exception):
+        pass
+
+    def chaos(progress):
+        events.append(progress.tasks_done)
+        if len(events) == 3:
+            # SIGKILL a worker in the middle of a task: the scheduler reschedules it
+            busy = [w for w, keys in client.processing().items() if keys]
+            pids = client.run(os.getpid)
+            os.kill(pids[busy[0] if busy else next(iter(pids))], signal.SIGKILL)
+        if len(events) == 9:
+            raise DriverKilled  # the sweep itself dies halfway
+
+    with pytest.raises(DriverKilled):
+        run_sweep(sweep, out, client, progress=chaos)
+    # some replicas are half done: checkpoints, no result
+    assert any(
+        (replica_dir(out, p, r) / "checkpoint.pkl").exists()
+        for p in sweep.points
+        for r in range(2)
+    )
+    client.wait_for_workers(2, timeout=60)
+    time.sleep(1.0)  # let the tasks orphaned by the dead driver finish their chunk
+    report = run_sweep(sweep, out, client)
+    assert not report.failures and report.finished + report.skipped == 4
+    merged = merge_sweep(sweep, out)
+    xr.testing.assert_identical(clean.drop_attrs(), merged.drop_attrs())
+    for point in sweep.points:
+        for r in range(2):
+            a = io.read_dataset(replica_dir(clean_out, point, r) / "result.nc")
+            b = io.read_dataset(replica_dir(out, point, r) / "result.nc")
+            xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
+
+
+def test_rerun_skips_done_work(clean_run, client, sweep_file):
+    sweep, out, _, clean = clean_run
+    report = run_sweep(sweep, out, client)
+    assert report.skipped == 4 and report.tasks == 0 and report.collisions == 0
+    result = runner.invoke(app, ["sweep", str(sweep_file), "--out", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["skipped"] == 4 and summary["tasks"] == 0 and summary["failed"] == 0
+    xr.testing.assert_identical(
+        io.read_dataset(out / "sweep.nc").drop_attrs(), clean.drop_attrs()
+    )
+
+
+def test_failed_task_reported_while_the_rest_go_on(clean_run, client, tmp_path):
+    sweep, clean_out, _, _ = clean_run
+    out = tmp_path / "out"
+    # a corrupt checkpoint of replica 1 of point 0: that task fails (after retries)
+    bad = replica_dir(out, sweep.points[0], 1) / "checkpoint.pkl"
+    bad.parent.mkdir(parents=True)
+    bad.write_bytes(b"not a pickle")
+    report = run_sweep(sweep, out, client, retries=1)
+    assert report.finished == 3 and len(report.failures) == 1
+    failure = report.failures[0]
+    assert failure["replica"] == 1 and failure["point"]["system.alpha"] == "0.8"
+    assert "pickle" in failure["error"].lower() or "Unpickling" in failure["error"]
+    merged = merge_sweep(sweep, out)
+    assert merged["n_replicas"].values.tolist() == [[1, 2]]
+    assert np.isnan(merged["temperature_replica"].values[0, 0, 1])
+    # one replica left at point 0: its error is that replica's block error
+    assert merged["temperature_err"].values[0, 0] == merged["temperature_replica_err"].values[
+        0, 0, 0
+    ]
+
+
+@pytest.mark.parametrize(
+    ("text", "word"),
+    [
+        ("replica = 2\n", "replica"),
+        ("replicas = 0\n", "replicas"),
+        ("chunk_collisions_per_particle = -1\n", "chunk_collisions_per_particle"),
+        ('[grid]\n"system.nope" = [1]\n', "system.nope"),
+        ('[grid]\n"system.alpha" = 0.8\n', "system.alpha"),
+        ('[grid]\n"system.alpha" = [0.8, 1.5]\n', "system.alpha = 1.5"),
+        ('base = "missing.toml"\n', "missing.toml"),
+        ("[base.system]\nalpha = 'high'\n", "system.alpha"),
+        ("replicas = [\n", "not valid TOML"),
+    ],
+)
+def test_bad_sweep_file_exit_2(tmp_path, text, word):
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["sweep", str(path), "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    assert word in result.stderr and "Traceback" not in result.output
+    assert not out.exists()
+    with pytest.raises(SweepError):
+        load_sweep(path)
+
+
+def test_bad_options_exit_2(sweep_file, tmp_path):
+    out = str(tmp_path / "o")
+    for args, word in [
+        (["--scheduler", "tcp://x:1", "--slurm"], "--scheduler"),
+        (["--workers", "0"], "--workers = 0"),
+        (["--slurm-option", "queue=x"], "--slurm-option"),
+    ]:
+        result = runner.invoke(app, ["sweep", str(sweep_file), "--out", out, *args])
+        assert result.exit_code == 2 and word in result.stderr, result.output
