@@ -2,7 +2,7 @@
 
     PYTHONPATH=src python benchmarks/sweep.py [--workers 2] [--seconds 5] [--replicas-per-worker 2]
 
-Prints JSON lines: ``single`` (one replica run in this process, no Dask),
+Prints JSON lines: ``single`` (one replica run by one fresh process, no Dask),
 ``plain`` (the sweep's replicas run whole by --workers plain processes, no
 Dask: what the cores give when other jobs share them), ``sweep``
 (workers x replicas-per-worker replicas of the same state point, each about
@@ -69,6 +69,12 @@ def _pause(_: int) -> int:
     return os.getpid()
 
 
+def _run_timed(config) -> tuple[int, float, float]:
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    collisions = run_simulation(config).summary["collisions"]
+    return collisions, time.perf_counter() - wall0, time.process_time() - cpu0
+
+
 def _run_whole(config) -> int:
     return run_simulation(config).summary["collisions"]
 
@@ -101,18 +107,18 @@ def main() -> None:
     cpp = max(250.0, round(args.seconds * probe_rate * 2 / config.n_particles / 250.0) * 250.0)
     sweep_single = sweep_from_mapping({"base": _base(cpp)})
     config = sweep_single.points[0].replica_config(0)
-    wall0, cpu0 = time.perf_counter(), time.process_time()
-    single = run_simulation(config)
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
-    rate = single.summary["collisions"] / wall
-    cpu_rate = single.summary["collisions"] / cpu
+    # the single-process rate: a fresh process like a worker, alone
+    with multiprocessing.get_context("spawn").Pool(1, initializer=_warm_up) as pool:
+        collisions, wall, cpu = pool.apply(_run_timed, (config,))
+    rate = collisions / wall
+    cpu_rate = collisions / cpu
     print(
         json.dumps(
             {
                 "case": "single",
                 "n_particles": config.n_particles,
                 "collisions_per_particle": cpp,
-                "collisions": single.summary["collisions"],
+                "collisions": collisions,
                 "wall_seconds": round(wall, 3),
                 "collisions_per_second": round(rate),
                 "collisions_per_cpu_second": round(cpu_rate),
