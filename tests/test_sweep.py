@@ -161,9 +161,7 @@ def test_lost_worker_and_killed_sweep_give_the_clean_result(clean_run, client, t
         run_sweep(sweep, out, client, progress=chaos)
     # some replicas are half done: checkpoints, no result
     assert any(
-        (replica_dir(out, p, r) / "checkpoint.pkl").exists()
-        for p in sweep.points
-        for r in range(2)
+        (replica_dir(out, p, r) / "checkpoint.pkl").exists() for p in sweep.points for r in range(2)
     )
     client.wait_for_workers(2, timeout=60)
     time.sleep(1.0)  # let the tasks orphaned by the dead driver finish their chunk
@@ -186,9 +184,7 @@ def test_rerun_skips_done_work(clean_run, client, sweep_file):
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     assert summary["skipped"] == 4 and summary["tasks"] == 0 and summary["failed"] == 0
-    xr.testing.assert_identical(
-        io.read_dataset(out / "sweep.nc").drop_attrs(), clean.drop_attrs()
-    )
+    xr.testing.assert_identical(io.read_dataset(out / "sweep.nc").drop_attrs(), clean.drop_attrs())
 
 
 def test_failed_task_reported_while_the_rest_go_on(clean_run, client, tmp_path):
@@ -207,9 +203,9 @@ def test_failed_task_reported_while_the_rest_go_on(clean_run, client, tmp_path):
     assert merged["n_replicas"].values.tolist() == [[1, 2]]
     assert np.isnan(merged["temperature_replica"].values[0, 0, 1])
     # one replica left at point 0: its error is that replica's block error
-    assert merged["temperature_err"].values[0, 0] == merged["temperature_replica_err"].values[
-        0, 0, 0
-    ]
+    assert (
+        merged["temperature_err"].values[0, 0] == merged["temperature_replica_err"].values[0, 0, 0]
+    )
 
 
 @pytest.mark.parametrize(
@@ -247,3 +243,24 @@ def test_bad_options_exit_2(sweep_file, tmp_path):
     ]:
         result = runner.invoke(app, ["sweep", str(sweep_file), "--out", out, *args])
         assert result.exit_code == 2 and word in result.stderr, result.output
+
+
+def test_dimension_names_do_not_clash():
+    sweep = sweep_from_mapping(
+        {
+            "base": {"system": {"n_particles": 100}},
+            "grid": {"system.temperature": [1.0], "bath.noise": [0.5], "system.alpha": [0.8]},
+        }
+    )
+    assert [a.dim for a in sweep.axes] == ["system_temperature", "bath_noise", "alpha"]
+
+
+def test_slurm_without_dask_jobqueue(sweep_file, tmp_path):
+    try:
+        import dask_jobqueue  # noqa: F401
+    except ImportError:
+        pass
+    else:
+        pytest.skip("dask-jobqueue is installed")
+    result = runner.invoke(app, ["sweep", str(sweep_file), "--slurm", "--out", str(tmp_path)])
+    assert result.exit_code == 2 and "dask-jobqueue" in result.stderr

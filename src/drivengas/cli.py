@@ -657,7 +657,15 @@ def sweep_command(
             f"({n_runs} runs) -> {out}",
             err=True,
         )
-    report, merged = _run_sweep(sweep, out, scheduler, workers, slurm_options)
+    try:
+        report, merged = _run_sweep(sweep, out, scheduler, workers, slurm_options)
+    except KeyboardInterrupt:
+        typer.echo(
+            f"Interrupted: finished replicas and chunk checkpoints are in {out}; "
+            "run the same command again to continue.",
+            err=True,
+        )
+        raise typer.Exit(130) from None
     result = {**report.to_dict(), "out": str(out), "merged": str(out / "sweep.nc")}
     if as_json:
         typer.echo(json.dumps(result, default=float))

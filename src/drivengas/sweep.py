@@ -217,9 +217,19 @@ def _set_key(data: dict[str, Any], path: str, value: Any) -> None:
     data[parts[0]] = section
 
 
+_RESERVED = {
+    *OBSERVABLES,
+    *(f"{n}_{s}" for n in OBSERVABLES for s in ("err", "replica", "replica_err")),
+    *REPLICA_SCALARS,
+    *POINT_SCALARS,
+    "replica", "seed", "finished", "n_replicas", "point_digest",
+}  # fmt: skip
+
+
 def _dim_name(key: str, taken: set[str]) -> str:
+    """The key's last part (``phi``), or the whole key (``system_temperature``) if taken."""
     short = key.split(".")[-1]
-    name = short if short not in taken and short != "replica" else key.replace(".", "_")
+    name = short if short not in taken and short not in _RESERVED else key.replace(".", "_")
     taken.add(name)
     return name
 
@@ -228,9 +238,7 @@ def sweep_from_mapping(data: Mapping[str, Any], root: Path | None = None) -> Swe
     """Validate a parsed sweep file (module docstring); ``root``: where ``base = "..."`` is."""
     for name in data:
         if name not in SWEEP_KEYS:
-            raise SweepError(
-                f"{name} is not a key of a sweep file (keys: {', '.join(SWEEP_KEYS)})"
-            )
+            raise SweepError(f"{name} is not a key of a sweep file (keys: {', '.join(SWEEP_KEYS)})")
     replicas = data.get("replicas", 1)
     if isinstance(replicas, bool) or not isinstance(replicas, int) or replicas < 1:
         raise SweepError(f"replicas = {replicas!r} must be an integer >= 1")
@@ -252,7 +260,9 @@ def sweep_from_mapping(data: Mapping[str, Any], root: Path | None = None) -> Swe
         try:
             base = tomllib.loads(path.read_text())
         except FileNotFoundError:
-            raise SweepError(f"base = {base_raw!r}: the file {str(path)!r} does not exist") from None
+            raise SweepError(
+                f"base = {base_raw!r}: the file {str(path)!r} does not exist"
+            ) from None
         except tomllib.TOMLDecodeError as err:
             raise SweepError(f"base = {base_raw!r}: not valid TOML: {err}") from None
     elif isinstance(base_raw, Mapping):
@@ -287,9 +297,7 @@ def sweep_from_mapping(data: Mapping[str, Any], root: Path | None = None) -> Swe
         try:
             config = config_from_mapping(mapping)
         except ConfigError as err:
-            where = ", ".join(
-                f"{a.key} = {a.label(i)}" for a, i in zip(axes, index, strict=True)
-            )
+            where = ", ".join(f"{a.key} = {a.label(i)}" for a, i in zip(axes, index, strict=True))
             raise SweepError(f"grid point {{{where}}}: {err}" if axes else f"base: {err}") from None
         toml = config.to_toml()
         points.append(StatePoint(index, config, toml, hashlib.sha256(toml.encode()).hexdigest()))
@@ -349,7 +357,7 @@ class ChunkResult:
 def run_chunk(
     config: Config, directory: str, until_step: int, checkpoint_seconds: float | None = None
 ) -> ChunkResult:
-    """One task: resume the replica in ``directory`` (if it has a checkpoint), run to ``until_step``.
+    """One task: resume the replica in ``directory`` (if checkpointed), run to ``until_step``.
 
     Idempotent: a replica already past ``until_step`` returns at once, a
     finished one (``result.nc``) is not touched.  The checkpoint of a
@@ -538,6 +546,8 @@ def run_sweep(
         remaining[i] = job.total_steps * job.per_step
         pending.append(submit(job))
     index = {id(job): i for i, job in enumerate(jobs)}
+    if progress is not None:
+        progress(SweepProgress(tasks_done, tasks_total, 0.0, math.inf, 0))
     queue = as_completed(pending)
     try:
         for future in queue:
@@ -574,9 +584,7 @@ def run_sweep(
                 elapsed = time.perf_counter() - start
                 rate = report.collisions / elapsed if elapsed > 0 else math.nan
                 left = sum(remaining.values()) / rate if rate > 0 else math.inf
-                progress(
-                    SweepProgress(tasks_done, tasks_total, rate, left, len(report.failures))
-                )
+                progress(SweepProgress(tasks_done, tasks_total, rate, left, len(report.failures)))
     finally:
         for future in list(futures):
             future.cancel()

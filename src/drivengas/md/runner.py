@@ -344,9 +344,7 @@ def run_simulation(
     if acc.step < total:
         assert checkpoint is not None
         _save_checkpoint(checkpoint, config, sim, acc)
-        return Unfinished(
-            acc.step, total, acc.total_collisions, acc.wall_seconds, acc.cpu_seconds
-        )
+        return Unfinished(acc.step, total, acc.total_collisions, acc.wall_seconds, acc.cpu_seconds)
     output = _results(config, acc)
     if out_dir is not None:
         io.write_dataset(output.dataset, Path(out_dir) / RESULT_NAME, config=config.to_dict())
