@@ -264,3 +264,15 @@ def test_slurm_without_dask_jobqueue(sweep_file, tmp_path):
         pytest.skip("dask-jobqueue is installed")
     result = runner.invoke(app, ["sweep", str(sweep_file), "--slurm", "--out", str(tmp_path)])
     assert result.exit_code == 2 and "dask-jobqueue" in result.stderr
+
+
+def test_cli_on_a_running_scheduler(clean_run, client, sweep_file, tmp_path):
+    _, _, _, clean = clean_run
+    out = tmp_path / "o"
+    args = ["sweep", str(sweep_file), "--out", str(out), "--json"]
+    result = runner.invoke(app, [*args, "--scheduler", client.scheduler.address])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["finished"] == 4 and summary["failed"] == 0
+    assert summary["collisions_per_second"] > 0
+    xr.testing.assert_identical(io.read_dataset(out / "sweep.nc").drop_attrs(), clean.drop_attrs())

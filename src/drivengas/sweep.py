@@ -496,7 +496,9 @@ def run_sweep(
     """Run every unfinished replica of ``sweep`` on the Dask ``client``; results into ``out``.
 
     Tasks are submitted as chunks complete: each replica is a chain of
-    :func:`run_chunk` tasks, the next submitted when the previous returns.  A
+    :func:`run_chunk` tasks, the next submitted when the previous returns,
+    with a higher priority than replicas not yet started (so that replicas
+    finish one after another rather than all at the end).  A
     task that raises is retried ``retries`` times by Dask (a lost worker's
     task is rescheduled by the scheduler and resumes from the last
     checkpoint); a task that still fails is recorded in
@@ -529,6 +531,7 @@ def run_sweep(
             key=f"drivengas-chunk-{job.point.digest[:12]}-r{job.replica}-s{target}-{token}",
             retries=retries,
             pure=False,
+            priority=target,  # a replica's next chunk before fresh starts: depth first
         )
         futures[future] = job
         return future
