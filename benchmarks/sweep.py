@@ -17,8 +17,12 @@ Dask: what the cores give when other jobs share them), ``sweep``
 - ``ratio_vs_plain``: sweep rate over the ``plain`` rate (same load, same
   work, no Dask, no chunks, no checkpoints): the cost of the sweep machinery;
 - ``cpu_ratio``: collisions per CPU second of the worker processes (all
-  their threads: Dask's included) over the single run's: also insensitive
-  to sharing.
+  their threads: Dask's included) over the single run's: less sensitive to
+  sharing (``plain`` has its own, for the same load); ``task_cpu_ratio``
+  counts the task threads only, so the difference is Dask's own threads;
+  ``worker_cpu_share``: the fraction of a core each worker got (the rest
+  went to other jobs, and ``driver_scheduler_cpu_seconds`` to this process,
+  which holds the client and the LocalCluster's scheduler).
 
 This process and the plain processes get the workers' environment
 (``OPENBLAS_NUM_THREADS=1`` ...), so that all three cases do the same work.
@@ -75,8 +79,9 @@ def _run_timed(config) -> tuple[int, float, float]:
     return collisions, time.perf_counter() - wall0, time.process_time() - cpu0
 
 
-def _run_whole(config) -> int:
-    return run_simulation(config).summary["collisions"]
+def _run_whole(config) -> tuple[int, float]:
+    cpu0 = time.process_time()
+    return run_simulation(config).summary["collisions"], time.process_time() - cpu0
 
 
 def _base(cpp: float) -> dict:
@@ -136,8 +141,10 @@ def main() -> None:
     with multiprocessing.get_context("spawn").Pool(args.workers, initializer=_warm_up) as pool:
         pool.map(_pause, range(2 * args.workers), chunksize=1)  # every warm-up done
         wall0 = time.perf_counter()
-        collisions = sum(pool.map(_run_whole, configs, chunksize=1))
+        runs = pool.map(_run_whole, configs, chunksize=1)
         plain_wall = time.perf_counter() - wall0
+    collisions = sum(c for c, _ in runs)
+    plain_cpu = sum(t for _, t in runs)
     plain_rate = collisions / plain_wall
     print(
         json.dumps(
@@ -149,6 +156,7 @@ def main() -> None:
                 "wall_seconds": round(plain_wall, 3),
                 "collisions_per_second": round(plain_rate),
                 "ratio_to_single_x_workers": round(plain_rate / (args.workers * rate), 3),
+                "cpu_ratio": round(collisions / plain_cpu / cpu_rate, 3),
                 "loadavg": os.getloadavg()[0],
             }
         ),
@@ -160,7 +168,9 @@ def main() -> None:
         with dask_client(workers=args.workers, dashboard_address=None) as client:
             client.run(_warm_up)
             cpu_before = client.run(time.process_time)
+            driver_cpu0 = time.process_time()
             report = run_sweep(sweep, out, client)
+            driver_cpu = time.process_time() - driver_cpu0
             cpu_after = client.run(time.process_time)
     finally:
         shutil.rmtree(out, ignore_errors=True)
@@ -180,6 +190,9 @@ def main() -> None:
                 "ratio": round(sweep_rate / (args.workers * rate), 3),
                 "ratio_vs_plain": round(sweep_rate / plain_rate, 3),
                 "cpu_ratio": round(report.collisions / worker_cpu / cpu_rate, 3),
+                "task_cpu_ratio": round(report.collisions / report.cpu_seconds / cpu_rate, 3),
+                "worker_cpu_share": round(worker_cpu / (args.workers * report.wall_seconds), 3),
+                "driver_scheduler_cpu_seconds": round(driver_cpu, 2),
                 "failed": len(report.failures),
                 "loadavg": os.getloadavg()[0],
             }

@@ -71,6 +71,15 @@ WORKER_ENV = {
     "NUMBA_NUM_THREADS": "1",
 }
 """Environment of every worker: BLAS spin threads would steal the engine's core."""
+WORKER_DASK_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+}
+"""Dask settings of the workers we start.  The statistical profiler samples the
+task thread's stack every 10 ms, taking the GIL from the engine's Python steps;
+Dask's MALLOC_TRIM_THRESHOLD_ also fixes glibc's mmap threshold at 128 KiB, so
+that every large temporary array of a measurement step is mmapped and
+page-faulted afresh (unset: glibc's default, adaptive thresholds)."""
 SWEEP_KEYS = ("base", "grid", "replicas", "chunk_collisions_per_particle")
 MERGED_NAME = "sweep.nc"
 
@@ -731,6 +740,7 @@ def dask_client(
     passed to ``dask_jobqueue.SLURMCluster`` (defaults: one core, one
     process, 2 GB per job) and ``workers`` jobs are started.
     """
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -754,13 +764,14 @@ def dask_client(
         cluster.scale(jobs=workers or 1)
     else:
         n = workers or len(os.sched_getaffinity(0))
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            env=dict(WORKER_ENV),
-            dashboard_address=dashboard_address,
-        )
+        with dask.config.set(WORKER_DASK_CONFIG):
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                env=dict(WORKER_ENV),
+                dashboard_address=dashboard_address,
+            )
     client = Client(cluster)
     try:
         yield client
