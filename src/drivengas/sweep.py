@@ -453,7 +453,9 @@ class SweepReport:
             "collisions": self.collisions,
             "wall_seconds": self.wall_seconds,
             "cpu_seconds": self.cpu_seconds,
-            "collisions_per_second": self.collisions_per_second,
+            "collisions_per_second": None  # JSON has no NaN
+            if math.isnan(self.collisions_per_second)
+            else self.collisions_per_second,
             "failed": len(self.failures),
             "failures": self.failures,
         }
