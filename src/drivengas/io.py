@@ -14,11 +14,11 @@ import os
 import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import xarray as xr
 
-ENGINE = "h5netcdf"
+ENGINE: Final = "h5netcdf"
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
@@ -72,7 +72,7 @@ def write_dataset(
     ds = dataset.copy()
     ds.attrs = {**dataset.attrs, **provenance(config)}
     with atomic_path(path) as tmp:
-        ds.to_netcdf(tmp, engine=ENGINE)
+        ds.to_netcdf(str(tmp), engine=ENGINE)
     return Path(path)
 
 

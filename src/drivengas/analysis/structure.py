@@ -41,8 +41,10 @@ def box_wave_vectors(lx: float, ly: float, k_max: float) -> tuple[np.ndarray, np
         k = 2 pi (i / lx, j / ly), with j > 0, or j = 0 and i > 0.
     """
     i_max, j_max = int(k_max * lx / (2 * np.pi)), int(k_max * ly / (2 * np.pi))
-    i, j = np.meshgrid(np.arange(-i_max, i_max + 1), np.arange(0, j_max + 1), indexing="ij")
-    i, j = i.ravel(), j.ravel()
+    grid_i, grid_j = np.meshgrid(
+        np.arange(-i_max, i_max + 1), np.arange(0, j_max + 1), indexing="ij"
+    )
+    i, j = grid_i.ravel(), grid_j.ravel()
     k = 2 * np.pi * np.hypot(i / lx, j / ly)
     keep = ((j > 0) | (i > 0)) & (k <= k_max)
     return i[keep], j[keep]

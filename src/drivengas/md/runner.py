@@ -516,13 +516,13 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
     if acc.structure is not None and acc.structure.n_samples:
         sk = acc.structure.to_dataset()
         for name in sk.data_vars:
-            data[name] = (("k",), sk[name].values, dict(sk[name].attrs))
+            data[str(name)] = (("k",), sk[name].values, dict(sk[name].attrs))
         coords["k"] = ("k", sk["k"].values, {"units": "1/R"})
         coords["n_modes"] = ("k", sk["n_modes"].values)
     if acc.maps is not None and acc.maps.n_samples:
         maps = acc.maps.to_dataset(temperature_unit=t_mf)
         for name in maps.data_vars:
-            data[name] = (("y", "x"), maps[name].values, dict(maps[name].attrs))
+            data[str(name)] = (("y", "x"), maps[name].values, dict(maps[name].attrs))
         coords["x"] = ("x", maps["x"].values, {"units": "R"})
         coords["y"] = ("y", maps["y"].values, {"units": "R"})
     attrs = {

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import xarray as xr
+from numpy.typing import ArrayLike
 
 from drivengas.geometry import Box
 from drivengas.theory import hydro
@@ -63,7 +64,7 @@ def _state_attrs(
 
 
 def structure_factor_curves(
-    k: Sequence[float] | None = None,
+    k: ArrayLike | None = None,
     phi: float = REFERENCE_PHI,
     alpha: float = REFERENCE_ALPHA,
     box_side: float = REFERENCE_BOX,
@@ -124,7 +125,7 @@ def structure_factor_curves(
 
 
 def force_vs_distance(
-    distances: Sequence[float] | None = None,
+    distances: ArrayLike | None = None,
     phi: float = REFERENCE_PHI,
     alpha: float = REFERENCE_ALPHA,
     structures: Sequence[Structure] = STRUCTURES,
@@ -159,7 +160,7 @@ def force_vs_distance(
 
 
 def force_vs_phi(
-    phis: Sequence[float] | None = None,
+    phis: ArrayLike | None = None,
     alpha: float = REFERENCE_ALPHA,
     distance: float = REFERENCE_DISTANCE,
     structures: Sequence[Structure] = STRUCTURES,
@@ -202,7 +203,7 @@ def force_vs_phi(
 
 
 def force_vs_eccentricity(
-    b_values: Sequence[float] | None = None,
+    b_values: ArrayLike | None = None,
     area_radius: float = REFERENCE_INTRUDER_RADIUS,
     theta: float = 0.5 * np.pi,
     phi: float = REFERENCE_PHI,
@@ -259,7 +260,7 @@ def force_vs_eccentricity(
 
 
 def force_vs_orientation(
-    thetas: Sequence[float] | None = None,
+    thetas: ArrayLike | None = None,
     a: float = 10.0,
     b: float = 5.0,
     phi: float = REFERENCE_PHI,
@@ -348,8 +349,8 @@ def orientation_map(
 
 
 def transition_diagram(
-    alphas: Sequence[float] | None = None,
-    distances: Sequence[float] | None = None,
+    alphas: ArrayLike | None = None,
+    distances: ArrayLike | None = None,
     structures: Sequence[Structure] = ("leading", "nonequilibrium"),
     box_side: float = REFERENCE_BOX,
     radius: float = REFERENCE_INTRUDER_RADIUS,
