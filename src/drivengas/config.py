@@ -527,21 +527,30 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     return path, value
 
 
+def set_key(data: dict[str, Any], path: str, value: Any) -> None:
+    """Set configuration key ``path`` (``section.key`` or ``intruders``) in a nested mapping.
+
+    Setting ``system.phi`` drops ``system.n_particles`` and the other way
+    round: the later setting wins, as on the command line.
+    """
+    parts = path.split(".")
+    if len(parts) == 1:
+        data[parts[0]] = value
+        return
+    section = dict(data.get(parts[0], {}))
+    section[parts[1]] = value
+    if parts[1] == "phi":
+        section.pop("n_particles", None)
+    if parts[1] == "n_particles":
+        section.pop("phi", None)
+    data[parts[0]] = section
+
+
 def apply_assignments(data: Mapping[str, Any], assignments: Sequence[str]) -> dict[str, Any]:
     """A copy of ``data`` with each ``section.key=value`` of ``assignments`` set."""
     out: dict[str, Any] = {k: dict(v) if isinstance(v, Mapping) else v for k, v in data.items()}
     for text in assignments:
-        path, value = parse_assignment(text)
-        parts = path.split(".")
-        if len(parts) == 1:
-            out[parts[0]] = value
-        else:
-            section = out.setdefault(parts[0], {})
-            section[parts[1]] = value
-            if parts[1] == "phi":
-                section.pop("n_particles", None)
-            if parts[1] == "n_particles":
-                section.pop("phi", None)
+        set_key(out, *parse_assignment(text))
     return out
 
 

@@ -60,7 +60,7 @@ import numpy as np
 import xarray as xr
 
 from drivengas import io
-from drivengas.config import KEY_BY_PATH, Config, ConfigError, config_from_mapping
+from drivengas.config import KEY_BY_PATH, Config, ConfigError, config_from_mapping, set_key
 
 DEFAULT_CHUNK = 10000.0
 """Default length of one task [collisions per particle]."""
@@ -211,21 +211,6 @@ def _flatten_grid(grid: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _set_key(data: dict[str, Any], path: str, value: Any) -> None:
-    """Set config key ``path`` in a nested mapping (the rule of config.apply_assignments)."""
-    parts = path.split(".")
-    if len(parts) == 1:
-        data[parts[0]] = value
-        return
-    section = dict(data.get(parts[0], {}))
-    section[parts[1]] = value
-    if parts[1] == "phi":
-        section.pop("n_particles", None)
-    if parts[1] == "n_particles":
-        section.pop("phi", None)
-    data[parts[0]] = section
-
-
 _RESERVED = {
     *OBSERVABLES,
     *(f"{n}_{s}" for n in OBSERVABLES for s in ("err", "replica", "replica_err")),
@@ -302,7 +287,7 @@ def sweep_from_mapping(data: Mapping[str, Any], root: Path | None = None) -> Swe
     for index in itertools.product(*(range(len(a.values)) for a in axes)):
         mapping = {k: dict(v) if isinstance(v, Mapping) else v for k, v in base.items()}
         for axis, i in zip(axes, index, strict=True):
-            _set_key(mapping, axis.key, axis.values[i])
+            set_key(mapping, axis.key, axis.values[i])
         try:
             config = config_from_mapping(mapping)
         except ConfigError as err:
