@@ -57,6 +57,8 @@ def test_phi_sets_n_particles():
         ("system.box=100", ["intruders[0].y = 100", "outside the box"]),
         ("run.interval=1e5", ["run.interval"]),
         ("system.temperature=0", ["system.temperature"]),
+        ("system.phi=0.70", ["system.phi = 0.7", "0.7112", "outside the intruders"]),
+        ("system.n_particles=9000", ["system.n_particles = 9000", "at most"]),
     ],
 )
 def test_bad_values(assignment, words):

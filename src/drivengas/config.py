@@ -25,6 +25,9 @@ from typing import Any
 
 import tomli_w
 
+MAX_GAS_PHI = 0.70
+"""Densest gas (area fraction outside the intruders) an initial state can be built at."""
+
 
 class ConfigError(ValueError):
     """A configuration key with a bad value; the message names key, value and allowed range."""
@@ -499,6 +502,19 @@ def _check_geometry(config: Config) -> None:
         validate_intruders(list(shapes), box)
     except ValueError as err:
         raise ConfigError(f"intruders: {err}") from None
+    free_area = box.area - sum(shape.area for shape in shapes)
+    phi_gas = config.n_particles * math.pi / free_area
+    if phi_gas > MAX_GAS_PHI:
+        given = (
+            f"system.phi = {config.phi_requested:g}"
+            if config.phi_requested is not None
+            else f"system.n_particles = {config.n_particles}"
+        )
+        raise ConfigError(
+            f"{given} puts the gas at area fraction {phi_gas:.4f} outside the intruders, "
+            f"above {MAX_GAS_PHI:g}, the densest fluid a simulation can start from "
+            f"(at most {int(MAX_GAS_PHI * free_area / math.pi)} disks in this box)"
+        )
     if config.interval < config.sample_every:
         raise ConfigError(
             f"run.interval = {config.interval:g} is shorter than run.sample_every = "

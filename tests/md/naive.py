@@ -17,9 +17,7 @@ def pair_time(r, v, sigma):
     if r @ v >= 0:
         return np.inf
     roots = np.roots([v @ v, 2 * (r @ v), r @ r - sigma**2])
-    real = [
-        z.real for z in roots if abs(z.imag) < 1e-12 * (1 + abs(z.real)) and z.real >= 0
-    ]
+    real = [z.real for z in roots if abs(z.imag) < 1e-12 * (1 + abs(z.real)) and z.real >= 0]
     return min(real) if real else np.inf
 
 
@@ -77,10 +75,7 @@ def ellipse_gaps(r, v, a, b, theta, R, ts, samples=2001):
     Sampling overestimates the distance by at most ~ a (pi / samples)^2 / 2.
     """
     c, s = np.cos(theta), np.sin(theta)
-    p = (
-        np.asarray(r, float)[None, :]
-        + np.asarray(v, float)[None, :] * np.asarray(ts)[:, None]
-    )
+    p = np.asarray(r, float)[None, :] + np.asarray(v, float)[None, :] * np.asarray(ts)[:, None]
     u = c * p[:, 0] + s * p[:, 1]
     w = -s * p[:, 0] + c * p[:, 1]
     phase = np.linspace(0, 2 * np.pi, samples)

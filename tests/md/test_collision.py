@@ -125,9 +125,7 @@ def test_ellipse_time_against_time_stepping(a, b, theta):
         ang = rng.uniform(0, 2 * np.pi)
         r = (a + 2 * R + rng.uniform(0, 5)) * np.array([np.cos(ang), np.sin(ang)])
         aim = rng.uniform(-a, a, size=2) * 0.8  # mostly towards the ellipse
-        v = (aim - r) / np.linalg.norm(aim - r) * rng.uniform(0.5, 3) + rng.normal(
-            0, 0.3, 2
-        )
+        v = (aim - r) / np.linalg.norm(aim - r) * rng.uniform(0.5, 3) + rng.normal(0, 0.3, 2)
         t, nx, ny, it = ellipse_time(
             r[0], r[1], v[0], v[1], a, b, math.cos(theta), math.sin(theta), R, t_max
         )
@@ -144,9 +142,7 @@ def test_ellipse_time_against_time_stepping(a, b, theta):
             assert t == pytest.approx(ref, abs=1e-7 * t_max)
             # at contact: gap ~ 0, approaching, normal outward
             p = r + v * t
-            assert naive.ellipse_point_distance(p, a, b, theta) - R == pytest.approx(
-                0, abs=1e-8
-            )
+            assert naive.ellipse_point_distance(p, a, b, theta) - R == pytest.approx(0, abs=1e-8)
             assert v @ [nx, ny] < 0
     assert hits >= 5
 

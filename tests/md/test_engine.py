@@ -64,9 +64,7 @@ def test_state_round_trip_continues_bit_for_bit():
     resumed = Simulation.from_state(State.from_arrays(saved))
     resumed.run(collisions=10_000)
     for name in ("pf", "pint", "accum", "impulse", "counters", "heap"):
-        np.testing.assert_array_equal(
-            getattr(sim.state, name), getattr(resumed.state, name)
-        )
+        np.testing.assert_array_equal(getattr(sim.state, name), getattr(resumed.state, name))
 
 
 def test_time_target_stops_exactly():
@@ -90,9 +88,7 @@ def test_driven_energy_balance_to_round_off(alpha):
     )
     r = sim.run(collisions=50_000)
     assert (
-        r.bath_steps > 10
-        and r.wall_collisions > 100
-        and r.kicks == r.bath_steps * sim.n_particles
+        r.bath_steps > 10 and r.wall_collisions > 100 and r.kicks == r.bath_steps * sim.n_particles
     )
     scale = r.energy_injected + r.energy_start
     assert abs(r.energy_balance) < 1e-11 * scale
@@ -102,18 +98,14 @@ def test_driven_energy_balance_to_round_off(alpha):
 
 
 def test_mean_kick_removal_conserves_momentum_without_intruders():
-    sim = Simulation(
-        30.0, phi=0.3, alpha=0.8, noise=1.0, dt=0.1, seed=4, remove_mean_kick=True
-    )
+    sim = Simulation(30.0, phi=0.3, alpha=0.8, noise=1.0, dt=0.1, seed=4, remove_mean_kick=True)
     sim.run(collisions=20_000)
     np.testing.assert_allclose(sim.state.momentum(), 0, atol=1e-10)
 
 
 @pytest.mark.parametrize("shape", ["disk", "ellipse"])
 def test_intruder_impulse_balances_gas_momentum(shape):
-    body = (
-        Disk(20.0, 20.0, 6.0) if shape == "disk" else Ellipse(20.0, 20.0, 8.0, 2.5, 0.7)
-    )
+    body = Disk(20.0, 20.0, 6.0) if shape == "disk" else Ellipse(20.0, 20.0, 8.0, 2.5, 0.7)
     sim = Simulation(
         40.0,
         phi=0.3,
@@ -128,9 +120,7 @@ def test_intruder_impulse_balances_gas_momentum(shape):
         sim.run(collisions=10_000)
         sim.check_no_overlap()
     # undriven: the gas's momentum change is minus the impulse given to the intruder
-    np.testing.assert_allclose(
-        sim.state.momentum() - p0, -sim.state.impulse.sum(axis=0), atol=1e-9
-    )
+    np.testing.assert_allclose(sim.state.momentum() - p0, -sim.state.impulse.sum(axis=0), atol=1e-9)
     assert sim.state.counters[k.C_WALL] > 200
     assert sim.state.counters[k.C_ELLIPSE] == 0
 
@@ -153,10 +143,7 @@ def test_pressure_and_collision_frequency_identity_phi_03():
         z = r.compressibility_factor(T)
         zs.append(z)
         ws.append(
-            r.collision_frequency
-            * 2.0
-            * math.sqrt(1.0 / T)
-            / (4 * (z - 1) / math.sqrt(math.pi))
+            r.collision_frequency * 2.0 * math.sqrt(1.0 / T) / (4 * (z - 1) / math.sqrt(math.pi))
         )
     z, dz = np.mean(zs), np.std(zs, ddof=1) / math.sqrt(len(zs))
     henderson = float(enskog.compressibility_factor(phi))
@@ -168,9 +155,7 @@ def test_pressure_and_collision_frequency_identity_phi_03():
 
 def test_driven_steady_temperature_near_t_mf():
     phi, alpha, noise = 0.24, 0.8, 1.0
-    sim = Simulation(
-        50.0, phi=phi, alpha=alpha, noise=noise, dt=0.05, seed=9, temperature=1.0
-    )
+    sim = Simulation(50.0, phi=phi, alpha=alpha, noise=noise, dt=0.05, seed=9, temperature=1.0)
     t_mf = float(enskog.t_mf(sim.phi, alpha, noise))
     n = sim.n_particles
     sim.run(collisions=60 * n)  # relax from T0 towards T_s
@@ -187,9 +172,7 @@ def test_driven_steady_temperature_near_t_mf():
 
 def test_collapse_detector_stops_instead_of_hanging():
     # alpha tiny and no elastic threshold: a free-cooling dense gas collapses
-    sim = Simulation(
-        20.0, phi=0.5, alpha=0.05, elastic_threshold=0.0, collapse_factor=20.0, seed=1
-    )
+    sim = Simulation(20.0, phi=0.5, alpha=0.05, elastic_threshold=0.0, collapse_factor=20.0, seed=1)
     with pytest.raises(InelasticCollapseError, match="collapse"):
         for _ in range(50):
             sim.run(collisions=200_000)
@@ -256,9 +239,7 @@ def test_spatial_sort_keeps_particle_identity():
 
 
 def test_spatial_sort_during_a_driven_run():
-    sim = Simulation(
-        30.0, phi=0.3, alpha=0.8, noise=1.0, dt=0.5, seed=16, sort_particles=True
-    )
+    sim = Simulation(30.0, phi=0.3, alpha=0.8, noise=1.0, dt=0.5, seed=16, sort_particles=True)
     r = sim.run(collisions=40_000)
     assert sim.state.counters[k.C_SORTS] > 2
     assert abs(r.energy_balance) < 1e-11 * (r.energy_injected + r.energy_start)
@@ -275,9 +256,7 @@ def test_intruders_straddling_the_periodic_boundary():
         sim.run(collisions=15_000)
         sim.check_no_overlap()
     assert np.all(np.abs(sim.state.impulse) > 0)
-    np.testing.assert_allclose(
-        sim.state.momentum() - p0, -sim.state.impulse.sum(axis=0), atol=1e-9
-    )
+    np.testing.assert_allclose(sim.state.momentum() - p0, -sim.state.impulse.sum(axis=0), atol=1e-9)
 
 
 @pytest.mark.parametrize("shape", ["disk", "ellipse"])
@@ -292,9 +271,7 @@ def test_single_disk_hits_intruder_at_the_predicted_time(shape):
         body = Ellipse(20.0, 20.0, 6.0, 2.0, 0.6)
     start = np.array([[5.0, 17.0], [35.0, 35.0]])
     v = np.array([[1.5, 0.4], [0.0, 0.0]])
-    sim = Simulation(
-        40.0, 2, intruders=[body], positions=start, velocities=v, alpha_wall=0.7
-    )
+    sim = Simulation(40.0, 2, intruders=[body], positions=start, velocities=v, alpha_wall=0.7)
     r0 = start[0] - [body.x, body.y]
     if shape == "disk":
         t_ref = naive.pair_time(r0, v[0], body.radius + 1.0)
@@ -313,8 +290,7 @@ def test_single_disk_hits_intruder_at_the_predicted_time(shape):
         d0 = naive.ellipse_point_distance(p, body.a, body.b, body.theta)
         eps = 1e-6
         grad = [
-            (naive.ellipse_point_distance(p + dx, body.a, body.b, body.theta) - d0)
-            / eps
+            (naive.ellipse_point_distance(p + dx, body.a, body.b, body.theta) - d0) / eps
             for dx in (np.array([eps, 0]), np.array([0, eps]))
         ]
         normal = np.array(grad) / np.linalg.norm(grad)
@@ -336,9 +312,7 @@ def test_stress_thin_ellipses_driven_never_overlap(phi):
         Ellipse(5.0, 35.0, 3.0, 0.5, 2.0),
         Disk(32.0, 8.0, 2.0),
     ]
-    sim = Simulation(
-        40.0, phi=phi, alpha=0.8, noise=1.0, dt=0.2, seed=5, intruders=bodies
-    )
+    sim = Simulation(40.0, phi=phi, alpha=0.8, noise=1.0, dt=0.2, seed=5, intruders=bodies)
     for _ in range(20):
         r = sim.run(collisions=20_000)
         sim.check_no_overlap()

@@ -26,10 +26,7 @@ def test_hard_disk_equation_of_state(case):
         z = r.compressibility_factor(T)
         zs.append(z)
         ratio.append(
-            r.collision_frequency
-            * 2.0
-            / math.sqrt(T)
-            / (4 * (z - 1) / math.sqrt(math.pi))
+            r.collision_frequency * 2.0 / math.sqrt(T) / (4 * (z - 1) / math.sqrt(math.pi))
         )
         sim.check_no_overlap()
     z, dz = np.mean(zs), np.std(zs, ddof=1) / math.sqrt(len(zs))
