@@ -109,11 +109,10 @@ class StructureFactorAccumulator:
             "t": (-khat[:, 1] * vx + khat[:, 0] * vy) / n,
         }
 
-    def add(self, positions: ArrayLike, velocities: ArrayLike) -> StructureFactorAccumulator:
-        """Add one configuration (positions [R], velocities); returns self."""
-        f = self.modes(positions, velocities)
+    def _shell_correlations(self, f: dict[str, np.ndarray]) -> np.ndarray:
+        """(a b*) / V for the five pairs of :data:`FIELDS`, averaged over each shell."""
         V = self.lx * self.ly
-        values = (
+        products = (
             np.stack(
                 (
                     np.abs(f["n"]) ** 2,
@@ -125,11 +124,15 @@ class StructureFactorAccumulator:
             )
             / V
         )
-        # Average the modes of each shell now: the samples keep only shell means.
-        shell_means = np.stack(
-            [np.bincount(self._shell_index, weights=row) / self._count for row in values]
+        return np.stack(
+            [np.bincount(self._shell_index, weights=row) / self._count for row in products]
         )
-        self._samples.append(shell_means)
+
+    def add(self, positions: ArrayLike, velocities: ArrayLike) -> StructureFactorAccumulator:
+        """Add one configuration (positions [R], velocities); returns self."""
+        f = self.modes(positions, velocities)
+        # The samples keep only shell means (for the errors), the modes their sums.
+        self._samples.append(self._shell_correlations(f))
         for name in self._mode_sums:
             self._mode_sums[name] += f[name]
         return self
@@ -141,22 +144,9 @@ class StructureFactorAccumulator:
         is not zero (the holes' form factor); the theory's S(k) is that of the
         homogeneous gas, the connected correlation <|delta a|^2> - |<delta a>|^2.
         """
-        V, count = self.lx * self.ly, max(self.n_samples, 1)
-        m = {name: value / count for name, value in self._mode_sums.items()}
-        values = (
-            np.stack(
-                (
-                    np.abs(m["n"]) ** 2,
-                    np.real(m["n"] * np.conj(m["T"])),
-                    np.abs(m["T"]) ** 2,
-                    np.abs(m["l"]) ** 2,
-                    np.abs(m["t"]) ** 2,
-                )
-            )
-            / V
-        )
-        return np.stack(
-            [np.bincount(self._shell_index, weights=row) / self._count for row in values]
+        count = max(self.n_samples, 1)
+        return self._shell_correlations(
+            {name: value / count for name, value in self._mode_sums.items()}
         )
 
     @property
