@@ -283,10 +283,10 @@ class Config:
     equilibration: float
     interval: float
     seed: int
-    sample_every: float = 5.0
-    structure_every: int = 10
-    structure_k_max: float = 1.0
-    checkpoint_minutes: float = 5.0
+    sample_every: float
+    structure_every: int
+    structure_k_max: float
+    checkpoint_minutes: float
     phi_requested: float | None = field(default=None)
 
     @property
