@@ -275,3 +275,40 @@ def free_lengths_brute(
     before = lo - max(h for (l_, h) in intervals if h <= lo + 1e-12 and (l_, h) != own)
     after = min(l_ for (l_, h) in intervals if l_ >= hi - 1e-12 and (l_, h) != own) - hi
     return before, after
+
+
+def local_sonine_loop(positions, velocities, box, cells_x, cells_y):
+    """Cell by cell: (sum n mu4_hat, sum n mu2sq_hat) by solving each cell's 2 x 2 system.
+
+    E S4 and E S2^2 of n draws about their own mean, from <|c|^4> = mu4 and
+    <|c|^2> = mu2 of an isotropic 2D distribution (written out by expanding
+    w_i = v_i - sum_j v_j / n and keeping the pairings that survive):
+    E S4 = (n-1)/n^2 [(n^2-3n+3) mu4 + 2(2n-3) mu2^2],
+    E S2^2 = (n-1)^2/n mu4 + (n-1)(n^2-2n+2)/n mu2^2.
+    """
+    lx, ly = box
+    m4 = m2sq = 0.0
+    for i in range(cells_x):
+        for j in range(cells_y):
+            inside = [
+                k
+                for k, (x, y) in enumerate(positions)
+                if int(x % lx * cells_x / lx) == i and int(y % ly * cells_y / ly) == j
+            ]
+            n = len(inside)
+            if n < 3:
+                continue
+            v = np.array([velocities[k] for k in inside])
+            w = v - v.mean(axis=0)
+            s2 = sum(float(a @ a) for a in w)
+            s4 = sum(float(a @ a) ** 2 for a in w)
+            system = np.array(
+                [
+                    [(n - 1) * (n * n - 3 * n + 3) / n**2, 2 * (n - 1) * (2 * n - 3) / n**2],
+                    [(n - 1) ** 2 / n, (n - 1) * (n * n - 2 * n + 2) / n],
+                ]
+            )
+            mu4, mu2sq = np.linalg.solve(system, [s4, s2 * s2])
+            m4 += n * mu4
+            m2sq += n * mu2sq
+    return m4, m2sq

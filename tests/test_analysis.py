@@ -7,11 +7,13 @@ from drivengas.analysis import (
     StructureFactorAccumulator,
     block_average,
     box_wave_vectors,
+    local_sonine_moments,
     sonine_a2_estimate,
     velocity_histogram,
 )
 from drivengas.analysis.statistics import gaussian_fit
 from drivengas.analysis.velocity import kinetic_temperature
+from naive import local_sonine_loop
 
 # Error-of-the-error of a blocked estimate with >= 16 blocks is ~ 1/sqrt(2*16) = 18 %.
 ERROR_TOLERANCE = 0.35
@@ -121,3 +123,63 @@ def test_sonine_a2_and_histogram():
     centres, density = velocity_histogram(v[:20000])
     maxwell = np.exp(-(centres**2) / 2) / np.sqrt(2 * np.pi)
     assert np.max(np.abs(density - maxwell)) < 0.03
+
+
+def _isotropic(rng, n, shape, temperature):
+    """2D velocities with |c|^2 ~ Gamma(shape) of mean 2 T: a2 = (1 - shape) / (2 shape)."""
+    speed2 = rng.gamma(shape, 2.0 * temperature / shape, n)
+    angle = rng.uniform(0.0, 2.0 * np.pi, n)
+    return np.sqrt(speed2)[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+
+
+def test_local_sonine_matches_loop():
+    rng = np.random.default_rng(11)
+    box = (60.0, 40.0)
+    x = rng.uniform(0, 1, (400, 2)) * box
+    v = rng.normal(0, 1, (400, 2))
+    got = local_sonine_moments(x, v, box, cell_size=10.0)
+    m4, m2sq = local_sonine_loop(x, v, box, 6, 4)
+    assert got[0] == pytest.approx(m4, rel=1e-10)
+    assert got[1] == pytest.approx(m2sq, rel=1e-10)
+
+
+@pytest.mark.parametrize("shape", [1.0, 0.7])
+def test_local_sonine_unbiased_in_small_cells(shape):
+    """The cell estimates of mu4 and mu2^2 are unbiased at n = 3 and 4 (the exact formulas)."""
+    rng = np.random.default_rng(12)
+    trials, temperature = 40000, 1.7
+    for n in (3, 4):
+        # trials cells of n disks each, side by side in a strip of unit cells
+        x = np.stack([np.repeat(np.arange(trials) + 0.5, n), np.full(trials * n, 0.5)], axis=1)
+        v = _isotropic(rng, trials * n, shape, temperature)
+        m4, m2sq, used = local_sonine_moments(x, v, (float(trials), 1.0), cell_size=1.0)
+        assert used == trials * n
+        mu2 = 2.0 * temperature
+        mu4 = mu2**2 * (shape + 1.0) / shape
+        # the per-cell estimates of mu4 scatter by ~ 10 mu4 at n = 3: 40000 cells give ~5 %
+        assert m4 / (n * trials) == pytest.approx(mu4, rel=0.15)
+        assert m2sq / (n * trials) == pytest.approx(mu2**2, rel=0.15)
+
+
+def test_local_sonine_removes_temperature_and_flow_fields():
+    """A Maxwellian gas with a temperature and a flow field: global a2 > 0, local a2 = 0."""
+    rng = np.random.default_rng(13)
+    L, n = 200.0, 3000
+    sums = {1.0: [0.0, 0.0], 0.7: [0.0, 0.0]}
+    global_a2 = []
+    for _ in range(60):
+        x = rng.uniform(0, L, (n, 2))
+        temperature = 1.0 + 0.4 * np.sin(2 * np.pi * x[:, 0] / L)
+        flow = 0.3 * np.sin(2 * np.pi * x[:, 1:] / L) * np.array([1.0, 0.0])
+        for shape in sums:
+            v = _isotropic(rng, n, shape, 1.0) * np.sqrt(temperature)[:, None] + flow
+            m4, m2sq, _ = local_sonine_moments(x, v, (L, L), cell_size=10.0)
+            sums[shape][0] += m4
+            sums[shape][1] += m2sq
+            if shape == 1.0:
+                global_a2.append(sonine_a2_estimate(v))
+    # <T^2>/<T>^2 - 1 = 0.08 from the temperature field alone (the flow dilutes it to ~0.075)
+    assert np.mean(global_a2) > 0.06
+    for shape, (m4, m2sq) in sums.items():
+        # within-cell gradients leave ~ (0.4 * 2 pi * 10 / 200)^2 / 12 ~ 2e-3
+        assert m4 / (2 * m2sq) - 1 == pytest.approx((1 - shape) / (2 * shape), abs=0.01)

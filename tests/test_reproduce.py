@@ -184,6 +184,7 @@ def test_small_reproduction_writes_report_figures_and_data(small_reproduction):
     text = (out / "report.md").read_text()
     assert "below the shortest plan" in text
     assert "| F_0 = F_B,x, reference state | 0.015" in text
+    assert "| a2 about each cell's own flow and temperature |" in text
     for name, path in numbers["figures"].items():
         assert (out / path).stat().st_size > 10_000, name
         assert f"]({path})" in text

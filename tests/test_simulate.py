@@ -54,8 +54,12 @@ def test_summary_and_file(small_run):
     assert ds["force"].shape == (10, 2, 2)
     assert "config_toml" in ds.attrs and "drivengas_version" in ds.attrs
     assert np.all(np.isfinite(ds["S_nn"].values))
-    # forces on A and B along x are opposite on average (momentum of a symmetric pair)
     assert ds["temperature"].attrs["units"] == "T_MF"
+    # local a2 at the cell sizes that fit twice in the 40 R box; near 0 for this short run
+    assert list(ds["cell_size"].values) == [10.0, 20.0]
+    assert np.all(np.abs(ds["a2_local"].values) < 0.1)
+    assert np.all(ds["a2_local_err"].values > 0)
+    assert s["a2_local"] == ds["a2_local"].values[0] and s["a2_local_cell"] == 10.0
 
 
 def test_same_seed_same_bits(small_run, tmp_path):
@@ -86,6 +90,25 @@ def test_interrupt_and_resume_bit_identical(small_run, tmp_path):
         run_simulation(load_config(assignments=[*SMALL, "run.seed=3"]), tmp_path, resume=True)
 
 
+def test_resume_checkpoint_without_newer_measurements(small_run, tmp_path):
+    """A checkpoint of an older version (no local a2 yet) resumes; the rest is bit-identical."""
+    import pickle
+
+    _, uninterrupted = small_run
+    config = load_config(assignments=SMALL)
+    run_simulation(config, tmp_path, until_step=40)
+    path = tmp_path / "checkpoint.pkl"
+    payload = pickle.loads(path.read_bytes())
+    del payload["accumulators"].__dict__["local_m4"], payload["accumulators"].__dict__["local_m2sq"]
+    path.write_bytes(pickle.dumps(payload))
+    resumed = run_simulation(config, tmp_path, resume=True)
+    xr.testing.assert_identical(
+        uninterrupted.dataset.drop_vars(["a2_local", "a2_local_err"]).drop_attrs(),
+        resumed.dataset.drop_vars(["a2_local", "a2_local_err"]).drop_attrs(),
+    )
+    assert np.all(np.isfinite(resumed.dataset["a2_local"].values))  # from the resumed part
+
+
 def test_cli_json(tmp_path):
     args = ["simulate", "--out", str(tmp_path / "o"), "--json"]
     for item in SMALL:
@@ -97,6 +120,22 @@ def test_cli_json(tmp_path):
         assert key in summary
     again = runner.invoke(app, args)
     assert again.exit_code == 2 and "--resume" in again.stderr
+
+
+def test_cli_json_is_strict(tmp_path):
+    """No NaN in the JSON (jq refuses it): an undriven run has no theory a2, so null."""
+    args = ["simulate", "--out", str(tmp_path / "o"), "--json", "--set", "bath.noise=0.0"]
+    for item in SMALL:
+        args += ["--set", item]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+
+    def refuse(constant):
+        raise ValueError(f"{constant} in the JSON")
+
+    summary = json.loads(result.stdout, parse_constant=refuse)
+    assert summary["a2_theory"] is None
+    assert isinstance(summary["a2_local"], float)
 
 
 @pytest.mark.parametrize(

@@ -1,9 +1,10 @@
 """The driven gas without intruders against the theory: T_s, a2, Z and S(k).
 
-    python validation/homogeneous.py [--box 200] [--cpp 20000] [--dt 0.1] [--out DIR]
+    python validation/homogeneous.py [--box 200] [--phi 0.2356] [--cpp 20000] [--dt 0.1] [--out DIR]
 
-Runs the reference density (phi = 3000 pi / 200^2, alpha = 0.8) with no
-intruders and prints one JSON object: T_s / T_MF, a2 (van Noije & Ernst),
+Runs the reference density (phi = 3000 pi / 200^2, alpha = 0.8; or --phi) with no
+intruders and prints one JSON object: T_s / T_MF, a2 (van Noije & Ernst) globally
+and about each cell's own mean velocity and temperature (cells of 10, 20, 40 R),
 Z (Enskog), and for the smallest wave numbers the measured S_nn, S_perp,
 S_par with errors next to the theory's full S(k) at T = T_MF (S_perp also
 at the measured T_s).
@@ -23,13 +24,14 @@ from drivengas.theory import enskog, hydro
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--box", type=float, default=200.0)
+    parser.add_argument("--phi", type=float, default=3000 * 3.141592653589793 / 200.0**2)
     parser.add_argument("--cpp", type=float, default=20000.0)
     parser.add_argument("--dt", type=float, default=0.1)
     parser.add_argument("--seed", type=int, default=2)
     parser.add_argument("--shells", type=int, default=8)
     parser.add_argument("--out", type=Path, default=Path("validation-output/homogeneous"))
     args = parser.parse_args()
-    n_particles = round(3000 * args.box**2 / 200.0**2)
+    n_particles = round(args.phi * args.box**2 / 3.141592653589793)
     config = load_config(
         assignments=[
             f"system.box={args.box}",
@@ -60,6 +62,9 @@ def main() -> None:
         "a2": s["a2"],
         "a2_err": s["a2_err"],
         "a2_van_noije_ernst": s["a2_theory"],
+        "a2_local_cell_size": ds["cell_size"].values.tolist(),
+        "a2_local": ds["a2_local"].values.tolist(),
+        "a2_local_err": ds["a2_local_err"].values.tolist(),
         "z": s["z"],
         "z_err": s["z_err"],
         "z_enskog": s["z_enskog"],

@@ -93,6 +93,24 @@ StructureOption = Annotated[
     str, typer.Option(help="Structure-factor reading: leading, full or nonequilibrium.")
 ]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
+
+
+def _json_ready(value: Any) -> Any:
+    """Plain Python for JSON: numpy scalars unwrapped, NaN and infinities as null."""
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _dump_json(value: Any) -> str:
+    """One strict JSON object (``jq`` and every other parser read it): see _json_ready."""
+    return json.dumps(_json_ready(value), allow_nan=False)
 SchedulerOption = Annotated[
     str | None, typer.Option(help="Address of a running Dask scheduler (tcp://host:port).")
 ]
@@ -171,7 +189,7 @@ def theory_force(
             structure, noise,
         )  # fmt: skip
     if as_json:
-        typer.echo(json.dumps(result))
+        typer.echo(_dump_json(result))
         return
     _print_table(
         "drivengas theory force",
@@ -330,7 +348,7 @@ def theory_transition(
         "seconds": seconds,
     }
     if as_json:
-        typer.echo(json.dumps(result))
+        typer.echo(_dump_json(result))
         return
     _print_table(
         "drivengas theory transition",
@@ -512,7 +530,7 @@ def simulate(
     summary = output.summary
     _write_simulation_figure(output.dataset, out / "result.png")
     if as_json:
-        typer.echo(json.dumps(summary, default=float))
+        typer.echo(_dump_json(summary))
         return
     rows = [
         ("gas disks N", summary["n_particles"], ""),
@@ -530,6 +548,11 @@ def simulate(
             "",
         ),
         ("a2 (van Noije & Ernst)", f"{summary['a2']:.4f} ({summary['a2_theory']:.4f})", ""),
+        (
+            f"a2 local, cells of {summary['a2_local_cell']:g} R",
+            f"{summary['a2_local']:.4f} +- {summary['a2_local_err']:.4f}",
+            "",
+        ),
         ("energy balance", summary["energy_balance"], "E"),
         ("collisions per second", summary["collisions_per_second"], "1/s"),
     ]
@@ -646,7 +669,7 @@ def sweep_command(
         _interrupted(out)
     result = {**report.to_dict(), "out": str(out), "merged": str(out / "sweep.nc")}
     if as_json:
-        typer.echo(json.dumps(result, default=float))
+        typer.echo(_dump_json(result))
     else:
         rows: list[tuple[str, Any, str]] = [
             ("state points x replicas", f"{len(sweep.points)} x {sweep.replicas}", ""),
@@ -712,7 +735,7 @@ def reproduce_command(
     except KeyboardInterrupt:
         _interrupted(out)
     if as_json:
-        typer.echo(json.dumps({**numbers, "report": str(out / "report.md")}, default=float))
+        typer.echo(_dump_json({**numbers, "report": str(out / "report.md")}))
     else:
         ref = numbers["reference"]
         rows: list[tuple[str, Any, str]] = [

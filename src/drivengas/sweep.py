@@ -90,6 +90,7 @@ OBSERVABLES: dict[str, tuple[str, str]] = {
     "force_antisymmetric": ("T_MF/R", "(F_B - F_A) / 2 along A->B (cancels the drift drag)"),
     "z": ("1", "compressibility factor Z = p / (n T)"),
     "a2": ("1", "Sonine coefficient a2 of the velocity distribution"),
+    "a2_local": ("1", "a2 about each cell's own mean velocity and temperature (a2_local_cell)"),
 }
 """Summary quantities merged with errors: name -> (units, long_name); errors are ``name_err``."""
 REPLICA_SCALARS: dict[str, tuple[str, str]] = {

@@ -3,7 +3,8 @@
 Reference numbers from ``python validation/homogeneous.py`` (N = 3000, L = 200 R,
 alpha = 0.8, dt = 0.1 mean free times, 2 x 10^4 collisions per particle):
 T_s / T_MF = 1.0878 +- 0.0011, Z = 1.6015 +- 0.0002 (Enskog 1.651),
-a2 = +0.0039 +- 0.0004 (van Noije & Ernst: -0.0135), S_perp within 16 % of
+a2 = +0.0039 +- 0.0004 (van Noije & Ernst: -0.0135; the local a2 about each
+20 R cell's own mean velocity and temperature: -0.0083 +- 0.0007), S_perp within 16 % of
 n Gamma / (rho^2 nu k^2) + T / rho at every shell, S_nn 20-25 % above the
 linear theory at k = 0.03-0.11 / R.  This test runs a smaller box (fast).
 """
@@ -50,3 +51,27 @@ def test_driven_homogeneous_gas_against_theory(tmp_path):
     predicted = hydro.transverse_velocity_structure_factor(k, coeffs)
     measured = ds["S_tt"].values[1:6]
     np.testing.assert_allclose(measured, predicted, rtol=S_PERP_RELATIVE)
+
+
+@pytest.mark.validation
+def test_dilute_driven_gas_a2_against_van_noije_ernst(tmp_path):
+    """At phi = 0.02 the Sonine a2 is van Noije & Ernst's (first Sonine approximation).
+
+    ``python validation/homogeneous.py --phi 0.02 --box 400 --cpp 10000`` gave
+    a2 = -0.0139 +- 0.0007 against -0.0135.  At the reference density the
+    global a2 is raised by long-wavelength temperature fluctuations (+0.0039 at
+    L = 200 R); the dilute gas is nearly homogeneous on the scale of its box.
+    """
+    config = load_config(
+        assignments=[
+            "system.box=400.0",
+            "system.phi=0.02",
+            "intruders=[]",
+            "run.collisions_per_particle=10000",
+            "run.equilibration=500",
+            "run.seed=5",
+        ]
+    )
+    s = run_simulation(config, tmp_path).summary
+    assert s["a2_err"] < 0.001
+    assert s["a2"] == pytest.approx(s["a2_theory"], abs=max(0.0025, 4 * s["a2_err"]))

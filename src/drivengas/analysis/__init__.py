@@ -7,13 +7,18 @@ and the tests alike.
 
 from drivengas.analysis.statistics import BlockAverage, block_average
 from drivengas.analysis.structure import StructureFactorAccumulator, box_wave_vectors
-from drivengas.analysis.velocity import sonine_a2_estimate, velocity_histogram
+from drivengas.analysis.velocity import (
+    local_sonine_moments,
+    sonine_a2_estimate,
+    velocity_histogram,
+)
 
 __all__ = [
     "BlockAverage",
     "StructureFactorAccumulator",
     "block_average",
     "box_wave_vectors",
+    "local_sonine_moments",
     "sonine_a2_estimate",
     "velocity_histogram",
 ]

@@ -43,3 +43,70 @@ def velocity_histogram(
     values = (c / scale).ravel()
     density, edges = np.histogram(values, bins=bins, range=(-extent, extent), density=True)
     return 0.5 * (edges[:-1] + edges[1:]), density
+
+
+def local_sonine_moments(
+    positions: ArrayLike, velocities: ArrayLike, box: tuple[float, float], cell_size: float
+) -> tuple[float, float, int]:
+    """Unbiased cell estimates of <|c|^4> and <|c|^2>^2 about each cell's own mean velocity.
+
+    The box is cut into equal cells of side about ``cell_size`` (round(L / cell_size)
+    per side, at least 1).  In a cell with n
+    particles, velocities relative to the cell's mean give
+    S2 = sum |w|^2 and S4 = sum |w|^4, whose expectations for n independent
+    draws from one isotropic 2D distribution (moments mu2 = <|c|^2>,
+    mu4 = <|c|^4>, any shape) are, exactly::
+
+        E S4   = (n-1)/n^2 [(n^2 - 3n + 3) mu4 + 2 (2n - 3) mu2^2]
+        E S2^2 = (n-1)/n   [(n - 1) mu4 + (n^2 - 2n + 2) mu2^2]
+
+    (derived in the tests' reference; the 2D analogue of the h-statistics).
+    Solving this 2 x 2 system per cell gives unbiased estimates of mu4 and
+    mu2^2 for n >= 3 (at n = 2 it is singular; such cells are skipped).  The
+    sums over cells, each weighted by n, are returned: the local Sonine
+    coefficient is ``m4 / (2 m2sq) - 1``, free of the cell's flow and of
+    temperature differences between cells, where the global a2 of a gas
+    whose temperature varies in space is raised by var(T) / <T>^2.
+
+    Parameters
+    ----------
+    positions : array (N, 2) [R]
+    velocities : array (N, 2) [sqrt(E/m)]
+    box : (Lx, Ly) [R]
+    cell_size : float
+        Wanted side of a cell [R].
+
+    Returns
+    -------
+    m4 : float
+        sum over cells of n * mu4_hat [E^2/m^2].
+    m2sq : float
+        sum over cells of n * (mu2^2)_hat [E^2/m^2].
+    used : int
+        Particles in the cells used (n >= 3).
+    """
+    x = np.asarray(positions, dtype=float)
+    v = np.asarray(velocities, dtype=float)
+    lx, ly = box
+    cx, cy = max(1, round(lx / cell_size)), max(1, round(ly / cell_size))
+    ix = np.minimum((np.mod(x[:, 0], lx) * (cx / lx)).astype(np.int64), cx - 1)
+    iy = np.minimum((np.mod(x[:, 1], ly) * (cy / ly)).astype(np.int64), cy - 1)
+    cell = ix * cy + iy
+    size = cx * cy
+    n = np.bincount(cell, minlength=size).astype(float)
+    ok = n >= 3
+    safe_n = np.where(n > 0, n, 1.0)
+    mean = np.stack([np.bincount(cell, v[:, d], size) / safe_n for d in (0, 1)], axis=1)
+    w = v - mean[cell]
+    w2 = np.sum(w * w, axis=1)
+    s2 = np.bincount(cell, w2, size)[ok]
+    s4 = np.bincount(cell, w2 * w2, size)[ok]
+    n = n[ok]
+    p4 = (n - 1) * (n * n - 3 * n + 3) / n**2
+    q4 = 2 * (n - 1) * (2 * n - 3) / n**2
+    p2 = (n - 1) ** 2 / n
+    q2 = (n - 1) * (n * n - 2 * n + 2) / n
+    det = p4 * q2 - q4 * p2
+    mu4 = (q2 * s4 - q4 * s2 * s2) / det
+    mu2sq = (p4 * s2 * s2 - p2 * s4) / det
+    return float(np.sum(n * mu4)), float(np.sum(n * mu2sq)), int(n.sum())

@@ -13,8 +13,8 @@ disk-disk collisions / N)::
         advance the engine by exactly round(sample_every N / 2) collisions
         add the step's impulse on each intruder to the current interval
         sample T (both phases); in the measurement phase also the
-            velocities (a2, histogram), and S(k) and the density and
-            temperature maps every run.structure_every steps
+            velocities (a2, histogram), and S(k), the local a2 and the density
+            and temperature maps every run.structure_every steps
         when an interval of run.interval cpp is complete: force = impulse / duration
         every run.checkpoint_minutes of wall time, and on Ctrl-C: checkpoint
     write the results (netCDF, atomically)
@@ -29,6 +29,7 @@ phi_gas = N pi R^2 / (box area - intruder area).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import pickle
 import signal
@@ -46,7 +47,7 @@ from drivengas import io
 from drivengas.analysis.maps import FieldMaps
 from drivengas.analysis.statistics import block_average, gaussian_fit
 from drivengas.analysis.structure import StructureFactorAccumulator
-from drivengas.analysis.velocity import kinetic_temperature, peculiar
+from drivengas.analysis.velocity import kinetic_temperature, local_sonine_moments, peculiar
 from drivengas.config import Config
 from drivengas.theory import enskog
 
@@ -55,6 +56,13 @@ RESULT_NAME = "result.nc"
 CHECKPOINT_VERSION = 1
 VELOCITY_BINS = np.linspace(-5.0, 5.0, 101)
 """Bin edges of the velocity-component histogram, in units of sqrt(T/m)."""
+LOCAL_A2_CELL_SIZES = (10.0, 20.0, 40.0)
+"""Nominal cell sides [R] of the local a2 (:func:`~drivengas.analysis.local_sonine_moments`).
+
+At the reference density a cell of 10 R holds ~7.5 disks and is ~7 mean free
+paths across; sizes above half the shorter box side are skipped."""
+LOCAL_A2_MIN_OCCUPANCY = 10
+"""Mean disks per cell of the local a2 that the summary quotes (``a2_local``)."""
 
 
 class RunInterrupted(RuntimeError):
@@ -101,6 +109,9 @@ class _Accumulators:
     velocity_counts: np.ndarray = field(default_factory=lambda: np.zeros(VELOCITY_BINS.size - 1))
     structure: StructureFactorAccumulator | None = None
     maps: FieldMaps | None = None
+    # Per structure sample, per LOCAL_A2_CELL_SIZES entry: the sums of local_sonine_moments.
+    local_m4: list[list[float]] = field(default_factory=list)
+    local_m2sq: list[list[float]] = field(default_factory=list)
     cpu_seconds: float = 0.0
     wall_seconds: float = 0.0
     total_collisions: int = 0
@@ -201,7 +212,15 @@ def _load_checkpoint(path: Path, config: Config) -> tuple[Any, _Accumulators]:
             f"{path} was written by a different configuration; "
             "resume with the same CONFIG and --set options, or use another --out"
         )
-    return Simulation.from_state(State.from_arrays(payload["state"])), payload["accumulators"]
+    acc = payload["accumulators"]
+    # Checkpoints of an older drivengas lack the newer measurements: those start empty
+    # (so they cover the resumed part only) and everything else continues bit for bit.
+    for spec in dataclasses.fields(_Accumulators):
+        if spec.name not in vars(acc):
+            factory = spec.default_factory
+            value = spec.default if factory is dataclasses.MISSING else factory()  # type: ignore[operator]
+            setattr(acc, spec.name, value)
+    return Simulation.from_state(State.from_arrays(payload["state"])), acc
 
 
 @overload
@@ -387,11 +406,57 @@ def _measure_step(
         acc.structure.add(positions, velocities)
         if acc.maps is not None:
             acc.maps.add(positions, velocities)
+        moments = [
+            local_sonine_moments(positions, velocities, config.box, size)[:2]
+            for size in _local_cell_sizes(config)
+        ]
+        acc.local_m4.append([m[0] for m in moments])
+        acc.local_m2sq.append([m[1] for m in moments])
     if acc.interval_steps == per_interval:
         acc.forces.append(acc.interval_impulse / acc.interval_duration)
         acc.interval_end_time.append(sim.time)
         acc.interval_impulse = np.zeros_like(acc.interval_impulse)
         acc.interval_duration, acc.interval_steps = 0.0, 0
+
+
+def _local_cell_sizes(config: Config) -> list[float]:
+    """The entries of LOCAL_A2_CELL_SIZES that fit twice in the shorter box side."""
+    return [size for size in LOCAL_A2_CELL_SIZES if 2 * size <= min(config.box)]
+
+
+def _quoted_cell(config: Config, available: int) -> int:
+    """Index of the cell size the summary quotes: the smallest with LOCAL_A2_MIN_OCCUPANCY disks.
+
+    Sparse cells hold 3 or more disks (the least the estimate needs) mostly where
+    the gas is locally dense, which selects what they measure; the largest size
+    is quoted when none is full enough.
+    """
+    sizes = _local_cell_sizes(config)[:available]
+    lx, ly = config.box
+    for index, size in enumerate(sizes):
+        cells = max(1, round(lx / size)) * max(1, round(ly / size))
+        if config.n_particles / cells >= LOCAL_A2_MIN_OCCUPANCY:
+            return index
+    return len(sizes) - 1
+
+
+def _local_a2(acc: _Accumulators) -> tuple[np.ndarray, np.ndarray]:
+    """Local a2 per cell size (pooled moments) and its block error (per-sample ratios).
+
+    NaN where too few cells hold 3 or more disks for the moments to be estimated.
+    """
+    m4, m2sq = np.array(acc.local_m4, dtype=float), np.array(acc.local_m2sq, dtype=float)
+    if m4.ndim != 2 or m4.shape[0] == 0 or m4.shape[1] == 0:
+        return np.empty(0), np.empty(0)
+    value = np.full(m4.shape[1], math.nan)
+    error = np.full(m4.shape[1], math.nan)
+    for j in range(m4.shape[1]):
+        good = m2sq[:, j] > 0  # an unbiased estimate of mu2^2 can be <= 0 in a tiny sample
+        if good.sum() < 2:
+            continue
+        value[j] = m4[good, j].sum() / (2.0 * m2sq[good, j].sum()) - 1.0
+        error[j] = block_average(m4[good, j] / (2.0 * m2sq[good, j]) - 1.0).error
+    return value, error
 
 
 def _pair_axes(config: Config) -> tuple[np.ndarray, np.ndarray] | None:
@@ -430,6 +495,8 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         z_err = block_average(z_steps).error
     a2 = float(np.mean(acc.sample_a2)) if acc.sample_a2 else math.nan
     a2_err = block_average(acc.sample_a2).error if len(acc.sample_a2) >= 2 else math.nan
+    a2_local, a2_local_err = _local_a2(acc)
+    quoted = _quoted_cell(config, a2_local.size)
     data: dict[str, Any] = {
         "temperature": (
             "sample",
@@ -481,6 +548,9 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         "a2": a2,
         "a2_err": a2_err,
         "a2_theory": float(enskog.sonine_a2(config.alpha)) if noise > 0 else math.nan,
+        "a2_local": float(a2_local[quoted]) if a2_local.size else math.nan,
+        "a2_local_err": float(a2_local_err[quoted]) if a2_local.size else math.nan,
+        "a2_local_cell": _local_cell_sizes(config)[quoted] if a2_local.size else math.nan,
         "collisions": acc.total_collisions,
         "collisions_per_particle": 2.0 * acc.total_collisions / n,
         "measured_collisions_per_particle": 2.0 * acc.measured_collisions / n,
@@ -519,6 +589,12 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
             data[str(name)] = (("k",), sk[name].values, dict(sk[name].attrs))
         coords["k"] = ("k", sk["k"].values, {"units": "1/R"})
         coords["n_modes"] = ("k", sk["n_modes"].values)
+    if a2_local.size:
+        sizes = _local_cell_sizes(config)[: a2_local.size]
+        coords["cell_size"] = ("cell_size", np.array(sizes), {"units": "R"})
+        long_name = "Sonine a2 about each cell's mean velocity and temperature"
+        data["a2_local"] = ("cell_size", a2_local, {"units": "1", "long_name": long_name})
+        data["a2_local_err"] = ("cell_size", a2_local_err, {"units": "1"})
     if acc.maps is not None and acc.maps.n_samples:
         maps = acc.maps.to_dataset(temperature_unit=t_mf)
         for name in maps.data_vars:

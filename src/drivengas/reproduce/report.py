@@ -352,6 +352,11 @@ def markdown(report: Mapping[str, Any]) -> str:
         ["1 (mean field)"] * len(readings))  # fmt: skip
     row("a2", "", _pm(ref["a2"], ref["a2_err"]),
         [f"{ref['a2_theory']:.4f} (van Noije & Ernst)"] + [""] * (len(readings) - 1))  # fmt: skip
+    if ref.get("a2_local") is not None:
+        theory_a2 = f"{ref['a2_theory']:.4f} (van Noije & Ernst)"
+        row("a2 about each cell's own flow and temperature", "",
+            _pm(ref["a2_local"], ref.get("a2_local_err")),
+            [theory_a2] + [""] * (len(readings) - 1))  # fmt: skip
     row("Z = p / (n T)", "", _pm(ref["z"], ref["z_err"]),
         [f"{ref['z_enskog']:.4f} (Enskog)"] + [""] * (len(readings) - 1))  # fmt: skip
     for e in report["ellipse"]:

@@ -1,0 +1,24 @@
+"""The analysis helpers of the scripts under validation/ (the runs themselves are long)."""
+
+import numpy as np
+import pytest
+from validation.force_fluctuations import spread_by_interval, tau_of_sd
+
+
+def test_force_spread_by_interval():
+    rng = np.random.default_rng(3)
+    n = 64000
+    drag = np.repeat(rng.normal(0, 0.2, n // 16), 16)  # a common, slowly varying part
+    force = np.zeros((n, 2, 2))
+    force[:, 0, 0] = drag + rng.normal(0, 0.4, n)
+    force[:, 1, 0] = drag + rng.normal(0, 0.4, n)
+    rows = spread_by_interval(force, [1, 4, 16], interval=25.0)
+    assert [r["tau"] for r in rows] == [25.0, 100.0, 400.0]
+    # white parts fall as 1 / sqrt(joins); the drag, constant over 16 intervals, does not
+    for r, m in zip(rows, (1, 4, 16), strict=True):
+        assert r["sd_antisymmetric"] == pytest.approx(0.4 / np.sqrt(2 * m), rel=0.05)
+        assert r["sd_force_x"] == pytest.approx(np.sqrt(0.04 + 0.16 / m), rel=0.05)
+        assert r["correlation_ab"] == pytest.approx(0.04 / (0.04 + 0.16 / m), rel=0.1)
+    tau = tau_of_sd(rows, rows[1]["sd_force_x"])
+    assert tau == pytest.approx(100.0, rel=1e-6)
+    assert np.isnan(tau_of_sd(rows, 10.0))
