@@ -111,6 +111,8 @@ def _json_ready(value: Any) -> Any:
 def _dump_json(value: Any) -> str:
     """One strict JSON object (``jq`` and every other parser read it): see _json_ready."""
     return json.dumps(_json_ready(value), allow_nan=False)
+
+
 SchedulerOption = Annotated[
     str | None, typer.Option(help="Address of a running Dask scheduler (tcp://host:port).")
 ]
