@@ -3,6 +3,12 @@
 a2 = <v^4> / (2 <v^2>^2) - 1 in 2D, zero for a Maxwellian; velocities are
 taken relative to the mean velocity of the sample (a drifting gas is not
 hotter).  Compare with :func:`drivengas.theory.enskog.sonine_a2`.
+
+The a2 of a whole box mixes regions of different temperature and flow, and
+a mixture of Maxwellians has a2 = var(T) / <T>^2 > 0; the driven gas's
+long-wavelength temperature fluctuations make it positive at the reference
+state.  :func:`local_sonine_moments` measures a2 about each cell's own mean
+velocity and temperature instead.
 """
 
 from __future__ import annotations
