@@ -57,7 +57,7 @@ def main() -> None:
         print(
             f"| {r['dt']:g} | {r['replicas']} | {r['intervals']:.0f} "
             f"| {r['temperature']:.4f} +- {r['temperature_err']:.4f} "
-            f"| {r['a2']:.4f} +- {r['a2_err']:.4f} | {r['z']:.4f} +- {r['z_err']:.4f} "
+            f"| {r['a2']:.5f} +- {r['a2_err']:.5f} | {r['z']:.5f} +- {r['z_err']:.5f} "
             f"| {r['force_antisymmetric']:+.4f} +- {r['force_antisymmetric_err']:.4f} "
             f"| {r['force_antisymmetric_chi2_dof']:.2f} "
             f"| {r['force_x']:+.4f} +- {r['force_x_err']:.4f} |"
@@ -68,7 +68,7 @@ def main() -> None:
             diff = large[name] - small[name]
             err = math.hypot(large[f"{name}_err"], small[f"{name}_err"])
             print(
-                f"{name}: dt {large['dt']:g} - dt {small['dt']:g} = {diff:+.4f} +- {err:.4f}"
+                f"{name}: dt {large['dt']:g} - dt {small['dt']:g} = {diff:+.5f} +- {err:.5f}"
                 f" ({diff / err:+.1f} sigma)"
             )
 
