@@ -130,6 +130,20 @@ def _wrap(d, L):
 
 
 @jit(inline="always")
+def _step_cell(c, n, x, L):
+    """Column (row) ``c`` of ``n`` after a one-cell step, and the coordinate ``x``.
+
+    A step past the box edge wraps to the other side, and the particle's
+    coordinate moves by the box side ``L`` with it (positions stay in [0, L)).
+    """
+    if c == n:
+        return 0, x - L
+    if c < 0:
+        return n - 1, x + L
+    return c, x
+
+
+@jit(inline="always")
 def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w):
     # the one place where the event loop talks to its queue
     if use_cq:
@@ -341,20 +355,10 @@ def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, cl
     d = ei[i, XDIR]
     sx = int(d == 0) - int(d == 1)
     sy = int(d == 2) - int(d == 3)
-    cx += sx
-    cy += sy
-    if cx == ncx:
-        cx = 0
-        pf[i, X] -= geo[LX]
-    elif cx < 0:
-        cx = ncx - 1
-        pf[i, X] += geo[LX]
-    if cy == ncy:
-        cy = 0
-        pf[i, Y] -= geo[LY]
-    elif cy < 0:
-        cy = ncy - 1
-        pf[i, Y] += geo[LY]
+    cx, x = _step_cell(cx + sx, ncx, pf[i, X], geo[LX])
+    cy, y = _step_cell(cy + sy, ncy, pf[i, Y], geo[LY])
+    pf[i, X] = x
+    pf[i, Y] = y
     c = cy * ncx + cx
     pint[i, CELL] = c
     pint[i, CX] = cx
