@@ -315,8 +315,7 @@ def _numbers(m: _Material) -> dict[str, Any]:
         for name in ("force_antisymmetric", "force_nonequilibrium")
         if name in phi_table
     }  # fmt: skip
-    for name in ("force_equilibrium", "force_equilibrium_err", "force_nonequilibrium",
-                 "force_nonequilibrium_err"):  # fmt: skip
+    for name in _eq_keys(setup):
         if name in ref_table:
             reference[name] = _finite(ref_table[name].values[0])
     theory_roots = {
