@@ -44,7 +44,7 @@ def main() -> None:
             )
             row[name], row[f"{name}_err"] = float(mean), float(err)
             row[f"{name}_chi2_dof"] = float(chi2) / (int(n) - 1) if n >= 2 else math.nan
-            row["replicas"] = int(n)
+        row["replicas"] = int(point["n_replicas"])
         row["intervals"] = float(point["intervals"].sum())
         rows.append(row)
         print(json.dumps(row), flush=True)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 from drivengas.config import load_config
@@ -24,14 +25,14 @@ from drivengas.theory import enskog, hydro
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--box", type=float, default=200.0)
-    parser.add_argument("--phi", type=float, default=3000 * 3.141592653589793 / 200.0**2)
+    parser.add_argument("--phi", type=float, default=3000 * math.pi / 200.0**2)
     parser.add_argument("--cpp", type=float, default=20000.0)
     parser.add_argument("--dt", type=float, default=0.1)
     parser.add_argument("--seed", type=int, default=2)
     parser.add_argument("--shells", type=int, default=8)
     parser.add_argument("--out", type=Path, default=Path("validation-output/homogeneous"))
     args = parser.parse_args()
-    n_particles = round(args.phi * args.box**2 / 3.141592653589793)
+    n_particles = round(args.phi * args.box**2 / math.pi)
     config = load_config(
         assignments=[
             f"system.box={args.box}",

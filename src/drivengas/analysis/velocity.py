@@ -51,13 +51,19 @@ def velocity_histogram(
     return 0.5 * (edges[:-1] + edges[1:]), density
 
 
+def cells_per_side(box: tuple[float, float], cell_size: float) -> tuple[int, int]:
+    """Cells along x and y of the local a2: round(L / cell_size) per side, at least 1."""
+    lx, ly = box
+    return max(1, round(lx / cell_size)), max(1, round(ly / cell_size))
+
+
 def local_sonine_moments(
     positions: ArrayLike, velocities: ArrayLike, box: tuple[float, float], cell_size: float
 ) -> tuple[float, float, int]:
     """Unbiased cell estimates of <|c|^4> and <|c|^2>^2 about each cell's own mean velocity.
 
-    The box is cut into equal cells of side about ``cell_size`` (round(L / cell_size)
-    per side, at least 1).  In a cell with n
+    The box is cut into equal cells of side about ``cell_size``
+    (:func:`cells_per_side`).  In a cell with n
     particles, velocities relative to the cell's mean give
     S2 = sum |w|^2 and S4 = sum |w|^4, whose expectations for n independent
     draws from one isotropic 2D distribution (moments mu2 = <|c|^2>,
@@ -94,7 +100,7 @@ def local_sonine_moments(
     x = np.asarray(positions, dtype=float)
     v = np.asarray(velocities, dtype=float)
     lx, ly = box
-    cx, cy = max(1, round(lx / cell_size)), max(1, round(ly / cell_size))
+    cx, cy = cells_per_side(box, cell_size)
     ix = np.minimum((np.mod(x[:, 0], lx) * (cx / lx)).astype(np.int64), cx - 1)
     iy = np.minimum((np.mod(x[:, 1], ly) * (cy / ly)).astype(np.int64), cy - 1)
     cell = ix * cy + iy

@@ -47,7 +47,12 @@ from drivengas import io
 from drivengas.analysis.maps import FieldMaps
 from drivengas.analysis.statistics import block_average, gaussian_fit
 from drivengas.analysis.structure import StructureFactorAccumulator
-from drivengas.analysis.velocity import kinetic_temperature, local_sonine_moments, peculiar
+from drivengas.analysis.velocity import (
+    cells_per_side,
+    kinetic_temperature,
+    local_sonine_moments,
+    peculiar,
+)
 from drivengas.config import Config
 from drivengas.theory import enskog
 
@@ -432,10 +437,9 @@ def _quoted_cell(config: Config, available: int) -> int:
     is quoted when none is full enough.
     """
     sizes = _local_cell_sizes(config)[:available]
-    lx, ly = config.box
     for index, size in enumerate(sizes):
-        cells = max(1, round(lx / size)) * max(1, round(ly / size))
-        if config.n_particles / cells >= LOCAL_A2_MIN_OCCUPANCY:
+        cx, cy = cells_per_side(config.box, size)
+        if config.n_particles / (cx * cy) >= LOCAL_A2_MIN_OCCUPANCY:
             return index
     return len(sizes) - 1
 
