@@ -2,12 +2,14 @@
 
 import numpy as np
 import pytest
+from scipy.signal import lfilter
 
 from drivengas.analysis import (
     StructureFactorAccumulator,
     block_average,
     box_wave_vectors,
     local_sonine_moments,
+    ratio_error,
     sonine_a2_estimate,
     velocity_histogram,
 )
@@ -47,6 +49,43 @@ def test_block_average_bad_input():
         block_average([1.0])
     with pytest.raises(ValueError):
         block_average([1.0, np.nan, 2.0])
+
+
+def test_ratio_error_with_a_wandering_denominator():
+    """The error of sum(a) / sum(b) matches the scatter of that ratio over replicas.
+
+    A driven gas in miniature: the temperature T_i wanders slowly (AR(1)),
+    step durations d_i are white, and the virial a_i ~ d_i is pinned by the
+    energy balance, so Z - 1 ~ sum(a) / sum(T_i d_i) fluctuates through T
+    alone, which an error taken at fixed T misses.
+    """
+    rng = np.random.default_rng(11)
+    replicas, n, rho = 300, 2**12, 0.95
+    noise = rng.normal(size=(replicas, n)) * np.sqrt(1 - rho**2)
+    temperature = 1.0 + 0.01 * lfilter([1.0], [1.0, -rho], noise, axis=1)
+    duration = 1.0 + 0.05 * rng.normal(size=(replicas, n))
+    virial = duration * (1.0 + 0.01 * rng.normal(size=(replicas, n)))
+    denominator = temperature * duration
+    ratios = virial.sum(axis=1) / denominator.sum(axis=1)
+    errors = [ratio_error(a, b) for a, b in zip(virial, denominator, strict=True)]
+    assert np.median(errors) == pytest.approx(ratios.std(ddof=1), rel=0.15)
+    # holding T at its mean sees only the virial's small white noise
+    fixed = [
+        block_average(a / (t.mean() * d)).error
+        for a, t, d in zip(virial, temperature, duration, strict=True)
+    ]
+    assert np.median(fixed) < 0.5 * ratios.std(ddof=1)
+
+
+def test_ratio_error_limits():
+    rng = np.random.default_rng(12)
+    a = rng.normal(2.0, 0.3, 4096)
+    constant = np.full(a.size, 4.0)
+    # a constant denominator: the numerator's error over the denominator's sum
+    assert ratio_error(a, constant) == pytest.approx(block_average(a).error / 4.0, rel=1e-12)
+    assert ratio_error(a, 3.0 * a) == pytest.approx(0.0, abs=1e-15)  # the ratio is exact
+    with pytest.raises(ValueError, match="differ in length"):
+        ratio_error(a, a[:-1])
 
 
 def test_gaussian_fit():

@@ -1,5 +1,7 @@
 """netCDF results: round trip, provenance, atomic writes."""
 
+import json
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -42,3 +44,11 @@ def test_failed_write_keeps_the_old_file(tmp_path):
         io.write_dataset(ds, target)
     assert target.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.nc"]
+
+
+def test_dump_json_is_strict():
+    value = {"a": np.float64(1.5), "b": [np.nan, np.inf, np.int64(3)], "c": (1, -np.inf)}
+    text = io.dump_json(value)
+    assert json.loads(text) == {"a": 1.5, "b": [None, None, 3], "c": [1, None]}
+    assert "NaN" not in text and "Infinity" not in text
+    assert io.dump_json({"x": 1}, indent=2) == '{\n  "x": 1\n}'

@@ -193,7 +193,12 @@ def test_small_reproduction_writes_report_figures_and_data(small_reproduction):
         "fig5_force_vs_eccentricity", "fig6_force_vs_orientation", "fig7_orientation_map",
         "structure_factors", "bath_step",
     }  # fmt: skip
-    assert json.loads((out / "report.json").read_text())["reference"] == numbers["reference"]
+
+    def refuse(constant):
+        raise ValueError(f"{constant} in report.json")
+
+    stored = json.loads((out / "report.json").read_text(), parse_constant=refuse)  # strict JSON
+    assert stored["reference"] == io.json_ready(numbers["reference"])
     assert not numbers["failures"]
     assert numbers["reference"]["replicas"] == SMALL.reference_replicas
     assert len(numbers["distance"]) == 2 and len(numbers["phi"]) == 2 and len(numbers["dt"]) == 2

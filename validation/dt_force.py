@@ -1,16 +1,23 @@
-"""Does the intruder force change when the bath step dt is halved?
+"""Does the steady state, and the intruder force, change when the bath step dt is halved?
 
     drivengas sweep validation/dt_force.toml --out validation-output/dt-force
-    python validation/dt_force.py validation-output/dt-force [--sweep validation/dt_force.toml]
+    drivengas sweep validation/dt_force_long.toml --out validation-output/dt-force   # optional
+    python validation/dt_force.py validation-output/dt-force [--sweep FILE ...]
 
-Reads the replicas of the sweep (the reference state at each dt of its
-grid) and prints one JSON line per dt, then a Markdown table: T_s / T_MF,
-a2, Z and the forces in T_MF/R ((F_B - F_A)/2 along A -> B, and F_B,x alone,
-which the drifting gas's drag makes noisier), each as the mean of the
-replica means with the error sqrt(sum sigma_r^2) / R of the replicas' own
-block errors, and the replicas' chi^2 / dof about their mean (near 1 if
-the block errors are right).  Last, each dt against the next smaller one:
-the difference of the forces and its number of standard deviations.
+Reads the replicas of the sweeps (the reference state at each dt of their
+grids; by default both files beside this script, which share a store and
+their common replicas; for each dt the sweep with the most finished
+replicas counts) and prints one JSON line per dt, then a Markdown table:
+T_s / T_MF, a2, Z and the forces in T_MF/R ((F_B - F_A)/2 along A -> B, and
+F_B,x alone, which the drifting gas's drag makes noisier), each as the mean
+of the replica means with the error sqrt(sum sigma_r^2) / R of the
+replicas' own block errors, and the replicas' chi^2 / dof about their mean
+(near 1 if the block errors are right).  Then each dt against the next
+smaller one: the difference of each quantity and its number of standard
+deviations, and for the structure factors S_nn, S_nT, S_TT, S_ll, S_tt at
+k R <= K_MAX (the hydrodynamic range that the theory uses) the chi^2 of
+the difference over all those k bins, its p-value, and the largest
+relative difference.
 """
 
 from __future__ import annotations
@@ -20,33 +27,109 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+import xarray as xr
+from scipy import stats
+
+from drivengas import io
+from drivengas.md.runner import RESULT_NAME
 from drivengas.reproduce.analysis import combine_replicas
-from drivengas.sweep import load_sweep, merge_sweep
+from drivengas.sweep import Sweep, load_sweep, merge_sweep, replica_dir
 
 OBSERVABLES = ("temperature", "a2", "z", "force_antisymmetric", "force_x")
+STRUCTURE_FACTORS = ("S_nn", "S_nT", "S_TT", "S_ll", "S_tt")
+K_MAX = 0.3  # 1/R: the hydrodynamic range (k l_mf < 1 at the reference state)
+HERE = Path(__file__).parent
+DEFAULT_SWEEPS = (HERE / "dt_force.toml", HERE / "dt_force_long.toml")
+
+
+def mean_spectrum(spectra: np.ndarray, errors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over replicas (axis 0) of S(k) and its error sqrt(sum sigma_r^2) / R."""
+    n = spectra.shape[0]
+    return spectra.mean(axis=0), np.sqrt((errors**2).sum(axis=0)) / n
+
+
+def spectrum_difference(
+    a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
+) -> dict[str, float]:
+    """chi^2 of S_b - S_a over the k bins, (mean, error) pairs as from :func:`mean_spectrum`.
+
+    The bins are taken as independent (distinct wave vectors of a
+    translation-invariant gas are uncorrelated at second order).  Returns
+    chi2, dof, p (the chance of a chi^2 at least this large when the two
+    agree) and the largest |S_b - S_a| / S_a.
+    """
+    (mean_a, err_a), (mean_b, err_b) = a, b
+    chi2 = float((((mean_b - mean_a) / np.hypot(err_a, err_b)) ** 2).sum())
+    dof = int(mean_a.size)
+    return {
+        "chi2": chi2,
+        "dof": dof,
+        "p": float(stats.chi2.sf(chi2, dof)),
+        "max_relative": float(np.max(np.abs(mean_b - mean_a) / np.abs(mean_a))),
+    }
+
+
+def point_spectra(
+    sweep: Sweep, out: Path, dt: float, k_max: float = K_MAX
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Replica-mean S(k) at k R <= k_max of the state point at bath step ``dt``."""
+    (point,) = [p for p in sweep.points if math.isclose(p.config.dt, dt)]
+    paths = [replica_dir(out, point, r) / RESULT_NAME for r in range(sweep.replicas)]
+    values: dict[str, list[np.ndarray]] = {name: [] for name in STRUCTURE_FACTORS}
+    errors: dict[str, list[np.ndarray]] = {name: [] for name in STRUCTURE_FACTORS}
+    for path in paths:
+        if not path.exists():
+            continue
+        with xr.open_dataset(path, engine=io.ENGINE) as ds:
+            low = ds.sel(k=ds.k[ds.k <= k_max])
+            for name in STRUCTURE_FACTORS:
+                values[name].append(low[name].values)
+                errors[name].append(low[f"{name}_err"].values)
+    return {
+        name: mean_spectrum(np.array(values[name]), np.array(errors[name]))
+        for name in STRUCTURE_FACTORS
+    }
+
+
+def point_rows(sweeps: list[Sweep], out: Path) -> list[tuple[dict[str, float], Sweep]]:
+    """One row per dt (the sweep with the most finished replicas there) and that sweep."""
+    best: dict[float, tuple[dict[str, float], Sweep]] = {}
+    for sweep in sweeps:
+        merged = merge_sweep(sweep, out, write=False)
+        for dt in merged["dt"].values:
+            point = merged.sel(dt=dt)
+            n_finished = int(point["n_replicas"])
+            if n_finished == 0 or (
+                float(dt) in best and best[float(dt)][0]["replicas"] >= n_finished
+            ):
+                continue
+            row: dict[str, float] = {"dt": float(dt), "replicas": n_finished}
+            for name in OBSERVABLES:
+                mean, err, chi2, n = combine_replicas(
+                    point[f"{name}_replica"].values, point[f"{name}_replica_err"].values
+                )
+                row[name], row[f"{name}_err"] = float(mean), float(err)
+                row[f"{name}_chi2_dof"] = float(chi2) / (int(n) - 1) if n >= 2 else math.nan
+            row["intervals"] = float(point["intervals"].sum())
+            best[float(dt)] = (row, sweep)
+    return [best[dt] for dt in sorted(best)]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out", type=Path, help="the sweep's --out directory")
+    parser.add_argument("out", type=Path, help="the sweeps' --out directory")
     parser.add_argument(
-        "--sweep", type=Path, default=Path(__file__).with_name("dt_force.toml"), help="sweep file"
+        "--sweep",
+        type=Path,
+        action="append",
+        help="sweep file (repeatable; default: dt_force.toml and dt_force_long.toml)",
     )
     args = parser.parse_args()
-    merged = merge_sweep(load_sweep(args.sweep), args.out, write=False)
-    rows = []
-    for dt in merged["dt"].values:
-        point = merged.sel(dt=dt)
-        row: dict[str, float] = {"dt": float(dt)}
-        for name in OBSERVABLES:
-            mean, err, chi2, n = combine_replicas(
-                point[f"{name}_replica"].values, point[f"{name}_replica_err"].values
-            )
-            row[name], row[f"{name}_err"] = float(mean), float(err)
-            row[f"{name}_chi2_dof"] = float(chi2) / (int(n) - 1) if n >= 2 else math.nan
-        row["replicas"] = int(point["n_replicas"])
-        row["intervals"] = float(point["intervals"].sum())
-        rows.append(row)
+    sweeps = [load_sweep(path) for path in (args.sweep or DEFAULT_SWEEPS) if path.exists()]
+    ordered = point_rows(sweeps, args.out)
+    rows = [row for row, _ in ordered]
+    for row in rows:
         print(json.dumps(row), flush=True)
     print(
         "\n| dt [t_mf] | replicas | intervals | T_s/T_MF | a2 | Z | (F_B-F_A)/2 [T_MF/R]"
@@ -62,14 +145,24 @@ def main() -> None:
             f"| {r['force_antisymmetric_chi2_dof']:.2f} "
             f"| {r['force_x']:+.4f} +- {r['force_x_err']:.4f} |"
         )
-    ordered = sorted(rows, key=lambda r: r["dt"])
-    for small, large in zip(ordered, ordered[1:], strict=False):
+    spectra = [point_spectra(sweep, args.out, row["dt"]) for row, sweep in ordered]
+    print(f"\nEach dt against the next smaller one (S(k) at k R <= {K_MAX}):")
+    for (small, large), (s_small, s_large) in zip(
+        zip(rows, rows[1:], strict=False), zip(spectra, spectra[1:], strict=False), strict=True
+    ):
         for name in ("force_antisymmetric", "force_x", "temperature", "a2", "z"):
             diff = large[name] - small[name]
             err = math.hypot(large[f"{name}_err"], small[f"{name}_err"])
             print(
                 f"{name}: dt {large['dt']:g} - dt {small['dt']:g} = {diff:+.5f} +- {err:.5f}"
                 f" ({diff / err:+.1f} sigma)"
+            )
+        for name in STRUCTURE_FACTORS:
+            d = spectrum_difference(s_small[name], s_large[name])
+            print(
+                f"{name}(k): dt {large['dt']:g} vs dt {small['dt']:g}: chi^2 = {d['chi2']:.1f}"
+                f" for {d['dof']} bins (p = {d['p']:.2f}),"
+                f" largest relative difference {d['max_relative']:.3f}"
             )
 
 

@@ -6,7 +6,6 @@ Every command validates its options before any work and reports bad input as
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -95,22 +94,11 @@ StructureOption = Annotated[
 JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
 
 
-def _json_ready(value: Any) -> Any:
-    """Plain Python for JSON: numpy scalars unwrapped, NaN and infinities as null."""
-    if isinstance(value, dict):
-        return {str(k): _json_ready(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def _dump_json(value: Any) -> str:
-    """One strict JSON object (``jq`` and every other parser read it): see _json_ready."""
-    return json.dumps(_json_ready(value), allow_nan=False)
+    """:func:`drivengas.io.dump_json`, imported when needed (it loads xarray)."""
+    from drivengas import io
+
+    return io.dump_json(value)
 
 
 SchedulerOption = Annotated[

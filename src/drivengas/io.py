@@ -3,6 +3,8 @@
 Contract: :func:`write_dataset` stores a Dataset atomically (a temporary file
 in the target directory, then a rename), stamped with the drivengas version,
 the time and any configuration; :func:`read_dataset` loads it back in memory.
+Numbers for people and scripts (``--json``, ``report.json``) go out as
+strict JSON through :func:`dump_json`.
 """
 
 from __future__ import annotations
@@ -10,12 +12,14 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any, Final
 
+import numpy as np
 import xarray as xr
 
 ENGINE: Final = "h5netcdf"
@@ -34,6 +38,28 @@ def provenance(config: Mapping[str, Any] | None = None) -> dict[str, str]:
     if config is not None:
         attrs["config_json"] = json.dumps(config, sort_keys=True, default=str)
     return attrs
+
+
+def json_ready(value: Any) -> Any:
+    """Plain Python for JSON: numpy scalars unwrapped, NaN and infinities as null."""
+    if isinstance(value, Mapping):
+        return {str(k): json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_ready(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def dump_json(value: Any, indent: int | None = None) -> str:
+    """Strict JSON (``jq`` and every other parser read it): see :func:`json_ready`.
+
+    Python's ``json`` writes NaN as a bare ``NaN`` by default, which is not
+    JSON; here a missing number is ``null``.
+    """
+    return json.dumps(json_ready(value), indent=indent, allow_nan=False)
 
 
 @contextlib.contextmanager

@@ -5,7 +5,7 @@ box sides [R]) so that it serves a running simulation, a saved trajectory
 and the tests alike.
 """
 
-from drivengas.analysis.statistics import BlockAverage, block_average
+from drivengas.analysis.statistics import BlockAverage, block_average, ratio_error
 from drivengas.analysis.structure import StructureFactorAccumulator, box_wave_vectors
 from drivengas.analysis.velocity import (
     local_sonine_moments,
@@ -19,6 +19,7 @@ __all__ = [
     "block_average",
     "box_wave_vectors",
     "local_sonine_moments",
+    "ratio_error",
     "sonine_a2_estimate",
     "velocity_histogram",
 ]

@@ -110,6 +110,43 @@ def block_average(series: ArrayLike, min_blocks: int = 16) -> BlockAverage:
     )
 
 
+def ratio_error(numerator: ArrayLike, denominator: ArrayLike, min_blocks: int = 16) -> float:
+    """Standard error of the ratio of sums ``sum(numerator) / sum(denominator)``.
+
+    A ratio of two correlated time series' sums (a pressure from the virial
+    over the time integral of the temperature, say) fluctuates through both.
+    To first order (the delta method),
+    delta(A / B) / (A / B) = delta A / A - delta B / B, so the ratio's error
+    is that of the mean of the linearized series
+    ``(a_i / mean(a) - b_i / mean(b)) * A / B``, taken by :func:`block_average`
+    (correlations in time included).  Holding the denominator at its run
+    mean instead leaves out its fluctuations, and where the two series
+    are correlated (a driven gas: the energy balance pins the virial rate
+    while the temperature wanders) that is wrong in either direction.
+
+    Parameters
+    ----------
+    numerator, denominator : array_like
+        Per-sample contributions a_i and b_i, in time order, same length.
+    min_blocks : int, default 16
+        As for :func:`block_average`.
+
+    Returns
+    -------
+    float
+        Standard error of sum(a) / sum(b), in the ratio's units.
+    """
+    a = np.asarray(numerator, dtype=float).ravel()
+    b = np.asarray(denominator, dtype=float).ravel()
+    if a.shape != b.shape:
+        raise ValueError(f"numerator ({a.size}) and denominator ({b.size}) differ in length")
+    mean_a, mean_b = a.mean(), b.mean()
+    if mean_a == 0.0 or mean_b == 0.0:
+        raise ValueError("the ratio's error needs nonzero means of both series")
+    linear = (a / mean_a - b / mean_b) * (mean_a / mean_b)
+    return block_average(linear, min_blocks=min_blocks).error
+
+
 def gaussian_fit(samples: ArrayLike) -> tuple[float, float]:
     """Maximum-likelihood Gaussian (mean, standard deviation) of ``samples`` (paper Fig. 2c)."""
     x = np.asarray(samples, dtype=float).ravel()

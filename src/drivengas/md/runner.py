@@ -45,7 +45,7 @@ import xarray as xr
 
 from drivengas import io
 from drivengas.analysis.maps import FieldMaps
-from drivengas.analysis.statistics import block_average, gaussian_fit
+from drivengas.analysis.statistics import block_average, gaussian_fit, ratio_error
 from drivengas.analysis.structure import StructureFactorAccumulator
 from drivengas.analysis.velocity import (
     cells_per_side,
@@ -492,11 +492,14 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
     temperature_err = z_err = math.nan
     if len(acc.step_temperature) >= 2:
         temperature_err = block_average(acc.step_temperature).error / t_mf
-        # Z of each step at the run's mean temperature; its block error is Z's error.
-        z_steps = 1.0 + np.array(acc.step_virial) / (
-            2.0 * n * steady_T * np.array(acc.step_duration)
+        # Z - 1 is a ratio of sums, virial over 2 n times the temperature's time
+        # integral, and both fluctuate: in a driven gas the energy balance pins the
+        # virial rate while T wanders, so holding T at its mean (as a first version
+        # did) left out most of Z's error (replica scatter 4x its quoted error).
+        z_err = ratio_error(
+            acc.step_virial,
+            2.0 * n * np.array(acc.step_temperature) * np.array(acc.step_duration),
         )
-        z_err = block_average(z_steps).error
     a2 = float(np.mean(acc.sample_a2)) if acc.sample_a2 else math.nan
     a2_err = block_average(acc.sample_a2).error if len(acc.sample_a2) >= 2 else math.nan
     a2_local, a2_local_err = _local_a2(acc)

@@ -246,16 +246,9 @@ def reproduce(
     numbers["invocations"] = len(history)
     numbers["total_wall_minutes"] = sum(h["wall_minutes"] for h in history)
     numbers["command"] = command
-    text = json.dumps(numbers, indent=2, default=_json)
-    io.atomic_write_bytes(out / "report.json", text.encode())
+    io.atomic_write_bytes(out / "report.json", io.dump_json(numbers, indent=2).encode())
     io.atomic_write_bytes(out / "report.md", report.markdown(numbers).encode())
     return numbers
-
-
-def _json(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
 
 
 def _finite(value: Any) -> float | None:
