@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from validation.dt_force import mean_spectrum, spectrum_difference
 from validation.force_fluctuations import spread_by_interval, tau_of_sd
 
 
@@ -22,3 +23,22 @@ def test_force_spread_by_interval():
     tau = tau_of_sd(rows, rows[1]["sd_force_x"])
     assert tau == pytest.approx(100.0, rel=1e-6)
     assert np.isnan(tau_of_sd(rows, 10.0))
+
+
+def test_spectrum_difference_detects_a_shift_and_only_a_shift():
+    rng = np.random.default_rng(5)
+    k = np.linspace(0.03, 0.3, 40)
+    exact = 0.01 / k**2
+    err = 0.02 * exact
+
+    def replicas(shift):
+        spectra = exact * (1 + shift) + rng.normal(0, 1, (20, k.size)) * err * np.sqrt(20)
+        return mean_spectrum(spectra, np.broadcast_to(err * np.sqrt(20), spectra.shape))
+
+    a = replicas(0.0)
+    assert a[1] == pytest.approx(err)  # sqrt(sum sigma_r^2) / R
+    same = spectrum_difference(a, replicas(0.0))
+    assert same["dof"] == k.size and same["p"] > 1e-3
+    shifted = spectrum_difference(a, replicas(0.06))  # 3 sigma per bin
+    assert shifted["p"] < 1e-6
+    assert shifted["max_relative"] > 0.06

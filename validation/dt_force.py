@@ -11,8 +11,9 @@ replicas counts) and prints one JSON line per dt, then a Markdown table:
 T_s / T_MF, a2, Z and the forces in T_MF/R ((F_B - F_A)/2 along A -> B, and
 F_B,x alone, which the drifting gas's drag makes noisier), each as the mean
 of the replica means with the error sqrt(sum sigma_r^2) / R of the
-replicas' own block errors, and the replicas' chi^2 / dof about their mean
-(near 1 if the block errors are right).  Then each dt against the next
+replicas' own block errors, scaled by sqrt(chi^2 / dof) of the replicas
+about their mean where that exceeds 1 (chi^2 / dof is near 1 if the block
+errors are right; the force's is printed).  Then each dt against the next
 smaller one: the difference of each quantity and its number of standard
 deviations, and for the structure factors S_nn, S_nT, S_TT, S_ll, S_tt at
 k R <= K_MAX (the hydrodynamic range that the theory uses) the chi^2 of
@@ -109,8 +110,12 @@ def point_rows(sweeps: list[Sweep], out: Path) -> list[tuple[dict[str, float], S
                 mean, err, chi2, n = combine_replicas(
                     point[f"{name}_replica"].values, point[f"{name}_replica_err"].values
                 )
-                row[name], row[f"{name}_err"] = float(mean), float(err)
-                row[f"{name}_chi2_dof"] = float(chi2) / (int(n) - 1) if n >= 2 else math.nan
+                chi2_dof = float(chi2) / (int(n) - 1) if n >= 2 else math.nan
+                row[name], row[f"{name}_chi2_dof"] = float(mean), chi2_dof
+                # scaled up where the replicas scatter more than their errors say
+                # (the PDG's scale factor): the block error of a single run can be
+                # short (Z's was, before its ratio error; replicas 0-14 keep it)
+                row[f"{name}_err"] = float(err) * max(1.0, math.sqrt(chi2_dof) if n >= 2 else 1.0)
             row["intervals"] = float(point["intervals"].sum())
             best[float(dt)] = (row, sweep)
     return [best[dt] for dt in sorted(best)]
