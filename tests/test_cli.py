@@ -1,6 +1,7 @@
 """The drivengas command: the contract of issue 2 (names, JSON keys, exit codes)."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -9,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from drivengas import io
-from drivengas.cli import app
+from drivengas.cli import _pm_text, app
 from drivengas.geometry import Box
 from drivengas.theory import hydro
 from drivengas.theory.force import REFERENCE_PHI, intruder_forces, pair_layout
@@ -115,3 +116,19 @@ def test_python_dash_m():
         check=True,
     )
     assert json.loads(proc.stdout)["force_x"] > 0
+
+
+@pytest.mark.parametrize(
+    ("value", "error", "text"),
+    [
+        (1.61503, 0.0016, "1.6150 +- 0.0016"),  # the value to the error's 2nd digit
+        (-0.05454, 0.13, "-0.05 +- 0.13"),
+        (343.2, 23.1, "343 +- 23"),
+        (2.5, None, "2.5"),
+        (2.5, math.nan, "2.5"),  # too short a run for an error
+        (math.nan, 1.0, "n/a"),
+        (None, None, "n/a"),
+    ],
+)
+def test_value_with_error_text(value, error, text):
+    assert _pm_text({"q": value, "q_err": error}, "q") == text

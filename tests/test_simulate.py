@@ -49,6 +49,9 @@ def test_summary_and_file(small_run):
     assert s["measured_collisions_per_particle"] == pytest.approx(100, rel=0.01)
     assert abs(s["energy_balance"]) < 1e-9 * s["n_particles"] * 10
     assert 0.8 < s["temperature"] < 1.4  # steady T near T_MF (T_s > T_MF by fluctuations)
+    for key in ("temperature", "z", "collision_frequency"):
+        assert 0 < s[f"{key}_err"] < 0.1 * s[key], key
+    assert 0 < s["a2_err"] < 0.05
     ds = io.read_dataset(out / "result.nc")
     assert ds["force"].attrs["units"] == "T_MF/R"
     assert ds["force"].shape == (10, 2, 2)

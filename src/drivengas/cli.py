@@ -530,17 +530,19 @@ def simulate(
             "",
         ),
         ("collisions per particle", summary["collisions_per_particle"], ""),
-        ("steady temperature T_s", summary["temperature"], "T_MF"),
+        ("steady temperature T_s", _pm_text(summary, "temperature"), "T_MF"),
         ("T_MF", summary["t_mf"], "E"),
+        ("Z = p / (n T) (Enskog)", f"{_pm_text(summary, 'z')} ({summary['z_enskog']:.4f})", ""),
         (
-            "Z = p / (n T) (Enskog)",
-            f"{summary['z']:.4f} ({summary['z_enskog']:.4f})",
-            "",
+            "collision frequency (Enskog)",
+            f"{_pm_text(summary, 'collision_frequency')} "
+            f"({summary['collision_frequency_enskog']:.4f})",
+            summary["collision_frequency_units"],
         ),
-        ("a2 (van Noije & Ernst)", f"{summary['a2']:.4f} ({summary['a2_theory']:.4f})", ""),
+        ("a2 (van Noije & Ernst)", f"{_pm_text(summary, 'a2')} ({summary['a2_theory']:.4f})", ""),
         (
             f"a2 local, cells of {summary['a2_local_cell']:g} R",
-            f"{summary['a2_local']:.4f} +- {summary['a2_local_err']:.4f}",
+            _pm_text(summary, "a2_local"),
             "",
         ),
         ("energy balance", summary["energy_balance"], "E"),
@@ -550,14 +552,14 @@ def simulate(
         rows.append(
             (
                 "force on B along A->B",
-                f"{summary['force_x']:.4g} +- {summary['force_x_err']:.2g}",
+                _pm_text(summary, "force_x"),
                 "T_MF/R",
             )
         )
         rows.append(
             (
                 "force on B across",
-                f"{summary['force_y']:.4g} +- {summary['force_y_err']:.2g}",
+                _pm_text(summary, "force_y"),
                 "T_MF/R",
             )
         )
@@ -750,10 +752,17 @@ def reproduce_command(
 
 
 def _pm_text(values: dict[str, Any], key: str) -> str:
+    """``value +- error``, both to the error's second significant digit.
+
+    Without a (finite, nonzero) error, the value to 4 significant digits.
+    """
     value, error = values.get(key), values.get(f"{key}_err")
-    if value is None:
+    if value is None or not math.isfinite(value):
         return "n/a"
-    return f"{value:.4g} +- {error:.2g}" if error is not None else f"{value:.4g}"
+    if error is None or not math.isfinite(error) or error <= 0:
+        return f"{value:.4g}"
+    decimals = max(0, 1 - math.floor(math.log10(error)))
+    return f"{value:.{decimals}f} +- {error:.{decimals}f}"
 
 
 def _interrupted(out: Path) -> NoReturn:

@@ -489,7 +489,7 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
     free_area = n * math.pi / phi_gas
     z = 1.0 + acc.virial / (2.0 * n * steady_T * duration) if duration > 0 else math.nan
     coll_freq = 2.0 * acc.measured_collisions / (n * duration) if duration > 0 else math.nan
-    temperature_err = z_err = math.nan
+    temperature_err = z_err = coll_freq_err = math.nan
     if len(acc.step_temperature) >= 2:
         temperature_err = block_average(acc.step_temperature).error / t_mf
         # Z - 1 is a ratio of sums, virial over 2 n times the temperature's time
@@ -499,6 +499,12 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         z_err = ratio_error(
             acc.step_virial,
             2.0 * n * np.array(acc.step_temperature) * np.array(acc.step_duration),
+        )
+        # every step is the same number of collisions: the rate fluctuates through
+        # the steps' durations
+        steps = len(acc.step_duration)
+        coll_freq_err = ratio_error(
+            np.full(steps, 2.0 * acc.measured_collisions / (n * steps)), acc.step_duration
         )
     a2 = float(np.mean(acc.sample_a2)) if acc.sample_a2 else math.nan
     a2_err = block_average(acc.sample_a2).error if len(acc.sample_a2) >= 2 else math.nan
@@ -549,6 +555,7 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         "z_err": z_err,
         "z_enskog": float(enskog.collisional_compressibility_factor(phi_gas, config.alpha)),
         "collision_frequency": coll_freq / math.sqrt(t_mf),
+        "collision_frequency_err": coll_freq_err / math.sqrt(t_mf),
         "collision_frequency_units": "1/(R sqrt(m/T_MF))",
         "collision_frequency_enskog": float(enskog.collision_frequency(phi_gas, steady_T))
         / math.sqrt(t_mf),
