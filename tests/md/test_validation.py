@@ -14,6 +14,7 @@ DATA = json.loads((Path(__file__).parent / "data" / "hard_disk_eos.json").read_t
 
 
 @pytest.mark.validation
+@pytest.mark.ci
 @pytest.mark.parametrize("case", DATA["cases"], ids=lambda c: f"phi={c['phi']}")
 def test_hard_disk_equation_of_state(case):
     n, phi = 1000, case["phi"]
@@ -45,6 +46,7 @@ def _elastic_z(n: int, phi: float, collisions: int, seed: int = 3) -> tuple[floa
 
 
 @pytest.mark.validation
+@pytest.mark.ci
 @pytest.mark.parametrize("phi", [0.2, 0.3])
 def test_equation_of_state_against_the_virial_series(phi):
     # Primary reference: the virial series to B10 (Clisby & McCoy 2006), exact to

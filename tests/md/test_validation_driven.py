@@ -23,6 +23,7 @@ Z_RELATIVE = 0.05
 
 
 @pytest.mark.validation
+@pytest.mark.ci
 def test_driven_homogeneous_gas_against_theory(tmp_path):
     config = load_config(
         assignments=[
@@ -54,6 +55,7 @@ def test_driven_homogeneous_gas_against_theory(tmp_path):
 
 
 @pytest.mark.validation
+@pytest.mark.ci
 def test_dilute_driven_gas_a2_against_van_noije_ernst(tmp_path):
     """At phi = 0.02 the Sonine a2 is van Noije & Ernst's (first Sonine approximation).
 
