@@ -17,6 +17,7 @@ import math
 import sys
 import time
 
+from drivengas.config import KEY_BY_PATH
 from drivengas.geometry import Box, Disk
 from drivengas.md import Simulation
 from drivengas.theory import enskog
@@ -48,7 +49,10 @@ def elastic(n: int) -> Simulation:
     return Simulation(side, n, seed=1)
 
 
-def reference_driven(dt: float = 0.1) -> Simulation:
+DEFAULT_DT = float(KEY_BY_PATH["bath.dt"].default)  # the default bath step [t_mf]
+
+
+def reference_driven(dt: float = DEFAULT_DT) -> Simulation:
     """The paper's reference: N = 3000, L = 200R, alpha = 0.8, R_I = 10R at 30R."""
     box = Box.square(200.0)
     intruders = [Disk(85.0, 100.0, 10.0), Disk(115.0, 100.0, 10.0)]
@@ -108,7 +112,12 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cases", default="elastic_n3000,reference_driven")
     p.add_argument("--seconds", type=float, default=3.0)
-    p.add_argument("--dt", type=float, default=0.1, help="bath step of reference_driven [t_mf]")
+    p.add_argument(
+        "--dt",
+        type=float,
+        default=DEFAULT_DT,
+        help=f"bath step of reference_driven [t_mf] (default: bath.dt's, {DEFAULT_DT:g})",
+    )
     p.add_argument("--large", action="store_true", help="also elastic_n1e6")
     args = p.parse_args(argv)
     cases = args.cases.split(",") + (["elastic_n1e6"] if args.large else [])
