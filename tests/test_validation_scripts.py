@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from validation.dt_force import mean_spectrum, spectrum_difference
+from validation.dt_force import linear_in_dt, mean_spectrum, spectrum_difference
 from validation.force_fluctuations import spread_by_interval, tau_of_sd
 
 
@@ -42,3 +42,16 @@ def test_spectrum_difference_detects_a_shift_and_only_a_shift():
     shifted = spectrum_difference(a, replicas(0.06))  # 3 sigma per bin
     assert shifted["p"] < 1e-6
     assert shifted["max_relative"] > 0.06
+
+
+def test_linear_in_dt_fit():
+    dt = np.array([0.05, 0.1, 0.2, 0.4])
+    err = np.full(dt.size, 0.01)
+    line = linear_in_dt(dt, 1.0 + 2.0 * dt, err)
+    assert line["v0"] == pytest.approx(1.0) and line["slope"] == pytest.approx(2.0)
+    assert line["p_constant"] < 1e-6  # a slope of 0.7 over errors of 0.01
+    flat = linear_in_dt(dt, np.full(dt.size, 3.0), err)
+    assert flat["slope"] == pytest.approx(0.0, abs=1e-12) and flat["chi2_constant"] == 0.0
+    # the slope's error: sqrt(1 / sum w (dt - mean dt)^2) for equal weights
+    expected = 0.01 / np.sqrt(((dt - dt.mean()) ** 2).sum())
+    assert flat["slope_err"] == pytest.approx(expected)

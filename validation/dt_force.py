@@ -71,6 +71,30 @@ def spectrum_difference(
     }
 
 
+def linear_in_dt(dt: np.ndarray, values: np.ndarray, errors: np.ndarray) -> dict[str, float]:
+    """Weighted least-squares fit values = v0 + slope x dt, and the constant model's chi^2.
+
+    The kicks are a first-order splitting of the white noise, so a bath-step
+    bias grows in proportion to dt: ``slope`` (per mean free time) is that
+    bias per unit dt, ``slope_err`` its standard error.  ``chi2_constant``,
+    ``p_constant``: the values' scatter about their weighted mean (no dt
+    dependence at all), with len(dt) - 1 degrees of freedom.
+    """
+    w = 1.0 / errors**2
+    design = np.vstack([np.ones_like(dt), dt]).T
+    cov = np.linalg.inv(design.T @ (w[:, None] * design))
+    v0, slope = cov @ (design.T @ (w * values))
+    mean = (w * values).sum() / w.sum()
+    chi2 = float((w * (values - mean) ** 2).sum())
+    return {
+        "v0": float(v0),
+        "slope": float(slope),
+        "slope_err": float(math.sqrt(cov[1, 1])),
+        "chi2_constant": chi2,
+        "p_constant": float(stats.chi2.sf(chi2, dt.size - 1)),
+    }
+
+
 def point_spectra(
     sweep: Sweep, out: Path, dt: float, k_max: float = K_MAX
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -168,6 +192,19 @@ def main() -> None:
                 f"{name}(k): dt {large['dt']:g} vs dt {small['dt']:g}: chi^2 = {d['chi2']:.1f}"
                 f" for {d['dof']} bins (p = {d['p']:.2f}),"
                 f" largest relative difference {d['max_relative']:.3f}"
+            )
+    if len(rows) >= 3:
+        print("\nLinear in dt over all points (bias = slope x dt):")
+        dts = np.array([r["dt"] for r in rows])
+        for name in ("force_antisymmetric", "force_x", "temperature", "a2", "z"):
+            fit = linear_in_dt(
+                dts, np.array([r[name] for r in rows]), np.array([r[f"{name}_err"] for r in rows])
+            )
+            print(
+                f"{name}: slope {fit['slope']:+.5f} +- {fit['slope_err']:.5f} per t_mf"
+                f" ({fit['slope'] / fit['slope_err']:+.1f} sigma), dt -> 0: {fit['v0']:+.5f};"
+                f" constant: chi^2 = {fit['chi2_constant']:.1f} for {dts.size - 1} dof"
+                f" (p = {fit['p_constant']:.3f})"
             )
 
 
