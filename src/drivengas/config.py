@@ -130,9 +130,11 @@ KEYS: tuple[Key, ...] = (
     Key(
         "bath.dt",
         "float",
-        0.1,
+        0.2,
         "mean free times",
-        "bath step: every particle is kicked once per dt (variance 2 Gamma dt / m^2 per component)",
+        "bath step: every particle is kicked once per dt (variance 2 Gamma dt / m^2 per component);"
+        " the default is the white-noise limit to the errors of validation/dt_force.py"
+        " (T, a2, Z, S(k) and the force do not move from dt = 0.05 to 0.4)",
         0.0,
         10.0,
         closed_low=False,

@@ -224,6 +224,11 @@ class Simulation:
     dt : float
         Bath step in mean free times t_mf = 1 / omega_Enskog(phi, T_ref), with
         T_ref = T_MF(phi, alpha, Gamma) when driven inelastically, else T_0.
+        The default 0.2 is in the white-noise limit at the reference state:
+        from dt = 0.05 to 0.4, T, a2, Z, S(k) and the intruder force stay
+        the same within 2e-4, 1e-4, 2e-4, 1 % and 0.003 T_MF/R
+        (``validation/dt_force.py``; a fit linear in dt bounds the force's
+        bias at dt = 0.2 to +0.001 +- 0.002 T_MF/R).
     intruders : sequence of Disk or Ellipse
         Fixed intruders of infinite mass (from :mod:`drivengas.geometry`).
     seed : int
@@ -298,7 +303,7 @@ class Simulation:
         alpha_wall: float | None = None,
         temperature: float = 1.0,
         noise: float = 0.0,
-        dt: float = 0.1,
+        dt: float = 0.2,
         intruders=(),
         seed: int = 0,
         remove_mean_kick: bool = False,
