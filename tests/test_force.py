@@ -454,6 +454,31 @@ def test_nonequilibrium_reading_reproduces_the_paper_at_its_state():
     assert 0.015 / 3 < F < 0.015 * 3
 
 
+def test_integrand_hook_reproduces_each_reading_and_is_linear():
+    """A G(k) passed in goes through the same recipe: the reading's own G gives its force,
+    2 G gives twice it, and A / k^2 by quadrature gives the leading closed form."""
+    c = coeffs(force.REFERENCE_PHI, force.REFERENCE_ALPHA)
+    layout = force.pair_layout(force.REFERENCE_DISTANCE, BOX)
+    for structure in ("nonequilibrium", "full"):
+        own = force.intruder_forces(layout, BOX, c, structure)
+        hooked = force.intruder_forces(
+            layout, BOX, c, structure,
+            integrand=lambda k, s=structure: force.pressure_integrand(k, c, s),
+        )  # fmt: skip
+        doubled = force.intruder_forces(
+            layout, BOX, c, structure,
+            integrand=lambda k, s=structure: 2.0 * force.pressure_integrand(k, c, s),
+        )  # fmt: skip
+        np.testing.assert_allclose(hooked, own, rtol=1e-10, atol=1e-14)
+        np.testing.assert_allclose(doubled, 2.0 * own, rtol=1e-10, atol=1e-14)
+    amplitude = force.leading_amplitude(c)
+    closed = force.intruder_forces(layout, BOX, c, "leading")
+    quadrature = force.intruder_forces(
+        layout, BOX, c, "leading", integrand=lambda k: amplitude / k**2
+    )
+    np.testing.assert_allclose(quadrature, closed, rtol=1e-6, atol=1e-12)
+
+
 # --- bad input ---------------------------------------------------------------------------------
 
 

@@ -56,6 +56,12 @@ Structure-factor readings (``structure=``):
     long-range, nonequilibrium part of the fluctuations, since an
     equilibrium gas exerts no long-range force.
 
+Any other G(k), for instance one built from a simulation's measured
+structure factors, goes in through ``integrand=`` of
+:class:`FluctuationPressure`, :class:`ForceCalculator` and
+:func:`intruder_forces`: the recipe (modes, cut-offs, surface integral)
+stays the same, and the reading then only names the cut-off convention.
+
 All lengths are in units of R, the force in units of T/R per unit length of
 the (2D) intruder: with the state's temperature T = T_MF (the default of
 :meth:`HydroCoefficients.from_state`) the force is in T_MF/R, the unit of
@@ -64,7 +70,7 @@ the paper's figures.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Literal
@@ -76,6 +82,7 @@ from drivengas.geometry import Axis, Box, Disk, Ellipse, Intruder, validate_intr
 from drivengas.theory import enskog, hydro
 
 Structure = Literal["leading", "full", "nonequilibrium"]
+Integrand = Callable[[np.ndarray], np.ndarray]  # G(k) [energy] at wave numbers k [1/R]
 STRUCTURES: tuple[Structure, ...] = ("leading", "full", "nonequilibrium")
 
 
@@ -207,6 +214,11 @@ class FluctuationPressure:
         Box side across it [R]: k_perp = 2 pi / length_across.
     options : QuadratureOptions, optional
         Resolution.
+    integrand : callable, optional
+        G(k) [energy] for an array of wave numbers [1/R], used instead of
+        the reading's :func:`pressure_integrand` (by quadrature, also for
+        ``"leading"``).  It must be smooth in ln k on [k_perp, k_max] for
+        the default resolution to hold.
 
     Attributes
     ----------
@@ -221,11 +233,13 @@ class FluctuationPressure:
         length_along: float,
         length_across: float,
         options: QuadratureOptions | None = None,
+        integrand: Integrand | None = None,
     ) -> None:
         check_structure(structure)
         self.coeffs = coeffs
         self.structure = structure
         self.options = options or QuadratureOptions()
+        self.integrand = integrand
         self.k_max = k_max(coeffs.phi, coeffs.R)
         self.k_perp = 2.0 * np.pi / length_across
         self.q_min = 2.0 * np.pi / length_along
@@ -247,14 +261,17 @@ class FluctuationPressure:
 
         For ``structure="leading"`` exactly: H = (A / q) [arctan(k_max / q) - arctan(k_perp / q)].
         """
-        if self.structure == "leading":
+        if self.structure == "leading" and self.integrand is None:
             return (self._amplitude / q) * (np.arctan(self.k_max / q) - np.arctan(self.k_perp / q))
         x, w = _gauss_legendre(self.options.ky_nodes)
         lo, hi = np.log(self.k_perp), np.log(self.k_max)
         half = 0.5 * (hi - lo)
         ky = np.exp(lo + half * (x + 1.0))
         k = np.sqrt(q[:, None] ** 2 + ky[None, :] ** 2)
-        G = pressure_integrand(k, self.coeffs, self.structure)
+        if self.integrand is None:
+            G = pressure_integrand(k, self.coeffs, self.structure)
+        else:
+            G = np.asarray(self.integrand(k.ravel()), dtype=float).reshape(k.shape)
         return (G * ky[None, :]) @ (w * half)
 
     def _tabulate(self) -> np.ndarray:
@@ -503,6 +520,8 @@ class ForceCalculator:
         Structure-factor reading (module docstring).
     options : QuadratureOptions, optional
         Resolution.
+    integrand : callable, optional
+        G(k) instead of the reading's (see :class:`FluctuationPressure`).
     """
 
     def __init__(
@@ -511,10 +530,12 @@ class ForceCalculator:
         box: Box,
         structure: Structure = "nonequilibrium",
         options: QuadratureOptions | None = None,
+        integrand: Integrand | None = None,
     ) -> None:
         check_structure(structure)
         self.coeffs, self.box, self.structure = coeffs, box, structure
         self.options = options or QuadratureOptions()
+        self.integrand = integrand
         self._tables: dict[str, FluctuationPressure] = {}
 
     def pressure(self, axis: Axis) -> FluctuationPressure:
@@ -528,7 +549,7 @@ class ForceCalculator:
                     self.box.length(_other_axis(axis)),
                 )
                 self._tables[axis] = FluctuationPressure(
-                    self.coeffs, self.structure, along, across, self.options
+                    self.coeffs, self.structure, along, across, self.options, self.integrand
                 )
         return self._tables[axis]
 
@@ -559,6 +580,7 @@ def intruder_forces(
     validate: bool = True,
     indices: Sequence[int] | None = None,
     axes: Sequence[Axis] = ("x", "y"),
+    integrand: Integrand | None = None,
 ) -> np.ndarray:
     """Fluctuation-induced force on every intruder, shape (n_intruders, 2) [T / R].
 
@@ -580,13 +602,15 @@ def intruder_forces(
         Compute only these rows (the others are NaN).  Default: all.
     axes : sequence of {"x", "y"}, default both
         Compute only these components (the others are NaN).
+    integrand : callable, optional
+        G(k) instead of the reading's (see :class:`FluctuationPressure`).
 
     Returns
     -------
     numpy.ndarray
         Row i is (F_x, F_y) on intruder i, in the box frame.
     """
-    calculator = ForceCalculator(coeffs, box, structure, options)
+    calculator = ForceCalculator(coeffs, box, structure, options, integrand)
     return calculator.forces(intruders, validate, indices, axes)
 
 

@@ -1,0 +1,261 @@
+"""Does the theory's force recipe, fed the simulation's own S(k), give the simulated force?
+
+    python validation/pressure_integrand.py RESULT.nc|DIR [...] [--k-cut 0.3] [--plot FILE.png]
+
+Reads simulation results at one driven state point with two intruders (each
+``result.nc`` given, or every ``result.nc`` under a directory given, e.g. a
+sweep store's replicas or ``validation/dt_convergence.py``'s output) and
+compares the pressure integrand of the force recipe (``Eq:PressureExp3``)
+
+    G(k) = g'(n) S_nT(k) + (1/2) T g''(n) S_nn(k) - G_inf          [T_MF],
+
+built from the measured S_nn and S_nT (replicas combined; their errors
+taken as independent), with the theory's (the ``nonequilibrium`` reading:
+full hydrodynamic S(k) at T_MF minus its k -> infinity limit G_inf; g', g''
+and G_inf from Enskog theory at the gas's phi_gas in both).  Prints the
+ratio G_measured / G_theory in bands of k and its weighted mean r over
+k <= K_CUT (least squares of G_measured = r G_theory, error scaled by
+sqrt(chi^2/dof) where that exceeds 1), then the force on B along A -> B
+[T_MF/R] by the theory's recipe (:mod:`drivengas.theory.force`, the
+integrand passed in):
+
+* with the theory's G (``nonequilibrium``), F_th, and with the theory's G
+  through the interpolant below (a check of the quadrature);
+* with the measured G for k <= K_CUT, interpolated linearly in ln k
+  between the box's shells (whose first is the smallest mode, so nothing is
+  extrapolated), and the theory's above; the error propagates the bins'
+  errors through the linear functional;
+
+next to the measured (F_B - F_A)/2 of the same runs, replicas combined.
+Above k ~ 0.4 / R the measured S_nn rises to the fluid's local structure
+(the first peak of S(k) at k ~ pi / R), which the hydrodynamic G leaves out;
+K_CUT = 0.3 / R (k l_mf < 1) keeps to the range the theory describes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from drivengas.config import Config, config_from_mapping
+from drivengas.geometry import Box
+from drivengas.reproduce.analysis import combine_replicas, gas_phi
+from drivengas.theory import enskog, force, hydro
+
+BANDS = (0.03, 0.06, 0.12, 0.25, 0.5, 1.0)  # edges of the k bands of the table [1/R]
+STATE_KEYS = ("phi_gas", "alpha", "n_particles", "box_area")
+
+
+def result_files(paths: list[Path]) -> list[Path]:
+    """Every result.nc named or under a named directory, sorted."""
+    files: list[Path] = []
+    for path in paths:
+        files.extend(sorted(path.rglob("result.nc")) if path.is_dir() else [path])
+    if not files:
+        raise SystemExit("no result.nc found")
+    return files
+
+
+def load_runs(files: list[Path]) -> tuple[list[xr.Dataset], Config]:
+    """The results and the first one's config; all must share the state point and its k grid."""
+    runs = [xr.open_dataset(f) for f in files]
+    first = runs[0]
+    for f, run in zip(files, runs, strict=True):
+        for key in STATE_KEYS:
+            if not math.isclose(float(run.attrs[key]), float(first.attrs[key]), rel_tol=1e-9):
+                raise SystemExit(f"{f}: {key} = {run.attrs[key]} differs from {files[0]}")
+        if "S_nn" not in run or not np.array_equal(run["k"].values, first["k"].values):
+            raise SystemExit(f"{f}: no structure factors on the k grid of {files[0]}")
+    config = config_from_mapping(tomllib.loads(first.attrs["config_toml"]))
+    if len(config.intruders) != 2 or config.noise == 0.0:
+        raise SystemExit("needs a driven run with two intruders")
+    return runs, config
+
+
+def combined(runs: list[xr.Dataset], name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Replica mean and error of a variable or (scalar) attribute ``name``."""
+    if name in runs[0]:
+        values = np.stack([run[name].values for run in runs], axis=-1)
+        errors = np.stack([run[f"{name}_err"].values for run in runs], axis=-1)
+    else:
+        values = np.array([float(run.attrs[name]) for run in runs])
+        errors = np.array([float(run.attrs[f"{name}_err"]) for run in runs])
+    mean, err, _, _ = combine_replicas(values, errors)
+    return np.asarray(mean), np.asarray(err)
+
+
+def integrands(
+    k: np.ndarray, snn: tuple[np.ndarray, np.ndarray], snt: tuple[np.ndarray, np.ndarray],
+    coeffs: hydro.HydroCoefficients,
+) -> dict[str, np.ndarray]:  # fmt: skip
+    """Measured G (with error) and the theory's, [T_MF], at the wave numbers k [1/R]."""
+    gp = float(enskog.dg_dn(coeffs.phi))
+    half_t_gpp = 0.5 * coeffs.temperature * float(enskog.d2g_dn2(coeffs.phi, coeffs.R))
+    g_inf = force.large_k_integrand(coeffs)
+    return {
+        "measured": gp * snt[0] + half_t_gpp * snn[0] - g_inf,
+        "measured_err": np.hypot(gp * snt[1], half_t_gpp * snn[1]),
+        "theory": force.pressure_integrand(k, coeffs, "nonequilibrium"),
+    }
+
+
+def ratio_fit(measured: np.ndarray, error: np.ndarray, theory: np.ndarray) -> dict[str, float]:
+    """Least squares of measured = r theory: r, its error (scaled by sqrt(chi^2/dof) > 1), chi^2."""
+    w = 1.0 / error**2
+    norm = float(np.sum(w * theory**2))
+    r = float(np.sum(w * measured * theory)) / norm
+    chi2 = float(np.sum(w * (measured - r * theory) ** 2))
+    dof = measured.size - 1
+    scale = max(1.0, math.sqrt(chi2 / dof)) if dof > 0 else 1.0
+    return {"r": r, "r_err": scale / math.sqrt(norm), "chi2": chi2, "dof": dof}
+
+
+def hat(k_nodes: np.ndarray, i: int) -> force.Integrand:
+    """The piecewise-linear (in ln k) interpolant's basis function of node i; the last ends
+    at its node (a step), so that the theory takes over above it."""
+    u = np.log(k_nodes)
+
+    def basis(k: np.ndarray) -> np.ndarray:
+        x = np.log(k)
+        left = (x - u[i - 1]) / (u[i] - u[i - 1]) if i > 0 else np.ones_like(x)
+        right = (u[i + 1] - x) / (u[i + 1] - u[i]) if i + 1 < u.size else np.ones_like(x)
+        inside = (x >= (u[i - 1] if i > 0 else -np.inf)) & (x <= u[min(i + 1, u.size - 1)])
+        return np.where(inside, np.clip(np.minimum(left, right), 0.0, 1.0), 0.0)
+
+    return basis
+
+
+def force_weights(config: Config, k_nodes: np.ndarray) -> dict[str, Any]:
+    """The force on B along A -> B [T_MF/R] as a linear functional of G at ``k_nodes``.
+
+    F = sum_i G_i w_i + F_above: G interpolated linearly in ln k between the
+    nodes (the box's smallest mode is the first node, so nothing is
+    extrapolated below), the theory's ``nonequilibrium`` G above the last.
+    Returns the weights w_i [1/R per T_MF], F_above and the theory's F_th.
+    """
+    from drivengas.md.runner import _pair_axes
+
+    box, shapes = config.geometry()
+    coeffs = hydro.HydroCoefficients.from_state(gas_phi(config), config.alpha)
+    axis = _pair_axes(config)
+    assert axis is not None  # two intruders
+    # G's kinks at the nodes and its step at the last one need more inner nodes than the
+    # smooth theory (the interpolated theory reproduces F_th to the printed accuracy)
+    fine = force.QuadratureOptions(ky_nodes=400, chebyshev_degree=64)
+
+    def along(integrand: force.Integrand | None, options: force.QuadratureOptions) -> float:
+        f = force.intruder_forces(
+            shapes, Box(box.lx, box.ly), coeffs, "nonequilibrium", options, indices=[1],
+            integrand=integrand,
+        )  # fmt: skip
+        return float(f[1] @ axis[0])
+
+    def above(k: np.ndarray) -> np.ndarray:
+        return np.where(k > k_nodes[-1], force.pressure_integrand(k, coeffs, "nonequilibrium"), 0)
+
+    weights = np.array([along(hat(k_nodes, i), fine) for i in range(k_nodes.size)])
+    return {
+        "weights": weights,
+        "above": along(above, fine),
+        "theory": along(None, force.QuadratureOptions()),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("paths", type=Path, nargs="+", help="result.nc files or directories")
+    parser.add_argument("--k-cut", type=float, default=0.3, help="[1/R] measured G up to here")
+    parser.add_argument("--plot", type=Path, help="save G k^2 against k (PNG, PDF, ...)")
+    args = parser.parse_args()
+    files = result_files(args.paths)
+    runs, config = load_runs(files)
+    k = runs[0]["k"].values
+    coeffs = hydro.HydroCoefficients.from_state(gas_phi(config), config.alpha)
+    g = integrands(k, combined(runs, "S_nn"), combined(runs, "S_nT"), coeffs)
+
+    rows = []
+    for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
+        band = (k >= lo) & (k < hi)
+        if band.any():
+            fit = ratio_fit(g["measured"][band], g["measured_err"][band], g["theory"][band])
+            rows.append({"k_lo": lo, "k_hi": hi, "bins": int(band.sum()), **fit})
+    cut = k <= args.k_cut
+    fit = ratio_fit(g["measured"][cut], g["measured_err"][cut], g["theory"][cut])
+    functional = force_weights(config, k[cut])
+    w = functional["weights"]
+    f_th, f_above = functional["theory"], functional["above"]
+    f_interp = float(w @ g["theory"][cut]) + f_above  # the theory through the same interpolant
+    f_g = float(w @ g["measured"][cut]) + f_above
+    f_g_err = float(np.sqrt(np.sum((w * g["measured_err"][cut]) ** 2)))
+    f_meas, f_meas_err = combined(runs, "force_antisymmetric")
+    report = {
+        "runs": len(runs),
+        "intervals": int(sum(int(run.attrs["intervals"]) for run in runs)),
+        "phi_gas": gas_phi(config),
+        "k_cut": args.k_cut,
+        "ratio": fit,
+        "bands": rows,
+        "force_theory": f_th,
+        "force_theory_interpolated": f_interp,
+        "force_theory_above_cut": f_above,
+        "force_measured_g": f_g,
+        "force_measured_g_err": f_g_err,
+        "force_simulated": float(f_meas),
+        "force_simulated_err": float(f_meas_err),
+    }
+    print(json.dumps(report), flush=True)
+
+    print(f"\n{len(runs)} runs, {report['intervals']} intervals; phi_gas = {report['phi_gas']:.4f}")
+    print("\n| k [1/R] | bins | G measured / G theory | chi^2/dof |")
+    print("|---|---|---|---|")
+    for row in rows:
+        chi = row["chi2"] / row["dof"] if row["dof"] else math.nan
+        print(f"| {row['k_lo']:g}-{row['k_hi']:g} | {row['bins']} | "
+              f"{row['r']:.3f} +- {row['r_err']:.3f} | {chi:.2f} |")  # fmt: skip
+    print(
+        f"\nr (k <= {args.k_cut:g} / R) = {fit['r']:.3f} +- {fit['r_err']:.3f}"
+        f" (chi^2 = {fit['chi2']:.1f} for {fit['dof']} dof)"
+    )
+    print("force on B, (F_B - F_A)/2 [T_MF/R]:")
+    print(f"  theory (nonequilibrium)          {f_th:+.4f}")
+    print(f"    through the interpolant        {f_interp:+.4f} (from k > k_cut: {f_above:+.4f})")
+    print(f"  measured G to k_cut, theory above {f_g:+.4f} +- {f_g_err:.4f}")
+    print(f"  simulated                          {f_meas:+.4f} +- {f_meas_err:.4f}")
+    if args.plot:
+        plot(k, g, fit["r"], args.k_cut, args.plot)
+
+
+def plot(k: np.ndarray, g: dict[str, np.ndarray], r: float, k_cut: float, path: Path) -> None:
+    """G k^2 against k (log k): measured with errors, the theory and r times it."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    shown = k <= 2.0 * k_cut
+    ax.errorbar(k[shown], (g["measured"] * k**2)[shown], yerr=(g["measured_err"] * k**2)[shown],
+                fmt="o", color="k", markersize=3, capsize=1.5, label="simulation")  # fmt: skip
+    ax.plot(k[shown], (g["theory"] * k**2)[shown], color="tab:blue",
+            label="theory (nonequilibrium)")  # fmt: skip
+    ax.plot(k[shown], (r * g["theory"] * k**2)[shown], color="tab:blue", linestyle="--",
+            label=f"{r:.2f} x theory")  # fmt: skip
+    ax.axvline(k_cut, color="0.6", linewidth=0.8)
+    ax.set_xscale("log")
+    ticks = [t for t in (0.03, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0) if k[0] <= t <= k[shown][-1]]
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.minorticks_off()
+    ax.set_xlabel(r"$k$ [$1/R$]")
+    ax.set_ylabel(r"$G(k)\,k^2$ [$T_{\rm MF}/R^2$]")
+    ax.legend(fontsize="small")
+    fig.savefig(path, dpi=150)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
