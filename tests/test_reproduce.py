@@ -132,6 +132,54 @@ def test_sign_change():
     assert analysis.sign_change(x, np.abs(y), np.ones(4)) is None
 
 
+def test_hats_interpolate_linearly_in_ln_k_and_stop_at_the_last_node():
+    nodes = np.array([0.03, 0.05, 0.08, 0.2, 0.3])
+    k = np.geomspace(0.03, 0.5, 400)
+    basis = np.array([analysis.log_hat(nodes, i)(k) for i in range(nodes.size)])
+    inside = k <= nodes[-1]
+    np.testing.assert_allclose(basis.sum(axis=0)[inside], 1.0, atol=1e-12)  # partition of unity
+    assert np.all(basis[:, ~inside] == 0.0)  # the theory's part begins above the last node
+    values = 2.0 + 3.0 * np.log(nodes)  # linear in ln k: reproduced exactly
+    np.testing.assert_allclose((values @ basis)[inside], (2.0 + 3.0 * np.log(k))[inside])
+    np.testing.assert_allclose(
+        [analysis.log_hat(nodes, i)(nodes) for i in range(nodes.size)], np.eye(5)
+    )
+
+
+def test_measured_structure_force_gives_the_theory_for_the_theorys_structure():
+    """Runs whose S_nn, S_nT are the theory's: the recipe gives the theory's force."""
+    from drivengas.config import load_config
+    from drivengas.theory import hydro
+
+    config = load_config()  # the reference state, two intruders
+    coeffs = hydro.HydroCoefficients.from_state(analysis.gas_phi(config), config.alpha)
+    k = np.sort(np.unique(np.round(np.hypot(*np.meshgrid(np.arange(8), np.arange(8))), 9)))[1:]
+    k = 2.0 * np.pi * k / config.box[0]  # the box's shells up to 2 pi x 7 sqrt(2) / L
+    snn, snt = hydro.closed_form_structure_factors(k, coeffs)
+
+    def run(scale_err):
+        return xr.Dataset(
+            {
+                "S_nn": ("k", snn), "S_nn_err": ("k", scale_err * 0.02 * snn),
+                "S_nT": ("k", snt), "S_nT_err": ("k", scale_err * 0.02 * np.abs(snt)),
+            },
+            coords={"k": k},
+        )  # fmt: skip
+
+    one = analysis.measured_structure_force(config, [run(1.0)])
+    assert one["k"][-1] <= analysis.MEASURED_K_CUT < k[one["k"].size]
+    assert one["force"] == pytest.approx(one["theory"], rel=5e-3)
+    assert one["force"] == pytest.approx(one["theory_interpolated"], rel=1e-12)
+    assert 0.0 < one["theory_above_cut"] < one["theory"]
+    two = analysis.measured_structure_force(config, [run(1.0), run(1.0)])
+    assert two["force"] == pytest.approx(one["force"], rel=1e-12)
+    assert two["force_err"] == pytest.approx(one["force_err"] / np.sqrt(2), rel=1e-9)
+    noisier = analysis.measured_structure_force(config, [run(3.0)])
+    assert noisier["force_err"] == pytest.approx(3.0 * one["force_err"], rel=1e-9)
+    with pytest.raises(ValueError, match="structure factors"):
+        analysis.measured_structure_force(config, [xr.Dataset()])
+
+
 def test_reading_support_counts_shared_points_once():
     def table(digests, mean, theory, chi2, replicas):
         return xr.Dataset(
@@ -185,6 +233,9 @@ def test_small_reproduction_writes_report_figures_and_data(small_reproduction):
     assert "below the shortest plan" in text
     assert "| F_0 = F_B,x, reference state | 0.015" in text
     assert "| a2 about each cell's own flow and temperature |" in text
+    # the reference replicas sample S(k): the recipe fed it is reported
+    assert "| the theory's recipe fed the simulated S_nn, S_nT (k R <= 0.3;" in text
+    assert math.isfinite(numbers["reference"]["force_measured_structure_err"])
     for name, path in numbers["figures"].items():
         assert (out / path).stat().st_size > 10_000, name
         assert f"]({path})" in text

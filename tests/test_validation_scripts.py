@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from validation.dt_force import linear_in_dt, mean_spectrum, spectrum_difference
 from validation.force_fluctuations import spread_by_interval, tau_of_sd
-from validation.pressure_integrand import hat, ratio_fit
+from validation.pressure_integrand import ratio_fit
 
 
 def test_force_spread_by_interval():
@@ -56,18 +56,6 @@ def test_linear_in_dt_fit():
     # the slope's error: sqrt(1 / sum w (dt - mean dt)^2) for equal weights
     expected = 0.01 / np.sqrt(((dt - dt.mean()) ** 2).sum())
     assert flat["slope_err"] == pytest.approx(expected)
-
-
-def test_hats_interpolate_linearly_in_ln_k_and_stop_at_the_last_node():
-    nodes = np.array([0.03, 0.05, 0.08, 0.2, 0.3])
-    k = np.geomspace(0.03, 0.5, 400)
-    basis = np.array([hat(nodes, i)(k) for i in range(nodes.size)])
-    inside = k <= nodes[-1]
-    np.testing.assert_allclose(basis.sum(axis=0)[inside], 1.0, atol=1e-12)  # partition of unity
-    assert np.all(basis[:, ~inside] == 0.0)  # the theory's part begins above the last node
-    values = 2.0 + 3.0 * np.log(nodes)  # linear in ln k: reproduced exactly
-    np.testing.assert_allclose((values @ basis)[inside], (2.0 + 3.0 * np.log(k))[inside])
-    np.testing.assert_allclose([hat(nodes, i)(nodes) for i in range(nodes.size)], np.eye(5))
 
 
 def test_ratio_fit_recovers_a_scale_factor():

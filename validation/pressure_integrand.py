@@ -16,8 +16,9 @@ and G_inf from Enskog theory at the gas's phi_gas in both).  Prints the
 ratio G_measured / G_theory in bands of k and its weighted mean r over
 k <= K_CUT (least squares of G_measured = r G_theory, error scaled by
 sqrt(chi^2/dof) where that exceeds 1), then the force on B along A -> B
-[T_MF/R] by the theory's recipe (:mod:`drivengas.theory.force`, the
-integrand passed in):
+[T_MF/R] by the theory's recipe
+(:func:`drivengas.reproduce.analysis.measured_structure_force`, which
+``drivengas reproduce`` reports too):
 
 * with the theory's G (``nonequilibrium``), F_th, and with the theory's G
   through the interpolant below (a check of the quadrature);
@@ -39,15 +40,19 @@ import json
 import math
 import tomllib
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import xarray as xr
 
 from drivengas.config import Config, config_from_mapping
-from drivengas.geometry import Box
-from drivengas.reproduce.analysis import combine_replicas, gas_phi
-from drivengas.theory import enskog, force, hydro
+from drivengas.reproduce.analysis import (
+    MEASURED_K_CUT,
+    combine_replicas,
+    gas_phi,
+    measured_pressure_integrand,
+    measured_structure_force,
+)
+from drivengas.theory import hydro
 
 BANDS = (0.03, 0.06, 0.12, 0.25, 0.5, 1.0)  # edges of the k bands of the table [1/R]
 STATE_KEYS = ("phi_gas", "alpha", "n_particles", "box_area")
@@ -91,21 +96,6 @@ def combined(runs: list[xr.Dataset], name: str) -> tuple[np.ndarray, np.ndarray]
     return np.asarray(mean), np.asarray(err)
 
 
-def integrands(
-    k: np.ndarray, snn: tuple[np.ndarray, np.ndarray], snt: tuple[np.ndarray, np.ndarray],
-    coeffs: hydro.HydroCoefficients,
-) -> dict[str, np.ndarray]:  # fmt: skip
-    """Measured G (with error) and the theory's, [T_MF], at the wave numbers k [1/R]."""
-    gp = float(enskog.dg_dn(coeffs.phi))
-    half_t_gpp = 0.5 * coeffs.temperature * float(enskog.d2g_dn2(coeffs.phi, coeffs.R))
-    g_inf = force.large_k_integrand(coeffs)
-    return {
-        "measured": gp * snt[0] + half_t_gpp * snn[0] - g_inf,
-        "measured_err": np.hypot(gp * snt[1], half_t_gpp * snn[1]),
-        "theory": force.pressure_integrand(k, coeffs, "nonequilibrium"),
-    }
-
-
 def ratio_fit(measured: np.ndarray, error: np.ndarray, theory: np.ndarray) -> dict[str, float]:
     """Least squares of measured = r theory: r, its error (scaled by sqrt(chi^2/dof) > 1), chi^2."""
     w = 1.0 / error**2
@@ -117,68 +107,19 @@ def ratio_fit(measured: np.ndarray, error: np.ndarray, theory: np.ndarray) -> di
     return {"r": r, "r_err": scale / math.sqrt(norm), "chi2": chi2, "dof": dof}
 
 
-def hat(k_nodes: np.ndarray, i: int) -> force.Integrand:
-    """The piecewise-linear (in ln k) interpolant's basis function of node i; the last ends
-    at its node (a step), so that the theory takes over above it."""
-    u = np.log(k_nodes)
-
-    def basis(k: np.ndarray) -> np.ndarray:
-        x = np.log(k)
-        left = (x - u[i - 1]) / (u[i] - u[i - 1]) if i > 0 else np.ones_like(x)
-        right = (u[i + 1] - x) / (u[i + 1] - u[i]) if i + 1 < u.size else np.ones_like(x)
-        inside = (x >= (u[i - 1] if i > 0 else -np.inf)) & (x <= u[min(i + 1, u.size - 1)])
-        return np.where(inside, np.clip(np.minimum(left, right), 0.0, 1.0), 0.0)
-
-    return basis
-
-
-def force_weights(config: Config, k_nodes: np.ndarray) -> dict[str, Any]:
-    """The force on B along A -> B [T_MF/R] as a linear functional of G at ``k_nodes``.
-
-    F = sum_i G_i w_i + F_above: G interpolated linearly in ln k between the
-    nodes (the box's smallest mode is the first node, so nothing is
-    extrapolated below), the theory's ``nonequilibrium`` G above the last.
-    Returns the weights w_i [1/R per T_MF], F_above and the theory's F_th.
-    """
-    from drivengas.md.runner import _pair_axes
-
-    box, shapes = config.geometry()
-    coeffs = hydro.HydroCoefficients.from_state(gas_phi(config), config.alpha)
-    axis = _pair_axes(config)
-    assert axis is not None  # two intruders
-    # G's kinks at the nodes and its step at the last one need more inner nodes than the
-    # smooth theory (the interpolated theory reproduces F_th to the printed accuracy)
-    fine = force.QuadratureOptions(ky_nodes=400, chebyshev_degree=64)
-
-    def along(integrand: force.Integrand | None, options: force.QuadratureOptions) -> float:
-        f = force.intruder_forces(
-            shapes, Box(box.lx, box.ly), coeffs, "nonequilibrium", options, indices=[1],
-            integrand=integrand,
-        )  # fmt: skip
-        return float(f[1] @ axis[0])
-
-    def above(k: np.ndarray) -> np.ndarray:
-        return np.where(k > k_nodes[-1], force.pressure_integrand(k, coeffs, "nonequilibrium"), 0)
-
-    weights = np.array([along(hat(k_nodes, i), fine) for i in range(k_nodes.size)])
-    return {
-        "weights": weights,
-        "above": along(above, fine),
-        "theory": along(None, force.QuadratureOptions()),
-    }
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("paths", type=Path, nargs="+", help="result.nc files or directories")
-    parser.add_argument("--k-cut", type=float, default=0.3, help="[1/R] measured G up to here")
+    parser.add_argument(
+        "--k-cut", type=float, default=MEASURED_K_CUT, help="[1/R] measured G up to here"
+    )
     parser.add_argument("--plot", type=Path, help="save G k^2 against k (PNG, PDF, ...)")
     args = parser.parse_args()
     files = result_files(args.paths)
     runs, config = load_runs(files)
     k = runs[0]["k"].values
     coeffs = hydro.HydroCoefficients.from_state(gas_phi(config), config.alpha)
-    g = integrands(k, combined(runs, "S_nn"), combined(runs, "S_nT"), coeffs)
+    g = measured_pressure_integrand(k, combined(runs, "S_nn"), combined(runs, "S_nT"), coeffs)
 
     rows = []
     for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
@@ -188,12 +129,13 @@ def main() -> None:
             rows.append({"k_lo": lo, "k_hi": hi, "bins": int(band.sum()), **fit})
     cut = k <= args.k_cut
     fit = ratio_fit(g["measured"][cut], g["measured_err"][cut], g["theory"][cut])
-    functional = force_weights(config, k[cut])
-    w = functional["weights"]
-    f_th, f_above = functional["theory"], functional["above"]
-    f_interp = float(w @ g["theory"][cut]) + f_above  # the theory through the same interpolant
-    f_g = float(w @ g["measured"][cut]) + f_above
-    f_g_err = float(np.sqrt(np.sum((w * g["measured_err"][cut]) ** 2)))
+    recipe = measured_structure_force(config, runs, args.k_cut)
+    f_th, f_interp, f_above = (
+        recipe["theory"],
+        recipe["theory_interpolated"],
+        recipe["theory_above_cut"],
+    )
+    f_g, f_g_err = recipe["force"], recipe["force_err"]
     f_meas, f_meas_err = combined(runs, "force_antisymmetric")
     report = {
         "runs": len(runs),

@@ -4,7 +4,8 @@ Contract: :func:`study_table` turns a merged sweep (one study) into a Dataset
 over its state points with replica-combined means and errors and the theory's
 force in every reading at the same state; :func:`sign_change`,
 :func:`reading_support` and :func:`orientation_ratios` derive the report's
-comparisons from such tables.
+comparisons from such tables; :func:`measured_structure_force` puts the
+simulation's own structure factors through the theory's force recipe.
 
 Combining replicas.  Each replica's mean has a block-averaged standard error
 sigma_r (correlation in time, :func:`drivengas.analysis.statistics.block_average`).
@@ -34,7 +35,7 @@ import xarray as xr
 from drivengas.config import Config
 from drivengas.geometry import Box
 from drivengas.sweep import OBSERVABLES, Sweep
-from drivengas.theory import hydro
+from drivengas.theory import enskog, force, hydro
 from drivengas.theory.force import STRUCTURES, ForceCalculator
 
 READINGS: tuple[str, ...] = tuple(STRUCTURES)
@@ -103,6 +104,140 @@ def theory_force(config: Config, structure: str) -> float:
     axes = _pair_axes(config)
     assert axes is not None  # two intruders
     return float(forces[1] @ axes[0])
+
+
+MEASURED_K_CUT = 0.3
+"""[1/R] The measured G(k) enters the force up to here (k l_mf < 1 at the reference
+state); above ~0.4 / R the measured S_nn rises to the fluid's local structure (the
+first peak of S(k) at k ~ pi / R), which the hydrodynamic G does not describe."""
+
+
+def measured_pressure_integrand(
+    k: np.ndarray,
+    snn: tuple[np.ndarray, np.ndarray],
+    snt: tuple[np.ndarray, np.ndarray],
+    coeffs: hydro.HydroCoefficients,
+) -> dict[str, np.ndarray]:
+    """G(k) = g' S_nT + T g'' S_nn / 2 - G_inf [T_MF] from measured S, and the theory's.
+
+    ``snn``, ``snt`` are (mean, error) on the wave numbers ``k`` [1/R], in
+    the units of the simulation's result (1/R^2 and T_MF).  g', g'' and
+    G_inf (:func:`drivengas.theory.force.large_k_integrand`) are Enskog's at
+    the state of ``coeffs``, in both; the theory's G is the
+    ``nonequilibrium`` reading's.  The error takes the two structure
+    factors' errors as independent.
+
+    Returns
+    -------
+    dict
+        ``measured``, ``measured_err`` and ``theory``, arrays over k.
+    """
+    gp = float(enskog.dg_dn(coeffs.phi))
+    half_t_gpp = 0.5 * coeffs.temperature * float(enskog.d2g_dn2(coeffs.phi, coeffs.R))
+    g_inf = force.large_k_integrand(coeffs)
+    return {
+        "measured": gp * snt[0] + half_t_gpp * snn[0] - g_inf,
+        "measured_err": np.hypot(gp * snt[1], half_t_gpp * snn[1]),
+        "theory": force.pressure_integrand(k, coeffs, "nonequilibrium"),
+    }
+
+
+def log_hat(k_nodes: np.ndarray, i: int) -> force.Integrand:
+    """Basis function i of linear interpolation in ln k through ``k_nodes`` (ascending).
+
+    The last one ends at its node (a step): above the nodes the basis is zero.
+    """
+    u = np.log(np.asarray(k_nodes, dtype=float))
+
+    def basis(k: np.ndarray) -> np.ndarray:
+        x = np.log(k)
+        left = (x - u[i - 1]) / (u[i] - u[i - 1]) if i > 0 else np.ones_like(x)
+        right = (u[i + 1] - x) / (u[i + 1] - u[i]) if i + 1 < u.size else np.ones_like(x)
+        inside = (x >= (u[i - 1] if i > 0 else -np.inf)) & (x <= u[min(i + 1, u.size - 1)])
+        return np.where(inside, np.clip(np.minimum(left, right), 0.0, 1.0), 0.0)
+
+    return basis
+
+
+def measured_structure_force(
+    config: Config, runs: Sequence[xr.Dataset], k_cut: float = MEASURED_K_CUT
+) -> dict[str, Any]:
+    """The force recipe fed the simulation's S_nn, S_nT: the force on B along A -> B [T_MF/R].
+
+    The force is linear in G(k), so with G interpolated linearly in ln k
+    between the measured shells k_i <= ``k_cut`` (the box's smallest mode is
+    the first shell, so nothing is extrapolated below it) and the theory's
+    ``nonequilibrium`` G above,
+
+        F = sum_i G_i w_i + F_above,
+
+    with w_i the force of basis function i (:func:`log_hat`, through
+    :class:`drivengas.theory.force.ForceCalculator`'s ``integrand=``), and
+    the error sqrt(sum (w_i sigma_i)^2) from the shells' errors.  The
+    replicas' S are combined first (:func:`combine_replicas`).
+
+    Parameters
+    ----------
+    config : Config
+        The runs' state: driven, two intruders.
+    runs : sequence of xarray.Dataset
+        Results (``result.nc``) with ``S_nn``, ``S_nT`` and their errors on
+        one k grid.
+    k_cut : float
+        [1/R] measured G up to here.
+
+    Returns
+    -------
+    dict
+        ``force``, ``force_err``; ``theory`` (the recipe with the theory's G),
+        ``theory_interpolated`` (the theory's G through the same
+        interpolant: a check of the quadrature), ``theory_above_cut``
+        (F_above); ``k`` and ``measured``, ``measured_err``, ``theory_g``: G at
+        the shells up to ``k_cut`` [T_MF]; ``k_cut``.
+    """
+    from drivengas.md.runner import _pair_axes
+
+    if not runs or any("S_nn" not in run for run in runs):
+        raise ValueError("every run needs structure factors (run.structure_every > 0)")
+    k = runs[0]["k"].values
+    stacked = {}
+    for name in ("S_nn", "S_nT"):
+        values = np.stack([run[name].values for run in runs], axis=-1)
+        errors = np.stack([run[f"{name}_err"].values for run in runs], axis=-1)
+        stacked[name] = combine_replicas(values, errors)[:2]
+    coeffs = hydro.HydroCoefficients.from_state(gas_phi(config), config.alpha)
+    g = measured_pressure_integrand(k, stacked["S_nn"], stacked["S_nT"], coeffs)
+    cut = (k <= k_cut) & np.isfinite(g["measured"])
+    nodes = k[cut]
+    box, shapes = config.geometry()
+    axis = _pair_axes(config)
+    if axis is None:
+        raise ValueError("the force recipe needs two intruders")
+    # the basis's kinks and the step at the last node need more inner nodes than the
+    # smooth theory: the interpolated theory then reproduces the theory to ~3e-3
+    fine = force.QuadratureOptions(ky_nodes=400, chebyshev_degree=64)
+
+    def along(integrand: force.Integrand | None, options: force.QuadratureOptions) -> float:
+        f = ForceCalculator(coeffs, Box(box.lx, box.ly), "nonequilibrium", options, integrand)
+        return float(f.forces(shapes, indices=[1])[1] @ axis[0])
+
+    def above(q: np.ndarray) -> np.ndarray:
+        return np.where(q > nodes[-1], force.pressure_integrand(q, coeffs, "nonequilibrium"), 0.0)
+
+    weights = np.array([along(log_hat(nodes, i), fine) for i in range(nodes.size)])
+    f_above = along(above, fine)
+    return {
+        "force": float(weights @ g["measured"][cut]) + f_above,
+        "force_err": float(np.sqrt(np.sum((weights * g["measured_err"][cut]) ** 2))),
+        "theory": along(None, force.QuadratureOptions()),
+        "theory_interpolated": float(weights @ g["theory"][cut]) + f_above,
+        "theory_above_cut": f_above,
+        "k": nodes,
+        "measured": g["measured"][cut],
+        "measured_err": g["measured_err"][cut],
+        "theory_g": g["theory"][cut],
+        "k_cut": k_cut,
+    }
 
 
 def study_table(sweep: Sweep, merged: xr.Dataset, readings: Sequence[str] = READINGS) -> xr.Dataset:

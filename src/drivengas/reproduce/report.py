@@ -329,6 +329,11 @@ def markdown(report: Mapping[str, Any]) -> str:
         row("equilibrium force (elastic, undriven, at T_s), reference state", "",
             _pm(ref["force_equilibrium"], ref["force_equilibrium_err"]),
             [""] * len(readings))  # fmt: skip
+    if ref.get("force_measured_structure") is not None:
+        row(f"the theory's recipe fed the simulated S_nn, S_nT (k R <= "
+            f"{ref['measured_structure_k_cut']:g}; `nonequilibrium` above), reference state", "",
+            _pm(ref["force_measured_structure"], ref["force_measured_structure_err"]),
+            [""] * len(readings))  # fmt: skip
     row("sd of F_B,x per interval", f"{PAPER_SD}", _num(ref["force_sd"], 3), [""] * len(readings))
 
     def root_text(root: Mapping[str, Any] | None) -> str:

@@ -32,6 +32,7 @@ import numpy as np
 import xarray as xr
 
 from drivengas import io
+from drivengas.config import Config
 from drivengas.reproduce import analysis, report
 from drivengas.reproduce.plan import Plan, Setup, calibrate, plan_reproduction, studies
 from drivengas.sweep import (
@@ -230,7 +231,7 @@ def reproduce(
     for name, ds in theory.items():
         io.write_dataset(ds, data_dir / f"theory_{name}.nc", config={"curve": name})
     runs = _replica_runs(sweeps["reference"], store)
-    material = _Material(setup, plan, tables, theory, runs, phi_gas)
+    material = _Material(setup, plan, tables, theory, runs, phi_gas, reference_config)
     numbers = _numbers(material)
     numbers["figures"] = _figures(material, numbers["phi_c"], out / "figures")
     numbers["failures"] = failures
@@ -266,6 +267,7 @@ class _Material:
     theory: dict[str, xr.Dataset]
     runs: list[xr.Dataset]  # the finished replicas of the reference state (result.nc)
     phi_gas: float
+    reference_config: Config
 
 
 def _numbers(m: _Material) -> dict[str, Any]:
@@ -311,6 +313,14 @@ def _numbers(m: _Material) -> dict[str, Any]:
     for name in _eq_keys(setup):
         if name in ref_table:
             reference[name] = _finite(ref_table[name].values[0])
+    if runs and all("S_nn" in run for run in runs):
+        # the theory's recipe fed the simulation's own S_nn, S_nT: does it give the force?
+        recipe = analysis.measured_structure_force(m.reference_config, runs)
+        reference.update(
+            force_measured_structure=recipe["force"],
+            force_measured_structure_err=recipe["force_err"],
+            measured_structure_k_cut=recipe["k_cut"],
+        )
     theory_roots = {
         str(r): _finite(v)
         for r, v in zip(
