@@ -167,7 +167,7 @@ def test_measured_structure_force_gives_the_theory_for_the_theorys_structure():
         )  # fmt: skip
 
     one = analysis.measured_structure_force(config, [run(1.0)])
-    assert one["k"][-1] <= analysis.MEASURED_K_CUT < k[one["k"].size]
+    assert k[one["nodes"] - 1] <= analysis.MEASURED_K_CUT < k[one["nodes"]]
     assert one["force"] == pytest.approx(one["theory"], rel=5e-3)
     assert one["force"] == pytest.approx(one["theory_interpolated"], rel=1e-12)
     assert 0.0 < one["theory_above_cut"] < one["theory"]
@@ -242,7 +242,7 @@ def test_small_reproduction_writes_report_figures_and_data(small_reproduction):
     assert set(numbers["figures"]) == {
         "fig2_reference", "fig3a_force_vs_distance", "fig3b_force_vs_phi",
         "fig5_force_vs_eccentricity", "fig6_force_vs_orientation", "fig7_orientation_map",
-        "structure_factors", "bath_step",
+        "structure_factors", "pressure_integrand", "bath_step",
     }  # fmt: skip
 
     def refuse(constant):

@@ -49,10 +49,8 @@ from drivengas.reproduce.analysis import (
     MEASURED_K_CUT,
     combine_replicas,
     gas_phi,
-    measured_pressure_integrand,
     measured_structure_force,
 )
-from drivengas.theory import hydro
 
 BANDS = (0.03, 0.06, 0.12, 0.25, 0.5, 1.0)  # edges of the k bands of the table [1/R]
 STATE_KEYS = ("phi_gas", "alpha", "n_particles", "box_area")
@@ -117,9 +115,10 @@ def main() -> None:
     args = parser.parse_args()
     files = result_files(args.paths)
     runs, config = load_runs(files)
-    k = runs[0]["k"].values
-    coeffs = hydro.HydroCoefficients.from_state(gas_phi(config), config.alpha)
-    g = measured_pressure_integrand(k, combined(runs, "S_nn"), combined(runs, "S_nT"), coeffs)
+    recipe = measured_structure_force(config, runs, args.k_cut)
+    k = recipe["k"]
+    g = {"measured": recipe["measured"], "measured_err": recipe["measured_err"]}
+    g["theory"] = recipe["theory_g"]
 
     rows = []
     for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
@@ -129,7 +128,6 @@ def main() -> None:
             rows.append({"k_lo": lo, "k_hi": hi, "bins": int(band.sum()), **fit})
     cut = k <= args.k_cut
     fit = ratio_fit(g["measured"][cut], g["measured_err"][cut], g["theory"][cut])
-    recipe = measured_structure_force(config, runs, args.k_cut)
     f_th, f_interp, f_above = (
         recipe["theory"],
         recipe["theory_interpolated"],
@@ -171,32 +169,13 @@ def main() -> None:
     print(f"  measured G to k_cut, theory above {f_g:+.4f} +- {f_g_err:.4f}")
     print(f"  simulated                          {f_meas:+.4f} +- {f_meas_err:.4f}")
     if args.plot:
-        plot(k, g, fit["r"], args.k_cut, args.plot)
+        from drivengas.reproduce.report import figure_pressure_integrand
 
-
-def plot(k: np.ndarray, g: dict[str, np.ndarray], r: float, k_cut: float, path: Path) -> None:
-    """G k^2 against k (log k): measured with errors, the theory and r times it."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6.0, 4.2), layout="constrained")
-    ax = fig.add_subplot()
-    shown = k <= 2.0 * k_cut
-    ax.errorbar(k[shown], (g["measured"] * k**2)[shown], yerr=(g["measured_err"] * k**2)[shown],
-                fmt="o", color="k", markersize=3, capsize=1.5, label="simulation")  # fmt: skip
-    ax.plot(k[shown], (g["theory"] * k**2)[shown], color="tab:blue",
-            label="theory (nonequilibrium)")  # fmt: skip
-    ax.plot(k[shown], (r * g["theory"] * k**2)[shown], color="tab:blue", linestyle="--",
-            label=f"{r:.2f} x theory")  # fmt: skip
-    ax.axvline(k_cut, color="0.6", linewidth=0.8)
-    ax.set_xscale("log")
-    ticks = [t for t in (0.03, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0) if k[0] <= t <= k[shown][-1]]
-    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
-    ax.minorticks_off()
-    ax.set_xlabel(r"$k$ [$1/R$]")
-    ax.set_ylabel(r"$G(k)\,k^2$ [$T_{\rm MF}/R^2$]")
-    ax.legend(fontsize="small")
-    fig.savefig(path, dpi=150)
-    print(f"wrote {path}")
+        note = (
+            f"{len(runs)} runs, {report['intervals']} intervals, phi_gas = {report['phi_gas']:.4f}"
+        )
+        figure_pressure_integrand(recipe, (f_meas, f_meas_err), note).savefig(args.plot, dpi=150)
+        print(f"wrote {args.plot}")
 
 
 if __name__ == "__main__":

@@ -192,8 +192,9 @@ def measured_structure_force(
         ``force``, ``force_err``; ``theory`` (the recipe with the theory's G),
         ``theory_interpolated`` (the theory's G through the same
         interpolant: a check of the quadrature), ``theory_above_cut``
-        (F_above); ``k`` and ``measured``, ``measured_err``, ``theory_g``: G at
-        the shells up to ``k_cut`` [T_MF]; ``k_cut``.
+        (F_above); ``k`` (every shell) with ``measured``, ``measured_err``
+        and ``theory_g``, G there [T_MF]; ``k_cut`` and ``nodes``, the shells
+        that enter the force.
     """
     from drivengas.md.runner import _pair_axes
 
@@ -232,11 +233,12 @@ def measured_structure_force(
         "theory": along(None, force.QuadratureOptions()),
         "theory_interpolated": float(weights @ g["theory"][cut]) + f_above,
         "theory_above_cut": f_above,
-        "k": nodes,
-        "measured": g["measured"][cut],
-        "measured_err": g["measured_err"][cut],
-        "theory_g": g["theory"][cut],
+        "k": k,
+        "measured": g["measured"],
+        "measured_err": g["measured_err"],
+        "theory_g": g["theory"],
         "k_cut": k_cut,
+        "nodes": int(nodes.size),
     }
 
 

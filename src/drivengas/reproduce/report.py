@@ -249,6 +249,47 @@ def figure_structure(runs: Sequence[xr.Dataset], theory: xr.Dataset, note: str) 
     return fig
 
 
+def figure_pressure_integrand(
+    recipe: Mapping[str, Any], simulated: tuple[float, float] | None, note: str = ""
+) -> Figure:
+    """The force recipe's integrand G(k) k^2, measured against the theory, with the forces.
+
+    ``recipe`` as :func:`drivengas.reproduce.analysis.measured_structure_force`
+    returns it; ``simulated``: the measured (F_B - F_A)/2 and its error
+    [T_MF/R].  G k^2 is flat where G ~ 1/k^2; the grey line is the cut
+    below which the measured G enters the force.
+    """
+    fig = Figure(figsize=(6.4, 4.6), layout="constrained")
+    ax = fig.add_subplot()
+    k, k_cut = np.asarray(recipe["k"]), float(recipe["k_cut"])
+    shown = k <= 2.0 * k_cut
+    k2 = k[shown] ** 2
+    ax.errorbar(k[shown], np.asarray(recipe["measured"])[shown] * k2,
+                yerr=np.asarray(recipe["measured_err"])[shown] * k2,
+                label="from the simulated S(k)", **SIM_STYLE)  # fmt: skip
+    ax.plot(k[shown], np.asarray(recipe["theory_g"])[shown] * k2, label="theory: nonequilibrium",
+            **_style("nonequilibrium"))  # fmt: skip
+    ax.axvline(k_cut, color="0.6", linewidth=0.8)
+    ax.axhline(0.0, color="0.8", linewidth=0.6)
+    ax.set_xscale("log")
+    ticks = [t for t in (0.03, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0) if k[0] <= t <= k[shown][-1]]
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.minorticks_off()
+    ax.set_xlabel(r"$k$ [$1/R$]")
+    ax.set_ylabel(r"$G(k)\,k^2$ [$T_{\rm MF}/R^2$]")
+    lines = [
+        f"force on B [T_MF/R]: theory {recipe['theory']:+.4f}",
+        f"recipe with measured G (k R <= {k_cut:g}): "
+        f"{recipe['force']:+.4f} ± {recipe['force_err']:.4f}",
+    ]
+    if simulated is not None:
+        lines.append(f"simulated (F_B - F_A)/2: {simulated[0]:+.4f} ± {simulated[1]:.4f}")
+    ax.text(0.02, 0.97, "\n".join(lines), transform=ax.transAxes, va="top", fontsize="small")
+    ax.legend(fontsize="small", loc="center left")
+    _note(fig, note)
+    return fig
+
+
 def figure_dt(table: xr.Dataset, note: str) -> Figure:
     """The white-noise limit: T_s / T_MF, a2, Z and (F_B - F_A)/2 against the bath step."""
     fig = Figure(figsize=(10.0, 7.0), layout="constrained")
@@ -426,6 +467,8 @@ def markdown(report: Mapping[str, Any]) -> str:
         "fig7_orientation_map": "Fig. 7 (theory, nonequilibrium reading) with the simulated "
         "orientations and their (F_B - F_A)/2.",
         "structure_factors": "S(k) measured at the reference state against the theory.",
+        "pressure_integrand": "The force recipe's integrand G(k) = g' S_nT + T g'' S_nn / 2 "
+        "- G_inf from the measured S(k) against the theory's, and the force each gives.",
         "bath_step": "The white-noise limit: results against the bath step.",
     }
     lines += ["## Figures", ""]

@@ -32,7 +32,6 @@ import numpy as np
 import xarray as xr
 
 from drivengas import io
-from drivengas.config import Config
 from drivengas.reproduce import analysis, report
 from drivengas.reproduce.plan import Plan, Setup, calibrate, plan_reproduction, studies
 from drivengas.sweep import (
@@ -231,7 +230,13 @@ def reproduce(
     for name, ds in theory.items():
         io.write_dataset(ds, data_dir / f"theory_{name}.nc", config={"curve": name})
     runs = _replica_runs(sweeps["reference"], store)
-    material = _Material(setup, plan, tables, theory, runs, phi_gas, reference_config)
+    # the theory's recipe fed the simulation's own S_nn, S_nT: does it give the force?
+    recipe = (
+        analysis.measured_structure_force(reference_config, runs)
+        if runs and all("S_nn" in run for run in runs)
+        else None
+    )
+    material = _Material(setup, plan, tables, theory, runs, phi_gas, recipe)
     numbers = _numbers(material)
     numbers["figures"] = _figures(material, numbers["phi_c"], out / "figures")
     numbers["failures"] = failures
@@ -267,7 +272,7 @@ class _Material:
     theory: dict[str, xr.Dataset]
     runs: list[xr.Dataset]  # the finished replicas of the reference state (result.nc)
     phi_gas: float
-    reference_config: Config
+    recipe: dict[str, Any] | None  # analysis.measured_structure_force at the reference state
 
 
 def _numbers(m: _Material) -> dict[str, Any]:
@@ -313,13 +318,11 @@ def _numbers(m: _Material) -> dict[str, Any]:
     for name in _eq_keys(setup):
         if name in ref_table:
             reference[name] = _finite(ref_table[name].values[0])
-    if runs and all("S_nn" in run for run in runs):
-        # the theory's recipe fed the simulation's own S_nn, S_nT: does it give the force?
-        recipe = analysis.measured_structure_force(m.reference_config, runs)
+    if m.recipe is not None:
         reference.update(
-            force_measured_structure=recipe["force"],
-            force_measured_structure_err=recipe["force_err"],
-            measured_structure_k_cut=recipe["k_cut"],
+            force_measured_structure=m.recipe["force"],
+            force_measured_structure_err=m.recipe["force_err"],
+            measured_structure_k_cut=m.recipe["k_cut"],
         )
     theory_roots = {
         str(r): _finite(v)
@@ -393,9 +396,16 @@ def _figures(m: _Material, phi_c: dict[str, Any], directory: Path) -> dict[str, 
     if runs:
         made["fig2_reference"] = report.figure_reference(runs, note)
         made["structure_factors"] = report.figure_structure(runs, theory["structure"], note)
+    if m.recipe is not None:
+        ref = tables["reference"]
+        simulated = (
+            float(ref["force_antisymmetric"].values[0]),
+            float(ref["force_antisymmetric_err"].values[0]),
+        )
+        made["pressure_integrand"] = report.figure_pressure_integrand(m.recipe, simulated, note)
     order = ("fig2_reference", "fig3a_force_vs_distance", "fig3b_force_vs_phi",
              "fig5_force_vs_eccentricity", "fig6_force_vs_orientation", "fig7_orientation_map",
-             "structure_factors", "bath_step")  # fmt: skip
+             "structure_factors", "pressure_integrand", "bath_step")  # fmt: skip
     paths = {}
     for name in order:
         if name not in made:
