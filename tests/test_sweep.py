@@ -16,8 +16,10 @@ from drivengas.cli import app
 from drivengas.sweep import (
     SweepError,
     dask_client,
+    default_drift,
     load_sweep,
     merge_sweep,
+    point_dir,
     replica_dir,
     replica_seed,
     run_sweep,
@@ -244,6 +246,37 @@ def test_bad_options_exit_2(sweep_file, tmp_path):
     ]:
         result = runner.invoke(app, ["sweep", str(sweep_file), "--out", out, *args])
         assert result.exit_code == 2 and word in result.stderr, result.output
+
+
+def test_points_of_an_older_default_are_named(tmp_path, capsys):
+    """A stored point that differs only in a key the sweep file leaves unset is reported."""
+    import dataclasses
+
+    from drivengas.cli import _warn_default_drift
+
+    base = {"system": {"n_particles": 200, "box": 36.0}, "intruders": []}
+    sweep = sweep_from_mapping({"replicas": 1, "base": base, "grid": {"system.alpha": [0.8, 0.9]}})
+    old_point = sweep.points[1]
+    old_config = dataclasses.replace(old_point.config, dt=0.1)  # as under the old default
+    assert old_point.config.dt != 0.1
+    stored = tmp_path / "points" / "0123456789abcdef"
+    (stored / "replica-0").mkdir(parents=True)
+    (stored / "config.toml").write_text(old_config.to_toml())
+    (stored / "replica-0" / "result.nc").write_bytes(b"")
+    (point_dir(tmp_path, sweep.points[0]) / "replica-0").mkdir(parents=True)  # our own point
+    (point_dir(tmp_path, sweep.points[0]) / "config.toml").write_text(sweep.points[0].toml)
+    (found,) = default_drift(sweep, tmp_path)
+    assert found["keys"] == {"bath.dt": (0.1, old_point.config.dt)}
+    assert found["point"] == {"system.alpha": "0.9"} and found["finished"] == 1
+    _warn_default_drift(sweep, tmp_path, tmp_path / "sweep.toml")
+    err = capsys.readouterr().err
+    assert "bath.dt = 0.1" in err and "If a default has changed" in err
+    # a sweep that sets bath.dt asked for the difference: nothing to say
+    gridded = sweep_from_mapping(
+        {"base": base, "grid": {"system.alpha": [0.9], "bath.dt": [0.2, 0.4]}}
+    )
+    assert default_drift(gridded, tmp_path) == []
+    assert default_drift(sweep, tmp_path / "nowhere") == []
 
 
 def test_dimension_names_do_not_clash():

@@ -621,6 +621,27 @@ def _simulation_progress() -> Iterator[Callable[[Any], None] | None]:
         yield update
 
 
+def _warn_default_drift(sweep: Any, out: Path, sweep_file: Path) -> None:
+    """Say on stderr which stored points differ from the sweep's only in keys it leaves unset."""
+    from drivengas.sweep import default_drift
+
+    for found in default_drift(sweep, out):
+        keys = found["keys"]
+        where = ", ".join(f"{k} = {v}" for k, v in found["point"].items()) or "its one point"
+        changes = "; ".join(
+            f"{k}: {old!r} in the store, {new!r} now" for k, (old, new) in keys.items()
+        )
+        settings = ", ".join(f"{k} = {old!r}" for k, (old, _) in keys.items())
+        typer.echo(
+            f"drivengas sweep: note: {found['dir']} ({found['finished']} finished replicas) "
+            f"differs from this sweep's point ({where}) only in keys that {sweep_file} does "
+            f"not set ({changes}). If a default has changed since it ran, this sweep runs "
+            f"the point afresh; to continue the stored one, set {settings} in the sweep "
+            "file's [base].",
+            err=True,
+        )
+
+
 @app.command("sweep")
 def sweep_command(
     sweep_file: Annotated[
@@ -648,6 +669,7 @@ def sweep_command(
             sweep = load_sweep(sweep_file)
         except SweepError as err:
             raise UsageError(str(err)) from None
+    _warn_default_drift(sweep, out, sweep_file)
     n_runs = len(sweep.unique_points()) * sweep.replicas
     if sys.stderr.isatty():
         typer.echo(

@@ -155,6 +155,7 @@ class Sweep:
     replicas: int
     chunk_collisions_per_particle: float
     base_seed: int
+    explicit_keys: frozenset[str] = frozenset()  # config keys the sweep file sets (base, grid)
 
     def describe(self, point: StatePoint) -> dict[str, str]:
         """{key: readable value} of a state point."""
@@ -298,7 +299,10 @@ def sweep_from_mapping(data: Mapping[str, Any], root: Path | None = None) -> Swe
         points.append(StatePoint(index, config, toml, hashlib.sha256(toml.encode()).hexdigest()))
     # (the base alone need not be valid: the grid may set what it lacks, e.g. intruders
     # that fit a smaller box; with an empty grid, the one point is the base)
-    return Sweep(tuple(axes), tuple(points), replicas, float(chunk), points[0].config.seed)
+    explicit = frozenset(_flatten_grid(base)) | frozenset(grid)
+    return Sweep(
+        tuple(axes), tuple(points), replicas, float(chunk), points[0].config.seed, explicit
+    )
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -321,6 +325,63 @@ def point_dir(out: Path, point: StatePoint) -> Path:
 def replica_dir(out: Path, point: StatePoint, replica: int) -> Path:
     """Directory of one replica (checkpoint.pkl, then result.nc)."""
     return point_dir(out, point) / f"replica-{replica}"
+
+
+def default_drift(sweep: Sweep | Sequence[Sweep], out: str | Path) -> list[dict[str, Any]]:
+    """State points in the store that differ from one of ``sweep``'s only in unset keys.
+
+    A point in ``out`` that no sweep holds is foreign: another sweep's, or
+    this one's from before a default changed (``bath.dt``'s went from 0.1
+    to 0.2 mean free times, which changes the digest of every point that
+    does not set it).  It is reported when its nearest point of ``sweep``
+    (fewest differing keys) differs only in keys that the sweep file does
+    not set: then the file cannot have asked for the difference.  Points of
+    other sweeps that differ in a key this file sets (a grid of the store's
+    other sweep, say) are not reported.
+
+    Returns
+    -------
+    list of dict
+        One per such point: ``dir`` (the point's directory), ``finished``
+        (its replicas with a result), ``point`` (the nearest point's grid
+        description), ``keys`` {key: (value in the store, value now)}.
+    """
+    from drivengas.md.runner import RESULT_NAME
+
+    sweeps = [sweep] if isinstance(sweep, Sweep) else list(sweep)
+    points_dir = Path(out) / "points"
+    if not points_dir.is_dir():
+        return []
+    ours = {point.digest[:16]: (one, point) for one in sweeps for point in one.unique_points()}
+    flat_ours = {d: _flatten_grid(p.config.to_dict()) for d, (_, p) in ours.items()}
+    found = []
+    for directory in sorted(points_dir.iterdir()):
+        toml_path = directory / "config.toml"
+        if directory.name in ours or not toml_path.exists():
+            continue
+        try:
+            theirs = _flatten_grid(
+                config_from_mapping(tomllib.loads(toml_path.read_text())).to_dict()
+            )
+        except (ConfigError, tomllib.TOMLDecodeError):
+            continue  # written by another version of the config: nothing to compare
+        best: tuple[int, str, dict[str, tuple[Any, Any]]] | None = None
+        for digest, flat in flat_ours.items():
+            keys = sorted(set(flat) | set(theirs))
+            diff = {k: (theirs.get(k), flat.get(k)) for k in keys if theirs.get(k) != flat.get(k)}
+            if best is None or len(diff) < best[0]:
+                best = (len(diff), digest, diff)
+        if best is None or not best[2]:
+            continue
+        one, point = ours[best[1]]
+        if any(key in one.explicit_keys for key in best[2]):
+            continue
+        finished = sum(1 for r in directory.glob("replica-*") if (r / RESULT_NAME).exists())
+        found.append(
+            {"dir": str(directory), "finished": finished, "point": one.describe(point),
+             "keys": best[2]}
+        )  # fmt: skip
+    return found
 
 
 def unfinished_replicas(sweep: Sweep | Sequence[Sweep], out: str | Path) -> int:
