@@ -4,7 +4,10 @@
 
 Reads simulation results at one driven state point with two intruders (each
 ``result.nc`` given, or every ``result.nc`` under a directory given, e.g. a
-sweep store's replicas or ``validation/dt_convergence.py``'s output) and
+sweep store's point directory or ``validation/dt_convergence.py``'s
+output; the runs must share N, the box, phi_gas and alpha, and may differ
+in seed and bath step, which the S(k) and the force do not resolve at the
+default step and below: README, the dt-force table) and
 compares the pressure integrand of the force recipe (``Eq:PressureExp3``)
 
     G(k) = g'(n) S_nT(k) + (1/2) T g''(n) S_nn(k) - G_inf          [T_MF],
@@ -76,10 +79,14 @@ def load_runs(files: list[Path]) -> tuple[list[xr.Dataset], Config]:
                 raise SystemExit(f"{f}: {key} = {run.attrs[key]} differs from {files[0]}")
         if "S_nn" not in run or not np.array_equal(run["k"].values, first["k"].values):
             raise SystemExit(f"{f}: no structure factors on the k grid of {files[0]}")
-    config = config_from_mapping(tomllib.loads(first.attrs["config_toml"]))
+    config = _config(first)
     if len(config.intruders) != 2 or config.noise == 0.0:
         raise SystemExit("needs a driven run with two intruders")
     return runs, config
+
+
+def _config(run: xr.Dataset) -> Config:
+    return config_from_mapping(tomllib.loads(run.attrs["config_toml"]))
 
 
 def combined(runs: list[xr.Dataset], name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -137,6 +144,7 @@ def main() -> None:
     f_meas, f_meas_err = combined(runs, "force_antisymmetric")
     report = {
         "runs": len(runs),
+        "bath_steps": sorted({float(_config(run).dt) for run in runs}),
         "intervals": int(sum(int(run.attrs["intervals"]) for run in runs)),
         "phi_gas": gas_phi(config),
         "k_cut": args.k_cut,
