@@ -100,3 +100,10 @@ def test_every_key_is_documented():
     for key in C.KEYS:
         assert key.path in text and key.doc
         assert key.unit is not None
+
+
+def test_config_of_result_reads_the_stored_toml():
+    config = C.load_config(assignments=["system.alpha=0.9", "intruders=[]"])
+    assert C.config_of_result({"config_toml": config.to_toml()}) == config
+    with pytest.raises(C.ConfigError, match="not a drivengas result"):
+        C.config_of_result({})

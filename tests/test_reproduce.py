@@ -166,18 +166,21 @@ def test_measured_structure_force_gives_the_theory_for_the_theorys_structure():
             coords={"k": k},
         )  # fmt: skip
 
-    one = analysis.measured_structure_force(config, [run(1.0)])
+    one = analysis.measured_structure_force([run(1.0)], config=config)
     assert k[one["nodes"] - 1] <= analysis.MEASURED_K_CUT < k[one["nodes"]]
     assert one["force"] == pytest.approx(one["theory"], rel=5e-3)
     assert one["force"] == pytest.approx(one["theory_interpolated"], rel=1e-12)
     assert 0.0 < one["theory_above_cut"] < one["theory"]
-    two = analysis.measured_structure_force(config, [run(1.0), run(1.0)])
+    two = analysis.measured_structure_force([run(1.0), run(1.0)], config=config)
     assert two["force"] == pytest.approx(one["force"], rel=1e-12)
     assert two["force_err"] == pytest.approx(one["force_err"] / np.sqrt(2), rel=1e-9)
-    noisier = analysis.measured_structure_force(config, [run(3.0)])
+    noisier = analysis.measured_structure_force([run(3.0)], config=config)
+    # the config stored in a result is used when none is given
+    stored = run(1.0).assign_attrs(config_toml=config.to_toml())
+    assert analysis.measured_structure_force([stored])["force"] == one["force"]
     assert noisier["force_err"] == pytest.approx(3.0 * one["force_err"], rel=1e-9)
     with pytest.raises(ValueError, match="structure factors"):
-        analysis.measured_structure_force(config, [xr.Dataset()])
+        analysis.measured_structure_force([xr.Dataset()], config=config)
 
 
 def test_reading_support_counts_shared_points_once():

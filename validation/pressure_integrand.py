@@ -41,13 +41,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-from drivengas.config import Config, config_from_mapping
+from drivengas.config import Config, config_of_result
 from drivengas.reproduce.analysis import (
     MEASURED_K_CUT,
     combine_replicas,
@@ -79,14 +78,10 @@ def load_runs(files: list[Path]) -> tuple[list[xr.Dataset], Config]:
                 raise SystemExit(f"{f}: {key} = {run.attrs[key]} differs from {files[0]}")
         if "S_nn" not in run or not np.array_equal(run["k"].values, first["k"].values):
             raise SystemExit(f"{f}: no structure factors on the k grid of {files[0]}")
-    config = _config(first)
+    config = config_of_result(first.attrs)
     if len(config.intruders) != 2 or config.noise == 0.0:
         raise SystemExit("needs a driven run with two intruders")
     return runs, config
-
-
-def _config(run: xr.Dataset) -> Config:
-    return config_from_mapping(tomllib.loads(run.attrs["config_toml"]))
 
 
 def combined(runs: list[xr.Dataset], name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -122,7 +117,7 @@ def main() -> None:
     args = parser.parse_args()
     files = result_files(args.paths)
     runs, config = load_runs(files)
-    recipe = measured_structure_force(config, runs, args.k_cut)
+    recipe = measured_structure_force(runs, args.k_cut, config)
     k = recipe["k"]
     g = {"measured": recipe["measured"], "measured_err": recipe["measured_err"]}
     g["theory"] = recipe["theory_g"]
@@ -144,7 +139,7 @@ def main() -> None:
     f_meas, f_meas_err = combined(runs, "force_antisymmetric")
     report = {
         "runs": len(runs),
-        "bath_steps": sorted({float(_config(run).dt) for run in runs}),
+        "bath_steps": sorted({float(config_of_result(run.attrs).dt) for run in runs}),
         "intervals": int(sum(int(run.attrs["intervals"]) for run in runs)),
         "phi_gas": gas_phi(config),
         "k_cut": args.k_cut,

@@ -585,6 +585,16 @@ def load_config(path: str | Path | None = None, assignments: Sequence[str] = ())
     return config_from_mapping(apply_assignments(data, assignments))
 
 
+def config_of_result(attrs: Mapping[str, Any]) -> Config:
+    """The configuration a result was run with, from its attributes (``result.nc``'s ``attrs``).
+
+    Every result file stores its full configuration as TOML (``config_toml``).
+    """
+    if "config_toml" not in attrs:
+        raise ConfigError("the result holds no config_toml attribute: not a drivengas result")
+    return config_from_mapping(tomllib.loads(str(attrs["config_toml"])))
+
+
 def describe_keys(wrap: Callable[[str], str] = str) -> str:
     """A plain-text table of every key with its unit, default, range and meaning."""
     lines = []

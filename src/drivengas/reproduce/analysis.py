@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from drivengas.config import Config
+from drivengas.config import Config, config_of_result
 from drivengas.geometry import Box
 from drivengas.sweep import OBSERVABLES, Sweep
 from drivengas.theory import enskog, force, hydro
@@ -160,7 +160,7 @@ def log_hat(k_nodes: np.ndarray, i: int) -> force.Integrand:
 
 
 def measured_structure_force(
-    config: Config, runs: Sequence[xr.Dataset], k_cut: float = MEASURED_K_CUT
+    runs: Sequence[xr.Dataset], k_cut: float = MEASURED_K_CUT, config: Config | None = None
 ) -> dict[str, Any]:
     """The force recipe fed the simulation's S_nn, S_nT: the force on B along A -> B [T_MF/R].
 
@@ -178,13 +178,13 @@ def measured_structure_force(
 
     Parameters
     ----------
-    config : Config
-        The runs' state: driven, two intruders.
     runs : sequence of xarray.Dataset
         Results (``result.nc``) with ``S_nn``, ``S_nT`` and their errors on
-        one k grid.
+        one k grid, at one state: driven, two intruders.
     k_cut : float
         [1/R] measured G up to here.
+    config : Config, optional
+        The runs' state; default: the configuration stored in the first run.
 
     Returns
     -------
@@ -200,6 +200,8 @@ def measured_structure_force(
 
     if not runs or any("S_nn" not in run for run in runs):
         raise ValueError("every run needs structure factors (run.structure_every > 0)")
+    if config is None:
+        config = config_of_result(runs[0].attrs)
     k = runs[0]["k"].values
     stacked = {}
     for name in ("S_nn", "S_nT"):

@@ -232,7 +232,7 @@ def reproduce(
     runs = _replica_runs(sweeps["reference"], store)
     # the theory's recipe fed the simulation's own S_nn, S_nT: does it give the force?
     recipe = (
-        analysis.measured_structure_force(reference_config, runs)
+        analysis.measured_structure_force(runs, config=reference_config)
         if runs and all("S_nn" in run for run in runs)
         else None
     )
