@@ -1,13 +1,15 @@
 """Does the theory's force recipe, fed the simulation's own S(k), give the simulated force?
 
-    python validation/pressure_integrand.py RESULT.nc|DIR [...] [--k-cut 0.3] [--plot FILE.png]
+    python validation/pressure_integrand.py RESULT.nc|DIR [...] [--dt DT] [--k-cut 0.3]
+        [--plot FILE.png]
 
 Reads simulation results at one driven state point with two intruders (each
 ``result.nc`` given, or every ``result.nc`` under a directory given, e.g. a
 sweep store's point directory or ``validation/dt_convergence.py``'s
 output; the runs must share N, the box, phi_gas and alpha, and may differ
 in seed and bath step, which the S(k) and the force do not resolve at the
-default step and below: README, the dt-force table) and
+default step and below: README, the dt-force table; ``--dt`` keeps the runs
+at one bath step, e.g. one point of a dt-force store) and
 compares the pressure integrand of the force recipe (``Eq:PressureExp3``)
 
     G(k) = g'(n) S_nT(k) + (1/2) T g''(n) S_nn(k) - G_inf          [T_MF],
@@ -68,6 +70,11 @@ def result_files(paths: list[Path]) -> list[Path]:
     return files
 
 
+def _bath_step(path: Path) -> float:
+    with xr.open_dataset(path) as run:
+        return float(config_of_result(run.attrs).dt)
+
+
 def load_runs(files: list[Path]) -> tuple[list[xr.Dataset], Config]:
     """The results and the first one's config; all must share the state point and its k grid."""
     runs = [xr.open_dataset(f) for f in files]
@@ -113,9 +120,14 @@ def main() -> None:
     parser.add_argument(
         "--k-cut", type=float, default=MEASURED_K_CUT, help="[1/R] measured G up to here"
     )
+    parser.add_argument("--dt", type=float, help="only runs at this bath step [t_mf]")
     parser.add_argument("--plot", type=Path, help="save G k^2 against k (PNG, PDF, ...)")
     args = parser.parse_args()
     files = result_files(args.paths)
+    if args.dt is not None:
+        files = [f for f in files if _bath_step(f) == args.dt]
+        if not files:
+            raise SystemExit(f"no result.nc at bath step dt = {args.dt:g}")
     runs, config = load_runs(files)
     recipe = measured_structure_force(runs, args.k_cut, config)
     k = recipe["k"]
