@@ -133,6 +133,16 @@ def test_modes_match_direct_sums():
         np.testing.assert_allclose(fast[key], slow[key], rtol=1e-10, atol=1e-10)
 
 
+@pytest.mark.parametrize(("lowest", "highest"), [(0, 0), (0, 40), (-3, 5), (-40, 2), (-7, 0)])
+def test_phase_table_is_the_powers(lowest, highest):
+    from drivengas.analysis.structure import _phase_table
+
+    x = np.random.default_rng(1).uniform(0.0, 200.0, 300)
+    table = _phase_table(np.exp(-2j * np.pi * x / 200.0), lowest, highest)
+    exact = np.exp(-2j * np.pi * np.outer(x, np.arange(lowest, highest + 1)) / 200.0)
+    np.testing.assert_allclose(table, exact, rtol=0, atol=1e-13)
+
+
 def test_ideal_gas_limits():
     rng = np.random.default_rng(5)
     lx = ly = 40.0
