@@ -51,7 +51,7 @@ import xarray as xr
 from drivengas.config import Config, config_of_result
 from drivengas.reproduce.analysis import (
     MEASURED_K_CUT,
-    combine_replicas,
+    combine_runs,
     gas_phi,
     measured_structure_force,
 )
@@ -70,14 +70,18 @@ def result_files(paths: list[Path]) -> list[Path]:
     return files
 
 
-def _bath_step(path: Path) -> float:
-    with xr.open_dataset(path) as run:
-        return float(config_of_result(run.attrs).dt)
+def load_runs(files: list[Path], dt: float | None = None) -> tuple[list[xr.Dataset], Config]:
+    """The results (at bath step ``dt`` only, if given) and the first one's config.
 
-
-def load_runs(files: list[Path]) -> tuple[list[xr.Dataset], Config]:
-    """The results and the first one's config; all must share the state point and its k grid."""
+    All must share the state point and its k grid.
+    """
     runs = [xr.open_dataset(f) for f in files]
+    if dt is not None:
+        kept = [(f, run) for f, run in zip(files, runs, strict=True)
+                if config_of_result(run.attrs).dt == dt]  # fmt: skip
+        if not kept:
+            raise SystemExit(f"no result.nc at bath step dt = {dt:g}")
+        files, runs = [f for f, _ in kept], [run for _, run in kept]
     first = runs[0]
     for f, run in zip(files, runs, strict=True):
         for key in STATE_KEYS:
@@ -89,18 +93,6 @@ def load_runs(files: list[Path]) -> tuple[list[xr.Dataset], Config]:
     if len(config.intruders) != 2 or config.noise == 0.0:
         raise SystemExit("needs a driven run with two intruders")
     return runs, config
-
-
-def combined(runs: list[xr.Dataset], name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Replica mean and error of a variable or (scalar) attribute ``name``."""
-    if name in runs[0]:
-        values = np.stack([run[name].values for run in runs], axis=-1)
-        errors = np.stack([run[f"{name}_err"].values for run in runs], axis=-1)
-    else:
-        values = np.array([float(run.attrs[name]) for run in runs])
-        errors = np.array([float(run.attrs[f"{name}_err"]) for run in runs])
-    mean, err, _, _ = combine_replicas(values, errors)
-    return np.asarray(mean), np.asarray(err)
 
 
 def ratio_fit(measured: np.ndarray, error: np.ndarray, theory: np.ndarray) -> dict[str, float]:
@@ -123,12 +115,7 @@ def main() -> None:
     parser.add_argument("--dt", type=float, help="only runs at this bath step [t_mf]")
     parser.add_argument("--plot", type=Path, help="save G k^2 against k (PNG, PDF, ...)")
     args = parser.parse_args()
-    files = result_files(args.paths)
-    if args.dt is not None:
-        files = [f for f in files if _bath_step(f) == args.dt]
-        if not files:
-            raise SystemExit(f"no result.nc at bath step dt = {args.dt:g}")
-    runs, config = load_runs(files)
+    runs, config = load_runs(result_files(args.paths), args.dt)
     recipe = measured_structure_force(runs, args.k_cut, config)
     k = recipe["k"]
     g = {"measured": recipe["measured"], "measured_err": recipe["measured_err"]}
@@ -148,7 +135,7 @@ def main() -> None:
         recipe["theory_above_cut"],
     )
     f_g, f_g_err = recipe["force"], recipe["force_err"]
-    f_meas, f_meas_err = combined(runs, "force_antisymmetric")
+    f_meas, f_meas_err = (float(v) for v in combine_runs(runs, "force_antisymmetric"))
     report = {
         "runs": len(runs),
         "bath_steps": sorted({float(config_of_result(run.attrs).dt) for run in runs}),
@@ -162,8 +149,8 @@ def main() -> None:
         "force_theory_above_cut": f_above,
         "force_measured_g": f_g,
         "force_measured_g_err": f_g_err,
-        "force_simulated": float(f_meas),
-        "force_simulated_err": float(f_meas_err),
+        "force_simulated": f_meas,
+        "force_simulated_err": f_meas_err,
     }
     print(json.dumps(report), flush=True)
 

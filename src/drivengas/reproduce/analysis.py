@@ -35,7 +35,7 @@ import xarray as xr
 from drivengas.config import Config, config_of_result
 from drivengas.geometry import Box
 from drivengas.sweep import OBSERVABLES, Sweep
-from drivengas.theory import enskog, force, hydro
+from drivengas.theory import force, hydro
 from drivengas.theory.force import STRUCTURES, ForceCalculator
 
 READINGS: tuple[str, ...] = tuple(STRUCTURES)
@@ -67,6 +67,22 @@ def combine_replicas(
     mean = np.where(n > 0, mean, np.nan)
     err = np.where(n > 0, err, np.nan)
     return mean, err, chi2, n
+
+
+def combine_runs(runs: Sequence[xr.Dataset], name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, error) of :func:`combine_replicas` over result Datasets.
+
+    Of the variables ``name`` and ``name_err`` (runs along the last axis), or
+    of those scalar attributes where the runs hold no such variable.
+    """
+    if name in runs[0]:
+        values = np.stack([run[name].values for run in runs], axis=-1)
+        errors = np.stack([run[f"{name}_err"].values for run in runs], axis=-1)
+    else:
+        values = np.array([float(run.attrs[name]) for run in runs])
+        errors = np.array([float(run.attrs[f"{name}_err"]) for run in runs])
+    mean, err, _, _ = combine_replicas(values, errors)
+    return mean, err
 
 
 def _flat(sweep: Sweep, merged: xr.Dataset) -> xr.Dataset:
@@ -132,8 +148,7 @@ def measured_pressure_integrand(
     dict
         ``measured``, ``measured_err`` and ``theory``, arrays over k.
     """
-    gp = float(enskog.dg_dn(coeffs.phi))
-    half_t_gpp = 0.5 * coeffs.temperature * float(enskog.d2g_dn2(coeffs.phi, coeffs.R))
+    gp, half_t_gpp = force.integrand_weights(coeffs)
     g_inf = force.large_k_integrand(coeffs)
     return {
         "measured": gp * snt[0] + half_t_gpp * snn[0] - g_inf,
@@ -174,7 +189,7 @@ def measured_structure_force(
     with w_i the force of basis function i (:func:`log_hat`, through
     :class:`drivengas.theory.force.ForceCalculator`'s ``integrand=``), and
     the error sqrt(sum (w_i sigma_i)^2) from the shells' errors.  The
-    replicas' S are combined first (:func:`combine_replicas`).
+    replicas' S are combined first (:func:`combine_runs`).
 
     Parameters
     ----------
@@ -203,13 +218,10 @@ def measured_structure_force(
     if config is None:
         config = config_of_result(runs[0].attrs)
     k = runs[0]["k"].values
-    stacked = {}
-    for name in ("S_nn", "S_nT"):
-        values = np.stack([run[name].values for run in runs], axis=-1)
-        errors = np.stack([run[f"{name}_err"].values for run in runs], axis=-1)
-        stacked[name] = combine_replicas(values, errors)[:2]
     coeffs = hydro.HydroCoefficients.from_state(gas_phi(config), config.alpha)
-    g = measured_pressure_integrand(k, stacked["S_nn"], stacked["S_nT"], coeffs)
+    g = measured_pressure_integrand(
+        k, combine_runs(runs, "S_nn"), combine_runs(runs, "S_nT"), coeffs
+    )
     cut = (k <= k_cut) & np.isfinite(g["measured"])
     nodes = k[cut]
     box, shapes = config.geometry()
@@ -220,8 +232,8 @@ def measured_structure_force(
     # smooth theory: the interpolated theory then reproduces the theory to ~3e-3
     fine = force.QuadratureOptions(ky_nodes=400, chebyshev_degree=64)
 
-    def along(integrand: force.Integrand | None, options: force.QuadratureOptions) -> float:
-        f = ForceCalculator(coeffs, Box(box.lx, box.ly), "nonequilibrium", options, integrand)
+    def along(integrand: force.Integrand, options: force.QuadratureOptions) -> float:
+        f = ForceCalculator(coeffs, box, "nonequilibrium", options, integrand)
         return float(f.forces(shapes, indices=[1])[1] @ axis[0])
 
     def above(q: np.ndarray) -> np.ndarray:
@@ -232,7 +244,7 @@ def measured_structure_force(
     return {
         "force": float(weights @ g["measured"][cut]) + f_above,
         "force_err": float(np.sqrt(np.sum((weights * g["measured_err"][cut]) ** 2))),
-        "theory": along(None, force.QuadratureOptions()),
+        "theory": theory_force(config, "nonequilibrium"),
         "theory_interpolated": float(weights @ g["theory"][cut]) + f_above,
         "theory_above_cut": f_above,
         "k": k,

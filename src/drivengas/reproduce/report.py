@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from drivengas.analysis.statistics import gaussian_fit
 from drivengas.plot import STRUCTURE_STYLE, plot_orientation_map, plot_temperature_series
-from drivengas.reproduce.analysis import combine_replicas
+from drivengas.reproduce.analysis import combine_runs
 
 PAPER_F0 = 0.015
 """The paper's F_0 [T_MF/R] (Sec. V B, Fig. 2c)."""
@@ -228,9 +228,7 @@ def figure_structure(runs: Sequence[xr.Dataset], theory: xr.Dataset, note: str) 
         usable = [run for run in runs if var in run]
         if usable:
             k = usable[0]["k"].values
-            values = np.stack([run[var].values for run in usable], axis=-1)
-            errors = np.stack([run[f"{var}_err"].values for run in usable], axis=-1)
-            mean, err, _, _ = combine_replicas(values, errors)
+            mean, err = combine_runs(usable, var)
             ax.errorbar(k, mean, yerr=err, fmt="o", color="k", markersize=3, capsize=1.5,
                         label=f"simulation ({len(usable)} replicas)")  # fmt: skip
         for model, style in (("full", "-"), ("leading", "--"), ("equilibrium", ":")):

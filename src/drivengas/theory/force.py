@@ -86,6 +86,13 @@ Integrand = Callable[[np.ndarray], np.ndarray]  # G(k) [energy] at wave numbers 
 STRUCTURES: tuple[Structure, ...] = ("leading", "full", "nonequilibrium")
 
 
+def integrand_weights(coeffs: hydro.HydroCoefficients) -> tuple[float, float]:
+    """(g', T g'' / 2) of Enskog's g(n): G = g' S_nT + (T g'' / 2) S_nn (``Eq:PressureExp2``)."""
+    gp = float(enskog.dg_dn(coeffs.phi))
+    gpp = float(enskog.d2g_dn2(coeffs.phi, coeffs.R))
+    return gp, 0.5 * coeffs.temperature * gpp
+
+
 def pressure_integrand(
     k: np.ndarray, coeffs: hydro.HydroCoefficients, structure: Structure
 ) -> np.ndarray:
@@ -101,14 +108,12 @@ def pressure_integrand(
         Which structure factors; see the module docstring.
     """
     k = np.asarray(k, dtype=float)
-    gp = float(enskog.dg_dn(coeffs.phi))
-    gpp = float(enskog.d2g_dn2(coeffs.phi, coeffs.R))
-    T = coeffs.temperature
     if structure == "leading":
         return leading_amplitude(coeffs) / k**2
     check_structure(structure)
     snn, snt = hydro.closed_form_structure_factors(k, coeffs)
-    G = gp * snt + 0.5 * T * gpp * snn
+    gp, half_t_gpp = integrand_weights(coeffs)
+    G = gp * snt + half_t_gpp * snn
     if structure == "nonequilibrium":
         G = G - large_k_integrand(coeffs)
     return G
@@ -121,9 +126,8 @@ def leading_amplitude(coeffs: hydro.HydroCoefficients) -> float:
     A_nT / A_nn = -(2T/3) d ln f / dn, the sign of A depends on phi alone:
     A < 0 (repulsion) below phi = 0.5707, A > 0 above, for every alpha.
     """
-    gp = float(enskog.dg_dn(coeffs.phi))
-    gpp = float(enskog.d2g_dn2(coeffs.phi, coeffs.R))
-    return gp * hydro.snt_leading_coefficient(coeffs) + 0.5 * coeffs.temperature * gpp * (
+    gp, half_t_gpp = integrand_weights(coeffs)
+    return gp * hydro.snt_leading_coefficient(coeffs) + half_t_gpp * (
         hydro.snn_leading_coefficient(coeffs)
     )
 
@@ -149,8 +153,7 @@ def leading_q_integral(q: np.ndarray, k_perp: float, k_max: float) -> np.ndarray
 
 def large_k_integrand(coeffs: hydro.HydroCoefficients) -> float:
     """G_inf = lim_{k->inf} G(k) = T g''(n) n / (2 g'(n)) [energy] (equilibrium S_nn, S_nT = 0)."""
-    gpp = float(enskog.d2g_dn2(coeffs.phi, coeffs.R))
-    return 0.5 * coeffs.temperature * gpp * hydro.equilibrium_structure_factors(coeffs)["nn"]
+    return integrand_weights(coeffs)[1] * hydro.equilibrium_structure_factors(coeffs)["nn"]
 
 
 def check_structure(structure: str) -> None:
