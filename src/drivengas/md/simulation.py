@@ -574,6 +574,7 @@ class Simulation:
             s.accum,
             s.clock,
             s.scratch,
+            s.heads,
             s.pid,
             s.work_f,
             s.work_i,

@@ -82,6 +82,9 @@ class State:
         (K, 2) impulse received by each intruder since the start [m R / time].
     counters, accum, clock : numpy.ndarray
         Event counts, energy and virial sums, local time.
+    heads : numpy.ndarray
+        int32 work space of the event loop (not part of the state): the
+        cell-list heads one scan walks.
     pid : numpy.ndarray
         Original number of the particle in each row (rows are re-sorted by
         cell at large N); readers return particles in original order.
@@ -114,6 +117,7 @@ class State:
     qkey: np.ndarray = field(init=False, repr=False)
     qlink: np.ndarray = field(init=False, repr=False)
     scratch: np.ndarray = field(init=False, repr=False)
+    heads: np.ndarray = field(init=False, repr=False)
     work_f: np.ndarray = field(init=False, repr=False)
     work_i: np.ndarray = field(init=False, repr=False)
     work_pid: np.ndarray = field(init=False, repr=False)
@@ -126,6 +130,7 @@ class State:
         self.ei = self.pint[:, 6:10]
         self.qlink = self.pint[:, 10:12]
         self.scratch = np.zeros((n, 2))
+        self.heads = np.zeros(16, dtype=np.int32)  # cell-list heads of one scan
         # work space of the spatial sort, only when it is on
         m = n if self.params[k.SORT_EVERY] > 0 else 0
         self.work_f = np.zeros((m, 5))

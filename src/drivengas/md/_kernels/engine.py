@@ -153,23 +153,41 @@ def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w):
 
 
 @jit(inline="always")
-def _scan_cell(i, cc, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, cell_head, geo):
-    """Earliest collision of i with the particles of cell cc before ``best``."""
+def _gather(h, heads, m):
+    """Append the list head ``h`` to ``heads[:m]`` if the cell is not empty; new m.
+
+    Without a branch: most cells are empty (0.3 disks per 2R cell at phi =
+    0.24), and a walk per cell ended on a coin flip the branch predictor
+    cannot learn.  The heads of all cells to scan are gathered first and
+    walked in one loop (measured 1.9x on the rebuild's pair search).
+    """
+    heads[m] = h
+    return m + (h >= 0)
+
+
+@jit(inline="always")
+def _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, geo):
+    """Earliest collision of i before ``best`` with the lists that start at ``heads[:m]``.
+
+    The lists are walked in that order, each from its head, so that ties
+    resolve as a walk cell by cell would.
+    """
     Lx = geo[LX]
     Ly = geo[LY]
     sigma2 = geo[SIG2]
-    j = cell_head[cc]
-    while j >= 0:
-        if j != i and j != excl:
-            s = t - pf[j, T]
-            dx = _wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
-            dy = _wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
-            dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
-            tc = t + dt
-            if tc < best:
-                best = tc
-                partner = j
-        j = pint[j, NEXT]
+    for q in range(m):
+        j = heads[q]
+        while j >= 0:
+            if j != i and j != excl:
+                s = t - pf[j, T]
+                dx = _wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
+                dy = _wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
+                dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
+                tc = t + dt
+                if tc < best:
+                    best = tc
+                    partner = j
+            j = pint[j, NEXT]
     return best, partner
 
 
@@ -258,6 +276,7 @@ def _predict(
     cstart,
     clist,
     counters,
+    heads,
 ):
     """Predict particle i afresh at time t: 3x3 cells, own cell's intruders, crossing.
 
@@ -275,36 +294,25 @@ def _predict(
     c = pint[i, CELL]
     cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
     cy = pint[i, CY]
-    best = horizon
-    partner = -1
-    for ddy in range(-1, 2):
-        yy = cy + ddy
-        if yy < 0:
-            yy += ncy
-        elif yy >= ncy:
-            yy -= ncy
-        for ddx in range(-1, 2):
-            xx = cx + ddx
-            if xx < 0:
-                xx += ncx
-            elif xx >= ncx:
-                xx -= ncx
-            best, partner = _scan_cell(
-                i,
-                yy * ncx + xx,
-                t,
-                xi,
-                yi,
-                vxi,
-                vyi,
-                excl_p,
-                best,
-                partner,
-                pf,
-                pint,
-                cell_head,
-                geo,
-            )
+    # columns and rows of the 3 x 3 neighbourhood (the box is periodic)
+    xw = cx - 1 if cx > 0 else ncx - 1
+    xe = cx + 1 if cx + 1 < ncx else 0
+    rs = (cy - 1 if cy > 0 else ncy - 1) * ncx
+    rc = cy * ncx
+    rn = (cy + 1 if cy + 1 < ncy else 0) * ncx
+    m = 0
+    m = _gather(cell_head[rs + xw], heads, m)
+    m = _gather(cell_head[rs + cx], heads, m)
+    m = _gather(cell_head[rs + xe], heads, m)
+    m = _gather(cell_head[rc + xw], heads, m)
+    m = _gather(cell_head[rc + cx], heads, m)
+    m = _gather(cell_head[rc + xe], heads, m)
+    m = _gather(cell_head[rn + xw], heads, m)
+    m = _gather(cell_head[rn + cx], heads, m)
+    m = _gather(cell_head[rn + xe], heads, m)
+    best, partner = _scan_lists(
+        i, heads, m, t, xi, yi, vxi, vyi, excl_p, horizon, -1, pf, pint, geo
+    )
     kind = NONE
     if partner >= 0:
         kind = PARTICLE
@@ -329,7 +337,9 @@ def _predict(
 
 
 @jit(inline="always")
-def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist, counters):
+def _cross(
+    i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist, counters, heads
+):
     """Move i into the next cell, scan only the newly entered cells; return the key."""
     s = t - pf[i, T]
     pf[i, X] += pf[i, VX] * s
@@ -378,9 +388,10 @@ def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, cl
     vyi = pf[i, VY]
     ax = sx * sx
     ay = sy * sy
-    for m in range(-1, 2):
-        xx = cx + sx + m * ay
-        yy = cy + sy + m * ax
+    m = 0
+    for q in range(-1, 2):
+        xx = cx + sx + q * ay
+        yy = cy + sy + q * ax
         if xx < 0:
             xx += ncx
         elif xx >= ncx:
@@ -389,22 +400,8 @@ def _cross(i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, cl
             yy += ncy
         elif yy >= ncy:
             yy -= ncy
-        best, partner = _scan_cell(
-            i,
-            yy * ncx + xx,
-            t,
-            xi,
-            yi,
-            vxi,
-            vyi,
-            -1,
-            best,
-            partner,
-            pf,
-            pint,
-            cell_head,
-            geo,
-        )
+        m = _gather(cell_head[yy * ncx + xx], heads, m)
+    best, partner = _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, -1, best, -1, pf, pint, geo)
     if partner >= 0:
         ei[i, KIND] = PARTICLE
         ei[i, PARTNER] = partner
@@ -481,6 +478,7 @@ def rebuild(
     counters,
     accum,
     rng,
+    heads,
 ):
     """Bring all particles to one time, kick them if asked, predict all afresh (O(N)).
 
@@ -496,9 +494,14 @@ def rebuild(
 
     Pairs are visited once (half shell: own cell, then the E, NE, N, NW
     neighbour cells), and the collision offered to both particles, which
-    halves the work of a full prediction per particle; cells are walked in
-    memory order.  The result is the same candidate set as :func:`_predict`
-    for every particle.
+    halves the work of a full prediction per particle.  The loop runs over
+    particles, not cells (most cells are empty, and skipping them was an
+    unpredictable branch per cell), with the heads of the five lists
+    gathered first (:func:`_gather`): 63 -> 34 us per rebuild at the
+    reference state.  Each pair is offered with the same orientation as a
+    loop over cells would, so candidate times are the same bits.  The
+    result is the same candidate set as :func:`_predict` for every
+    particle.  ``heads``: int32 work space of at least 9 entries.
     """
     n = pf.shape[0]
     ncx = gi[NCX]
@@ -524,31 +527,26 @@ def rebuild(
     if kick:
         accum[A_INJECTED] += gain
     # candidate times relative to t (0 for the bath step) while pairs are offered
-    for cy in range(ncy):
+    for i in range(n):
+        cx = pint[i, CX]
+        cy = pint[i, CY]
         r = cy * ncx
         rn = (cy + 1 if cy + 1 < ncy else 0) * ncx
-        for cx in range(ncx):
-            i = cell_head[r + cx]
-            if i < 0:  # most cells are empty
-                continue
-            xe = cx + 1 if cx + 1 < ncx else 0
-            xw = cx - 1 if cx > 0 else ncx - 1
-            # half shell: the rest of the own cell, then E, NE, N, NW
-            h_e = cell_head[r + xe]
-            h_ne = cell_head[rn + xe]
-            h_n = cell_head[rn + cx]
-            h_nw = cell_head[rn + xw]
-            while i >= 0:
-                xi = pf[i, X]
-                yi = pf[i, Y]
-                vxi = pf[i, VX]
-                vyi = pf[i, VY]
-                _pair_candidates(i, pint[i, NEXT], window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
-                _pair_candidates(i, h_e, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
-                _pair_candidates(i, h_ne, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
-                _pair_candidates(i, h_n, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
-                _pair_candidates(i, h_nw, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
-                i = pint[i, NEXT]
+        xe = cx + 1 if cx + 1 < ncx else 0
+        xw = cx - 1 if cx > 0 else ncx - 1
+        # half shell: the rest of the own cell, then E, NE, N, NW
+        m = 0
+        m = _gather(pint[i, NEXT], heads, m)
+        m = _gather(cell_head[r + xe], heads, m)
+        m = _gather(cell_head[rn + xe], heads, m)
+        m = _gather(cell_head[rn + cx], heads, m)
+        m = _gather(cell_head[rn + xw], heads, m)
+        xi = pf[i, X]
+        yi = pf[i, Y]
+        vxi = pf[i, VX]
+        vyi = pf[i, VY]
+        for q in range(m):
+            _pair_candidates(i, heads[q], window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
     for i in range(n):
         partner = ei[i, PARTNER]
         if partner >= 0:
@@ -741,6 +739,7 @@ def run_events(
     accum,
     clock,
     scratch,
+    heads,
     pid,
     work_f,
     work_i,
@@ -767,6 +766,9 @@ def run_events(
         Event counters, energy / virial sums, and the clock, accumulated.
     scratch : numpy.ndarray
         (N, 2) float64 work space for the kicks.
+    heads : numpy.ndarray
+        int32 work space (>= 9 entries): the list heads of the cells an event
+        scans.
     pid, work_f, work_i, work_pid : numpy.ndarray
         Original particle numbers (permuted with the rows) and the work
         space of :func:`sort_by_cell` (may be empty if sorting is off).
@@ -828,6 +830,7 @@ def run_events(
             counters,
             accum,
             rng,
+            heads,
         )
         counters[C_READY] = 1
     status = OK
@@ -885,6 +888,7 @@ def run_events(
                 counters,
                 accum,
                 rng,
+                heads,
             )
             continue
         if tev > t_end_local:
@@ -919,6 +923,7 @@ def run_events(
                         cstart,
                         clist,
                         counters,
+                        heads,
                     )
                     _q_update(
                         i,
@@ -975,6 +980,7 @@ def run_events(
                     cstart,
                     clist,
                     counters,
+                    heads,
                 )
                 _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
                 key = _predict(
@@ -994,6 +1000,7 @@ def run_events(
                     cstart,
                     clist,
                     counters,
+                    heads,
                 )
                 _q_update(j, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
                 if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
@@ -1047,6 +1054,7 @@ def run_events(
                     cstart,
                     clist,
                     counters,
+                    heads,
                 )
                 _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
             else:  # no candidate and no crossing before the horizon: cannot pop
@@ -1069,6 +1077,7 @@ def run_events(
                 cstart,
                 clist,
                 counters,
+                heads,
             )
             _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
     if status == OK and counters[C_ELLIPSE] > ell0:
