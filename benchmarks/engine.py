@@ -5,8 +5,12 @@
 
 Each case is built, warmed up (compilation and the first rebuild excluded),
 then run for about ``--seconds`` of CPU time; ``collisions_per_cpu_second``
-uses time.process_time.  ``--large`` adds elastic_n1e6 (N = 10^6, ~150 MB,
-a minute of set-up).
+uses time.process_time.  ``--large`` adds elastic_n1e6 (N = 10^6, ~240 MB,
+a minute of set-up).  Any ``elastic_n<N>`` is a case (N an integer or
+``1e6``-style), e.g. the size scan
+``--cases elastic_n3000,elastic_n30000,elastic_n100000,elastic_n300000 --large``;
+an elastic case measured after elastic_n3000 in the same run also prints
+``ratio_to_n3000``.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import time
 
@@ -121,16 +126,21 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--large", action="store_true", help="also elastic_n1e6")
     args = p.parse_args(argv)
     cases = args.cases.split(",") + (["elastic_n1e6"] if args.large else [])
+    rate_n3000 = None
     for case in cases:
-        if case == "elastic_n3000":
-            sim = elastic(3000)
-        elif case == "elastic_n1e6":
-            sim = elastic(1_000_000)
+        size = re.fullmatch(r"elastic_n(\d+|\de\d+)", case)
+        if size:
+            sim = elastic(int(float(size.group(1))))
         elif case == "reference_driven":
             sim = reference_driven(args.dt)
         else:
-            sys.exit(f"unknown case {case!r}")
-        print(json.dumps(measure(case, sim, args.seconds)), flush=True)
+            sys.exit(f"unknown case {case!r} (elastic_n<N> or reference_driven)")
+        line = measure(case, sim, args.seconds)
+        if size and sim.n_particles == 3000:
+            rate_n3000 = line["collisions_per_cpu_second"]
+        elif size and rate_n3000 is not None:
+            line["ratio_to_n3000"] = round(line["collisions_per_cpu_second"] / rate_n3000, 3)
+        print(json.dumps(line), flush=True)
         del sim
 
 

@@ -548,14 +548,13 @@ def rebuild(
         for q in range(m):
             _pair_candidates(i, heads[q], window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
     for i in range(n):
+        # selects: whether a particle found a partner in the step is a coin
+        # flip weighted 15:85 at the reference state
         partner = ei[i, PARTNER]
-        if partner >= 0:
-            ei[i, KIND] = PARTICLE
-            ei[i, PCOUNT] = pint[partner, NCOLL]
-            ef[i, CT] += t
-        else:
-            ei[i, KIND] = NONE
-            ef[i, CT] = INF
+        found = partner >= 0
+        ei[i, KIND] = PARTICLE if found else NONE
+        ei[i, PCOUNT] = pint[partner if found else i, NCOLL]
+        ef[i, CT] = ef[i, CT] + t if found else INF
         c = pint[i, CELL]
         if cstart[c + 1] > cstart[c]:
             best = ef[i, CT] if ef[i, CT] < horizon else horizon
