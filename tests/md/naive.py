@@ -120,3 +120,29 @@ def ellipse_time(r, v, a, b, theta, R, t_max, steps=4000):
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+def next_pair_collision(positions, velocities, box, sigma):
+    """Earliest collision among all N (N - 1) / 2 pairs: (time, i, j), by brute force.
+
+    No cells, no queue, no stored predictions: every pair's nearest image
+    now, the smaller root of |r + v t| = sigma from the plain quadratic
+    formula.  Valid when the earliest collision is between particles less
+    than half a box apart, as in any gas that is not nearly empty.
+    """
+    r = np.asarray(positions, float)
+    v = np.asarray(velocities, float)
+    L = np.asarray(box, float)
+    i, j = np.triu_indices(len(r), k=1)
+    dr = r[j] - r[i]
+    dr -= L * np.round(dr / L)
+    dv = v[j] - v[i]
+    b = np.einsum("ij,ij->i", dr, dv)
+    vv = np.einsum("ij,ij->i", dv, dv)
+    c = np.einsum("ij,ij->i", dr, dr) - sigma**2
+    disc = b * b - vv * c
+    hit = (b < 0) & (disc > 0)
+    t = np.full(len(b), np.inf)
+    t[hit] = (-b[hit] - np.sqrt(disc[hit])) / vv[hit]
+    m = int(np.argmin(t))
+    return float(t[m]), int(i[m]), int(j[m])

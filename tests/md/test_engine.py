@@ -9,6 +9,7 @@ from drivengas.geometry import Disk, Ellipse
 from drivengas.md import InelasticCollapseError, Simulation, State
 from drivengas.md._kernels import engine as k
 from drivengas.theory import enskog
+from tests.md import naive
 
 
 def test_elastic_undriven_conserves_energy_momentum_and_never_overlaps():
@@ -254,6 +255,29 @@ def test_both_event_queues_conserve_and_do_not_overlap(queue):
         sim.run(collisions=20_000)
         sim.check_no_overlap()
     assert sim.state.kinetic_energy() == pytest.approx(e0, rel=1e-12)
+
+
+@pytest.mark.parametrize("driven, queue", [(False, "calendar"), (True, "calendar"), (True, "heap")])
+def test_every_collision_is_the_earliest_of_all_pairs(driven, queue):
+    # the event loop (cells, crossings, one candidate per particle, lazy
+    # invalidation, the rebuild at each bath step, the queue) against a
+    # brute-force search of all pairs, one collision at a time
+    kw = dict(alpha=0.8, noise=0.5, dt=0.3) if driven else {}
+    sim = Simulation(30.0, phi=0.3, seed=21, queue=queue, **kw)
+    sim.run(collisions=2000)  # leave the initial state
+    checked = 0
+    for _ in range(400):
+        r0, v0, t0 = sim.positions(), sim.velocities(), sim.time
+        steps0 = sim.state.counters[k.C_STEP_INDEX]
+        t_bf, i, j = naive.next_pair_collision(r0, v0, sim.state.box, 2.0)
+        sim.run(collisions=1)
+        if sim.state.counters[k.C_STEP_INDEX] != steps0:
+            continue  # a bath step came first: the kicks changed every velocity
+        changed = np.flatnonzero(np.any(sim.velocities() != v0, axis=1))
+        assert list(changed) == [i, j]
+        assert sim.time - t0 == pytest.approx(t_bf, rel=1e-9, abs=1e-12)
+        checked += 1
+    assert checked > (150 if driven else 399)
 
 
 def test_heap_and_calendar_give_the_same_events():
