@@ -244,3 +244,52 @@ def test_bad_inputs_raise():
         coeffs(0.3, 0.8, noise=-0.1)
     with pytest.raises(ValueError, match="k > 0"):
         hydro.structure_factors([0.0, 1.0], coeffs(0.3, 0.8))
+
+
+@pytest.mark.parametrize("alpha", [0.5, 0.8, 0.95])
+def test_collisional_loss_noise_is_one_minus_alpha2_times_the_bath(alpha):
+    c = hydro.HydroCoefficients.from_state(0.24, alpha, collisional_noise=True)
+    bath = 8.0 * c.temperature * c.noise / (hydro.D * c.rho)  # the paper's k -> 0 C22
+    assert hydro.collisional_loss_noise(c) == pytest.approx((1 - alpha**2) * bath, rel=1e-12)
+    k = np.array([1e-3, 0.1, 1.0])
+    plain = hydro.c_matrix(k, hydro.HydroCoefficients.from_state(0.24, alpha))
+    np.testing.assert_allclose(
+        hydro.c_matrix(k, c)[:, 1, 1] - plain[:, 1, 1], hydro.collisional_loss_noise(c), rtol=1e-12
+    )
+    assert hydro.collisional_loss_noise(hydro.HydroCoefficients.from_state(0.24, 1.0)) == 0.0
+
+
+def test_collisional_loss_moments_by_monte_carlo():
+    # <Delta E> = (1 - alpha^2) T and <Delta E^2> = 2 (1 - alpha^2)^2 T^2 over
+    # collisions of Maxwellian pairs, each weighted by its rate |v_n| (m = 1)
+    rng = np.random.default_rng(8)
+    T, alpha, n = 1.3, 0.8, 2_000_000
+    g = rng.normal(0.0, np.sqrt(2.0 * T), (n, 2))  # relative velocity
+    angle = rng.uniform(0.0, 2.0 * np.pi, n)
+    vn = g[:, 0] * np.cos(angle) + g[:, 1] * np.sin(angle)
+    w = np.where(vn < 0.0, -vn, 0.0)
+    loss = (1.0 - alpha**2) * vn**2 / 4.0
+    mean = np.sum(w * loss) / np.sum(w)
+    second = np.sum(w * loss**2) / np.sum(w)
+    assert mean == pytest.approx((1 - alpha**2) * T, rel=3e-3)
+    assert second == pytest.approx(2.0 * (1 - alpha**2) ** 2 * T**2, rel=1e-2)
+    c = hydro.HydroCoefficients.from_state(0.24, alpha, temperature=T)
+    # C22_coll = (2/D)^2 (n omega / 2) <Delta E^2> / n^2 with the sampled moment
+    sampled = (2.0 / hydro.D) ** 2 * 0.5 * c.omega * second / c.n
+    assert hydro.collisional_loss_noise(c) == pytest.approx(sampled, rel=1e-2)
+
+
+def test_collisional_loss_noise_leaves_the_long_wavelength_limit_and_raises_s_tt():
+    plain = hydro.HydroCoefficients.from_state(0.24, 0.8)
+    noisy = hydro.HydroCoefficients.from_state(0.24, 0.8, collisional_noise=True)
+    k = np.array([1e-4, 0.1, 0.5])
+    a, b = hydro.structure_factors(k, plain).real, hydro.structure_factors(k, noisy).real
+    # k -> 0: S_nn and S_nT ~ A / k^2 from the momentum noise alone (Eq:SnnApp, Eq:SnTApp)
+    assert b[0, 0, 0] == pytest.approx(a[0, 0, 0], rel=1e-3)
+    assert b[0, 0, 1] == pytest.approx(a[0, 0, 1], rel=1e-3)
+    # more temperature fluctuation, most where the heat-flux noise (~k^2) is weak
+    assert b[1, 1, 1] > 1.1 * a[1, 1, 1] and b[2, 1, 1] > a[2, 1, 1]
+    np.testing.assert_allclose(b[:, 3, 3], a[:, 3, 3], rtol=1e-12)  # v_t decoupled
+    snn, snt = hydro.closed_form_structure_factors(k, noisy)
+    np.testing.assert_allclose(snn, b[:, 0, 0], rtol=1e-9)
+    np.testing.assert_allclose(snt, b[:, 0, 1], rtol=1e-9)

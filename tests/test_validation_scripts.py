@@ -66,3 +66,32 @@ def test_ratio_fit_recovers_a_scale_factor():
     assert fit["r"] == pytest.approx(1.6, abs=4 * fit["r_err"])
     assert fit["r_err"] == pytest.approx(0.03 / np.sqrt(30), rel=0.5)
     assert fit["dof"] == 29 and fit["chi2"] < 60
+
+
+def test_field_ratios_are_one_for_the_theorys_own_structure_and_see_a_scaled_field():
+    import xarray as xr
+    from validation.pressure_integrand import BANDS, FIELDS, field_ratios
+
+    from drivengas.config import load_config
+    from drivengas.reproduce.analysis import gas_phi
+    from drivengas.theory import hydro
+
+    config = load_config()  # the reference state, two intruders
+    coeffs = hydro.HydroCoefficients.from_state(gas_phi(config), config.alpha)
+    k = np.geomspace(0.031, 0.99, 60)
+    S = hydro.structure_factors(k, coeffs).real
+    rng = np.random.default_rng(2)
+    data = {}
+    for name, (a, b) in FIELDS.items():
+        scale = 1.3 if name == "TT" else 1.0  # one field off by 30 %
+        err = 0.01 * np.abs(S[:, a, b])
+        data[f"S_{name}"] = ("k", scale * S[:, a, b] + err * rng.standard_normal(k.size))
+        data[f"S_{name}_err"] = ("k", err)
+    ratios = field_ratios([xr.Dataset(data, coords={"k": k})], config)
+    assert set(ratios) == set(FIELDS)
+    for name, rows in ratios.items():
+        assert len(rows) == len(BANDS) - 1
+        for row in rows:
+            expected = 1.3 if name == "TT" else 1.0
+            assert row["r"] == pytest.approx(expected, abs=4 * row["r_err"])
+            assert row["r_err"] < 0.01

@@ -51,10 +51,12 @@ import xarray as xr
 from drivengas.config import Config, config_of_result
 from drivengas.reproduce.analysis import (
     MEASURED_K_CUT,
+    combine_replicas,
     combine_runs,
     gas_phi,
     measured_structure_force,
 )
+from drivengas.theory import hydro
 
 BANDS = (0.03, 0.06, 0.12, 0.25, 0.5, 1.0)  # edges of the k bands of the table [1/R]
 STATE_KEYS = ("phi_gas", "alpha", "n_particles", "box_area")
@@ -95,6 +97,58 @@ def load_runs(files: list[Path], dt: float | None = None) -> tuple[list[xr.Datas
     return runs, config
 
 
+FIELDS = {"nn": (0, 0), "nT": (0, 1), "TT": (1, 1), "ll": (2, 2), "tt": (3, 3)}
+"""Measured S_ab and their element of the theory's S(k) matrix (fields n, T, v_l, v_t)."""
+
+
+def field_ratios(
+    runs: list[xr.Dataset],
+    config: Config,
+    temperature: float = 1.0,
+    collisional_noise: bool = False,
+) -> dict[str, list[dict[str, float]]]:
+    """Each measured S_ab over the theory's, by k band (:data:`BANDS`), :func:`ratio_fit`.
+
+    The theory is the full linear one (:func:`drivengas.theory.hydro.structure_factors`,
+    the Lyapunov solution with Enskog's coefficients) at the gas's phi_gas
+    and alpha, at ``temperature`` [T_MF, the units of the results] (the
+    paper's T_MF by default; the runs' T_s / T_MF puts the theory at the
+    gas's own temperature, with the noise that makes it steady), with the
+    paper's noise or with :func:`drivengas.theory.hydro.collisional_loss_noise`
+    added (``collisional_noise``).  Which fields
+    depart from it tells where the force's integrand G does: the velocity
+    fields test the viscosities and the momentum noise, S_TT the
+    temperature equation.
+    """
+    coeffs = hydro.HydroCoefficients.from_state(
+        gas_phi(config), config.alpha, temperature, collisional_noise=collisional_noise
+    )
+    k = runs[0]["k"].values
+    theory = hydro.structure_factors(k, coeffs).real
+    out: dict[str, list[dict[str, float]]] = {}
+    for name, (a, b) in FIELDS.items():
+        if f"S_{name}" not in runs[0]:
+            continue
+        mean, err = combine_runs(runs, f"S_{name}")
+        rows = []
+        for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
+            band = (k >= lo) & (k < hi)
+            if band.any():
+                fit = ratio_fit(mean[band], err[band], theory[band, a, b])
+                rows.append({"k_lo": lo, "k_hi": hi, **fit})
+        out[name] = rows
+    return out
+
+
+def steady_temperature(runs: list[xr.Dataset]) -> list[float]:
+    """[T_s / T_MF, its error] over the runs (the attributes, not the time series)."""
+    t_mf = np.array([float(run.attrs["t_mf"]) for run in runs])
+    values = np.array([float(run.attrs["temperature"]) for run in runs]) / t_mf
+    errors = np.array([float(run.attrs["temperature_err"]) for run in runs]) / t_mf
+    mean, err, _, _ = combine_replicas(values, errors)
+    return [float(mean), float(err)]
+
+
 def ratio_fit(measured: np.ndarray, error: np.ndarray, theory: np.ndarray) -> dict[str, float]:
     """Least squares of measured = r theory: r, its error (scaled by sqrt(chi^2/dof) > 1), chi^2."""
     w = 1.0 / error**2
@@ -113,6 +167,16 @@ def main() -> None:
         "--k-cut", type=float, default=MEASURED_K_CUT, help="[1/R] measured G up to here"
     )
     parser.add_argument("--dt", type=float, help="only runs at this bath step [t_mf]")
+    parser.add_argument(
+        "--at-ts",
+        action="store_true",
+        help="compare each S_ab with the theory at the runs' T_s instead of T_MF",
+    )
+    parser.add_argument(
+        "--collisional-noise",
+        action="store_true",
+        help="that theory with the shot noise of the collisional losses in C22",
+    )
     parser.add_argument("--plot", type=Path, help="save G k^2 against k (PNG, PDF, ...)")
     args = parser.parse_args()
     runs, config = load_runs(result_files(args.paths), args.dt)
@@ -136,6 +200,8 @@ def main() -> None:
     )
     f_g, f_g_err = recipe["force"], recipe["force_err"]
     f_meas, f_meas_err = (float(v) for v in combine_runs(runs, "force_antisymmetric"))
+    t_s = steady_temperature(runs)
+    t_theory = t_s[0] if args.at_ts else 1.0
     report = {
         "runs": len(runs),
         "bath_steps": sorted({float(config_of_result(run.attrs).dt) for run in runs}),
@@ -151,6 +217,9 @@ def main() -> None:
         "force_measured_g_err": f_g_err,
         "force_simulated": f_meas,
         "force_simulated_err": f_meas_err,
+        "temperature_over_t_mf": t_s,
+        "fields_theory": {"temperature": t_theory, "collisional_noise": args.collisional_noise},
+        "fields": field_ratios(runs, config, t_theory, args.collisional_noise),
     }
     print(json.dumps(report), flush=True)
 
@@ -165,7 +234,19 @@ def main() -> None:
         f"\nr (k <= {args.k_cut:g} / R) = {fit['r']:.3f} +- {fit['r_err']:.3f}"
         f" (chi^2 = {fit['chi2']:.1f} for {fit['dof']} dof)"
     )
-    print("force on B, (F_B - F_A)/2 [T_MF/R]:")
+    t_s, t_s_err = report["temperature_over_t_mf"]
+    noise = "with the collisional-loss noise" if args.collisional_noise else "paper's noise"
+    print(
+        f"\neach S_ab measured / theory (Lyapunov, T = {t_theory:.4f} T_MF, {noise}; "
+        f"T_s / T_MF = {t_s:.4f} +- {t_s_err:.4f}):"
+    )
+    fields = report["fields"]
+    print("| k [1/R] | " + " | ".join(f"S_{name}" for name in fields) + " |")
+    print("|---" * (len(fields) + 1) + "|")
+    for b, row in enumerate(rows):
+        cells = [f"{fields[name][b]['r']:.3f} +- {fields[name][b]['r_err']:.3f}" for name in fields]
+        print(f"| {row['k_lo']:g}-{row['k_hi']:g} | " + " | ".join(cells) + " |")
+    print("\nforce on B, (F_B - F_A)/2 [T_MF/R]:")
     print(f"  theory (nonequilibrium)          {f_th:+.4f}")
     print(f"    through the interpolant        {f_interp:+.4f} (from k > k_cut: {f_above:+.4f})")
     print(f"  measured G to k_cut, theory above {f_g:+.4f} +- {f_g_err:.4f}")

@@ -26,6 +26,8 @@ every odd power of k in M comes with a factor i.  Choices and corrections
   theory, T_MF in the paper (the gas's T_s - T_MF ~ ln L is neglected), and
   Gamma is the noise strength that makes it steady (REFERENCE.md 1.4) unless
   given explicitly.
+* Optional, not in the paper: the shot noise of the collisional energy
+  losses in C22 (``collisional_noise=True``; see :func:`collisional_loss_noise`).
 """
 
 from __future__ import annotations
@@ -69,6 +71,9 @@ class HydroCoefficients:
         Kinematic shear and longitudinal viscosities [length^2/time].
     kappa : float
         Thermal conductivity [1/(length time)].
+    collisional_noise : bool
+        Whether C22 includes the shot noise of the collisional energy losses
+        (:func:`collisional_loss_noise`); False is the paper's theory.
     """
 
     phi: float
@@ -86,6 +91,7 @@ class HydroCoefficients:
     nu: float
     nu_l: float
     kappa: float
+    collisional_noise: bool = False
 
     @classmethod
     def from_state(
@@ -96,6 +102,7 @@ class HydroCoefficients:
         noise: float | None = None,
         R: float = 1.0,
         m: float = 1.0,
+        collisional_noise: bool = False,
     ) -> HydroCoefficients:
         """Coefficients at area fraction ``phi`` and restitution ``alpha``.
 
@@ -113,6 +120,9 @@ class HydroCoefficients:
             Give ``noise=0`` with ``alpha=1`` for the equilibrium gas.
         R, m : float, default 1
             Disk radius [length] and mass [mass].
+        collisional_noise : bool, default False
+            Add the shot noise of the collisional energy losses to C22
+            (:func:`collisional_loss_noise`); the paper's theory leaves it out.
         """
         if not 0.0 < phi <= enskog.MAX_PHI:
             raise ValueError(f"phi = {phi} is outside the allowed range (0, {enskog.MAX_PHI}]")
@@ -141,6 +151,7 @@ class HydroCoefficients:
             nu=float(enskog.kinematic_viscosity(phi, temperature, R, m)),
             nu_l=float(enskog.longitudinal_kinematic_viscosity(phi, temperature, R, m)),
             kappa=float(enskog.thermal_conductivity(phi, temperature, R, m)),
+            collisional_noise=bool(collisional_noise),
         )
 
 
@@ -161,11 +172,44 @@ def _matrix_elements(k: np.ndarray, c: HydroCoefficients) -> dict[str, np.ndarra
     }
 
 
+def collisional_loss_noise(coeffs: HydroCoefficients) -> float:
+    """Shot noise of the collisional energy losses, in C22 [energy^2 length^2/time].
+
+    Not in the paper, whose C22 (``Eq:C22C33C44``, after van Noije et al.,
+    PRE 59, 4326, 1999) holds the bath's energy noise and the heat-flux
+    noise only; that the local cooling rate fluctuates, and that this
+    matters for the energy fluctuations of a granular gas, is Brey, Maynar
+    & Garcia de Soria's (PRE 79, 051305, 2009).  Here the simplest
+    estimate: collisions as independent events (Campbell's theorem) at the
+    rate n omega / 2 per area, each losing Delta E = (1 - alpha^2) m v_n^2 / 4
+    with the Maxwellian collision statistics of the normal approach speed
+    (m v_n^2 / (4 T) exponential with mean 1), so <Delta E^2> =
+    2 (1 - alpha^2)^2 T^2; with delta T = (2 / D) delta e / n, as the bath's
+    term in the paper's C22 follows from its kicks,
+
+        C22_coll = (2 / D)^2 (n omega / 2) <Delta E^2> / n^2
+                 = (4 / D^2) omega (1 - alpha^2)^2 T^2 / n,
+
+    which is (1 - alpha^2) times the bath's 8 T Gamma / (D rho) in the steady
+    state Gamma = m zeta T / 2 (0.36 x at alpha = 0.8), zero when elastic,
+    and independent of k (the losses conserve momentum, so the noise does
+    not enter the velocity equations at this order).
+    """
+    c = coeffs
+    return 4.0 * c.omega * (1.0 - c.alpha**2) ** 2 * c.temperature**2 / (D**2 * c.n)
+
+
 def _noise_elements(k: np.ndarray, c: HydroCoefficients) -> dict[str, np.ndarray]:
-    """The nonzero elements of C(k) (``Eq:C22C33C44``, kinematic viscosities)."""
+    """The nonzero elements of C(k) (``Eq:C22C33C44``, kinematic viscosities).
+
+    With ``c.collisional_noise``, C22 also holds :func:`collisional_loss_noise`.
+    """
     T, n, rho = c.temperature, c.n, c.rho
+    c22_local = 8.0 * T * c.noise / (D * rho)
+    if c.collisional_noise:
+        c22_local = c22_local + collisional_loss_noise(c)
     return {
-        "C22": 8.0 * T * c.noise / (D * rho) + 8.0 * c.kappa * T**2 * k**2 / (D**2 * n**2),
+        "C22": c22_local + 8.0 * c.kappa * T**2 * k**2 / (D**2 * n**2),
         "C33": 2.0 * n * c.noise / rho**2 + 2.0 * c.nu_l * T * k**2 / rho,
         "C44": 2.0 * n * c.noise / rho**2 + 2.0 * c.nu * T * k**2 / rho,
     }
