@@ -64,6 +64,23 @@ def test_noise_sets_t_mf_not_the_scaled_force():
     assert scaled["force_x"] == pytest.approx(base["force_x"], rel=1e-12)
 
 
+def test_collisional_noise_option_changes_only_what_c22_reaches():
+    base = run_json("theory", "force")
+    noisy = run_json("theory", "force", "--collisional-noise")
+    assert base["collisional_noise"] is False and noisy["collisional_noise"] is True
+    box = Box.square(200.0)
+    coeffs = hydro.HydroCoefficients.from_state(REFERENCE_PHI, 0.8, collisional_noise=True)
+    expected = intruder_forces(pair_layout(30.0, box), box, coeffs)[1, 0]
+    assert noisy["force_x"] == pytest.approx(expected, rel=1e-12)
+    assert noisy["force_x"] != pytest.approx(base["force_x"], rel=1e-3)
+    # the 1/k^2 reading comes from the momentum noise alone
+    lead = [
+        run_json("theory", "force", "--structure", "leading", *flag)["force_x"]
+        for flag in ([], ["--collisional-noise"])
+    ]
+    assert lead[1] == pytest.approx(lead[0], rel=1e-12)
+
+
 @pytest.mark.parametrize(
     ("args", "names"),
     [

@@ -149,6 +149,14 @@ def theory_force(
             "sets t_mf. Default: the Gamma for which T_MF = 1."
         ),
     ] = None,
+    collisional_noise: Annotated[
+        bool,
+        typer.Option(
+            "--collisional-noise",
+            help="Add the shot noise of the collisional energy losses to the temperature "
+            "equation (not in the paper; see drivengas.theory.hydro.collisional_loss_noise).",
+        ),
+    ] = False,
     as_json: JsonOption = False,
 ) -> None:
     """Force on intruder B of the pair A-B (positive = repulsive), in T_MF/R."""
@@ -176,7 +184,7 @@ def theory_force(
             raise UsageError(f"--noise = {noise:g} must be > 0")
         result = _force_result(
             phi, alpha, box, distance, intruder_radius, shape, a, b, theta_a, theta_b,
-            structure, noise,
+            structure, noise, collisional_noise,
         )  # fmt: skip
     if as_json:
         typer.echo(_dump_json(result))
@@ -190,6 +198,7 @@ def theory_force(
             ("distance D_AB", result["distance"], "R"),
             ("intruders", result["shape"], _shape_unit(result)),
             ("structure reading", result["structure"], ""),
+            ("collisional-loss noise", "on" if result["collisional_noise"] else "off", ""),
             ("k_max", result["k_max"], "1/R"),
             ("T_MF", result["t_mf"], "E" if noise is not None else "T_MF"),
             ("force on B, x (+: repulsive)", result["force_x"], "T_MF/R"),
@@ -252,6 +261,7 @@ def _force_result(
     theta_b: float,
     structure: str,
     noise: float | None,
+    collisional_noise: bool = False,
 ) -> dict[str, Any]:
     from drivengas.geometry import Box
     from drivengas.theory import enskog, hydro
@@ -269,7 +279,7 @@ def _force_result(
         theta_b=math.radians(theta_b),
     )
     _check_pair_geometry(layout, box)
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
     forces = intruder_forces(layout, box, coeffs, structure, validate=False)  # type: ignore[arg-type]
     t_mf = 1.0 if noise is None else float(enskog.t_mf(phi, alpha, noise))
     result: dict[str, Any] = {
@@ -281,6 +291,7 @@ def _force_result(
         "phi": phi,
         "alpha": alpha,
         "structure": structure,
+        "collisional_noise": collisional_noise,
         "t_mf": t_mf,
         "noise": float(coeffs.noise) if noise is None else noise,
         "box": box_side,
