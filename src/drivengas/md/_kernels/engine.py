@@ -153,6 +153,16 @@ def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w):
 
 
 @jit(inline="always")
+def _neighbourhood(cx, cy, ncx, ncy):
+    """Columns W, E and row offsets S, C, N (row x ncx) around cell (cx, cy), periodic."""
+    xw = cx - 1 if cx > 0 else ncx - 1
+    xe = cx + 1 if cx + 1 < ncx else 0
+    rs = (cy - 1 if cy > 0 else ncy - 1) * ncx
+    rn = (cy + 1 if cy + 1 < ncy else 0) * ncx
+    return xw, xe, rs, cy * ncx, rn
+
+
+@jit(inline="always")
 def _gather(h, heads, m):
     """Append the list head ``h`` to ``heads[:m]`` if the cell is not empty; new m.
 
@@ -166,12 +176,14 @@ def _gather(h, heads, m):
 
 
 @jit(inline="always")
-def _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, excl, best, partner, pf, pint, geo):
+def _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo):
     """Earliest collision of i before ``best`` with the lists that start at ``heads[:m]``.
 
-    The lists are walked in that order, each from its head, so that ties
-    resolve as a walk cell by cell would.
+    Returns (time, partner), (``best``, -1) if none.  The lists are walked
+    in that order, each from its head, so that ties resolve as a walk cell
+    by cell would.
     """
+    partner = -1
     Lx = geo[LX]
     Ly = geo[LY]
     sigma2 = geo[SIG2]
@@ -294,12 +306,7 @@ def _predict(
     c = pint[i, CELL]
     cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
     cy = pint[i, CY]
-    # columns and rows of the 3 x 3 neighbourhood (the box is periodic)
-    xw = cx - 1 if cx > 0 else ncx - 1
-    xe = cx + 1 if cx + 1 < ncx else 0
-    rs = (cy - 1 if cy > 0 else ncy - 1) * ncx
-    rc = cy * ncx
-    rn = (cy + 1 if cy + 1 < ncy else 0) * ncx
+    xw, xe, rs, rc, rn = _neighbourhood(cx, cy, ncx, ncy)
     m = 0
     m = _gather(cell_head[rs + xw], heads, m)
     m = _gather(cell_head[rs + cx], heads, m)
@@ -310,9 +317,7 @@ def _predict(
     m = _gather(cell_head[rn + xw], heads, m)
     m = _gather(cell_head[rn + cx], heads, m)
     m = _gather(cell_head[rn + xe], heads, m)
-    best, partner = _scan_lists(
-        i, heads, m, t, xi, yi, vxi, vyi, excl_p, horizon, -1, pf, pint, geo
-    )
+    best, partner = _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, excl_p, horizon, pf, pint, geo)
     kind = NONE
     if partner >= 0:
         kind = PARTICLE
@@ -381,7 +386,6 @@ def _cross(
     cell_head[c] = i
     # the three newly entered cells: one step further in the direction of motion
     best = min(ef[i, CT], horizon)
-    partner = -1
     xi = pf[i, X]
     yi = pf[i, Y]
     vxi = pf[i, VX]
@@ -401,7 +405,7 @@ def _cross(
         elif yy >= ncy:
             yy -= ncy
         m = _gather(cell_head[yy * ncx + xx], heads, m)
-    best, partner = _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, -1, best, -1, pf, pint, geo)
+    best, partner = _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, -1, best, pf, pint, geo)
     if partner >= 0:
         ei[i, KIND] = PARTICLE
         ei[i, PARTNER] = partner
@@ -529,15 +533,11 @@ def rebuild(
     # candidate times relative to t (0 for the bath step) while pairs are offered
     for i in range(n):
         cx = pint[i, CX]
-        cy = pint[i, CY]
-        r = cy * ncx
-        rn = (cy + 1 if cy + 1 < ncy else 0) * ncx
-        xe = cx + 1 if cx + 1 < ncx else 0
-        xw = cx - 1 if cx > 0 else ncx - 1
+        xw, xe, _, rc, rn = _neighbourhood(cx, pint[i, CY], ncx, ncy)
         # half shell: the rest of the own cell, then E, NE, N, NW
         m = 0
         m = _gather(pint[i, NEXT], heads, m)
-        m = _gather(cell_head[r + xe], heads, m)
+        m = _gather(cell_head[rc + xe], heads, m)
         m = _gather(cell_head[rn + xe], heads, m)
         m = _gather(cell_head[rn + cx], heads, m)
         m = _gather(cell_head[rn + xw], heads, m)
