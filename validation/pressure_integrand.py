@@ -130,14 +130,21 @@ def field_ratios(
         if f"S_{name}" not in runs[0]:
             continue
         mean, err = combine_runs(runs, f"S_{name}")
-        rows = []
-        for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
-            band = (k >= lo) & (k < hi)
-            if band.any():
-                fit = ratio_fit(mean[band], err[band], theory[band, a, b])
-                rows.append({"k_lo": lo, "k_hi": hi, **fit})
-        out[name] = rows
+        out[name] = band_fits(k, mean, err, theory[:, a, b])
     return out
+
+
+def band_fits(
+    k: np.ndarray, measured: np.ndarray, error: np.ndarray, theory: np.ndarray
+) -> list[dict[str, float]]:
+    """:func:`ratio_fit` in each k band of :data:`BANDS` that holds a shell."""
+    rows = []
+    for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
+        band = (k >= lo) & (k < hi)
+        if band.any():
+            fit = ratio_fit(measured[band], error[band], theory[band])
+            rows.append({"k_lo": lo, "k_hi": hi, "bins": int(band.sum()), **fit})
+    return rows
 
 
 def steady_temperature(runs: list[xr.Dataset]) -> list[float]:
@@ -185,12 +192,7 @@ def main() -> None:
     g = {"measured": recipe["measured"], "measured_err": recipe["measured_err"]}
     g["theory"] = recipe["theory_g"]
 
-    rows = []
-    for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
-        band = (k >= lo) & (k < hi)
-        if band.any():
-            fit = ratio_fit(g["measured"][band], g["measured_err"][band], g["theory"][band])
-            rows.append({"k_lo": lo, "k_hi": hi, "bins": int(band.sum()), **fit})
+    rows = band_fits(k, g["measured"], g["measured_err"], g["theory"])
     cut = k <= args.k_cut
     fit = ratio_fit(g["measured"][cut], g["measured_err"][cut], g["theory"][cut])
     f_th, f_interp, f_above = (
