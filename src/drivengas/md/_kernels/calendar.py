@@ -12,6 +12,12 @@ The number of buckets nb is a power of two (``mask = nb - 1``) of the order of
 N and the width w a few mean times between events, so a bucket holds ~1 event
 of the current "year" and a pop scans a handful of entries.  Ties are broken
 by list order, so the queue is deterministic.
+
+Why links through the particle rows: an unlink or a link is a few stores,
+which the core does not wait on, and the re-walks of the current bucket hit
+the cache.  Buckets of compact (key, particle) blocks were 1.2-1.9x slower,
+and moving the current bin into a small array gained nothing beyond noise
+(``benchmarks/queue.py``).
 """
 
 from __future__ import annotations
@@ -21,11 +27,6 @@ import math
 from drivengas.md._kernels._jit import jit
 
 INF = math.inf
-
-SELECT_SCAN_MAX_N = 20_000
-"""Below this N (particle rows in the L2 cache) a bucket is scanned with
-selects (measured 1.07x at N = 3000), from it on with branches (the select
-version was 0.9x at N = 10^6, where the keys miss the cache)."""
 
 
 @jit(inline="always")
@@ -88,23 +89,15 @@ def cq_top(qhead, qlink, qkey, qmeta, inv_w, b_last):
         # "in bin B" is key * inv_w < B + 1
         b_end = B + 1.0
         j = qhead[B & mask]
-        if qkey.shape[0] < SELECT_SCAN_MAX_N:
-            # selects, not branches: which entry wins is unpredictable
-            while j >= 0:
-                key = qkey[j]
-                take = (key < best) & (key * inv_w < b_end)
-                best = key if take else best
-                found = j if take else found
-                j = qlink[j, 0]
-        else:
-            # with keys missing the cache, predicted branches let the scan run
-            # ahead; selects would wait for every key
-            while j >= 0:
-                key = qkey[j]
-                if key < best and key * inv_w < b_end:
-                    best = key
-                    found = j
-                j = qlink[j, 0]
+        # selects, not branches: which entry wins is unpredictable.  (A
+        # branchy copy for large N compiled to the same selects: LLVM
+        # if-converts it, as the disassembly of the event loop shows.)
+        while j >= 0:
+            key = qkey[j]
+            take = (key < best) & (key * inv_w < b_end)
+            best = key if take else best
+            found = j if take else found
+            j = qlink[j, 0]
         if found >= 0:
             qmeta[0] = B
             return found, best
