@@ -14,7 +14,7 @@ from drivengas.cli import _pm_text, app
 from drivengas.geometry import Box
 from drivengas.theory import hydro
 from drivengas.theory.force import REFERENCE_PHI, intruder_forces, pair_layout
-from drivengas.theory.transition import leading_transition_density
+from drivengas.theory.transition import leading_transition_density, transition_densities
 
 runner = CliRunner()
 
@@ -107,6 +107,13 @@ def test_transition_json():
     out = run_json("theory", "transition", "--alpha", "0.8", "--structure", "leading")
     assert out["phi_c"] == pytest.approx(leading_transition_density(), abs=1e-6)
     assert run_json("theory", "transition", "--structure", "full")["phi_c"] is None
+    plain = run_json("theory", "transition")
+    noisy = run_json("theory", "transition", "--collisional-noise")
+    assert (plain["collisional_noise"], noisy["collisional_noise"]) == (False, True)
+    assert noisy["phi_c"] == pytest.approx(
+        transition_densities(collisional_noise=True)[0], abs=1e-9
+    )
+    assert noisy["phi_c"] != pytest.approx(plain["phi_c"], abs=1e-4)
     result = runner.invoke(app, ["theory", "transition", "--alpha", "2"])
     assert result.exit_code == 2 and "--alpha" in result.stderr
 
@@ -121,6 +128,16 @@ def test_figures_writes_netcdf_and_png(tmp_path):
     assert "drivengas_version" in ds.attrs
     png = (tmp_path / "fig5_force_vs_eccentricity.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    assert ds.attrs["collisional_noise"] == 0
+    noisy = runner.invoke(
+        app,
+        ["theory", "figures", "--out", str(tmp_path / "noisy"), "--only", "structure_factors",
+         "--collisional-noise"],
+    )  # fmt: skip
+    assert noisy.exit_code == 0, noisy.output
+    assert (
+        io.read_dataset(tmp_path / "noisy" / "structure_factors.nc").attrs["collisional_noise"] == 1
+    )
     bad = runner.invoke(app, ["theory", "figures", "--out", str(tmp_path), "--only", "fig99"])
     assert bad.exit_code == 2 and "--only" in bad.stderr
 

@@ -157,3 +157,29 @@ def test_transition_diagram():
     assert np.all((neq > 0) & (neq < 0.75))
     full = figures.transition_diagram(alphas[:1], distances[:1], structures=("full",))
     assert np.isnan(full.phi_c.values).all()  # the full reading never changes sign
+
+
+def test_collisional_noise_reaches_every_figure_and_its_attributes():
+    # the temperature noise raises S_TT at finite k and leaves the k -> 0
+    # leading forms alone; the transition follows transition_densities
+    k = np.array([0.05, 0.2, 1.0])
+    plain = figures.structure_factor_curves(k)
+    noisy = figures.structure_factor_curves(k, collisional_noise=True)
+    assert (plain.attrs["collisional_noise"], noisy.attrs["collisional_noise"]) == (0, 1)
+    assert np.all(noisy.S_TT.sel(model="full") > plain.S_TT.sel(model="full"))
+    np.testing.assert_array_equal(noisy.S_nn.sel(model="leading"), plain.S_nn.sel(model="leading"))
+    ds = figures.transition_diagram([0.8], [30.0], collisional_noise=True)
+    assert ds.attrs["collisional_noise"] == 1
+    assert float(ds.phi_c.sel(structure="nonequilibrium").squeeze()) == pytest.approx(
+        transition.transition_density(0.8, 30.0, "nonequilibrium", collisional_noise=True),
+        abs=1e-12,
+    )
+    fig3a = figures.force_vs_distance(
+        [30.0], structures=("nonequilibrium",), collisional_noise=True
+    )
+    coeffs = hydro.HydroCoefficients.from_state(force.REFERENCE_PHI, 0.8, collisional_noise=True)
+    box = Box.square(force.REFERENCE_BOX)
+    direct = force.intruder_forces(force.pair_layout(30.0, box), box, coeffs, "nonequilibrium")
+    assert float(fig3a.force[0, 0]) == pytest.approx(direct[1, 0], rel=SAME)
+    for fn in (figures.force_vs_phi, figures.force_vs_eccentricity, figures.force_vs_orientation):
+        assert "collisional_noise" in fn.__code__.co_varnames

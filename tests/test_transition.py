@@ -63,6 +63,25 @@ def test_nonequilibrium_root_is_a_sign_change(alpha, distance):
     assert transition.force_along_pair(0.5 * roots[0], alpha, layout, box, "nonequilibrium") > 0
 
 
+def test_collisional_noise_moves_only_the_nonequilibrium_root():
+    # the extra noise is in the temperature equation: it leaves the k -> 0
+    # limit of S_nn, S_nT (momentum noise alone), hence the leading reading,
+    # and changes the finite-k structure the nonequilibrium reading integrates
+    leading = transition.transition_densities(0.8, 30.0, "leading", collisional_noise=True)
+    assert leading == transition.transition_densities(0.8, 30.0, "leading")
+    roots = transition.transition_densities(0.8, 30.0, "nonequilibrium", collisional_noise=True)
+    paper = transition.transition_densities(0.8, 30.0, "nonequilibrium")
+    assert len(roots) == len(paper) == 1
+    assert abs(roots[0] - paper[0]) > 100 * ROOT
+    box = Box.square(force.REFERENCE_BOX)
+    layout = force.pair_layout(30.0, box)
+    below, above = (
+        transition.force_along_pair(roots[0] * f, 0.8, layout, box, "nonequilibrium", None, True)
+        for f in (1 - STEP, 1 + STEP)
+    )
+    assert below > 0 > above
+
+
 def test_elastic_gas_has_no_transition():
     assert transition.transition_densities(1.0, 30.0, "nonequilibrium") == []
     assert transition.transition_densities(1.0, 30.0, "leading") == []

@@ -121,6 +121,16 @@ WorkersOption = Annotated[
 ]
 
 
+CollisionalNoiseOption = Annotated[
+    bool,
+    typer.Option(
+        "--collisional-noise",
+        help="Add the shot noise of the collisional energy losses to the temperature "
+        "equation (not in the paper; see drivengas.theory.hydro.collisional_loss_noise).",
+    ),
+]
+
+
 @theory_app.command("force")
 def theory_force(
     phi: PhiOption = REFERENCE_PHI,
@@ -149,14 +159,7 @@ def theory_force(
             "sets t_mf. Default: the Gamma for which T_MF = 1."
         ),
     ] = None,
-    collisional_noise: Annotated[
-        bool,
-        typer.Option(
-            "--collisional-noise",
-            help="Add the shot noise of the collisional energy losses to the temperature "
-            "equation (not in the paper; see drivengas.theory.hydro.collisional_loss_noise).",
-        ),
-    ] = False,
+    collisional_noise: CollisionalNoiseOption = False,
     as_json: JsonOption = False,
 ) -> None:
     """Force on intruder B of the pair A-B (positive = repulsive), in T_MF/R."""
@@ -316,6 +319,7 @@ def theory_transition(
     structure: StructureOption = "nonequilibrium",
     box: BoxOption = REFERENCE_BOX,
     intruder_radius: RadiusOption = REFERENCE_INTRUDER_RADIUS,
+    collisional_noise: CollisionalNoiseOption = False,
     as_json: JsonOption = False,
 ) -> None:
     """Area fraction phi_c in [0.01, 0.75] where the force between two disks changes sign."""
@@ -336,7 +340,10 @@ def theory_transition(
         layout = pair_layout(distance, the_box, radius=intruder_radius)
         _check_pair_geometry(layout, the_box)
         start = time.perf_counter()
-        roots = transition_densities(alpha, distance, structure, the_box, layout)  # type: ignore[arg-type]
+        roots = transition_densities(
+            alpha, distance, structure, the_box, layout,  # type: ignore[arg-type]
+            collisional_noise=collisional_noise,
+        )  # fmt: skip
         seconds = time.perf_counter() - start
     result = {
         "phi_c": roots[0] if roots else None,
@@ -346,6 +353,7 @@ def theory_transition(
         "structure": structure,
         "box": box,
         "intruder_radius": intruder_radius,
+        "collisional_noise": collisional_noise,
         "seconds": seconds,
     }
     if as_json:
@@ -357,6 +365,7 @@ def theory_transition(
             ("restitution alpha", alpha, ""),
             ("distance D_AB", distance, "R"),
             ("structure reading", structure, ""),
+            ("collisional-loss noise", "on" if collisional_noise else "off", ""),
             (
                 "phi_c",
                 "none in [0.01, 0.75]" if not roots else ", ".join(f"{r:.6f}" for r in roots),
@@ -386,6 +395,7 @@ def theory_figures(
         list[str] | None,
         typer.Option(help=f"Only these figures (repeatable): {', '.join(FIGURES)}."),
     ] = None,
+    collisional_noise: CollisionalNoiseOption = False,
 ) -> None:
     """Compute every theory figure of the paper; write NAME.nc and NAME.png into --out."""
     import matplotlib
@@ -406,8 +416,9 @@ def theory_figures(
         for name in names:
             data_fn, figure_fn = FIGURES[name]
             start = time.perf_counter()
-            ds = getattr(figures, data_fn)()
-            io.write_dataset(ds, out / f"{name}.nc", config={"figure": name, "function": data_fn})
+            ds = getattr(figures, data_fn)(collisional_noise=collisional_noise)
+            config = {"figure": name, "function": data_fn, "collisional_noise": collisional_noise}
+            io.write_dataset(ds, out / f"{name}.nc", config=config)
             fig = getattr(plot, figure_fn)(ds)
             with io.atomic_path(out / f"{name}.png") as tmp:
                 fig.savefig(tmp, dpi=150, format="png")

@@ -10,6 +10,10 @@ Forces are on intruder B along x [T_MF/R], positive = repulsive, for the
 paper's pair (:func:`drivengas.theory.force.pair_layout`): A and B on the x
 axis, D_AB apart, in a square box of side 200 R, gas at phi = 3000 pi / 200^2,
 alpha = 0.8 unless given.
+
+Every function takes ``collisional_noise`` (default False: the paper's
+theory), passed to :meth:`drivengas.theory.hydro.HydroCoefficients.from_state`
+and recorded as the attribute ``collisional_noise`` (0 or 1).
 """
 
 from __future__ import annotations
@@ -48,7 +52,11 @@ def _structure_coord(structures: Sequence[Structure]) -> xr.DataArray:
 
 
 def _state_attrs(
-    phi: float | None, alpha: float | None, box: Box, **extra: object
+    phi: float | None,
+    alpha: float | None,
+    box: Box,
+    collisional_noise: bool,
+    **extra: object,
 ) -> dict[str, object]:
     attrs: dict[str, object] = {
         "box_lx": box.lx,
@@ -57,6 +65,8 @@ def _state_attrs(
         "force_unit": "T_MF/R",
         "k_space": "d^2k/(2 pi)^2 over both signs of k_x, k_y; k_perp = 2 pi/L; "
         "k_max = 2 pi/max(l*, 2R)",
+        # netCDF attributes hold no booleans
+        "collisional_noise": int(collisional_noise),
     }
     extra.update(phi=phi, alpha=alpha)
     attrs.update({k: v for k, v in extra.items() if v is not None})
@@ -68,6 +78,7 @@ def structure_factor_curves(
     phi: float = REFERENCE_PHI,
     alpha: float = REFERENCE_ALPHA,
     box_side: float = REFERENCE_BOX,
+    collisional_noise: bool = False,
 ) -> xr.Dataset:
     """S_nn, S_nT, S_TT, S_ll (longitudinal) and S_tt (transverse velocity) against k.
 
@@ -75,7 +86,7 @@ def structure_factor_curves(
     ``Eq:SnnApp``/``Eq:SnTApp`` (NaN for the other components), and
     ``equilibrium`` the k -> infinity limit.  Default k: from 2 pi / L to 2 pi / R.
     """
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
     if k is None:
         k = np.geomspace(2.0 * np.pi / box_side, 2.0 * np.pi, 200)
     k = np.asarray(k, dtype=float)
@@ -120,7 +131,9 @@ def structure_factor_curves(
             "model": ("model", ["full", "leading", "equilibrium"]),
             "k": ("k", k, {"units": "1/R", "long_name": "wave number |k|"}),
         },
-        attrs=_state_attrs(phi, alpha, Box.square(box_side), figure="S(k)", t_mf=1.0),
+        attrs=_state_attrs(
+            phi, alpha, Box.square(box_side), collisional_noise, figure="S(k)", t_mf=1.0
+        ),
     )
 
 
@@ -132,6 +145,7 @@ def force_vs_distance(
     box_side: float = REFERENCE_BOX,
     radius: float = REFERENCE_INTRUDER_RADIUS,
     options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
 ) -> xr.Dataset:
     """Force between two disks against their distance D_AB (paper Fig. 3a, and its log-log inset).
 
@@ -142,7 +156,7 @@ def force_vs_distance(
     if distances is None:
         distances = np.linspace(2 * radius + 0.5, 0.5 * box_side, 80)
     distances = np.asarray(distances, dtype=float)
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
     force = np.empty((len(structures), distances.size))
     for i, structure in enumerate(structures):
         calc = ForceCalculator(coeffs, box, structure, options)
@@ -155,7 +169,7 @@ def force_vs_distance(
             "structure": _structure_coord(structures),
             "distance": ("distance", distances, {"units": "R", "long_name": "D_AB"}),
         },
-        attrs=_state_attrs(phi, alpha, box, figure="3a", intruder_radius=radius),
+        attrs=_state_attrs(phi, alpha, box, collisional_noise, figure="3a", intruder_radius=radius),
     )
 
 
@@ -167,6 +181,7 @@ def force_vs_phi(
     box_side: float = REFERENCE_BOX,
     radius: float = REFERENCE_INTRUDER_RADIUS,
     options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
 ) -> xr.Dataset:
     """Force between two disks against the area fraction (paper Fig. 3b), with phi_c per reading."""
     box = Box.square(box_side)
@@ -178,10 +193,14 @@ def force_vs_phi(
     phi_c = np.full(len(structures), np.nan)
     for i, structure in enumerate(structures):
         for j, phi in enumerate(phis):
-            coeffs = hydro.HydroCoefficients.from_state(float(phi), alpha)
+            coeffs = hydro.HydroCoefficients.from_state(
+                float(phi), alpha, collisional_noise=collisional_noise
+            )
             calc = ForceCalculator(coeffs, box, structure, options)
             force[i, j] = calc.forces(layout, validate=j == 0, indices=[1], axes=["x"])[1, 0]
-        root = transition_density(alpha, distance, structure, box, layout, options)
+        root = transition_density(
+            alpha, distance, structure, box, layout, options, collisional_noise
+        )
         phi_c[i] = np.nan if root is None else root
     return xr.Dataset(
         {
@@ -197,7 +216,13 @@ def force_vs_phi(
             "phi": ("phi", phis, {"units": "1", "long_name": "area fraction"}),
         },
         attrs=_state_attrs(
-            None, alpha, box, figure="3b", distance=distance, intruder_radius=radius
+            None,
+            alpha,
+            box,
+            collisional_noise,
+            figure="3b",
+            distance=distance,
+            intruder_radius=radius,
         ),
     )
 
@@ -212,6 +237,7 @@ def force_vs_eccentricity(
     structures: Sequence[Structure] = STRUCTURES,
     box_side: float = REFERENCE_BOX,
     options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
 ) -> xr.Dataset:
     """Force between two ellipses of constant area pi a b = pi R_I^2 (paper Fig. 5).
 
@@ -224,7 +250,7 @@ def force_vs_eccentricity(
         b_values = np.linspace(2.0, area_radius, 41)
     b = np.asarray(b_values, dtype=float)
     a = area_radius**2 / b
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
     force = np.empty((len(structures), b.size))
     circle = np.empty(len(structures))
     for i, structure in enumerate(structures):
@@ -255,7 +281,9 @@ def force_vs_eccentricity(
                 {"units": "1", "long_name": "eccentricity"},
             ),
         },
-        attrs=_state_attrs(phi, alpha, box, figure="5", distance=distance, theta=theta),
+        attrs=_state_attrs(
+            phi, alpha, box, collisional_noise, figure="5", distance=distance, theta=theta
+        ),
     )
 
 
@@ -269,6 +297,7 @@ def force_vs_orientation(
     structures: Sequence[Structure] = STRUCTURES,
     box_side: float = REFERENCE_BOX,
     options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
 ) -> xr.Dataset:
     """Force between two ellipses against theta_A (paper Fig. 6).
 
@@ -281,7 +310,7 @@ def force_vs_orientation(
         thetas = np.linspace(0.0, np.pi, 91)
     thetas = np.asarray(thetas, dtype=float)
     modes = ("parallel", "mirror")
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
     force = np.empty((len(structures), len(modes), thetas.size))
     at_zero = np.empty(len(structures))
     for i, structure in enumerate(structures):
@@ -307,7 +336,9 @@ def force_vs_orientation(
             "mode": ("mode", list(modes), {"long_name": "theta_B = theta_A or pi - theta_A"}),
             "theta_a": ("theta_a", thetas, {"units": "rad", "long_name": "theta_A"}),
         },
-        attrs=_state_attrs(phi, alpha, box, figure="6", distance=distance, a=a, b=b),
+        attrs=_state_attrs(
+            phi, alpha, box, collisional_noise, figure="6", distance=distance, a=a, b=b
+        ),
     )
 
 
@@ -321,6 +352,7 @@ def orientation_map(
     structure: Structure = "nonequilibrium",
     box_side: float = REFERENCE_BOX,
     options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
 ) -> xr.Dataset:
     """Force between two ellipses over theta_A x theta_B in [0, pi]^2 (paper Fig. 7).
 
@@ -329,7 +361,7 @@ def orientation_map(
     """
     box = Box.square(box_side)
     thetas = np.linspace(0.0, np.pi, n_angles)
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
     calc = ForceCalculator(coeffs, box, structure, options)
     force = np.empty((n_angles, n_angles))
     for i, ta in enumerate(thetas):
@@ -343,7 +375,15 @@ def orientation_map(
             "theta_b": ("theta_b", thetas, {"units": "rad", "long_name": "theta_B"}),
         },
         attrs=_state_attrs(
-            phi, alpha, box, figure="7", distance=distance, a=a, b=b, structure=structure
+            phi,
+            alpha,
+            box,
+            collisional_noise,
+            figure="7",
+            distance=distance,
+            a=a,
+            b=b,
+            structure=structure,
         ),
     )
 
@@ -355,6 +395,7 @@ def transition_diagram(
     box_side: float = REFERENCE_BOX,
     radius: float = REFERENCE_INTRUDER_RADIUS,
     options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
 ) -> xr.Dataset:
     """phi_c(alpha, D_AB): where the force between two disks changes sign (NaN: never).
 
@@ -371,7 +412,9 @@ def transition_diagram(
         for i, alpha in enumerate(alphas):
             for j, d in enumerate(distances):
                 layout = pair_layout(float(d), box, radius=radius)
-                root = transition_density(float(alpha), float(d), structure, box, layout, options)
+                root = transition_density(
+                    float(alpha), float(d), structure, box, layout, options, collisional_noise
+                )
                 phi_c[s, i, j] = np.nan if root is None else root
     return xr.Dataset(
         {
@@ -386,5 +429,7 @@ def transition_diagram(
             "alpha": ("alpha", alphas, {"units": "1", "long_name": "restitution coefficient"}),
             "distance": ("distance", distances, {"units": "R", "long_name": "D_AB"}),
         },
-        attrs=_state_attrs(None, None, box, figure="phase diagram", intruder_radius=radius),
+        attrs=_state_attrs(
+            None, None, box, collisional_noise, figure="phase diagram", intruder_radius=radius
+        ),
     )

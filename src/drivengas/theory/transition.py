@@ -34,9 +34,13 @@ def force_along_pair(
     box: Box,
     structure: Structure,
     options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
 ) -> float:
-    """x force on the second intruder [T_MF / R], the repulsive one for :func:`pair_layout`."""
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    """x force on the second intruder [T_MF / R], the repulsive one for :func:`pair_layout`.
+
+    ``collisional_noise``: see :meth:`drivengas.theory.hydro.HydroCoefficients.from_state`.
+    """
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
     forces = intruder_forces(
         intruders,
         box,
@@ -58,6 +62,7 @@ def transition_densities(
     intruders: tuple[Intruder, ...] | None = None,
     options: QuadratureOptions | None = None,
     xtol: float = 1e-7,
+    collisional_noise: bool = False,
 ) -> list[float]:
     """Every area fraction in (0.01, 0.75] where the force on intruder B changes sign.
 
@@ -84,6 +89,10 @@ def transition_densities(
         Resolution of the force integrals.
     xtol : float
         Absolute tolerance on phi_c.
+    collisional_noise : bool, default False
+        Add the shot noise of the collisional energy losses to the
+        temperature equation (not in the paper;
+        :func:`drivengas.theory.hydro.collisional_loss_noise`).
 
     Returns
     -------
@@ -103,7 +112,7 @@ def transition_densities(
         return []  # elastic: no nonequilibrium fluctuations, G = 0 identically
 
     def force(phi: float) -> float:
-        return force_along_pair(phi, alpha, intruders, box, structure, options)
+        return force_along_pair(phi, alpha, intruders, box, structure, options, collisional_noise)
 
     values = np.array([force(p) for p in PHI_SCAN])
     # Exactly zero samples are skipped: in a small box at low density the mean free
@@ -126,9 +135,12 @@ def transition_density(
     box: Box | None = None,
     intruders: tuple[Intruder, ...] | None = None,
     options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
 ) -> float | None:
     """The lowest phi_c of :func:`transition_densities`, or None without a sign change."""
-    roots = transition_densities(alpha, distance, structure, box, intruders, options)
+    roots = transition_densities(
+        alpha, distance, structure, box, intruders, options, collisional_noise=collisional_noise
+    )
     return roots[0] if roots else None
 
 
