@@ -181,5 +181,14 @@ def test_collisional_noise_reaches_every_figure_and_its_attributes():
     box = Box.square(force.REFERENCE_BOX)
     direct = force.intruder_forces(force.pair_layout(30.0, box), box, coeffs, "nonequilibrium")
     assert float(fig3a.force[0, 0]) == pytest.approx(direct[1, 0], rel=SAME)
-    for fn in (figures.force_vs_phi, figures.force_vs_eccentricity, figures.force_vs_orientation):
-        assert "collisional_noise" in fn.__code__.co_varnames
+    # the others: the flag changes the nonequilibrium force (by ~2 % here)
+    one = ("nonequilibrium",)
+    for make in (
+        lambda noise: figures.force_vs_phi([0.3], structures=one, collisional_noise=noise),
+        lambda noise: figures.force_vs_eccentricity([5.0], structures=one, collisional_noise=noise),
+        lambda noise: figures.force_vs_orientation([0.5], structures=one, collisional_noise=noise),
+        lambda noise: figures.orientation_map(2, collisional_noise=noise),
+    ):
+        plain, noisy = make(False), make(True)
+        assert noisy.attrs["collisional_noise"] == 1
+        assert not np.allclose(noisy.force.values, plain.force.values, rtol=1e-3, atol=0)
