@@ -39,7 +39,7 @@ import time
 import numpy as np
 
 from drivengas.md._kernels._jit import jit
-from drivengas.md._kernels.calendar import cq_fill, cq_top, cq_update
+from drivengas.md._kernels.calendar import _cq_link, _cq_unlink, cq_fill, cq_top, cq_update
 
 INF = math.inf
 RATE = 1.5  # events per particle per mean free time (t_mf = 1 here)
@@ -132,18 +132,6 @@ def _blocks_top(bhead, bkey, bid, bmeta, inv_w):
 
 
 @jit(inline="always")
-def _list_unlink(i, qhead, qlink, qkey, inv_w):
-    nxt = qlink[i, 0]
-    prv = qlink[i, 1]
-    if prv >= 0:
-        qlink[prv, 0] = nxt
-    else:
-        qhead[int(qkey[i] * inv_w) & (qhead.shape[0] - 1)] = nxt
-    if nxt >= 0:
-        qlink[nxt, 1] = prv
-
-
-@jit(inline="always")
 def _front_link(i, key, qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
     qkey[i] = key
     m = fmeta[1]
@@ -154,19 +142,13 @@ def _front_link(i, key, qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
         fmeta[1] = m + 1
         qlink[i, 0] = IN_FRONT
         return
-    b = int(key * inv_w) & (qhead.shape[0] - 1)
-    h = qhead[b]
-    qlink[i, 0] = h
-    qlink[i, 1] = -1
-    if h >= 0:
-        qlink[h, 1] = i
-    qhead[b] = i
+    _cq_link(i, key, qhead, qlink, qkey, inv_w)
 
 
 @jit(inline="always")
 def _front_unlink(i, qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
     if qlink[i, 0] != IN_FRONT:
-        _list_unlink(i, qhead, qlink, qkey, inv_w)
+        _cq_unlink(i, qhead, qlink, qkey, inv_w)
         return
     m = fmeta[1] - 1
     slot = 0
@@ -189,7 +171,7 @@ def _front_top(qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
             nxt = qlink[j, 0]
             fmeta[2] |= m == fkey.shape[0]
             if (qkey[j] * inv_w < B + 1.0) & (m < fkey.shape[0]):
-                _list_unlink(j, qhead, qlink, qkey, inv_w)
+                _cq_unlink(j, qhead, qlink, qkey, inv_w)
                 fkey[m] = qkey[j]
                 fid[m] = j
                 qlink[j, 0] = IN_FRONT
@@ -207,61 +189,81 @@ def _front_top(qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
 
 
 # ---- the event streams -------------------------------------------------------
+# Each queue is a state tuple with top(state) -> (particle, time) and
+# update(i, key, state); one loop drives them all, so every queue sees the
+# same draws in the same order.
 
 
-@jit
-def _stream_list(qhead, qlink, qkey, qmeta, inv_w, n_events, rng, times):
-    n = qkey.shape[0]
-    for s in range(n_events):
-        i, t = cq_top(qhead, qlink, qkey, qmeta, inv_w, 2**62)
-        times[s % times.shape[0]] = t
-        cq_update(i, t + rng.exponential(1.0 / RATE), qhead, qlink, qkey, inv_w)
-        if s % 3 == 0:
-            j = int(rng.random() * n)
-            cq_update(j, t + rng.exponential(1.0 / RATE), qhead, qlink, qkey, inv_w)
+@jit(inline="always")
+def _list_top(q):
+    qhead, qlink, qkey, qmeta, inv_w = q
+    return cq_top(qhead, qlink, qkey, qmeta, inv_w, 2**62)
 
 
-@jit
-def _stream_blocks(bhead, bkey, bid, free, bmeta, qkey, inv_w, n_events, rng, times):
-    n = qkey.shape[0]
-    for s in range(n_events):
-        i, t = _blocks_top(bhead, bkey, bid, bmeta, inv_w)
-        times[s % times.shape[0]] = t
-        _blocks_unlink(i, bhead, bkey, bid, free, bmeta, qkey, inv_w)
-        _blocks_link(i, t + rng.exponential(1.0 / RATE), bhead, bkey, bid, free, bmeta, qkey, inv_w)
-        if s % 3 == 0:
-            j = int(rng.random() * n)
-            _blocks_unlink(j, bhead, bkey, bid, free, bmeta, qkey, inv_w)
-            _blocks_link(
-                j, t + rng.exponential(1.0 / RATE), bhead, bkey, bid, free, bmeta, qkey, inv_w
-            )
+@jit(inline="always")
+def _list_update(i, key, q):
+    qhead, qlink, qkey, _, inv_w = q
+    cq_update(i, key, qhead, qlink, qkey, inv_w)
 
 
-@jit
-def _stream_front(qhead, qlink, qkey, fmeta, fkey, fid, inv_w, n_events, rng, times):
-    n = qkey.shape[0]
-    for s in range(n_events):
-        i, t = _front_top(qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
-        times[s % times.shape[0]] = t
-        _front_unlink(i, qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
-        _front_link(i, t + rng.exponential(1.0 / RATE), qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
-        if s % 3 == 0:
-            j = int(rng.random() * n)
-            _front_unlink(j, qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
-            _front_link(
-                j, t + rng.exponential(1.0 / RATE), qhead, qlink, qkey, fmeta, fkey, fid, inv_w
-            )
+@jit(inline="always")
+def _blocks_top_of(q):
+    bhead, bkey, bid, _, bmeta, _, inv_w = q
+    return _blocks_top(bhead, bkey, bid, bmeta, inv_w)
 
 
-@jit
-def _stream_random_numbers(n, n_events, rng):
+@jit(inline="always")
+def _blocks_update(i, key, q):
+    bhead, bkey, bid, free, bmeta, qkey, inv_w = q
+    _blocks_unlink(i, bhead, bkey, bid, free, bmeta, qkey, inv_w)
+    _blocks_link(i, key, bhead, bkey, bid, free, bmeta, qkey, inv_w)
+
+
+@jit(inline="always")
+def _front_top_of(q):
+    qhead, qlink, qkey, fmeta, fkey, fid, inv_w = q
+    return _front_top(qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
+
+
+@jit(inline="always")
+def _front_update(i, key, q):
+    qhead, qlink, qkey, fmeta, fkey, fid, inv_w = q
+    _front_unlink(i, qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
+    _front_link(i, key, qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
+
+
+@jit(inline="always")
+def _no_top(q):
+    return 0, 0.0
+
+
+@jit(inline="always")
+def _no_update(i, key, q):
+    pass
+
+
+def _stream_of(top, update):
+    """The event stream on one queue, compiled with its ``top`` and ``update`` inlined."""
+
+    @jit
+    def stream(q, n, n_events, rng, times):
+        for s in range(n_events):
+            i, t = top(q)
+            times[s % times.shape[0]] = t
+            update(i, t + rng.exponential(1.0 / RATE), q)
+            if s % 3 == 0:  # a collision: the partner gets a new event too
+                update(int(rng.random() * n), t + rng.exponential(1.0 / RATE), q)
+
+    return stream
+
+
+STREAMS = {
+    "list": _stream_of(_list_top, _list_update),
+    "blocks": _stream_of(_blocks_top_of, _blocks_update),
+    "front": _stream_of(_front_top_of, _front_update),
     # the same draws without a queue: their cost is subtracted
-    acc = 0.0
-    for s in range(n_events):
-        acc += rng.exponential(1.0 / RATE)
-        if s % 3 == 0:
-            acc += int(rng.random() * n) + rng.exponential(1.0 / RATE)
-    return acc
+    "none": _stream_of(_no_top, _no_update),
+}
 
 
 def _engine_rows(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -271,32 +273,16 @@ def _engine_rows(n: int) -> tuple[np.ndarray, np.ndarray]:
     return pf[:, 7], pint[:, 10:12]
 
 
-def _cpu(run) -> float:
-    t0 = time.process_time()
-    run()
-    return time.process_time() - t0
-
-
 def measure(n: int, n_events: int) -> list[dict]:
     inv_w = n / WIDTH
     n_buckets = 1 << max(int(n - 1).bit_length(), 4)  # as the engine sizes it
     keys0 = np.random.default_rng(1).exponential(1.0 / RATE, n)
-    warm, seed = 10 * n, 2
     keep = min(n_events, 1 << 18)
-    _stream_random_numbers(n, 10, np.random.default_rng(1))
-    rng_cost = _cpu(lambda: _stream_random_numbers(n, n_events, np.random.default_rng(seed)))
 
     qkey, qlink = _engine_rows(n)
     qhead = np.full(n_buckets, -1, dtype=np.int32)
-    qmeta = np.zeros(1, dtype=np.int64)
-    cq_fill(0.0, keys0, qhead, qlink, qkey, qmeta, inv_w)
-    times_list = np.zeros(keep)
-    _stream_list(qhead, qlink, qkey, qmeta, inv_w, warm, np.random.default_rng(1), times_list)
-    cpu_list = _cpu(
-        lambda: _stream_list(
-            qhead, qlink, qkey, qmeta, inv_w, n_events, np.random.default_rng(seed), times_list
-        )
-    )
+    cq_fill(0.0, keys0, qhead, qlink, qkey, np.zeros(1, dtype=np.int64), inv_w)
+    queues = {"list": (qhead, qlink, qkey, np.zeros(1, dtype=np.int64), inv_w)}
 
     qkey, _ = _engine_rows(n)
     store = np.zeros((n + 1, 16), dtype=np.int32)  # at most one block per entry
@@ -304,85 +290,56 @@ def measure(n: int, n_events: int) -> list[dict]:
     bhead[:, 0] = -1
     free = np.arange(n, -1, -1, dtype=np.int32)
     bmeta = np.array([0, n + 1], dtype=np.int64)
-    bkey, bid = store.view(np.float64), store
-    for i in range(n):  # fill in particle order, as cq_fill does
-        _blocks_link_py(i, keys0[i], bhead, bkey, bid, free, bmeta, qkey, inv_w)
-    times_blocks = np.zeros(keep)
-    _stream_blocks(
-        bhead, bkey, bid, free, bmeta, qkey, inv_w, warm, np.random.default_rng(1), times_blocks
-    )
-    cpu_blocks = _cpu(
-        lambda: _stream_blocks(
-            bhead,
-            bkey,
-            bid,
-            free,
-            bmeta,
-            qkey,
-            inv_w,
-            n_events,
-            np.random.default_rng(seed),
-            times_blocks,
-        )
-    )
+    queues["blocks"] = (bhead, store.view(np.float64), store, free, bmeta, qkey, inv_w)
+    _fill_blocks(keys0, queues["blocks"])  # in particle order, as cq_fill does
 
     qkey, qlink = _engine_rows(n)
-    qhead = np.full(n_buckets, -1, dtype=np.int32)
     fmeta = np.zeros(3, dtype=np.int64)
-    fkey = np.zeros(256)
-    fid = np.zeros(256, dtype=np.int32)
-    for i in range(n):
-        _front_link_py(i, keys0[i], qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
-    times_front = np.zeros(keep)
-    _stream_front(
-        qhead, qlink, qkey, fmeta, fkey, fid, inv_w, warm, np.random.default_rng(1), times_front
-    )
-    cpu_front = _cpu(
-        lambda: _stream_front(
-            qhead,
-            qlink,
-            qkey,
-            fmeta,
-            fkey,
-            fid,
-            inv_w,
-            n_events,
-            np.random.default_rng(seed),
-            times_front,
-        )
-    )
+    queues["front"] = (
+        np.full(n_buckets, -1, dtype=np.int32), qlink, qkey, fmeta,
+        np.zeros(256), np.zeros(256, dtype=np.int32), inv_w,
+    )  # fmt: skip
+    _fill_front(keys0, queues["front"])
+    queues["none"] = queues["list"]  # untouched by the null stream
+
+    cpu, times = {}, {}
+    for name, q in queues.items():
+        times[name] = np.zeros(keep)
+        STREAMS[name](q, n, 10 * n, np.random.default_rng(1), times[name])  # warm-up
+        start = time.process_time()
+        STREAMS[name](q, n, n_events, np.random.default_rng(2), times[name])
+        cpu[name] = time.process_time() - start
     if fmeta[2]:
         raise RuntimeError("the front array was full at some pop: enlarge it")
 
     lines = []
-    base = (cpu_list - rng_cost) / n_events
-    for name, cpu, times in (
-        ("list", cpu_list, times_list),
-        ("blocks", cpu_blocks, times_blocks),
-        ("front", cpu_front, times_front),
-    ):
-        per_event = (cpu - rng_cost) / n_events
+    per_event = {name: (cpu[name] - cpu["none"]) / n_events for name in ("list", "blocks", "front")}
+    for name, value in per_event.items():
         lines.append(
             {
                 "queue": name,
                 "n_particles": n,
                 "events": n_events,
-                "ns_per_event": round(per_event * 1e9, 1),
-                "ratio_to_list": round(per_event / base, 3),
-                "same_times": bool(np.array_equal(times, times_list)),
+                "ns_per_event": round(value * 1e9, 1),
+                "ratio_to_list": round(value / per_event["list"], 3),
+                "same_times": bool(np.array_equal(times[name], times["list"])),
             }
         )
     return lines
 
 
 @jit
-def _blocks_link_py(i, key, bhead, bkey, bid, free, bmeta, qkey, inv_w):
-    _blocks_link(i, key, bhead, bkey, bid, free, bmeta, qkey, inv_w)
+def _fill_blocks(keys, q):
+    bhead, bkey, bid, free, bmeta, qkey, inv_w = q
+    for i in range(keys.shape[0]):
+        _blocks_link(i, keys[i], bhead, bkey, bid, free, bmeta, qkey, inv_w)
 
 
 @jit
-def _front_link_py(i, key, qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
-    _front_link(i, key, qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
+def _fill_front(keys, q):
+    qhead, qlink, qkey, fmeta, fkey, fid, inv_w = q
+    for i in range(keys.shape[0]):
+        _front_link(i, keys[i], qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
 
 
 def main(argv: list[str] | None = None) -> None:
