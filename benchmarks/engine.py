@@ -66,6 +66,16 @@ def reference_driven(dt: float = DEFAULT_DT) -> Simulation:
     return Simulation(box, 3000, alpha=0.8, noise=noise, dt=dt, intruders=intruders, seed=1)
 
 
+def build(case: str, dt: float = DEFAULT_DT) -> Simulation:
+    """The simulation of a case: ``elastic_n<N>`` (N an integer or 1e6) or ``reference_driven``."""
+    size = re.fullmatch(r"elastic_n(\d+|\de\d+)", case)
+    if size:
+        return elastic(int(float(size.group(1))))
+    if case == "reference_driven":
+        return reference_driven(dt)
+    sys.exit(f"unknown case {case!r} (elastic_n<N> or reference_driven)")
+
+
 def measure(case: str, sim: Simulation, seconds: float) -> dict:
     n = sim.n_particles
     sim.run(collisions=min(20 * n, 2_000_000))  # warm-up: compile, relax
@@ -128,14 +138,9 @@ def main(argv: list[str] | None = None) -> None:
     cases = args.cases.split(",") + (["elastic_n1e6"] if args.large else [])
     rate_n3000 = None
     for case in cases:
-        size = re.fullmatch(r"elastic_n(\d+|\de\d+)", case)
-        if size:
-            sim = elastic(int(float(size.group(1))))
-        elif case == "reference_driven":
-            sim = reference_driven(args.dt)
-        else:
-            sys.exit(f"unknown case {case!r} (elastic_n<N> or reference_driven)")
+        sim = build(case, args.dt)
         line = measure(case, sim, args.seconds)
+        size = case.startswith("elastic_n")
         if size and sim.n_particles == 3000:
             rate_n3000 = line["collisions_per_cpu_second"]
         elif size and rate_n3000 is not None:

@@ -34,26 +34,17 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 
 
 def _run_case(case: str, seconds: float, out: Path) -> None:
-    """The profiled process: warm up, run ``seconds`` of CPU time, dump the JIT code."""
+    """The profiled process: the case as engine.py measures it, then its JIT code dumped."""
     sys.path.insert(0, str(HERE))
-    from engine import elastic, reference_driven  # benchmarks/engine.py
+    from engine import build, measure  # benchmarks/engine.py: the same case, warm-up and loop
 
-    size = re.fullmatch(r"elastic_n(\d+|\de\d+)", case)
-    sim = elastic(int(float(size.group(1)))) if size else reference_driven()
-    n = sim.n_particles
-    sim.run(collisions=min(20 * n, 2_000_000))
-    start = time.process_time()
-    collisions = 0
-    while time.process_time() - start < seconds:
-        collisions += sim.run(collisions=max(n, 100_000)).collisions
-    rate = collisions / (time.process_time() - start)
+    rate = measure(case, build(case), seconds)["collisions_per_cpu_second"]
     regions = []
     for line in Path("/proc/self/maps").read_text().splitlines():
         fields = line.split()
