@@ -17,7 +17,7 @@ Why links through the particle rows: an unlink or a link is a few stores,
 which the core does not wait on, and the re-walks of the current bucket hit
 the cache.  Buckets of compact (key, particle) blocks were 1.2-1.9x slower,
 and moving the current bin into a small array gained nothing beyond noise
-(``benchmarks/queue.py``).
+(``benchmarks/event_queue.py``).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The event queue on its own, against two layouts that were tried instead: one JSON line each.
 
-    PYTHONPATH=src python benchmarks/queue.py [--sizes 3000,1000000] [--events 3000000]
+    PYTHONPATH=src python benchmarks/event_queue.py [--sizes 3000,1000000] [--events 3000000]
 
 A synthetic event stream with the engine's statistics stands in for the
 event loop: N particles, each with one pending event; the earliest is
