@@ -29,7 +29,7 @@ SMALL = [
 SUMMARY_KEYS = (
     "temperature", "t_mf", "z", "collision_frequency", "a2", "collisions",
     "collisions_per_particle", "force_x", "force_x_err", "force_y", "force_y_err",
-    "wall_seconds", "collisions_per_second",
+    "wall_seconds", "collisions_per_second", "collision_temperature",
 )  # fmt: skip
 runner = CliRunner()
 
@@ -94,7 +94,7 @@ def test_interrupt_and_resume_bit_identical(small_run, tmp_path):
 
 
 def test_resume_checkpoint_without_newer_measurements(small_run, tmp_path):
-    """A checkpoint of an older version (no local a2 yet) resumes; the rest is bit-identical."""
+    """A checkpoint of an older version (no local a2, no approach sum) resumes bit for bit."""
     import pickle
 
     _, uninterrupted = small_run
@@ -102,14 +102,19 @@ def test_resume_checkpoint_without_newer_measurements(small_run, tmp_path):
     run_simulation(config, tmp_path, until_step=40)
     path = tmp_path / "checkpoint.pkl"
     payload = pickle.loads(path.read_bytes())
-    del payload["accumulators"].__dict__["local_m4"], payload["accumulators"].__dict__["local_m2sq"]
+    for name in ("local_m4", "local_m2sq", "step_approach", "step_approach_collisions"):
+        del payload["accumulators"].__dict__[name]
+    payload["state"]["accum"] = payload["state"]["accum"][:4]  # before the approach sum
     path.write_bytes(pickle.dumps(payload))
     resumed = run_simulation(config, tmp_path, resume=True)
     xr.testing.assert_identical(
         uninterrupted.dataset.drop_vars(["a2_local", "a2_local_err"]).drop_attrs(),
         resumed.dataset.drop_vars(["a2_local", "a2_local_err"]).drop_attrs(),
     )
-    assert np.all(np.isfinite(resumed.dataset["a2_local"].values))  # from the resumed part
+    # from the resumed part
+    assert np.all(np.isfinite(resumed.dataset["a2_local"].values))
+    t_coll = resumed.summary["collision_temperature"]
+    assert 0.5 < t_coll < 1.5 and t_coll != uninterrupted.summary["collision_temperature"]
 
 
 def test_cli_json(tmp_path):

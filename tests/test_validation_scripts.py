@@ -1,10 +1,15 @@
 """The analysis helpers of the scripts under validation/ (the runs themselves are long)."""
 
+import math
+
 import numpy as np
 import pytest
 from validation.dt_force import linear_in_dt, mean_spectrum, spectrum_difference
 from validation.force_fluctuations import spread_by_interval, tau_of_sd
 from validation.pressure_integrand import ratio_fit
+from validation.temperature_balance import balance_row, flow_energy
+
+from drivengas.theory import hydro
 
 
 def test_force_spread_by_interval():
@@ -95,3 +100,45 @@ def test_field_ratios_are_one_for_the_theorys_own_structure_and_see_a_scaled_fie
             expected = 1.3 if name == "TT" else 1.0
             assert row["r"] == pytest.approx(expected, abs=4 * row["r_err"])
             assert row["r_err"] < 0.01
+
+
+def test_temperature_balance_splits_t_s_into_its_two_ratios():
+    # a gas at T_s = 1.2 T_MF whose energy balance holds: omega / omega_E(T_s) = 0.97,
+    # T_coll / T_s = (T_s^{-3/2}) / 0.97
+    r_omega, t_s = 0.97, 1.2
+    r_t = t_s ** (-1.5) / r_omega
+    summary = {
+        "temperature": t_s,
+        "temperature_err": 0.0,
+        "collision_frequency": 0.5 * r_omega,
+        "collision_frequency_err": 0.001,
+        "collision_frequency_enskog": 0.5,
+        "collision_temperature": r_t * t_s,
+        "collision_temperature_err": 0.002 * r_t * t_s,
+        "z": 1.5,
+        "z_err": 0.001,
+        "z_enskog": 1.6,
+    }
+    row = balance_row(summary)
+    assert row["r_omega"] == pytest.approx(r_omega)
+    assert row["r_omega_err"] == pytest.approx(0.002)
+    assert row["r_t"] == pytest.approx(r_t)
+    assert row["r_t_err"] == pytest.approx(0.002 * r_t)
+    assert row["balance"] == pytest.approx(1.0)
+    assert row["z_ratio"] == pytest.approx(0.5 / 0.6)
+    assert row["z_ratio_err"] == pytest.approx(0.001 / 0.6)
+    assert row["z_ratio_at_t_coll"] == pytest.approx(r_omega * r_t**0.5)
+    summary["collision_temperature"] *= 1.03  # a balance that fails shows
+    assert balance_row(summary)["balance"] == pytest.approx(1.03 ** (-2 / 3))
+
+
+def test_flow_energy_grows_as_ln_l_with_the_theorys_1_over_k2_amplitude():
+    phi, alpha = 0.2356, 0.8
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    k = 1e-4
+    s = hydro.structure_factors([k], coeffs).real[0] * k**2
+    # (1/2) int d^2k / (2 pi)^2 (a_ll + a_tt) / k^2 over a shell from 2 pi / 2L to 2 pi / L
+    per_doubling = 0.5 * (s[2, 2] + s[3, 3]) * math.log(2) / (2 * math.pi)
+    change = flow_energy(phi, alpha, 800.0) - flow_energy(phi, alpha, 400.0)
+    assert change == pytest.approx(per_doubling, rel=0.1)
+    assert flow_energy(phi, alpha, 200.0) < flow_energy(phi, alpha, 400.0)

@@ -89,6 +89,10 @@ OBSERVABLES: dict[str, tuple[str, str]] = {
     "force_y": ("T_MF/R", "force on intruder B across A->B"),
     "force_antisymmetric": ("T_MF/R", "(F_B - F_A) / 2 along A->B (cancels the drift drag)"),
     "z": ("1", "compressibility factor Z = p / (n T)"),
+    "collision_temperature": (
+        "T_MF",
+        "mean m v_n^2 / 4 per disk-disk collision (T_s under molecular chaos)",
+    ),
     "a2": ("1", "Sonine coefficient a2 of the velocity distribution"),
     "a2_local": ("1", "a2 about each cell's own mean velocity and temperature (a2_local_cell)"),
 }

@@ -54,7 +54,7 @@ def test_pair_rule_matches_centre_of_mass_reference(theta, _, vix, viy, vjx, vjy
     vi, vj = np.array([vix, viy]), np.array([vjx, vjy])
     dvn = (vj - vi) @ (rj - ri) / 2.0
     assume(dvn < -1e-6)
-    fx, fy, loss, vir, ok = pair_rule(*(rj - ri), *(vj - vi), a, 0.0)
+    fx, fy, loss, vir, approach, ok = pair_rule(*(rj - ri), *(vj - vi), a, 0.0)
     assert ok
     vi2, vj2, loss_ref, vir_ref = naive.pair_collision(ri, rj, vi, vj, a)
     np.testing.assert_allclose(vi + [fx, fy], vi2, atol=1e-12)
@@ -62,6 +62,7 @@ def test_pair_rule_matches_centre_of_mass_reference(theta, _, vix, viy, vjx, vjy
     # momentum exactly conserved by construction; energy loss (1 - a^2) m v_n^2 / 4
     assert loss == pytest.approx(loss_ref, rel=1e-9, abs=1e-12)
     assert loss == pytest.approx((1 - a * a) * dvn * dvn / 4, rel=1e-12, abs=1e-15)
+    assert approach == pytest.approx(dvn * dvn / 4, rel=1e-12, abs=1e-15)
     assert vir == pytest.approx(vir_ref, rel=1e-9, abs=1e-12)
     assert vir > 0
     # normal relative velocity reversed and scaled by alpha
@@ -71,10 +72,12 @@ def test_pair_rule_matches_centre_of_mass_reference(theta, _, vix, viy, vjx, vjy
 
 def test_elastic_threshold():
     # approach speed 0.5 below the threshold 1: elastic whatever alpha
-    fx, fy, loss, _, ok = pair_rule(2.0, 0.0, -0.5, 0.0, 0.3, 1.0)
+    fx, fy, loss, _, approach, ok = pair_rule(2.0, 0.0, -0.5, 0.0, 0.3, 1.0)
     assert ok and loss == 0.0 and fx == pytest.approx(-0.5)
-    fx, fy, loss, _, ok = pair_rule(2.0, 0.0, -2.0, 0.0, 0.3, 1.0)
+    assert approach == pytest.approx(0.25 * 0.25)  # counted also when elastic
+    fx, fy, loss, _, approach, ok = pair_rule(2.0, 0.0, -2.0, 0.0, 0.3, 1.0)
     assert loss == pytest.approx((1 - 0.09) * 4 / 4)
+    assert approach == pytest.approx(1.0)
     assert not pair_rule(2.0, 0.0, 0.5, 0.0, 0.3, 0.0)[-1]  # separating: nothing
 
 

@@ -95,6 +95,11 @@ def test_driven_energy_balance_to_round_off(alpha):
     assert abs(r.energy_balance) < 1e-11 * scale
     if alpha < 1:
         assert r.energy_lost_pp > 0 and r.energy_lost_wall > 0
+    # each collision loses (1 - alpha^2) m v_n^2 / 4, except below the elastic
+    # threshold (nothing), so the approach sum bounds the loss, nearly tightly
+    assert r.approach_energy > 0
+    assert r.energy_lost_pp <= (1 - alpha**2) * r.approach_energy * (1 + 1e-12)
+    assert r.energy_lost_pp == pytest.approx((1 - alpha**2) * r.approach_energy, rel=1e-3)
     sim.check_no_overlap()
 
 
@@ -138,7 +143,7 @@ def test_pressure_and_collision_frequency_identity_phi_03():
     sim = Simulation(60.0, phi=phi, seed=21)
     sim.run(collisions=100_000)  # forget the RSA start
     T = sim.temperature()
-    zs, ws = [], []
+    zs, ws, approach = [], [], []
     for _ in range(8):
         r = sim.run(collisions=100_000)
         z = r.compressibility_factor(T)
@@ -146,12 +151,17 @@ def test_pressure_and_collision_frequency_identity_phi_03():
         ws.append(
             r.collision_frequency * 2.0 * math.sqrt(1.0 / T) / (4 * (z - 1) / math.sqrt(math.pi))
         )
+        approach.append(r.collision_temperature / T)
     z, dz = np.mean(zs), np.std(zs, ddof=1) / math.sqrt(len(zs))
     henderson = float(enskog.compressibility_factor(phi))
     assert abs(z / henderson - 1) < 0.02, (z, dz, henderson)
     assert dz < 0.005 * z
     # omega sigma sqrt(m/T) = 4 (Z - 1) / sqrt(pi), both measured
     assert np.mean(ws) == pytest.approx(1.0, abs=0.01)
+    # molecular chaos holds exactly in equilibrium: the colliding pairs' mean
+    # m v_n^2 / 4 is T (measured: 1 - 0.0011 +- 0.0005 here, 1 - 0.0007 +-
+    # 0.0008 at N = 4000); its statistical error is ~1e-3
+    assert np.mean(approach) == pytest.approx(1.0, abs=0.005)
 
 
 def test_driven_steady_temperature_near_t_mf():

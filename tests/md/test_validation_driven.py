@@ -9,6 +9,8 @@ n Gamma / (rho^2 nu k^2) + T / rho at every shell, S_nn 20-25 % above the
 linear theory at k = 0.03-0.11 / R.  This test runs a smaller box (fast).
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -44,6 +46,16 @@ def test_driven_homogeneous_gas_against_theory(tmp_path):
     injected = s["t_mf"] * s["n_particles"]  # scale of the energy in the box
     assert abs(s["energy_balance"]) < 1e-9 * injected * s["measured_collisions_per_particle"]
     assert s["z"] == pytest.approx(s["z_enskog"], rel=Z_RELATIVE)
+    # Steady state: the kicks' 2 Gamma per particle per time leave through the
+    # collisions, (omega / 2) (1 - alpha^2) T_coll, with the measured collision
+    # frequency and mean m v_n^2 / 4 (both converted from T_MF units).
+    t_mf = s["t_mf"]
+    omega = s["collision_frequency"] * math.sqrt(t_mf)
+    loss_rate = 0.5 * omega * (1 - 0.8**2) * s["collision_temperature"] * t_mf
+    assert loss_rate == pytest.approx(2 * s["noise"], rel=0.01)
+    # ... and the colliding pairs approach more slowly than uncorrelated ones at
+    # T_s would (0.90 T_s at L = 200 R: README, "Why T_s is above T_MF")
+    assert s["collision_temperature"] < 0.97 * s["temperature"]
     assert abs(s["a2"]) < 0.03
     phi = s["phi_gas"]
     noise = float(enskog.noise_for_temperature(phi, 0.8, 1.0))

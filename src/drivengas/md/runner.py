@@ -98,6 +98,9 @@ class _Accumulators:
     step_virial: list[float] = field(default_factory=list)
     step_duration: list[float] = field(default_factory=list)
     step_temperature: list[float] = field(default_factory=list)
+    # per step, sum of m v_n^2 / 4 over its disk-disk collisions, and their number
+    step_approach: list[float] = field(default_factory=list)
+    step_approach_collisions: list[int] = field(default_factory=list)
     interval_impulse: np.ndarray | None = None
     interval_duration: float = 0.0
     interval_steps: int = 0
@@ -392,6 +395,8 @@ def _measure_step(
     acc.step_virial.append(result.virial)
     acc.step_duration.append(result.duration)
     acc.step_temperature.append(temperature)
+    acc.step_approach.append(result.approach_energy)
+    acc.step_approach_collisions.append(result.collisions)
     acc.temperature_time_integral += temperature * result.duration
     acc.energy_injected += result.energy_injected
     acc.energy_lost += result.energy_lost_pp + result.energy_lost_wall
@@ -506,6 +511,13 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         coll_freq_err = ratio_error(
             np.full(steps, 2.0 * acc.measured_collisions / (n * steps)), acc.step_duration
         )
+    # Mean m v_n^2 / 4 per collision (RunResult.collision_temperature); its own
+    # lists, since a checkpoint of an older drivengas resumes without them.
+    approach_count = float(np.sum(acc.step_approach_collisions))
+    t_coll = float(np.sum(acc.step_approach)) / approach_count if approach_count else math.nan
+    t_coll_err = math.nan
+    if len(acc.step_approach) >= 2:
+        t_coll_err = ratio_error(acc.step_approach, acc.step_approach_collisions)
     a2 = float(np.mean(acc.sample_a2)) if acc.sample_a2 else math.nan
     a2_err = block_average(acc.sample_a2).error if len(acc.sample_a2) >= 2 else math.nan
     a2_local, a2_local_err = _local_a2(acc)
@@ -559,6 +571,8 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         "collision_frequency_units": "1/(R sqrt(m/T_MF))",
         "collision_frequency_enskog": float(enskog.collision_frequency(phi_gas, steady_T))
         / math.sqrt(t_mf),
+        "collision_temperature": t_coll / t_mf,
+        "collision_temperature_err": t_coll_err / t_mf,
         "a2": a2,
         "a2_err": a2_err,
         "a2_theory": float(enskog.sonine_a2(config.alpha)) if noise > 0 else math.nan,

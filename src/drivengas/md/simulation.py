@@ -87,6 +87,9 @@ class RunResult:
     energy_injected, energy_lost_pp, energy_lost_wall : float
         Kinetic energy put in by kicks, lost in particle and intruder collisions
         [energy].
+    approach_energy : float
+        Sum over disk-disk collisions of m v_n^2 / 4, v_n the normal approach
+        speed [energy]; see :attr:`collision_temperature`.
     energy_start, energy_end : float
         Total kinetic energy at the start and end of the call [energy].
     impulse : numpy.ndarray
@@ -110,6 +113,7 @@ class RunResult:
     energy_injected: float
     energy_lost_pp: float
     energy_lost_wall: float
+    approach_energy: float
     energy_start: float
     energy_end: float
     impulse: np.ndarray
@@ -130,6 +134,22 @@ class RunResult:
         if self.duration == 0:
             return math.nan
         return 2.0 * self.collisions / (self.n_particles * self.duration)
+
+    @property
+    def collision_temperature(self) -> float:
+        """Mean m v_n^2 / 4 over disk-disk collisions, T_coll [energy].
+
+        Each collision loses (1 - alpha^2) m v_n^2 / 4 (above the elastic
+        threshold), and if the colliding pairs are Maxwellian at T (molecular
+        chaos), v_n over collisions is distributed as |v_n| exp(-m v_n^2 / 4T),
+        so T_coll = T: the mean loss per collision (1 - alpha^2) T of
+        REFERENCE.md section 4.  T_coll / T below 1 means the pairs that
+        collide approach more slowly than uncorrelated ones at the mean
+        temperature would.
+        """
+        if self.collisions == 0:
+            return math.nan
+        return self.approach_energy / self.collisions
 
     def compressibility_factor(self, temperature: float) -> float:
         """Z = p / (n T) from the collision virial at temperature T [energy].
@@ -598,6 +618,7 @@ class Simulation:
             energy_injected=float(da[k.A_INJECTED]),
             energy_lost_pp=float(da[k.A_LOST_PP]),
             energy_lost_wall=float(da[k.A_LOST_WALL]),
+            approach_energy=float(da[k.A_APPROACH]),
             energy_start=e0,
             energy_end=s.kinetic_energy(),
             impulse=s.impulse - imp0,

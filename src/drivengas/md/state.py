@@ -209,7 +209,10 @@ class State:
         rng_state = arrays["rng_state"]
         bitgen = getattr(np.random, rng_state["bit_generator"])()
         bitgen.state = rng_state
-        return cls(
-            **{n: np.array(arrays[n]) for n in ARRAY_FIELDS},
-            rng=np.random.Generator(bitgen),
-        )
+        fields = {n: np.array(arrays[n]) for n in ARRAY_FIELDS}
+        # A checkpoint of an older drivengas has fewer sums: the kernels index
+        # accum without bounds checks, so the newer ones start at zero here.
+        missing = k.N_ACCUM - fields["accum"].size
+        if missing > 0:
+            fields["accum"] = np.concatenate([fields["accum"], np.zeros(missing)])
+        return cls(**fields, rng=np.random.Generator(bitgen))

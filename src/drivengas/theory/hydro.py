@@ -23,7 +23,10 @@ every odd power of k in M comes with a factor i.  Choices and corrections
 * ``Eq:SnnFull``/``Eq:SnTFull`` hold as printed, with the complex M_ij
   (:func:`closed_form_structure_factors`).
 * The temperature of the coefficients is the steady temperature of the
-  theory, T_MF in the paper (the gas's T_s - T_MF ~ ln L is neglected), and
+  theory, T_MF in the paper.  The simulated gas's T_s exceeds it by the
+  kinetic energy of its long-wavelength flow (~ ln L; the colliding pairs'
+  m v_n^2 / 4 stays within 3-4 % of T_MF: ``validation/temperature_balance.py``,
+  README "Why T_s is above T_MF"), which the mean field leaves out; and
   Gamma is the noise strength that makes it steady (REFERENCE.md 1.4) unless
   given explicitly.
 * Optional, not in the paper: the shot noise of the collisional energy

@@ -115,6 +115,10 @@ def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
     virial : float
         m Delta v_i . (r_i - r_j) = -(1 + alpha) m v_n |r| / 2 >= 0, the
         collision's contribution to the virial pressure [m R^2 / time].
+    approach : float
+        m v_n^2 / 4 [m R^2 / time^2], whatever the restitution applied: the
+        loss is (1 - alpha^2) times it.  Its mean over collisions is T in a
+        gas whose colliding pairs are Maxwellian at T (molecular chaos).
     approaching : bool
         False if v_n >= 0 (round-off at a grazing contact): nothing happens.
 
@@ -128,12 +132,13 @@ def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
     """
     b = dvx * dx + dvy * dy  # v_n |r|
     if b >= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, False
+        return 0.0, 0.0, 0.0, 0.0, 0.0, False
     r2 = dx * dx + dy * dy
     eps = alpha if b * b >= v_threshold * v_threshold * r2 else 1.0
     c = 0.5 * (1.0 + eps) * b / r2
+    approach = 0.25 * b * b / r2
     loss = 0.25 * (1.0 - eps * eps) * b * b / r2
-    return c * dx, c * dy, loss, -0.5 * (1.0 + eps) * b, True
+    return c * dx, c * dy, loss, -0.5 * (1.0 + eps) * b, approach, True
 
 
 @jit

@@ -111,9 +111,10 @@ C_PP, C_WALL, C_CROSS, C_STEPS, C_INVALID, C_STEP_INDEX, C_NULL, C_ELLIPSE, C_EV
 )
 C_REBUILDS, C_CHECK_COUNT, C_READY, C_SORTS = 9, 10, 11, 12
 N_COUNTERS = 13
-# accum (float64): virial sum, energy injected, lost pp, lost to intruders
-A_VIRIAL, A_INJECTED, A_LOST_PP, A_LOST_WALL = 0, 1, 2, 3
-N_ACCUM = 4
+# accum (float64): virial sum, energy injected, lost pp, lost to intruders, and
+# the sum of m v_n^2 / 4 over disk-disk collisions (the loss without 1 - alpha^2)
+A_VIRIAL, A_INJECTED, A_LOST_PP, A_LOST_WALL, A_APPROACH = 0, 1, 2, 3, 4
+N_ACCUM = 5
 # clock (float64): local time, absolute time at the last collapse check
 K_TIME, K_CHECK_TIME = 0, 1
 N_CLOCK = 2
@@ -947,7 +948,7 @@ def run_events(
                 pf[j, T] = t
                 dx = _wrap(pf[j, X] - pf[i, X], Lx)
                 dy = _wrap(pf[j, Y] - pf[i, Y], Ly)
-                fx, fy, loss, vir, ok = pair_rule(
+                fx, fy, loss, vir, approach, ok = pair_rule(
                     dx, dy, pf[j, VX] - pf[i, VX], pf[j, VY] - pf[i, VY], alpha, v_thr
                 )
                 if ok:
@@ -957,6 +958,7 @@ def run_events(
                     pf[j, VY] -= fy
                     accum[A_VIRIAL] += vir
                     accum[A_LOST_PP] += loss
+                    accum[A_APPROACH] += approach
                     counters[C_PP] += 1
                 else:
                     counters[C_NULL] += 1
