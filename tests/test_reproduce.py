@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -340,3 +341,28 @@ def test_plan_json_is_complete(small_reproduction):
     assert Setup.from_dict(stored["setup"]) == SMALL
     assert stored["plan"] == numbers["plan"]
     assert Path(out / "store" / "points").is_dir()
+
+
+def test_collisional_noise_changes_the_theory_only(small_reproduction, tmp_path):
+    out, numbers = small_reproduction
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    noisy = reproduce(copy, 0.05, _never, setup=SMALL, collisional_noise=True)
+    assert noisy["collisional_noise"] is True and numbers["collisional_noise"] is False
+    ref, noisy_ref = numbers["reference"], noisy["reference"]
+    for key in ("force_antisymmetric", "force_x", "temperature", "intervals"):
+        assert noisy_ref[key] == ref[key], key  # the same simulations
+    assert noisy_ref["theory"]["leading"] == pytest.approx(ref["theory"]["leading"], rel=1e-9)
+    assert noisy_ref["theory"]["nonequilibrium"] != ref["theory"]["nonequilibrium"]
+    assert (
+        noisy["phi_c"]["theory"]["nonequilibrium"] != numbers["phi_c"]["theory"]["nonequilibrium"]
+    )
+    assert "`--collisional-noise`; not in the paper" in (copy / "report.md").read_text()
+    assert "no `--collisional-noise`" in (out / "report.md").read_text()
+    theory = xr.open_dataset(copy / "data" / "theory_distance.nc")
+    assert int(theory.attrs["collisional_noise"]) == 1
+    # the command line takes the flag (and then refuses the foreign plan, as without it)
+    result = CliRunner().invoke(
+        app, ["reproduce", "--out", str(out), "--budget", "0.05", "--collisional-noise"]
+    )
+    assert result.exit_code == 2 and "other state points" in result.output

@@ -737,6 +737,7 @@ def reproduce_command(
     slurm: SlurmFlag = False,
     slurm_option: SlurmOptions = None,
     workers: WorkersOption = None,
+    collisional_noise: CollisionalNoiseOption = False,
     as_json: JsonOption = False,
 ) -> None:
     """Reproduce the paper: simulations and theory side by side, figures, OUT/report.md.
@@ -754,6 +755,8 @@ def reproduce_command(
             raise UsageError(f"--budget = {budget:g} is outside the allowed range (0, inf) [min]")
         slurm_options = _cluster_options("reproduce", scheduler, slurm, slurm_option, workers, out)
     command = f"drivengas reproduce --out {out} --budget {budget:g}"
+    if collisional_noise:
+        command += " --collisional-noise"
     log = (lambda text: typer.echo(text, err=True)) if sys.stderr.isatty() else (lambda t: None)
     try:
         with _sweep_progress() as progress:
@@ -765,6 +768,7 @@ def reproduce_command(
                 progress=progress,
                 log=log,
                 command=command,
+                collisional_noise=collisional_noise,
             )
     except ReproduceError as err:  # e.g. OUT planned for another budget
         typer.echo(f"Error: {err}", err=True)

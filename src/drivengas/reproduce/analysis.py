@@ -104,18 +104,26 @@ def _layout_coords(config: Config) -> dict[str, float]:
 
 
 @functools.lru_cache(maxsize=64)
-def _calculator(phi: float, alpha: float, lx: float, ly: float, structure: str) -> ForceCalculator:
+def _calculator(
+    phi: float, alpha: float, lx: float, ly: float, structure: str, collisional_noise: bool
+) -> ForceCalculator:
     """One calculator per state point: its pressure tables serve every layout there."""
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
+    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
     return ForceCalculator(coeffs, Box(lx, ly), structure)  # type: ignore[arg-type]
 
 
-def theory_force(config: Config, structure: str) -> float:
-    """The theory's force on B along A -> B [T_MF / R] at the state of ``config``."""
+def theory_force(config: Config, structure: str, collisional_noise: bool = False) -> float:
+    """The theory's force on B along A -> B [T_MF / R] at the state of ``config``.
+
+    ``collisional_noise``: with :func:`drivengas.theory.hydro.collisional_loss_noise`
+    in C22 (not in the paper).
+    """
     from drivengas.md.runner import _pair_axes
 
     box, shapes = config.geometry()
-    calc = _calculator(gas_phi(config), config.alpha, box.lx, box.ly, structure)
+    calc = _calculator(
+        gas_phi(config), config.alpha, box.lx, box.ly, structure, bool(collisional_noise)
+    )
     forces = calc.forces(shapes, indices=[1], axes=["x", "y"])
     axes = _pair_axes(config)
     assert axes is not None  # two intruders
@@ -175,7 +183,10 @@ def log_hat(k_nodes: np.ndarray, i: int) -> force.Integrand:
 
 
 def measured_structure_force(
-    runs: Sequence[xr.Dataset], k_cut: float = MEASURED_K_CUT, config: Config | None = None
+    runs: Sequence[xr.Dataset],
+    k_cut: float = MEASURED_K_CUT,
+    config: Config | None = None,
+    collisional_noise: bool = False,
 ) -> dict[str, Any]:
     """The force recipe fed the simulation's S_nn, S_nT: the force on B along A -> B [T_MF/R].
 
@@ -200,6 +211,9 @@ def measured_structure_force(
         [1/R] measured G up to here.
     config : Config, optional
         The runs' state; default: the configuration stored in the first run.
+    collisional_noise : bool, default False
+        The theory's G (above ``k_cut``, and ``theory``, ``theory_g``) with
+        :func:`drivengas.theory.hydro.collisional_loss_noise` in C22.
 
     Returns
     -------
@@ -218,7 +232,9 @@ def measured_structure_force(
     if config is None:
         config = config_of_result(runs[0].attrs)
     k = runs[0]["k"].values
-    coeffs = hydro.HydroCoefficients.from_state(gas_phi(config), config.alpha)
+    coeffs = hydro.HydroCoefficients.from_state(
+        gas_phi(config), config.alpha, collisional_noise=collisional_noise
+    )
     g = measured_pressure_integrand(
         k, combine_runs(runs, "S_nn"), combine_runs(runs, "S_nT"), coeffs
     )
@@ -244,7 +260,7 @@ def measured_structure_force(
     return {
         "force": float(weights @ g["measured"][cut]) + f_above,
         "force_err": float(np.sqrt(np.sum((weights * g["measured_err"][cut]) ** 2))),
-        "theory": theory_force(config, "nonequilibrium"),
+        "theory": theory_force(config, "nonequilibrium", collisional_noise),
         "theory_interpolated": float(weights @ g["theory"][cut]) + f_above,
         "theory_above_cut": f_above,
         "k": k,
@@ -256,8 +272,16 @@ def measured_structure_force(
     }
 
 
-def study_table(sweep: Sweep, merged: xr.Dataset, readings: Sequence[str] = READINGS) -> xr.Dataset:
+def study_table(
+    sweep: Sweep,
+    merged: xr.Dataset,
+    readings: Sequence[str] = READINGS,
+    collisional_noise: bool = False,
+) -> xr.Dataset:
     """One study over dimension ``point``: combined observables, state, theory forces.
+
+    The theory's forces (:func:`theory_force`) with ``collisional_noise``
+    if asked for.
 
     Variables: for each observable of :data:`drivengas.sweep.OBSERVABLES`
     the combined mean (``name``), its error (``name_err``), the replicas'
@@ -302,7 +326,7 @@ def study_table(sweep: Sweep, merged: xr.Dataset, readings: Sequence[str] = READ
     for j, config in enumerate(configs):
         if len(config.intruders) >= 2:
             for i, reading in enumerate(readings):
-                theory[i, j] = theory_force(config, reading)
+                theory[i, j] = theory_force(config, reading, collisional_noise)
     data["point_digest"] = (
         "point",
         np.array([point.digest[:16] for point in sweep.points], dtype=object),

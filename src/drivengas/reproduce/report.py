@@ -343,7 +343,13 @@ def markdown(report: Mapping[str, Any]) -> str:
         "(F_B - F_A)/2, which cancels the drag of the drifting gas, and F_B,x (the paper's "
         "F); errors are one standard error (block averaging within a replica, replicas "
         "combined). Theory at the gas's phi_gas and T = T_MF, in each reading of the "
-        "structure factors (README: `leading`, `full`, `nonequilibrium`).",
+        "structure factors (README: `leading`, `full`, `nonequilibrium`)"
+        + (
+            ", with the shot noise of the collisional energy losses in C22 "
+            "(`--collisional-noise`; not in the paper)."
+            if report.get("collisional_noise")
+            else "; the paper's noise (no `--collisional-noise`)."
+        ),
         "",
         "## Paper against ours",
         "",

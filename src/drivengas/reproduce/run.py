@@ -81,34 +81,38 @@ def _replica_runs(sweep: Sweep, store: Path) -> list[xr.Dataset]:
     return runs
 
 
-def _theory(setup: Setup, phi_gas: float) -> dict[str, xr.Dataset]:
+def _theory(setup: Setup, phi_gas: float, collisional_noise: bool) -> dict[str, xr.Dataset]:
     """The theory curves of the report's figures at the reference state (phi = phi_gas)."""
     from drivengas.theory import figures
 
     n = setup.theory_points
+    noise = collisional_noise
     alpha, side, radius, d = setup.alpha, setup.box, setup.intruder_radius, setup.distance
     a, b = setup.ellipse_a, setup.ellipse_b
     return {
         "distance": figures.force_vs_distance(
             np.linspace(2 * radius + 0.5, 0.5 * side, n), phi=phi_gas, alpha=alpha,
-            box_side=side, radius=radius,
+            box_side=side, radius=radius, collisional_noise=noise,
         ),
         "phi": figures.force_vs_phi(
-            np.linspace(0.02, 0.70, n), alpha=alpha, distance=d, box_side=side, radius=radius
+            np.linspace(0.02, 0.70, n), alpha=alpha, distance=d, box_side=side, radius=radius,
+            collisional_noise=noise,
         ),
         "eccentricity": figures.force_vs_eccentricity(
             np.linspace(0.2 * radius, radius, max(n // 2, 3)), area_radius=radius, phi=phi_gas,
-            alpha=alpha, distance=d, box_side=side,
+            alpha=alpha, distance=d, box_side=side, collisional_noise=noise,
         ),
         "orientation": figures.force_vs_orientation(
             np.linspace(0.0, np.pi, n), a=a, b=b, phi=phi_gas, alpha=alpha, distance=d,
-            box_side=side,
+            box_side=side, collisional_noise=noise,
         ),
         "orientation_map": figures.orientation_map(
-            min(n, 46), a=a, b=b, phi=phi_gas, alpha=alpha, distance=d, box_side=side
+            min(n, 46), a=a, b=b, phi=phi_gas, alpha=alpha, distance=d, box_side=side,
+            collisional_noise=noise,
         ),
         "structure": figures.structure_factor_curves(
-            np.geomspace(2 * np.pi / side, 1.0, 100), phi=phi_gas, alpha=alpha, box_side=side
+            np.geomspace(2 * np.pi / side, 1.0, 100), phi=phi_gas, alpha=alpha, box_side=side,
+            collisional_noise=noise,
         ),
     }  # fmt: skip
 
@@ -171,12 +175,16 @@ def reproduce(
     progress: Callable[[SweepProgress], None] | None = None,
     log: Callable[[str], None] = lambda text: None,
     command: str = "drivengas reproduce",
+    collisional_noise: bool = False,
 ) -> dict[str, Any]:
     """Run the reproduction into ``out`` (module docstring); returns the report's numbers.
 
     ``client`` opens a Dask client (a context manager, entered only when
     simulations remain); ``workers`` is how many the plan counts on
-    (default: the client's worker threads).
+    (default: the client's worker threads).  ``collisional_noise`` puts
+    :func:`drivengas.theory.hydro.collisional_loss_noise` into every theory
+    number and curve (not in the paper); the simulations do not depend on
+    it, so a finished OUT is re-reported either way without rerunning them.
     """
     start = time.perf_counter()
     setup = setup or Setup()
@@ -214,7 +222,7 @@ def reproduce(
     for name, sweep in sweeps.items():
         merged = merge_sweep(sweep, store, write=False)
         io.write_dataset(merged, data_dir / f"sim_{name}.nc", config={"study": name})
-        tables[name] = analysis.study_table(sweep, merged)
+        tables[name] = analysis.study_table(sweep, merged, collisional_noise=collisional_noise)
     for name in ("distance", "phi", "dt"):  # the reference point with all its replicas
         tables[name] = analysis.share_reference(tables[name], tables["reference"])
     if setup.equilibrium:  # each driven force beside that of its equilibrium partner
@@ -223,16 +231,22 @@ def reproduce(
                                    ("phi", "n_particles", "equilibrium_phi")):  # fmt: skip
             tables[name] = analysis.subtract_equilibrium(tables[name], tables[partner], key)
     for name, table in tables.items():
-        io.write_dataset(table, data_dir / f"table_{name}.nc", config={"study": name})
+        io.write_dataset(
+            table,
+            data_dir / f"table_{name}.nc",
+            config={"study": name, "collisional_noise": collisional_noise},
+        )
     reference_config = sweeps["reference"].points[0].config
     phi_gas = analysis.gas_phi(reference_config)
-    theory = _theory(setup, phi_gas)
+    theory = _theory(setup, phi_gas, collisional_noise)
     for name, ds in theory.items():
         io.write_dataset(ds, data_dir / f"theory_{name}.nc", config={"curve": name})
     runs = _replica_runs(sweeps["reference"], store)
     # the theory's recipe fed the simulation's own S_nn, S_nT: does it give the force?
     recipe = (
-        analysis.measured_structure_force(runs, config=reference_config)
+        analysis.measured_structure_force(
+            runs, config=reference_config, collisional_noise=collisional_noise
+        )
         if runs and all("S_nn" in run for run in runs)
         else None
     )
@@ -240,6 +254,7 @@ def reproduce(
     numbers = _numbers(material)
     numbers["figures"] = _figures(material, numbers["phi_c"], out / "figures")
     numbers["failures"] = failures
+    numbers["collisional_noise"] = collisional_noise
     numbers["budget_minutes"] = budget_minutes
     numbers["simulation_minutes"] = sim_seconds / 60.0
     numbers["wall_minutes"] = (time.perf_counter() - start) / 60.0
