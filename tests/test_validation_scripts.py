@@ -7,7 +7,7 @@ import pytest
 from validation.dt_force import linear_in_dt, mean_spectrum, spectrum_difference
 from validation.force_fluctuations import spread_by_interval, tau_of_sd
 from validation.pressure_integrand import ratio_fit
-from validation.temperature_balance import balance_row, flow_energy
+from validation.temperature_balance import balance_row, figure, flow_energy
 
 from drivengas.theory import hydro
 
@@ -142,3 +142,17 @@ def test_flow_energy_grows_as_ln_l_with_the_theorys_1_over_k2_amplitude():
     change = flow_energy(phi, alpha, 800.0) - flow_energy(phi, alpha, 400.0)
     assert change == pytest.approx(per_doubling, rel=0.1)
     assert flow_energy(phi, alpha, 200.0) < flow_energy(phi, alpha, 400.0)
+
+
+def test_temperature_balance_figure_draws_every_run(tmp_path):
+    rows = [
+        {"phi": 0.2356, "box": box, "temperature": t, "r_t": r, "r_t_err": 0.002, "r_omega": 0.98}
+        for box, t, r in ((50.0, 1.04, 0.94), (100.0, 1.07, 0.91), (200.0, 1.09, 0.89))
+    ] + [{"phi": 0.02, "box": 400.0, "temperature": 1.005, "r_t": 0.99, "r_t_err": 0.001,
+          "r_omega": 1.0}]  # fmt: skip
+    fig = figure(rows)
+    left, right = fig.axes
+    assert len(left.lines) == 3 * 2 + 1  # T_s, T_coll, omega ratio per phi; the line at 1
+    assert len(right.lines) >= 1  # the theory through the three boxes of one phi
+    fig.savefig(tmp_path / "balance.png")
+    assert (tmp_path / "balance.png").stat().st_size > 0

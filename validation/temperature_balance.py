@@ -1,7 +1,7 @@
 """Why the driven gas runs hotter than T_MF: its collision frequency and its colliding pairs.
 
     python validation/temperature_balance.py [--phi 0.02 0.1 0.2356 0.457]
-        [--box 200] [--cpp 20000] [--dt 0.1] [--out DIR]
+        [--box 200] [--cpp 20000] [--dt 0.1] [--out DIR] [--plot FILE.png]
 
 Runs the driven gas without intruders (alpha = 0.8) at each area fraction
 and box side given (every pair), and splits its steady temperature T_s
@@ -101,6 +101,51 @@ def flow_energy(phi: float, alpha: float, box: float, k_max: float = 1.0) -> flo
     return float(np.sum(s[:, 2, 2] + s[:, 3, 3] - 2 * thermal) / (2 * box**2))
 
 
+def figure(rows: list[dict]):
+    """T_s, T_coll [T_MF] and omega / omega_E against L, and T_s - T_coll with the flow energy.
+
+    One line per phi.  The right panel draws the theory's
+    :func:`flow_energy` shifted by the weighted mean of (measured - theory):
+    its ln L slope is the prediction, its offset depends on the cut.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10.0, 3.8), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    for n, phi in enumerate(sorted({r["phi"] for r in rows})):
+        at = sorted((r for r in rows if r["phi"] == phi), key=lambda r: r["box"])
+        box = np.array([r["box"] for r in at])
+        t_s = np.array([r["temperature"] for r in at])
+        r_t = np.array([r["r_t"] for r in at])
+        label = f"phi = {phi:.4g}"
+        names = ("T_s", "T_coll", "omega / omega_E(T_s)") if n == 0 else (None,) * 3
+        (line,) = left.plot(box, t_s, "o-", label=names[0])
+        left.plot(box, t_s * r_t, "s--", color=line.get_color(), label=names[1])
+        left.plot(box, [r["r_omega"] for r in at], "^:", color=line.get_color(), label=names[2])
+        excess = t_s * (1.0 - r_t)
+        err = t_s * np.array([r["r_t_err"] for r in at])
+        right.errorbar(box, excess, err, fmt="o", color=line.get_color(), label=label)
+        if box.size >= 2:
+            fine = np.geomspace(box[0], box[-1], 12)
+            theory = np.array([flow_energy(phi, ALPHA, b) for b in fine])
+            at_runs = np.array([flow_energy(phi, ALPHA, b) for b in box])
+            w = 1.0 / err**2
+            shift = float(np.sum(w * (excess - at_runs)) / np.sum(w))
+            right.plot(fine, theory + shift, "-", color=line.get_color(),
+                       label="flow energy, linear theory (offset fitted)")  # fmt: skip
+    for ax in (left, right):
+        ax.set_xscale("log")
+        ax.set_xlabel("box side L [R]")
+    left.axhline(1.0, color="0.5", lw=0.8)
+    left.set_ylabel("[T_MF]; ratio")
+    left.set_title("steady, collision and mean-field temperatures")
+    right.set_ylabel("T_s - T_coll [T_MF]")
+    right.set_title("the gas's excess over what its collisions see")
+    left.legend(fontsize=7, title="colours: phi, right", title_fontsize=7)
+    right.legend(fontsize=7)
+    return fig
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--phi", type=float, nargs="+", default=[REFERENCE_PHI])
@@ -109,6 +154,7 @@ def main() -> None:
     parser.add_argument("--dt", type=float, default=0.1, help="bath step [mean free times]")
     parser.add_argument("--seed", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("validation-output/temperature-balance"))
+    parser.add_argument("--plot", type=Path, help="save the figure (PNG, PDF, ...)")
     args = parser.parse_args()
     rows = []
     for phi in args.phi:
@@ -157,6 +203,9 @@ def main() -> None:
             f"| {a['phi']:.4g} | {a['box']:g} -> {b['box']:g} | "
             f"{excess[1] - excess[0]:+.4f} +- {err:.4f} | {theory:+.4f} |"
         )
+    if args.plot:
+        figure(rows).savefig(args.plot, dpi=150)
+        print(f"wrote {args.plot}")
 
 
 if __name__ == "__main__":
