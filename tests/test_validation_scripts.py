@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from validation.dt_force import linear_in_dt, mean_spectrum, spectrum_difference
 from validation.force_fluctuations import spread_by_interval, tau_of_sd
-from validation.pressure_integrand import ratio_fit
+from validation.pressure_integrand import flow_term, ratio_fit
 from validation.temperature_balance import balance_row, figure, flow_energy
 
 from drivengas.theory import hydro
@@ -156,3 +156,37 @@ def test_temperature_balance_figure_draws_every_run(tmp_path):
     assert len(right.lines) >= 1  # the theory through the three boxes of one phi
     fig.savefig(tmp_path / "balance.png")
     assert (tmp_path / "balance.png").stat().st_size > 0
+
+
+def test_flow_term_against_a_gaussian_random_flow():
+    """flow_term's Wick sum against |FFT of u^2 / 2|^2 of sampled Gaussian flows."""
+    box, grid, q_max = 32.0, 64, 2.0
+    spectra = (lambda q: 1.0 / (q**2 + 0.2), lambda q: 3.0 / (q**2 + 0.2))  # l, t
+    q1 = 2 * np.pi * np.fft.fftfreq(grid, d=box / grid)
+    qx, qy = np.meshgrid(q1, q1, indexing="ij")
+    q = np.hypot(qx, qy)
+    inside = (q > 0) & (q < q_max)
+    safe = np.where(q > 0, q, 1.0)
+    hat = np.stack([qx / safe, qy / safe])  # unit vectors
+    root_l = np.where(inside, np.sqrt(spectra[0](q)), 0.0)
+    root_t = np.where(inside, np.sqrt(spectra[1](q)), 0.0)
+    volume, points = box**2, grid**2
+    rng = np.random.default_rng(11)
+    k_index = np.array([1, 2, 3, 5])
+    power = np.zeros(k_index.size)
+    samples = 300
+    for _ in range(samples):
+        noise = np.fft.fft2(rng.normal(size=(2, grid, grid)))  # <|noise_q|^2> = points
+        along = np.sum(hat * noise, axis=0)
+        # sqrt of S_l qhat qhat + S_t (1 - qhat qhat), scaled to <u_q u_q*> = V S(q)
+        u_hat = (root_l * along * hat + root_t * (noise - along * hat)) * np.sqrt(volume / points)
+        u = np.real(np.fft.ifft2(u_hat)) * points / volume  # u(r) = (1/V) sum_q u_q e^{iqr}
+        w_hat = np.fft.fft2(0.5 * np.sum(u * u, axis=0)) * volume / points
+        power += (np.abs(w_hat[k_index, 0]) ** 2 + np.abs(w_hat[0, k_index]) ** 2) / 2
+    sampled = power / samples / volume
+    modes = np.stack([2 * np.pi * k_index / box, 0.0 * k_index], -1)
+    exact = flow_term(modes, *spectra, box, box, q_max)
+    np.testing.assert_allclose(sampled, exact, rtol=0.12)
+    # and the term is the flow's: none without it
+    zero = flow_term(modes, *(lambda q: 0.0 * q,) * 2, box, box, q_max)
+    assert np.all(zero == 0.0)

@@ -1,7 +1,7 @@
 """Does the theory's force recipe, fed the simulation's own S(k), give the simulated force?
 
     python validation/pressure_integrand.py RESULT.nc|DIR [...] [--dt DT] [--k-cut 0.3]
-        [--plot FILE.png]
+        [--at-ts] [--collisional-noise] [--flow-term] [--plot FILE.png]
 
 Reads simulation results at one driven state point with two intruders (each
 ``result.nc`` given, or every ``result.nc`` under a directory given, e.g. a
@@ -43,11 +43,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from drivengas.analysis.structure import box_wave_vectors
 from drivengas.config import Config, config_of_result
 from drivengas.reproduce.analysis import (
     MEASURED_K_CUT,
@@ -101,11 +103,78 @@ FIELDS = {"nn": (0, 0), "nT": (0, 1), "TT": (1, 1), "ll": (2, 2), "tt": (3, 3)}
 """Measured S_ab and their element of the theory's S(k) matrix (fields n, T, v_l, v_t)."""
 
 
+def flow_term(
+    k_vectors: np.ndarray,
+    longitudinal: Callable[[np.ndarray], np.ndarray],
+    transverse: Callable[[np.ndarray], np.ndarray],
+    lx: float,
+    ly: float,
+    q_max: float = 1.0,
+) -> np.ndarray:
+    """What the flow adds to the measured S_TT at second order: S_ww(k) [T_MF^2 R^2].
+
+    The simulation's delta T(k) (:mod:`drivengas.analysis.structure`) is the
+    kinetic energy density about the whole gas's mean velocity, divided by
+    n, so besides the temperature it holds w(r) = m |u(r)|^2 / 2 of the
+    flow u.  For a Gaussian flow with the box's modes q (0 < |q| < q_max),
+    spectra S_u(q) = S_l(q) qhat qhat + S_t(q) (1 - qhat qhat) (the excess
+    of S_par, S_perp over the thermal T / rho), Wick's theorem gives
+
+        S_ww(k) = <|w(k)|^2> / V = (m^2 / 2 V) sum_q tr[S_u(q) S_u(k - q)],
+
+    a 1/k^2-like rise at small k that the linear theory's S_TT does not
+    have.  (The cross term of flow and thermal velocities is white, the
+    T_s^2 / n that the theory at T_s has at large k.)  m = 1.
+    ``k_vectors``: (n, 2) box modes [1/R]; off the box's lattice, k - q
+    would come arbitrarily close to 0 and S_u(k - q) diverge.
+    """
+    mx, my = math.ceil(q_max * lx / (2 * math.pi)), math.ceil(q_max * ly / (2 * math.pi))
+    i, j = np.meshgrid(np.arange(-mx, mx + 1), np.arange(-my, my + 1), indexing="ij")
+    qx, qy = 2 * math.pi * i.ravel() / lx, 2 * math.pi * j.ravel() / ly
+
+    def tensor(px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        p = np.hypot(px, py)
+        out = np.zeros(p.shape + (2, 2))
+        ok = (p > 0) & (p < q_max)
+        ux, uy = px[ok] / p[ok], py[ok] / p[ok]
+        s_l, s_t = longitudinal(p[ok]), transverse(p[ok])
+        proj = np.stack([np.stack([ux * ux, ux * uy], -1), np.stack([uy * ux, uy * uy], -1)], -2)
+        out[ok] = s_l[:, None, None] * proj + s_t[:, None, None] * (np.eye(2) - proj)
+        return out
+
+    s_q = tensor(qx, qy)
+    keep = np.abs(s_q).sum(axis=(1, 2)) > 0
+    qx, qy, s_q = qx[keep], qy[keep], s_q[keep]
+    k_vectors = np.atleast_2d(k_vectors)
+    out = np.empty(len(k_vectors))
+    for n, (kx, ky) in enumerate(k_vectors):
+        out[n] = 0.5 * np.einsum("nab,nba->", s_q, tensor(kx - qx, ky - qy)) / (lx * ly)
+    return out
+
+
+def theory_flow_term(k: np.ndarray, coeffs: hydro.HydroCoefficients, lx: float, ly: float):
+    """:func:`flow_term` with the theory's S_par, S_perp minus T / rho.
+
+    For each |k| of ``k`` (the results' shells), the box mode of the nearest
+    magnitude.
+    """
+    thermal = coeffs.temperature / coeffs.rho
+    i, j = box_wave_vectors(lx, ly, 1.05 * float(np.max(k)))
+    kx, ky = 2 * math.pi * i / lx, 2 * math.pi * j / ly
+    nearest = np.abs(np.hypot(kx, ky)[None, :] - np.asarray(k)[:, None]).argmin(axis=1)
+
+    def part(index: int) -> Callable[[np.ndarray], np.ndarray]:
+        return lambda q: hydro.structure_factors(q, coeffs).real[:, index, index] - thermal
+
+    return flow_term(np.stack([kx[nearest], ky[nearest]], -1), part(2), part(3), lx, ly)
+
+
 def field_ratios(
     runs: list[xr.Dataset],
     config: Config,
     temperature: float = 1.0,
     collisional_noise: bool = False,
+    flow: bool = False,
 ) -> dict[str, list[dict[str, float]]]:
     """Each measured S_ab over the theory's, by k band (:data:`BANDS`), :func:`ratio_fit`.
 
@@ -118,13 +187,16 @@ def field_ratios(
     added (``collisional_noise``).  Which fields
     depart from it tells where the force's integrand G does: the velocity
     fields test the viscosities and the momentum noise, S_TT the
-    temperature equation.
+    temperature equation.  With ``flow``, the theory's S_TT gets
+    :func:`theory_flow_term`, what the estimator picks up from the flow.
     """
     coeffs = hydro.HydroCoefficients.from_state(
         gas_phi(config), config.alpha, temperature, collisional_noise=collisional_noise
     )
     k = runs[0]["k"].values
     theory = hydro.structure_factors(k, coeffs).real
+    if flow:
+        theory[:, 1, 1] += theory_flow_term(k, coeffs, *config.box)
     out: dict[str, list[dict[str, float]]] = {}
     for name, (a, b) in FIELDS.items():
         if f"S_{name}" not in runs[0]:
@@ -184,6 +256,11 @@ def main() -> None:
         action="store_true",
         help="that theory with the shot noise of the collisional losses in C22",
     )
+    parser.add_argument(
+        "--flow-term",
+        action="store_true",
+        help="add to the theory's S_TT what the estimator picks up from the flow (flow_term)",
+    )
     parser.add_argument("--plot", type=Path, help="save G k^2 against k (PNG, PDF, ...)")
     args = parser.parse_args()
     runs, config = load_runs(result_files(args.paths), args.dt)
@@ -220,8 +297,12 @@ def main() -> None:
         "force_simulated": f_meas,
         "force_simulated_err": f_meas_err,
         "temperature_over_t_mf": t_s,
-        "fields_theory": {"temperature": t_theory, "collisional_noise": args.collisional_noise},
-        "fields": field_ratios(runs, config, t_theory, args.collisional_noise),
+        "fields_theory": {
+            "temperature": t_theory,
+            "collisional_noise": args.collisional_noise,
+            "flow_term": args.flow_term,
+        },
+        "fields": field_ratios(runs, config, t_theory, args.collisional_noise, args.flow_term),
     }
     print(json.dumps(report), flush=True)
 
@@ -238,6 +319,8 @@ def main() -> None:
     )
     t_s, t_s_err = report["temperature_over_t_mf"]
     noise = "with the collisional-loss noise" if args.collisional_noise else "paper's noise"
+    if args.flow_term:
+        noise += "; S_TT with the flow's second-order term"
     print(
         f"\neach S_ab measured / theory (Lyapunov, T = {t_theory:.4f} T_MF, {noise}; "
         f"T_s / T_MF = {t_s:.4f} +- {t_s_err:.4f}):"
