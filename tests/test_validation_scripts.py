@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from validation.dt_force import linear_in_dt, mean_spectrum, spectrum_difference
 from validation.force_fluctuations import spread_by_interval, tau_of_sd
+from validation.local_frame import local_frame_velocities
 from validation.pressure_integrand import flow_term, ratio_fit
 from validation.temperature_balance import balance_row, figure, flow_energy
 
@@ -190,3 +191,23 @@ def test_flow_term_against_a_gaussian_random_flow():
     # and the term is the flow's: none without it
     zero = flow_term(modes, *(lambda q: 0.0 * q,) * 2, box, box, q_max)
     assert np.all(zero == 0.0)
+
+
+def test_local_frame_removes_each_cells_flow_and_keeps_its_temperature():
+    rng = np.random.default_rng(8)
+    box, cell, n = 40.0, 10.0, 4000
+    r = rng.uniform(0, box, (n, 2))
+    thermal = rng.normal(0, 1.0, (n, 2))  # T = m <c_x^2> = 1
+    cells = (np.floor(r[:, 0] / cell) * 4 + np.floor(r[:, 1] / cell)).astype(int)
+    flow = rng.normal(0, 1.0, (16, 2))[cells]  # a flow that is uniform within each cell
+    local = local_frame_velocities(r, 3.0 * flow + thermal, box, cell)
+    for c in range(16):  # no flow left in any cell
+        assert np.abs(local[cells == c].mean(axis=0)).max() < 1e-12
+    # unbiased: the mean energy is T (250 disks per cell: the factor is 1.004)
+    assert 0.5 * np.mean(np.sum(local**2, axis=1)) == pytest.approx(1.0, abs=0.04)
+    # a uniform drift changes nothing; a disk alone in its cell gets no energy
+    drift = local_frame_velocities(r, 3.0 * flow + thermal + [5.0, -2.0], box, cell)
+    np.testing.assert_allclose(drift, local, atol=1e-12)
+    alone = local_frame_velocities(np.array([[1.0, 1.0], [15.0, 15.0], [16.0, 16.0]]),
+                                   np.ones((3, 2)), box, cell)  # fmt: skip
+    assert np.all(alone[0] == 0.0)
