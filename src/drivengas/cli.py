@@ -561,7 +561,7 @@ def simulate(
             f"({summary['collision_frequency_enskog']:.4f})",
             summary["collision_frequency_units"],
         ),
-        ("collision temperature m v_n^2 / 4", _pm_text(summary, "collision_temperature"), "T_MF"),
+        ("collision temperature T_coll", _pm_text(summary, "collision_temperature"), "T_MF"),
         ("a2 (van Noije & Ernst)", f"{_pm_text(summary, 'a2')} ({summary['a2_theory']:.4f})", ""),
         (
             f"a2 local, cells of {summary['a2_local_cell']:g} R",
