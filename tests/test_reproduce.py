@@ -302,6 +302,8 @@ def test_report_numbers_follow_from_the_stored_replicas(small_reproduction):
         with xr.open_dataset(replica_dir(out / "store", partner, r) / RESULT_NAME) as ds:
             eq.append(ds.attrs["force_antisymmetric"])
     t_s = ref["temperature"]
+    assert 0.8 < ref["collision_temperature"] < t_s  # the colliding pairs' energy, below T_s
+    assert "| T_coll / T_MF, the colliding pairs'" in (out / "report.md").read_text()
     assert ref["force_equilibrium"] == pytest.approx(t_s * np.mean(eq))
     assert ref["force_nonequilibrium"] == pytest.approx(
         ref["force_antisymmetric"] - t_s * np.mean(eq)

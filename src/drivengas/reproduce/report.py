@@ -400,6 +400,10 @@ def markdown(report: Mapping[str, Any]) -> str:
             [_num(report["phi_c"]["theory"].get(r), 3) for r in readings])  # fmt: skip
     row("T_s / T_MF", "converges (Fig. 2a)", _pm(ref["temperature"], ref["temperature_err"]),
         ["1 (mean field)"] * len(readings))  # fmt: skip
+    if ref.get("collision_temperature") is not None:
+        row("T_coll / T_MF, the colliding pairs' m v_n^2 / 4 (README: why T_s is above T_MF)", "",
+            _pm(ref["collision_temperature"], ref["collision_temperature_err"]),
+            ["1 (molecular chaos)"] * len(readings))  # fmt: skip
     row("a2", "", _pm(ref["a2"], ref["a2_err"]),
         [f"{ref['a2_theory']:.4f} (van Noije & Ernst)"] + [""] * (len(readings) - 1))  # fmt: skip
     if ref.get("a2_local") is not None:

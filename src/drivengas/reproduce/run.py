@@ -303,7 +303,8 @@ def _numbers(m: _Material) -> dict[str, Any]:
     reference: dict[str, Any] = {
         key: _finite(ref_table[key].values[0])
         for key in ("force_x", "force_x_err", "force_antisymmetric", "force_antisymmetric_err",
-                    "temperature", "temperature_err", "a2", "a2_err", "a2_local",
+                    "temperature", "temperature_err", "collision_temperature",
+                    "collision_temperature_err", "a2", "a2_err", "a2_local",
                     "a2_local_err", "z", "z_err")
     }  # fmt: skip
     reference.update(
