@@ -122,6 +122,8 @@ def main() -> None:
         rows = []
         for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
             band = (k >= lo) & (k < hi)
+            if not band.any():  # below the box's smallest mode
+                continue
             row = {"k_lo": lo, "k_hi": hi}
             for field, (a, b) in (("nn", (0, 0)), ("nT", (0, 1)), ("TT", (1, 1))):
                 mean, err = ds[f"S_{field}"].values[band], ds[f"S_{field}_err"].values[band]
@@ -137,7 +139,7 @@ def main() -> None:
     print(f"\nT_s / T_MF = {t_s:.4f}; measured / theory (T_s, collisional noise)")
     print("| k [1/R] | frame | S_nn | S_nT | S_TT |")
     print("|---|---|---|---|---|")
-    for b in range(len(BANDS) - 1):
+    for b in range(len(report["frames"]["global"])):
         for name, rows in report["frames"].items():
             r = rows[b]
             cells = " | ".join(f"{r[f]:.3f} +- {r[f + '_err']:.3f}" for f in ("nn", "nT", "TT"))
