@@ -17,33 +17,53 @@ import json
 import math
 from pathlib import Path
 
-from drivengas.config import load_config
+from drivengas.config import Config, load_config
 from drivengas.md.runner import run_simulation
 from drivengas.theory import enskog, hydro
+from drivengas.theory.force import REFERENCE_PHI
+
+
+def driven_gas_config(
+    box: float, phi: float, dt: float, seed: int, *assignments: str
+) -> tuple[Config, int]:
+    """The driven gas without intruders in a square box of side ``box`` [R], and its N.
+
+    N = round(phi box^2 / pi) disks, bath step ``dt`` [mean free times],
+    run seed ``seed``; ``assignments`` (``--set`` strings) set the rest.
+    Shared by the scripts that study the homogeneous gas.
+    """
+    n_particles = round(phi * box**2 / math.pi)
+    config = load_config(
+        assignments=[
+            f"system.box={box}",
+            f"system.n_particles={n_particles}",
+            "intruders=[]",
+            f"bath.dt={dt}",
+            f"run.seed={seed}",
+            *assignments,
+        ]
+    )
+    return config, n_particles
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--box", type=float, default=200.0)
-    parser.add_argument("--phi", type=float, default=3000 * math.pi / 200.0**2)
+    parser.add_argument("--phi", type=float, default=REFERENCE_PHI)
     parser.add_argument("--cpp", type=float, default=20000.0)
     parser.add_argument("--dt", type=float, default=0.1)
     parser.add_argument("--seed", type=int, default=2)
     parser.add_argument("--shells", type=int, default=8)
     parser.add_argument("--out", type=Path, default=Path("validation-output/homogeneous"))
     args = parser.parse_args()
-    n_particles = round(args.phi * args.box**2 / math.pi)
-    config = load_config(
-        assignments=[
-            f"system.box={args.box}",
-            f"system.n_particles={n_particles}",
-            "intruders=[]",
-            f"bath.dt={args.dt}",
-            f"run.collisions_per_particle={args.cpp}",
-            "run.equilibration=1000",
-            "run.structure_every=4",
-            f"run.seed={args.seed}",
-        ]
+    config, n_particles = driven_gas_config(
+        args.box,
+        args.phi,
+        args.dt,
+        args.seed,
+        f"run.collisions_per_particle={args.cpp}",
+        "run.equilibration=1000",
+        "run.structure_every=4",
     )
     out = run_simulation(config, args.out)
     s, ds = out.summary, out.dataset

@@ -29,15 +29,21 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from drivengas.analysis.structure import StructureFactorAccumulator
 from drivengas.config import load_config
 from drivengas.md.runner import build_simulation, kinetic_temperature, t_mf_of
+from drivengas.reproduce.analysis import measured_structure_force
 from drivengas.theory import hydro
+from drivengas.theory.force import REFERENCE_PHI
 
-REFERENCE_PHI = 3000 * math.pi / 200.0**2
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling script, run as a file
+from homogeneous import driven_gas_config  # noqa: E402
+
 BANDS = (0.03, 0.06, 0.12, 0.25, 0.5)  # [1/R]
 
 
@@ -78,16 +84,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=2)
     parser.add_argument("--recipe", action="store_true", help="the force recipe per frame")
     args = parser.parse_args()
-    n_particles = round(args.phi * args.box**2 / math.pi)
-    config = load_config(
-        assignments=[
-            f"system.box={args.box}",
-            f"system.n_particles={n_particles}",
-            "intruders=[]",
-            f"bath.dt={args.dt}",
-            f"run.seed={args.seed}",
-        ]
-    )
+    config, n_particles = driven_gas_config(args.box, args.phi, args.dt, args.seed)
     sim = build_simulation(config)
     per_sample = round(args.sample_every * n_particles / 2)
     sim.run(collisions=1000 * n_particles // 2)  # equilibration: 1000 per particle
@@ -113,8 +110,6 @@ def main() -> None:
     for name, acc in frames.items():
         ds = acc.to_dataset()
         if args.recipe:
-            from drivengas.reproduce.analysis import measured_structure_force
-
             force = measured_structure_force([ds], config=load_config())
             recipe[name] = {key: force[key] for key in ("force", "force_err", "theory")}
         k = ds["k"].values

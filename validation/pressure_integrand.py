@@ -128,9 +128,9 @@ def flow_term(
     ``k_vectors``: (n, 2) box modes [1/R]; off the box's lattice, k - q
     would come arbitrarily close to 0 and S_u(k - q) diverge.
     """
-    mx, my = math.ceil(q_max * lx / (2 * math.pi)), math.ceil(q_max * ly / (2 * math.pi))
-    i, j = np.meshgrid(np.arange(-mx, mx + 1), np.arange(-my, my + 1), indexing="ij")
-    qx, qy = 2 * math.pi * i.ravel() / lx, 2 * math.pi * j.ravel() / ly
+    i, j = box_wave_vectors(lx, ly, q_max)  # one of each +-q: add the other
+    qx = np.concatenate([i, -i]) * 2 * math.pi / lx
+    qy = np.concatenate([j, -j]) * 2 * math.pi / ly
 
     def tensor(px: np.ndarray, py: np.ndarray) -> np.ndarray:
         p = np.hypot(px, py)

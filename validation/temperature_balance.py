@@ -40,15 +40,19 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
-from drivengas.config import load_config
+from drivengas.analysis.structure import box_wave_vectors
 from drivengas.md.runner import run_simulation
 from drivengas.theory import hydro
+from drivengas.theory.force import REFERENCE_PHI
 
-REFERENCE_PHI = 3000 * math.pi / 200.0**2
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling script, run as a file
+from homogeneous import driven_gas_config  # noqa: E402
+
 ALPHA = 0.8
 
 
@@ -90,15 +94,11 @@ def flow_energy(phi: float, alpha: float, box: float, k_max: float = 1.0) -> flo
     colliding pairs do see.  Diverges as ln(k_max L): compare differences.
     """
     coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
-    m = np.arange(
-        -math.ceil(k_max * box / (2 * math.pi)), math.ceil(k_max * box / (2 * math.pi)) + 1
-    )
-    kx, ky = np.meshgrid(2 * math.pi * m / box, 2 * math.pi * m / box)
-    k = np.hypot(kx, ky).ravel()
-    k = k[(k > 0) & (k < k_max)]
-    s = hydro.structure_factors(k, coeffs).real
+    i, j = box_wave_vectors(box, box, k_max)  # one of each +-k: the sum counts both
+    k = 2 * math.pi * np.hypot(i, j) / box
+    s = hydro.structure_factors(k[k < k_max], coeffs).real
     thermal = coeffs.temperature / coeffs.rho
-    return float(np.sum(s[:, 2, 2] + s[:, 3, 3] - 2 * thermal) / (2 * box**2))
+    return float(2 * np.sum(s[:, 2, 2] + s[:, 3, 3] - 2 * thermal) / (2 * box**2))
 
 
 def figure(rows: list[dict]):
@@ -159,19 +159,15 @@ def main() -> None:
     rows = []
     for phi in args.phi:
         for box in args.box:
-            n_particles = round(phi * box**2 / math.pi)
-            config = load_config(
-                assignments=[
-                    f"system.box={box}",
-                    f"system.n_particles={n_particles}",
-                    f"system.alpha={ALPHA}",
-                    "intruders=[]",
-                    f"bath.dt={args.dt}",
-                    f"run.collisions_per_particle={args.cpp}",
-                    "run.equilibration=1000",
-                    "run.structure_every=0",
-                    f"run.seed={args.seed}",
-                ]
+            config, n_particles = driven_gas_config(
+                box,
+                phi,
+                args.dt,
+                args.seed,
+                f"system.alpha={ALPHA}",
+                f"run.collisions_per_particle={args.cpp}",
+                "run.equilibration=1000",
+                "run.structure_every=0",
             )
             summary = run_simulation(config, args.out / f"phi{phi:.4f}-L{box:g}").summary
             row = {"phi": phi, "box": box, "n_particles": n_particles, **balance_row(summary)}
