@@ -38,8 +38,17 @@ import time
 
 import numpy as np
 
-from drivengas.md._kernels._jit import jit
-from drivengas.md._kernels.calendar import _cq_link, _cq_unlink, cq_fill, cq_top, cq_update
+from drivengas.md._kernels._jit import fixed_rows, jit
+from drivengas.md._kernels.calendar import (
+    QKEY,
+    QNEXT,
+    _cq_link,
+    _cq_unlink,
+    cq_fill,
+    cq_top,
+    cq_update,
+)
+from drivengas.md._kernels.engine import PF_COLS, PINT_COLS
 
 INF = math.inf
 RATE = 1.5  # events per particle per mean free time (t_mf = 1 here)
@@ -132,23 +141,23 @@ def _blocks_top(bhead, bkey, bid, bmeta, inv_w):
 
 
 @jit(inline="always")
-def _front_link(i, key, qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
-    qkey[i] = key
+def _front_link(i, key, qhead, pint, pf, fmeta, fkey, fid, inv_w):
+    pf[i, QKEY] = key
     m = fmeta[1]
     fmeta[2] |= m == fkey.shape[0]
     if (key * inv_w < fmeta[0] + 1.0) & (m < fkey.shape[0]):
         fkey[m] = key
         fid[m] = i
         fmeta[1] = m + 1
-        qlink[i, 0] = IN_FRONT
+        pint[i, QNEXT] = IN_FRONT
         return
-    _cq_link(i, key, qhead, qlink, qkey, inv_w)
+    _cq_link(i, key, qhead, pint, pf, inv_w)
 
 
 @jit(inline="always")
-def _front_unlink(i, qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
-    if qlink[i, 0] != IN_FRONT:
-        _cq_unlink(i, qhead, qlink, qkey, inv_w)
+def _front_unlink(i, qhead, pint, pf, fmeta, fkey, fid, inv_w):
+    if pint[i, QNEXT] != IN_FRONT:
+        _cq_unlink(i, qhead, pint, pf, inv_w)
         return
     m = fmeta[1] - 1
     slot = 0
@@ -160,7 +169,7 @@ def _front_unlink(i, qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
 
 
 @jit(inline="always")
-def _front_top(qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
+def _front_top(qhead, pint, pf, fmeta, fkey, fid, inv_w):
     while fmeta[1] == 0:
         # the next bin becomes current: move its entries out of its list
         B = fmeta[0] + 1
@@ -168,13 +177,13 @@ def _front_top(qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
         j = qhead[B & (qhead.shape[0] - 1)]
         m = 0
         while j >= 0:
-            nxt = qlink[j, 0]
+            nxt = pint[j, QNEXT]
             fmeta[2] |= m == fkey.shape[0]
-            if (qkey[j] * inv_w < B + 1.0) & (m < fkey.shape[0]):
-                _cq_unlink(j, qhead, qlink, qkey, inv_w)
-                fkey[m] = qkey[j]
+            if (pf[j, QKEY] * inv_w < B + 1.0) & (m < fkey.shape[0]):
+                _cq_unlink(j, qhead, pint, pf, inv_w)
+                fkey[m] = pf[j, QKEY]
                 fid[m] = j
-                qlink[j, 0] = IN_FRONT
+                pint[j, QNEXT] = IN_FRONT
                 m += 1
             j = nxt
         fmeta[1] = m
@@ -196,14 +205,15 @@ def _front_top(qhead, qlink, qkey, fmeta, fkey, fid, inv_w):
 
 @jit(inline="always")
 def _list_top(q):
-    qhead, qlink, qkey, qmeta, inv_w = q
-    return cq_top(qhead, qlink, qkey, qmeta, inv_w, 2**62)
+    qhead, pint, pf, qmeta, inv_w = q
+    # constant row widths, as in the engine (free: only the view's shape changes)
+    return cq_top(qhead, fixed_rows(pint, PINT_COLS), fixed_rows(pf, PF_COLS), qmeta, inv_w, 2**62)
 
 
 @jit(inline="always")
 def _list_update(i, key, q):
-    qhead, qlink, qkey, _, inv_w = q
-    cq_update(i, key, qhead, qlink, qkey, inv_w)
+    qhead, pint, pf, _, inv_w = q
+    cq_update(i, key, qhead, fixed_rows(pint, PINT_COLS), fixed_rows(pf, PF_COLS), inv_w)
 
 
 @jit(inline="always")
@@ -221,15 +231,18 @@ def _blocks_update(i, key, q):
 
 @jit(inline="always")
 def _front_top_of(q):
-    qhead, qlink, qkey, fmeta, fkey, fid, inv_w = q
-    return _front_top(qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
+    qhead, pint, pf, fmeta, fkey, fid, inv_w = q
+    pint = fixed_rows(pint, PINT_COLS)
+    return _front_top(qhead, pint, fixed_rows(pf, PF_COLS), fmeta, fkey, fid, inv_w)
 
 
 @jit(inline="always")
 def _front_update(i, key, q):
-    qhead, qlink, qkey, fmeta, fkey, fid, inv_w = q
-    _front_unlink(i, qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
-    _front_link(i, key, qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
+    qhead, pint, pf, fmeta, fkey, fid, inv_w = q
+    pint = fixed_rows(pint, PINT_COLS)
+    pf = fixed_rows(pf, PF_COLS)
+    _front_unlink(i, qhead, pint, pf, fmeta, fkey, fid, inv_w)
+    _front_link(i, key, qhead, pint, pf, fmeta, fkey, fid, inv_w)
 
 
 @jit(inline="always")
@@ -267,10 +280,8 @@ STREAMS = {
 
 
 def _engine_rows(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Keys and links as strided views into engine-like particle rows."""
-    pf = np.zeros((n, 8))
-    pint = np.zeros((n, 12), dtype=np.int32)
-    return pf[:, 7], pint[:, 10:12]
+    """The engine's particle rows (float64, int32), in which the list queues keep their data."""
+    return np.zeros((n, PF_COLS)), np.zeros((n, PINT_COLS), dtype=np.int32)
 
 
 def measure(n: int, n_events: int) -> list[dict]:
@@ -279,12 +290,12 @@ def measure(n: int, n_events: int) -> list[dict]:
     keys0 = np.random.default_rng(1).exponential(1.0 / RATE, n)
     keep = min(n_events, 1 << 18)
 
-    qkey, qlink = _engine_rows(n)
+    pf, pint = _engine_rows(n)
     qhead = np.full(n_buckets, -1, dtype=np.int32)
-    cq_fill(0.0, keys0, qhead, qlink, qkey, np.zeros(1, dtype=np.int64), inv_w)
-    queues = {"list": (qhead, qlink, qkey, np.zeros(1, dtype=np.int64), inv_w)}
+    cq_fill(0.0, keys0, qhead, pint, pf, np.zeros(1, dtype=np.int64), inv_w)
+    queues = {"list": (qhead, pint, pf, np.zeros(1, dtype=np.int64), inv_w)}
 
-    qkey, _ = _engine_rows(n)
+    qkey = _engine_rows(n)[0][:, QKEY]
     store = np.zeros((n + 1, 16), dtype=np.int32)  # at most one block per entry
     bhead = np.zeros((n_buckets, 2), dtype=np.int32)
     bhead[:, 0] = -1
@@ -293,10 +304,10 @@ def measure(n: int, n_events: int) -> list[dict]:
     queues["blocks"] = (bhead, store.view(np.float64), store, free, bmeta, qkey, inv_w)
     _fill_blocks(keys0, queues["blocks"])  # in particle order, as cq_fill does
 
-    qkey, qlink = _engine_rows(n)
+    pf, pint = _engine_rows(n)
     fmeta = np.zeros(3, dtype=np.int64)
     queues["front"] = (
-        np.full(n_buckets, -1, dtype=np.int32), qlink, qkey, fmeta,
+        np.full(n_buckets, -1, dtype=np.int32), pint, pf, fmeta,
         np.zeros(256), np.zeros(256, dtype=np.int32), inv_w,
     )  # fmt: skip
     _fill_front(keys0, queues["front"])
@@ -337,9 +348,9 @@ def _fill_blocks(keys, q):
 
 @jit
 def _fill_front(keys, q):
-    qhead, qlink, qkey, fmeta, fkey, fid, inv_w = q
+    qhead, pint, pf, fmeta, fkey, fid, inv_w = q
     for i in range(keys.shape[0]):
-        _front_link(i, keys[i], qhead, qlink, qkey, fmeta, fkey, fid, inv_w)
+        _front_link(i, keys[i], qhead, pint, pf, fmeta, fkey, fid, inv_w)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from drivengas.md._kernels.calendar import cq_fill, cq_top, cq_update
+from drivengas.md._kernels.calendar import QKEY, QPREV, cq_fill, cq_top, cq_update
 
 NO_HORIZON = 2**62
 
@@ -11,11 +11,12 @@ NO_HORIZON = 2**62
 def _queue(keys, n_buckets, inv_w, t=0.0):
     n = keys.shape[0]
     qhead = np.full(n_buckets, -1, dtype=np.int32)
-    qlink = np.zeros((n, 2), dtype=np.int32)
-    qkey = np.zeros(n)
+    # the queue's columns of the engine's particle rows, the rest unused
+    pint = np.zeros((n, QPREV + 1), dtype=np.int32)
+    pf = np.zeros((n, QKEY + 1))
     qmeta = np.zeros(1, dtype=np.int64)
-    cq_fill(t, keys, qhead, qlink, qkey, qmeta, inv_w)
-    return qhead, qlink, qkey, qmeta
+    cq_fill(t, keys, qhead, pint, pf, qmeta, inv_w)
+    return qhead, pint, pf, qmeta
 
 
 @pytest.mark.parametrize("year", [0.5, 4.0, 50.0])
@@ -28,31 +29,31 @@ def test_calendar_pops_in_time_order_under_random_updates(year):
     inv_w = n_buckets / year
     ref = rng.exponential(size=n)
     ref[rng.random(n) < 0.1] = math.inf  # particles without an event
-    qhead, qlink, qkey, qmeta = _queue(ref.copy(), n_buckets, inv_w)
+    qhead, pint, pf, qmeta = _queue(ref.copy(), n_buckets, inv_w)
     t = 0.0
     for step in range(4000):
-        i, tev = cq_top(qhead, qlink, qkey, qmeta, inv_w, NO_HORIZON)
+        i, tev = cq_top(qhead, pint, pf, qmeta, inv_w, NO_HORIZON)
         assert tev == ref.min() and ref[i] == tev
         assert tev >= t  # never an event in the past
         t = tev
         # the popped particle gets a later event (now, soon or years ahead),
         # a random other one any future key, sometimes none
         ref[i] = t + rng.choice([0.0, rng.exponential(0.1), rng.exponential(3 * year)])
-        cq_update(i, ref[i], qhead, qlink, qkey, inv_w)
+        cq_update(i, ref[i], qhead, pint, pf, inv_w)
         j = rng.integers(n)
         ref[j] = math.inf if step % 7 == 0 else t + rng.exponential()
-        cq_update(j, ref[j], qhead, qlink, qkey, inv_w)
-    np.testing.assert_array_equal(qkey, ref)
+        cq_update(j, ref[j], qhead, pint, pf, inv_w)
+    np.testing.assert_array_equal(pf[:, QKEY], ref)
 
 
 def test_calendar_stops_at_the_horizon_and_when_empty():
     n, n_buckets, inv_w = 50, 16, 10.0
     keys = np.linspace(1.0, 2.0, n)
-    qhead, qlink, qkey, qmeta = _queue(keys, n_buckets, inv_w)
+    qhead, pint, pf, qmeta = _queue(keys, n_buckets, inv_w)
     # nothing before bin 5 (t < 0.6): the scan gives up at the horizon's bin
-    assert cq_top(qhead, qlink, qkey, qmeta, inv_w, 5) == (-1, math.inf)
-    assert cq_top(qhead, qlink, qkey, qmeta, inv_w, NO_HORIZON) == (0, 1.0)
+    assert cq_top(qhead, pint, pf, qmeta, inv_w, 5) == (-1, math.inf)
+    assert cq_top(qhead, pint, pf, qmeta, inv_w, NO_HORIZON) == (0, 1.0)
     for i in range(n):
-        cq_update(i, math.inf, qhead, qlink, qkey, inv_w)
+        cq_update(i, math.inf, qhead, pint, pf, inv_w)
     assert np.all(qhead == -1)
-    assert cq_top(qhead, qlink, qkey, qmeta, inv_w, NO_HORIZON) == (-1, math.inf)
+    assert cq_top(qhead, pint, pf, qmeta, inv_w, NO_HORIZON) == (-1, math.inf)

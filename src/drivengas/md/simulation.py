@@ -433,8 +433,8 @@ class Simulation:
         n = n_particles
         geo = np.array([lx, ly, lx / ncx, ly / ncy, R, SIGMA * SIGMA])
         self._state = State(
-            pf=np.zeros((n, 8)),
-            pint=np.zeros((n, 12), dtype=np.int32),
+            pf=np.zeros((n, k.PF_COLS)),
+            pint=np.zeros((n, k.PINT_COLS), dtype=np.int32),
             heap=np.zeros(n, dtype=np.int32),
             hkey=np.zeros(n),
             hpos=np.zeros(n, dtype=np.int32),
@@ -573,14 +573,10 @@ class Simulation:
         status = k.run_events(
             s.pf,
             s.pint,
-            s.ef,
-            s.ei,
             s.heap,
             s.hkey,
             s.hpos,
             s.qhead,
-            s.qlink,
-            s.qkey,
             s.qmeta,
             s.cell_head,
             s.geo,

@@ -52,21 +52,20 @@ class State:
     pf : numpy.ndarray
         (N, 8) float64, one 64-byte row per particle: x, y [R], vx, vy
         [R / time], the particle's own update time (local to the bath step)
-        [time], then the columns viewed as ``ef`` (2) and ``qkey`` (1).
+        [time], then its event: candidate collision time, crossing time and
+        the queue key (columns ``engine.X`` ... ``engine.XT``,
+        ``calendar.QKEY``).
     pint : numpy.ndarray
         (N, 12) int32: cell index, own collision counter, cell-list links,
-        cell column and row, then the columns viewed as ``ei`` (4) and
-        ``qlink`` (2).
-    ef, ei : numpy.ndarray
-        Views into ``pf`` / ``pint`` (not stored separately): per-particle
-        event, candidate collision time and crossing time; candidate kind,
-        partner, partner's counter, crossing direction.  Everything the
-        event loop touches for one particle sits in two cache lines (with
-        separate arrays it was seven, which dominated at N = 10^6).
+        cell column and row, then its event: candidate kind, partner,
+        partner's counter, crossing direction, and the calendar's links.
+        Everything the event loop touches for one particle sits in these
+        two rows, two cache lines (with separate arrays it was seven, which
+        dominated at N = 10^6).
     heap, hkey, hpos : numpy.ndarray
         Binary-heap event queue (indexed by particle); ``hkey`` is also the
         rebuild's work space.
-    qhead, qlink, qkey, qmeta : numpy.ndarray
+    qhead, qmeta : numpy.ndarray
         Calendar event queue (see :mod:`drivengas.md._kernels.calendar`).
     cell_head : numpy.ndarray
         First particle of each cell (-1: empty).
@@ -112,10 +111,6 @@ class State:
     clock: np.ndarray
     pid: np.ndarray
     rng: np.random.Generator
-    ef: np.ndarray = field(init=False, repr=False)
-    ei: np.ndarray = field(init=False, repr=False)
-    qkey: np.ndarray = field(init=False, repr=False)
-    qlink: np.ndarray = field(init=False, repr=False)
     scratch: np.ndarray = field(init=False, repr=False)
     heads: np.ndarray = field(init=False, repr=False)
     work_f: np.ndarray = field(init=False, repr=False)
@@ -124,11 +119,12 @@ class State:
 
     def __post_init__(self) -> None:
         n = self.pf.shape[0]
-        # views: the per-particle event data lives in the particle's rows
-        self.ef = self.pf[:, 5:7]
-        self.qkey = self.pf[:, 7]
-        self.ei = self.pint[:, 6:10]
-        self.qlink = self.pint[:, 10:12]
+        # the kernels address the rows with compile-time widths and no bounds
+        # checks (engine.fixed_rows): a wrong shape would corrupt memory
+        for name, cols in (("pf", k.PF_COLS), ("pint", k.PINT_COLS)):
+            rows = getattr(self, name)
+            if rows.shape != (n, cols) or not rows.flags.c_contiguous:
+                raise ValueError(f"{name} must be C-contiguous of shape ({n}, {cols})")
         self.scratch = np.zeros((n, 2))
         self.heads = np.zeros(16, dtype=np.int32)  # cell-list heads of one scan
         # work space of the spatial sort, only when it is on

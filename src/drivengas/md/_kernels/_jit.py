@@ -28,6 +28,9 @@ from __future__ import annotations
 from typing import Any
 
 import numba
+from numba.core import types
+from numba.core.extending import intrinsic
+from numba.np.arrayobj import populate_array
 
 
 def jit(func=None, *, allocates: bool = False, inline: str = "never"):
@@ -49,3 +52,44 @@ def jit(func=None, *, allocates: bool = False, inline: str = "never"):
     if func is None:
         return lambda f: numba.njit(**options)(f)  # type: ignore[call-overload]
     return numba.njit(**options)(func)  # type: ignore[call-overload]
+
+
+@intrinsic(prefer_literal=True)
+def fixed_rows(typingctx, a, width):
+    """The C-contiguous 2D array ``a`` seen with the row width ``width``, a literal.
+
+    numba addresses ``a[i, j]`` of a C-contiguous array as ``data + i *
+    a.shape[1] + j``, with ``a.shape[1]`` read at run time (and, in the
+    event loop's register pressure, reloaded from the stack).  The view
+    returned here carries ``width`` as a constant, which LLVM folds into
+    every index of the kernel and of the helpers inlined into it.  The
+    caller guarantees ``a.shape[1] == width`` (``State`` allocates the rows).
+    (``a.reshape`` does not do this: its shape passes through an opaque
+    helper call.)
+    """
+    if not (
+        isinstance(a, types.Array)
+        and a.ndim == 2
+        and a.layout == "C"
+        and isinstance(width, types.IntegerLiteral)
+    ):
+        return None
+    w = width.literal_value
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(a)(context, builder, args[0])
+        out = context.make_array(a)(context, builder)
+        intp = context.get_value_type(types.intp)
+        itemsize = context.get_abi_sizeof(context.get_data_type(a.dtype))
+        populate_array(
+            out,
+            data=ary.data,
+            shape=[builder.extract_value(ary.shape, 0), intp(w)],
+            strides=[intp(w * itemsize), intp(itemsize)],
+            itemsize=ary.itemsize,
+            meminfo=ary.meminfo,
+            parent=ary.parent,
+        )
+        return out._getvalue()
+
+    return a(a, width), codegen

@@ -1,8 +1,10 @@
 """Event queue: a calendar queue (Brown 1988) indexed by particle, O(1) per operation.
 
-Contract: particle i's event time ``qkey[i]`` falls in the absolute bin
+Contract: particle i's event time ``pf[i, QKEY]`` falls in the absolute bin
 B = floor(key / w) and the particle sits in the doubly linked list of bucket
-B mod nb (``qhead``, ``qlink``); key = inf means no event (not in any list).
+B mod nb (``qhead`` and the links ``pint[i, QNEXT]``, ``pint[i, QPREV]``);
+key = inf means no event (not in any list).  ``pf`` and ``pint`` are the
+engine's particle rows (:mod:`.engine`): the queue keeps its data there.
 The bin is recomputed from the key when needed rather than stored.
 :func:`cq_top` returns the particle with the earliest event without removing
 it; :func:`cq_update` moves a particle to its new key; :func:`cq_fill`
@@ -28,45 +30,49 @@ from drivengas.md._kernels._jit import jit
 
 INF = math.inf
 
+# where the queue keeps its data in the particle rows (engine.py)
+QKEY = 7  # column of the float64 rows pf: the event time
+QNEXT, QPREV = 10, 11  # columns of the int32 rows pint: the bucket-list links
+
 
 @jit(inline="always")
-def _cq_unlink(i, qhead, qlink, qkey, inv_w):
+def _cq_unlink(i, qhead, pint, pf, inv_w):
     # the bucket is recomputed from the stored key: no per-particle bin array
-    if qkey[i] == INF:
+    if pf[i, QKEY] == INF:
         return
-    nx = qlink[i, 0]
-    pv = qlink[i, 1]
+    nx = pint[i, QNEXT]
+    pv = pint[i, QPREV]
     if pv >= 0:
-        qlink[pv, 0] = nx
+        pint[pv, QNEXT] = nx
     else:
-        qhead[int(qkey[i] * inv_w) & (qhead.shape[0] - 1)] = nx
+        qhead[int(pf[i, QKEY] * inv_w) & (qhead.shape[0] - 1)] = nx
     if nx >= 0:
-        qlink[nx, 1] = pv
+        pint[nx, QPREV] = pv
 
 
 @jit(inline="always")
-def _cq_link(i, key, qhead, qlink, qkey, inv_w):
-    qkey[i] = key
+def _cq_link(i, key, qhead, pint, pf, inv_w):
+    pf[i, QKEY] = key
     if key == INF:
         return
     b = int(key * inv_w) & (qhead.shape[0] - 1)
     h = qhead[b]
-    qlink[i, 0] = h
-    qlink[i, 1] = -1
+    pint[i, QNEXT] = h
+    pint[i, QPREV] = -1
     if h >= 0:
-        qlink[h, 1] = i
+        pint[h, QPREV] = i
     qhead[b] = i
 
 
 @jit(inline="always")
-def cq_update(i, key, qhead, qlink, qkey, inv_w):
+def cq_update(i, key, qhead, pint, pf, inv_w):
     """Give particle i the event time ``key`` (``inf``: no event)."""
-    _cq_unlink(i, qhead, qlink, qkey, inv_w)
-    _cq_link(i, key, qhead, qlink, qkey, inv_w)
+    _cq_unlink(i, qhead, pint, pf, inv_w)
+    _cq_link(i, key, qhead, pint, pf, inv_w)
 
 
 @jit(inline="always")
-def cq_top(qhead, qlink, qkey, qmeta, inv_w, b_last):
+def cq_top(qhead, pint, pf, qmeta, inv_w, b_last):
     """Find the particle with the earliest event: (particle, time), (-1, inf) if none.
 
     Scans the current bin's bucket for entries of this bin; moves on bin by
@@ -93,30 +99,30 @@ def cq_top(qhead, qlink, qkey, qmeta, inv_w, b_last):
         # branchy copy for large N compiled to the same selects: LLVM
         # if-converts it, as the disassembly of the event loop shows.)
         while j >= 0:
-            key = qkey[j]
+            key = pf[j, QKEY]
             take = (key < best) & (key * inv_w < b_end)
             best = key if take else best
             found = j if take else found
-            j = qlink[j, 0]
+            j = pint[j, QNEXT]
         if found >= 0:
             qmeta[0] = B
             return found, best
         B += 1
     best = INF
     found = -1
-    for j in range(qkey.shape[0]):
-        if qkey[j] < best:
-            best = qkey[j]
+    for j in range(pf.shape[0]):
+        if pf[j, QKEY] < best:
+            best = pf[j, QKEY]
             found = j
     if found >= 0:
         qmeta[0] = int(best * inv_w)
     return found, best
 
 
-@jit
-def cq_fill(t, keys, qhead, qlink, qkey, qmeta, inv_w):
+@jit(inline="always")  # into the rebuild, whose rows have constant widths
+def cq_fill(t, keys, qhead, pint, pf, qmeta, inv_w):
     """Rebuild the queue from the event times ``keys`` at time t (O(N + nb))."""
     qhead[:] = -1
     for i in range(keys.shape[0]):
-        _cq_link(i, keys[i], qhead, qlink, qkey, inv_w)
+        _cq_link(i, keys[i], qhead, pint, pf, inv_w)
     qmeta[0] = int(t * inv_w)

@@ -34,8 +34,8 @@ from __future__ import annotations
 
 import math
 
-from drivengas.md._kernels._jit import jit
-from drivengas.md._kernels.calendar import cq_fill, cq_top, cq_update
+from drivengas.md._kernels._jit import fixed_rows, jit
+from drivengas.md._kernels.calendar import QKEY, QNEXT, QPREV, cq_fill, cq_top, cq_update
 from drivengas.md._kernels.collision import (
     ELLIPSE_MAXITER,
     ellipse_distance,
@@ -55,16 +55,24 @@ COLLAPSE = 1
 NO_EVENTS = 2
 ELLIPSE_FAILURE = 3
 
-# columns of pf (float64, N x 5)
-X, Y, VX, VY, T = 0, 1, 2, 3, 4
-# columns of pint (int32, N x 4): cell, own collision counter, cell-list links
+# One 64-byte float64 row and one 48-byte int32 row per particle: everything
+# the event loop touches for a particle sits in two cache lines.  The row
+# widths are compile-time constants (see _rows).
+# columns of pf (float64, N x PF_COLS): position, velocity, own update time,
+# then the event: collision-candidate time, crossing time (and column
+# calendar.QKEY, the queue key)
+X, Y, VX, VY, T, CT, XT = 0, 1, 2, 3, 4, 5, 6
+PF_OWN = 5  # the particle's own state; the rest is recomputed by a rebuild
+PF_COLS = 8
+# columns of pint (int32, N x PINT_COLS): cell, own collision counter,
+# cell-list links, cell column and row, then the event: candidate kind,
+# partner, partner's counter, crossing direction (0 +x, 1 -x, 2 +y, 3 -y)
+# (and columns calendar.QNEXT, QPREV, the queue's links)
 CELL, NCOLL, NEXT, PREV, CX, CY = 0, 1, 2, 3, 4, 5
-N_PINT_OWN = 6  # columns 6-9: ei view, 10-11: calendar links (see state.py)
-# columns of ef (float64, N x 2): collision-candidate time, crossing time
-CT, XT = 0, 1
-# columns of ei (int32, N x 4): candidate kind, partner, partner's counter,
-# crossing direction (0 +x, 1 -x, 2 +y, 3 -y)
-KIND, PARTNER, PCOUNT, XDIR = 0, 1, 2, 3
+KIND, PARTNER, PCOUNT, XDIR = 6, 7, 8, 9
+N_PINT_OWN = 6  # the particle's own state; the rest is recomputed by a rebuild
+PINT_COLS = 12
+assert XT < QKEY < PF_COLS and XDIR < QNEXT < QPREV < PINT_COLS  # the queue's columns are its own
 NONE, PARTICLE, INTRUDER = 0, 1, 2
 # geo (float64): Lx, Ly, cell width wx, wy, disk radius R, sigma^2 = (2R)^2
 LX, LY, WX, WY, RAD, SIG2 = 0, 1, 2, 3, 4, 5
@@ -145,10 +153,10 @@ def _step_cell(c, n, x, L):
 
 
 @jit(inline="always")
-def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w):
+def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w):
     # the one place where the event loop talks to its queue
     if use_cq:
-        cq_update(i, key, qhead, qlink, qkey, inv_w)
+        cq_update(i, key, qhead, pint, pf, inv_w)
     else:
         heap_update(i, key, heap, hkey, hpos)
 
@@ -243,7 +251,7 @@ def _scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, ge
 
 
 @jit(inline="always")
-def _crossing(i, t, horizon, pf, pint, ei, geo):
+def _crossing(i, t, horizon, pf, pint, geo):
     """Time at which i leaves its cell (``inf`` if not before the horizon).
 
     Written with selects, not branches: the signs of the velocity components
@@ -267,7 +275,7 @@ def _crossing(i, t, horizon, pf, pint, ei, geo):
         tx = ty
         dx = dy
     tx = t if tx < t else tx  # round-off: already on the boundary
-    ei[i, XDIR] = dx
+    pint[i, XDIR] = dx
     return INF if tx >= horizon else tx
 
 
@@ -280,8 +288,6 @@ def _predict(
     horizon,
     pf,
     pint,
-    ef,
-    ei,
     cell_head,
     geo,
     gi,
@@ -329,23 +335,21 @@ def _predict(
         if k >= 0:
             kind = INTRUDER
             partner = k
-    ei[i, KIND] = kind
+    pint[i, KIND] = kind
     if kind == NONE:
-        ef[i, CT] = INF
+        pf[i, CT] = INF
     else:
-        ef[i, CT] = best
-        ei[i, PARTNER] = partner
+        pf[i, CT] = best
+        pint[i, PARTNER] = partner
         if kind == PARTICLE:
-            ei[i, PCOUNT] = pint[partner, NCOLL]
-    xt = _crossing(i, t, horizon, pf, pint, ei, geo)
-    ef[i, XT] = xt
-    return min(ef[i, CT], xt)
+            pint[i, PCOUNT] = pint[partner, NCOLL]
+    xt = _crossing(i, t, horizon, pf, pint, geo)
+    pf[i, XT] = xt
+    return min(pf[i, CT], xt)
 
 
 @jit(inline="always")
-def _cross(
-    i, t, horizon, pf, pint, ef, ei, cell_head, geo, gi, intr, cstart, clist, counters, heads
-):
+def _cross(i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, counters, heads):
     """Move i into the next cell, scan only the newly entered cells; return the key."""
     s = t - pf[i, T]
     pf[i, X] += pf[i, VX] * s
@@ -368,7 +372,7 @@ def _cross(
     # the step (sx, sy) as arithmetic, not a four-way branch: the direction
     # of a crossing is unpredictable; only the rare wrap at the box edge
     # branches
-    d = ei[i, XDIR]
+    d = pint[i, XDIR]
     sx = int(d == 0) - int(d == 1)
     sy = int(d == 2) - int(d == 3)
     cx, x = _step_cell(cx + sx, ncx, pf[i, X], geo[LX])
@@ -386,7 +390,7 @@ def _cross(
         pint[h, PREV] = i
     cell_head[c] = i
     # the three newly entered cells: one step further in the direction of motion
-    best = min(ef[i, CT], horizon)
+    best = min(pf[i, CT], horizon)
     xi = pf[i, X]
     yi = pf[i, Y]
     vxi = pf[i, VX]
@@ -408,25 +412,25 @@ def _cross(
         m = _gather(cell_head[yy * ncx + xx], heads, m)
     best, partner = _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, -1, best, pf, pint, geo)
     if partner >= 0:
-        ei[i, KIND] = PARTICLE
-        ei[i, PARTNER] = partner
-        ei[i, PCOUNT] = pint[partner, NCOLL]
-        ef[i, CT] = best
+        pint[i, KIND] = PARTICLE
+        pint[i, PARTNER] = partner
+        pint[i, PCOUNT] = pint[partner, NCOLL]
+        pf[i, CT] = best
     if cstart[c + 1] > cstart[c]:
         best, k = _scan_intruders(
             c, t, xi, yi, vxi, vyi, -1, best, intr, cstart, clist, geo, counters
         )
         if k >= 0:
-            ei[i, KIND] = INTRUDER
-            ei[i, PARTNER] = k
-            ef[i, CT] = best
-    xt = _crossing(i, t, horizon, pf, pint, ei, geo)
-    ef[i, XT] = xt
-    return min(ef[i, CT], xt)
+            pint[i, KIND] = INTRUDER
+            pint[i, PARTNER] = k
+            pf[i, CT] = best
+    xt = _crossing(i, t, horizon, pf, pint, geo)
+    pf[i, XT] = xt
+    return min(pf[i, CT], xt)
 
 
 @jit(inline="always")
-def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo):
+def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo):
     """Offer the collisions of i with j and the rest of j's cell list to both.
 
     All particles are at the same time (a rebuild has just advanced them),
@@ -447,12 +451,12 @@ def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo):
         # (receding alone, half the pairs, is unpredictable)
         if (b < 0.0) & (dx * dx + dy * dy - sigma2 <= -2.0 * b * window):
             tc = pair_time(dx, dy, dvx, dvy, sigma2)
-            if tc < ef[i, CT]:
-                ef[i, CT] = tc
-                ei[i, PARTNER] = j
-            if tc < ef[j, CT]:
-                ef[j, CT] = tc
-                ei[j, PARTNER] = i
+            if tc < pf[i, CT]:
+                pf[i, CT] = tc
+                pint[i, PARTNER] = j
+            if tc < pf[j, CT]:
+                pf[j, CT] = tc
+                pint[j, PARTNER] = i
         j = pint[j, NEXT]
 
 
@@ -464,14 +468,10 @@ def rebuild(
     horizon,
     pf,
     pint,
-    ef,
-    ei,
     heap,
     hkey,
     hpos,
     qhead,
-    qlink,
-    qkey,
     qmeta,
     cell_head,
     geo,
@@ -509,6 +509,8 @@ def rebuild(
     particle.  ``heads``: int32 work space of at least 9 entries.
     """
     n = pf.shape[0]
+    pf = fixed_rows(pf, PF_COLS)
+    pint = fixed_rows(pint, PINT_COLS)
     ncx = gi[NCX]
     ncy = gi[NCY]
     window = horizon - t
@@ -527,8 +529,8 @@ def rebuild(
             gain += vx * kx + vy * ky + 0.5 * (kx * kx + ky * ky)
             pf[i, VX] = vx + kx
             pf[i, VY] = vy + ky
-        ef[i, CT] = window
-        ei[i, PARTNER] = -1
+        pf[i, CT] = window
+        pint[i, PARTNER] = -1
     if kick:
         accum[A_INJECTED] += gain
     # candidate times relative to t (0 for the bath step) while pairs are offered
@@ -547,18 +549,18 @@ def rebuild(
         vxi = pf[i, VX]
         vyi = pf[i, VY]
         for q in range(m):
-            _pair_candidates(i, heads[q], window, xi, yi, vxi, vyi, pf, pint, ef, ei, geo)
+            _pair_candidates(i, heads[q], window, xi, yi, vxi, vyi, pf, pint, geo)
     for i in range(n):
         # selects: whether a particle found a partner in the step is a coin
         # flip weighted 15:85 at the reference state
-        partner = ei[i, PARTNER]
+        partner = pint[i, PARTNER]
         found = partner >= 0
-        ei[i, KIND] = PARTICLE if found else NONE
-        ei[i, PCOUNT] = pint[partner if found else i, NCOLL]
-        ef[i, CT] = ef[i, CT] + t if found else INF
+        pint[i, KIND] = PARTICLE if found else NONE
+        pint[i, PCOUNT] = pint[partner if found else i, NCOLL]
+        pf[i, CT] = pf[i, CT] + t if found else INF
         c = pint[i, CELL]
         if cstart[c + 1] > cstart[c]:
-            best = ef[i, CT] if ef[i, CT] < horizon else horizon
+            best = pf[i, CT] if pf[i, CT] < horizon else horizon
             best, k = _scan_intruders(
                 c,
                 t,
@@ -575,14 +577,14 @@ def rebuild(
                 counters,
             )
             if k >= 0:
-                ei[i, KIND] = INTRUDER
-                ei[i, PARTNER] = k
-                ef[i, CT] = best
-        xt = _crossing(i, t, horizon, pf, pint, ei, geo)
-        ef[i, XT] = xt
-        hkey[i] = min(ef[i, CT], xt)
+                pint[i, KIND] = INTRUDER
+                pint[i, PARTNER] = k
+                pf[i, CT] = best
+        xt = _crossing(i, t, horizon, pf, pint, geo)
+        pf[i, XT] = xt
+        hkey[i] = min(pf[i, CT], xt)
     if params[QUEUE] == 1.0:
-        cq_fill(t, hkey, qhead, qlink, qkey, qmeta, params[Q_INV_W])
+        cq_fill(t, hkey, qhead, pint, pf, qmeta, params[Q_INV_W])
     else:
         heapify(hkey, heap, hkey, hpos)
     counters[C_REBUILDS] += 1
@@ -630,7 +632,7 @@ def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
     for c in range(cell_head.shape[0]):
         i = cell_head[c]
         while i >= 0:
-            for q in range(5):
+            for q in range(PF_OWN):
                 work_f[m, q] = pf[i, q]
             for q in range(N_PINT_OWN):
                 work_i[m, q] = pint[i, q]
@@ -638,7 +640,7 @@ def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
             m += 1
             i = pint[i, NEXT]
     for i in range(n):
-        for q in range(5):
+        for q in range(PF_OWN):
             pf[i, q] = work_f[i, q]
         for q in range(N_PINT_OWN):
             pint[i, q] = work_i[i, q]
@@ -718,14 +720,10 @@ def _collapse_check(pf, params, counters, clock, t_abs):
 def run_events(
     pf,
     pint,
-    ef,
-    ei,
     heap,
     hkey,
     hpos,
     qhead,
-    qlink,
-    qkey,
     qmeta,
     cell_head,
     geo,
@@ -752,12 +750,15 @@ def run_events(
 
     Parameters
     ----------
-    pf, pint, ef, ei, cell_head : numpy.ndarray
-        Particle, event and cell arrays (see the module docstring), modified.
-    heap, hkey, hpos, qhead, qlink, qkey, qmeta : numpy.ndarray
+    pf, pint, cell_head : numpy.ndarray
+        Particle rows ((N, PF_COLS) float64, (N, PINT_COLS) int32,
+        C-contiguous: each particle's state and pending event, see the
+        column constants) and cell-list heads, modified.
+    heap, hkey, hpos, qhead, qmeta : numpy.ndarray
         The event queue: binary heap (:mod:`.heap`) or calendar queue
-        (:mod:`.calendar`), as ``params[QUEUE]`` says; ``hkey`` is also the
-        work space of the rebuild.
+        (:mod:`.calendar`, which keeps its keys and links in the particle
+        rows), as ``params[QUEUE]`` says; ``hkey`` is also the work space of
+        the rebuild.
     geo, gi, params, intr, cstart, clist : numpy.ndarray
         Box and cells, physical parameters, intruders and their cell lists.
     impulse : numpy.ndarray
@@ -787,6 +788,8 @@ def run_events(
         happen) or :data:`ELLIPSE_FAILURE` (the ellipse solver did not
         converge; the collision was handled at its last iterate).
     """
+    pf = fixed_rows(pf, PF_COLS)
+    pint = fixed_rows(pint, PINT_COLS)
     dt = params[DT]
     bath = dt < INF
     horizon = dt if bath else INF
@@ -811,14 +814,10 @@ def run_events(
             horizon,
             pf,
             pint,
-            ef,
-            ei,
             heap,
             hkey,
             hpos,
             qhead,
-            qlink,
-            qkey,
             qmeta,
             cell_head,
             geo,
@@ -837,7 +836,7 @@ def run_events(
     ell0 = counters[C_ELLIPSE]
     while counters[C_PP] < target_pp:
         if use_cq:
-            i, tev = cq_top(qhead, qlink, qkey, qmeta, inv_w, b_last)
+            i, tev = cq_top(qhead, pint, pf, qmeta, inv_w, b_last)
         else:
             i = heap[0]
             tev = hkey[0]
@@ -869,14 +868,10 @@ def run_events(
                 horizon,
                 pf,
                 pint,
-                ef,
-                ei,
                 heap,
                 hkey,
                 hpos,
                 qhead,
-                qlink,
-                qkey,
                 qmeta,
                 cell_head,
                 geo,
@@ -900,11 +895,11 @@ def run_events(
         t = tev
         clock[K_TIME] = t
         counters[C_EVENTS] += 1
-        if ef[i, CT] <= ef[i, XT]:
-            kind = ei[i, KIND]
+        if pf[i, CT] <= pf[i, XT]:
+            kind = pint[i, KIND]
             if kind == PARTICLE:
-                j = ei[i, PARTNER]
-                if pint[j, NCOLL] != ei[i, PCOUNT]:
+                j = pint[i, PARTNER]
+                if pint[j, NCOLL] != pint[i, PCOUNT]:
                     counters[C_INVALID] += 1
                     key = _predict(
                         i,
@@ -914,8 +909,6 @@ def run_events(
                         horizon,
                         pf,
                         pint,
-                        ef,
-                        ei,
                         cell_head,
                         geo,
                         gi,
@@ -933,8 +926,8 @@ def run_events(
                         hkey,
                         hpos,
                         qhead,
-                        qlink,
-                        qkey,
+                        pint,
+                        pf,
                         inv_w,
                     )
                     continue
@@ -972,8 +965,6 @@ def run_events(
                     horizon,
                     pf,
                     pint,
-                    ef,
-                    ei,
                     cell_head,
                     geo,
                     gi,
@@ -983,7 +974,7 @@ def run_events(
                     counters,
                     heads,
                 )
-                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
+                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
                 key = _predict(
                     j,
                     t,
@@ -992,8 +983,6 @@ def run_events(
                     horizon,
                     pf,
                     pint,
-                    ef,
-                    ei,
                     cell_head,
                     geo,
                     gi,
@@ -1003,13 +992,13 @@ def run_events(
                     counters,
                     heads,
                 )
-                _q_update(j, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
+                _q_update(j, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
                 if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
                     if _collapse_check(pf, params, counters, clock, t + t_off):
                         status = COLLAPSE
                         break
             elif kind == INTRUDER:
-                k = ei[i, PARTNER]
+                k = pint[i, PARTNER]
                 s = t - pf[i, T]
                 pf[i, X] += pf[i, VX] * s
                 pf[i, Y] += pf[i, VY] * s
@@ -1046,8 +1035,6 @@ def run_events(
                     horizon,
                     pf,
                     pint,
-                    ef,
-                    ei,
                     cell_head,
                     geo,
                     gi,
@@ -1057,7 +1044,7 @@ def run_events(
                     counters,
                     heads,
                 )
-                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
+                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
             else:  # no candidate and no crossing before the horizon: cannot pop
                 status = NO_EVENTS
                 break
@@ -1069,8 +1056,6 @@ def run_events(
                 horizon,
                 pf,
                 pint,
-                ef,
-                ei,
                 cell_head,
                 geo,
                 gi,
@@ -1080,7 +1065,7 @@ def run_events(
                 counters,
                 heads,
             )
-            _q_update(i, key, use_cq, heap, hkey, hpos, qhead, qlink, qkey, inv_w)
+            _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
     if status == OK and counters[C_ELLIPSE] > ell0:
         status = ELLIPSE_FAILURE
     return status
