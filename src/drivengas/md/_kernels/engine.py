@@ -889,7 +889,9 @@ def run_events(
         if tev > t_end_local:
             clock[K_TIME] = t_end_local
             break
-        if tev == INF:
+        if (tev == INF) | (i < 0):
+            # (i >= 0 from here on also spares numba's negative-index fix-up
+            # at every use of i: measured 1.04x on elastic runs)
             status = NO_EVENTS
             break
         t = tev
