@@ -30,7 +30,7 @@ from drivengas.theory import enskog
 
 def _bytes_per_particle(sim: Simulation) -> float:
     s = sim.state
-    # ef, ei, qkey, qlink are views into pf / pint
+    # the event and calendar columns are part of pf / pint
     arrays = [
         s.pf,
         s.pint,

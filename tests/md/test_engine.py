@@ -68,6 +68,18 @@ def test_state_round_trip_continues_bit_for_bit():
         np.testing.assert_array_equal(getattr(sim.state, name), getattr(resumed.state, name))
 
 
+def test_state_refuses_rows_the_kernels_would_misread():
+    # the kernels address the rows with compile-time widths, unchecked
+    saved = Simulation(30.0, phi=0.3, seed=2).state.to_arrays()
+    for name, bad in (
+        ("pf", saved["pf"][:, :-1]),
+        ("pint", np.zeros((saved["pint"].shape[0] + 1, k.PINT_COLS), dtype=np.int32)),
+        ("pf", np.asfortranarray(saved["pf"])),
+    ):
+        with pytest.raises(ValueError, match=name):
+            State.from_arrays({**saved, name: bad})
+
+
 def test_time_target_stops_exactly():
     sim = Simulation(30.0, phi=0.2, seed=1)
     sim.run(time=1.2345)
