@@ -185,12 +185,18 @@ def _gather(h, heads, m):
 
 
 @jit(inline="always")
-def _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo):
-    """Earliest collision of i before ``best`` with the lists that start at ``heads[:m]``.
+def _scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo):
+    """Earliest collision before ``best`` of a particle i with the lists at ``heads[:m]``.
 
-    Returns (time, partner), (``best``, -1) if none.  The lists are walked
+    i is at (xi, yi) with velocity (vxi, vyi) at time t.  Returns (time,
+    partner), (``best``, -1) if none.  The lists are walked
     in that order, each from its head, so that ties resolve as a walk cell
     by cell would.
+
+    No test skips i itself (it sits in one of the lists, at a place the
+    branch predictor cannot learn; measured 1.01-1.03x): its separation
+    and relative velocity are exactly zero, so its pair time is inf.  The
+    partner to exclude (``excl``) is masked at the comparison instead.
     """
     partner = -1
     Lx = geo[LX]
@@ -199,15 +205,14 @@ def _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo):
     for q in range(m):
         j = heads[q]
         while j >= 0:
-            if j != i and j != excl:
-                s = t - pf[j, T]
-                dx = _wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
-                dy = _wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
-                dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
-                tc = t + dt
-                if tc < best:
-                    best = tc
-                    partner = j
+            s = t - pf[j, T]
+            dx = _wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
+            dy = _wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
+            dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
+            tc = t + dt
+            if (tc < best) & (j != excl):
+                best = tc
+                partner = j
             j = pint[j, NEXT]
     return best, partner
 
@@ -324,7 +329,7 @@ def _predict(
     m = _gather(cell_head[rn + xw], heads, m)
     m = _gather(cell_head[rn + cx], heads, m)
     m = _gather(cell_head[rn + xe], heads, m)
-    best, partner = _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, excl_p, horizon, pf, pint, geo)
+    best, partner = _scan_lists(heads, m, t, xi, yi, vxi, vyi, excl_p, horizon, pf, pint, geo)
     kind = NONE
     if partner >= 0:
         kind = PARTICLE
@@ -410,7 +415,7 @@ def _cross(i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, cou
         elif yy >= ncy:
             yy -= ncy
         m = _gather(cell_head[yy * ncx + xx], heads, m)
-    best, partner = _scan_lists(i, heads, m, t, xi, yi, vxi, vyi, -1, best, pf, pint, geo)
+    best, partner = _scan_lists(heads, m, t, xi, yi, vxi, vyi, -1, best, pf, pint, geo)
     if partner >= 0:
         pint[i, KIND] = PARTICLE
         pint[i, PARTNER] = partner
