@@ -28,6 +28,13 @@ Scheme (Rapaport's / Lubachevsky's, with a fixed bath-step grid):
   each step all particles are advanced to it, kicked (if driven), the clock
   is reset to 0 and the queue rebuilt in O(N).  Predictions never look past
   the end of the step (the horizon).
+
+Indexing (it costs as much as the arithmetic here): the kernels that loop
+over events or particles first view the rows through
+:func:`~drivengas.md._kernels._jit.fixed_rows`, so that the row widths are
+compile-time constants, and the popped particle is tested for >= 0 once,
+so that numba's negative-index fix-up drops out of its every use
+(``benchmarks/README.md``, fifth round).
 """
 
 from __future__ import annotations
