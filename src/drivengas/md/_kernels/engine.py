@@ -64,7 +64,7 @@ ELLIPSE_FAILURE = 3
 
 # One 64-byte float64 row and one 48-byte int32 row per particle: everything
 # the event loop touches for a particle sits in two cache lines.  The row
-# widths are compile-time constants (see _rows).
+# widths are compile-time constants (see _jit.fixed_rows).
 # columns of pf (float64, N x PF_COLS): position, velocity, own update time,
 # then the event: collision-candidate time, crossing time (and column
 # calendar.QKEY, the queue key)
