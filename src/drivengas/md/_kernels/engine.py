@@ -29,8 +29,9 @@ Scheme (Rapaport's / Lubachevsky's, with a fixed bath-step grid):
   is reset to 0 and the queue rebuilt in O(N).  Predictions never look past
   the end of the step (the horizon).
 
-Indexing (it costs as much as the arithmetic here): the kernels that loop
-over events or particles first view the rows through
+Indexing (it costs as much as the arithmetic here): the kernels on the
+event loop's path (:func:`run_events`, :func:`rebuild`, the bath step and
+the collapse check) first view the rows through
 :func:`~drivengas.md._kernels._jit.fixed_rows`, so that the row widths are
 compile-time constants, and the popped particle is tested for >= 0 once,
 so that numba's negative-index fix-up drops out of its every use
@@ -680,6 +681,7 @@ def _bath_step(t_step, pf, params, accum, scratch, rng):
     change is added to the injected energy; every particle's clock is reset
     to 0.
     """
+    pf = fixed_rows(pf, PF_COLS)
     n = pf.shape[0]
     sig = params[KICK_SIGMA]
     for i in range(n):
@@ -713,6 +715,7 @@ def _bath_step(t_step, pf, params, accum, scratch, rng):
 @jit
 def _collapse_check(pf, params, counters, clock, t_abs):
     """Check whether the collision rate per particle is far above Enskog's at this T."""
+    pf = fixed_rows(pf, PF_COLS)
     n = pf.shape[0]
     ncoll = counters[C_PP] - counters[C_CHECK_COUNT]
     elapsed = t_abs - clock[K_CHECK_TIME]
