@@ -137,7 +137,7 @@ def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
     eps = alpha if b * b >= v_threshold * v_threshold * r2 else 1.0
     c = 0.5 * (1.0 + eps) * b / r2
     approach = 0.25 * b * b / r2
-    loss = 0.25 * (1.0 - eps * eps) * b * b / r2
+    loss = (1.0 - eps * eps) * approach
     return c * dx, c * dy, loss, -0.5 * (1.0 + eps) * b, approach, True
 
 
