@@ -43,8 +43,7 @@ from drivengas.theory.force import REFERENCE_PHI
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling script, run as a file
 from homogeneous import driven_gas_config  # noqa: E402
-
-BANDS = (0.03, 0.06, 0.12, 0.25, 0.5)  # [1/R]
+from pressure_integrand import FIELDS, band_fits  # noqa: E402
 
 
 def local_frame_velocities(
@@ -114,21 +113,23 @@ def main() -> None:
             recipe[name] = {key: force[key] for key in ("force", "force_err", "theory")}
         k = ds["k"].values
         theory = hydro.structure_factors(k, coeffs).real
-        rows = []
-        for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
-            band = (k >= lo) & (k < hi)
-            if not band.any():  # below the box's smallest mode
-                continue
-            row = {"k_lo": lo, "k_hi": hi}
-            for field, (a, b) in (("nn", (0, 0)), ("nT", (0, 1)), ("TT", (1, 1))):
-                mean, err = ds[f"S_{field}"].values[band], ds[f"S_{field}_err"].values[band]
-                w = 1.0 / err**2
-                th = theory[band, a, b]
-                norm = float(np.sum(w * th**2))
-                row[field] = float(np.sum(w * mean * th)) / norm
-                row[f"{field}_err"] = 1.0 / math.sqrt(norm)
-            rows.append(row)
-        report["frames"][name] = rows
+        # the k bands and ratio fits of pressure_integrand.py (bands below
+        # the box's smallest mode are skipped)
+        fits = {
+            field: band_fits(k, ds[f"S_{field}"].values, ds[f"S_{field}_err"].values,
+                             theory[:, a, b])
+            for field, (a, b) in FIELDS.items()
+            if field in ("nn", "nT", "TT")
+        }  # fmt: skip
+        report["frames"][name] = [
+            {
+                "k_lo": band["k_lo"],
+                "k_hi": band["k_hi"],
+                **{f: fits[f][n]["r"] for f in fits},
+                **{f"{f}_err": fits[f][n]["r_err"] for f in fits},
+            }
+            for n, band in enumerate(fits["nn"])
+        ]
     report["recipe"] = recipe
     print(json.dumps(report), flush=True)
     print(f"\nT_s / T_MF = {t_s:.4f}; measured / theory (T_s, collisional noise)")
