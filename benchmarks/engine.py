@@ -140,10 +140,10 @@ def main(argv: list[str] | None = None) -> None:
     for case in cases:
         sim = build(case, args.dt)
         line = measure(case, sim, args.seconds)
-        size = case.startswith("elastic_n")
-        if size and sim.n_particles == 3000:
+        elastic_case = case.startswith("elastic_n")
+        if elastic_case and sim.n_particles == 3000:
             rate_n3000 = line["collisions_per_cpu_second"]
-        elif size and rate_n3000 is not None:
+        elif elastic_case and rate_n3000 is not None:
             line["ratio_to_n3000"] = round(line["collisions_per_cpu_second"] / rate_n3000, 3)
         print(json.dumps(line), flush=True)
         del sim
