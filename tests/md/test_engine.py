@@ -333,6 +333,40 @@ def test_spatial_sort_during_a_driven_run():
     assert sorted(sim.state.pid) == list(range(sim.n_particles))
 
 
+@pytest.mark.parametrize("driven", [False, True])
+def test_the_look_ahead_changes_no_bit(driven):
+    # the cursor only hints the caches: switched on at small N (where it is
+    # off by default) the run must give the same bits, intruders and all
+    bodies = [Disk(12.0, 20.0, 3.0), Ellipse(30.0, 20.0, 5.0, 2.0, 0.6)]
+    kw = dict(alpha=0.8, noise=1.0, dt=0.2) if driven else {}
+    runs = []
+    for on in (0, 1):
+        sim = Simulation(45.0, phi=0.3, seed=18, intruders=bodies, **kw)
+        assert sim.state.la[k.LA_ON] == 0  # N = 600: off by default
+        sim.state.la[k.LA_ON] = on
+        sim.run(collisions=30_000)
+        if on:  # the cursor did walk the calendar (driven: within the last bath step)
+            assert sim.state.la[k.LA_BIN] > (k.LA_START if driven else 100)
+        runs.append(sim)
+    a, b = runs
+    assert a.time == b.time
+    np.testing.assert_array_equal(a.positions(), b.positions())
+    np.testing.assert_array_equal(a.velocities(), b.velocities())
+    np.testing.assert_array_equal(a.state.impulse, b.state.impulse)
+    np.testing.assert_array_equal(a.state.counters, b.state.counters)
+
+
+def test_the_look_ahead_is_on_for_large_n_and_the_calendar_only():
+    from drivengas.md.state import LOOK_AHEAD_MIN_PARTICLES
+
+    side = math.sqrt(LOOK_AHEAD_MIN_PARTICLES * math.pi / 0.1)
+    for queue, on in (("calendar", 1), ("heap", 0)):
+        sim = Simulation(side, LOOK_AHEAD_MIN_PARTICLES, seed=19, queue=queue)
+        assert sim.state.la[k.LA_ON] == on
+        # a checkpoint's state decides the same way
+        assert State.from_arrays(sim.state.to_arrays()).la[k.LA_ON] == on
+
+
 def test_intruders_straddling_the_periodic_boundary():
     # both shapes cross x = 0 and y = 0: cell lists and nearest images must wrap
     bodies = [Disk(1.0, 2.0, 4.0), Ellipse(20.0, 39.0, 6.0, 2.0, 0.5)]

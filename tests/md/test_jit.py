@@ -2,7 +2,7 @@ import numba
 import numpy as np
 import pytest
 
-from drivengas.md._kernels._jit import fixed_rows, jit
+from drivengas.md._kernels._jit import fixed_rows, jit, prefetch
 from drivengas.md._kernels.engine import PF_COLS
 
 
@@ -47,3 +47,30 @@ def test_fixed_rows_needs_a_literal_width_and_a_contiguous_2d_array():
 
     with pytest.raises(numba.core.errors.TypingError):
         strided(np.zeros((2, 3)))
+
+
+@jit
+def _hint_everywhere(rows, flat):
+    total = 0.0
+    for i in range(-2, rows.shape[0] + 3):  # out of range too: a hint never faults
+        prefetch(rows, i)
+        prefetch(flat, i * 1000)
+        total += rows[min(max(i, 0), rows.shape[0] - 1), 0]
+    return total
+
+
+def test_prefetch_is_only_a_hint():
+    rows = np.random.default_rng(1).random((6, PF_COLS))
+    flat = np.arange(10, dtype=np.int32)
+    before = rows.copy(), flat.copy()
+    expected = rows[:, 0].sum() + 2 * rows[0, 0] + 3 * rows[-1, 0]  # i clamped
+    assert _hint_everywhere(rows, flat) == pytest.approx(expected, rel=1e-14)
+    np.testing.assert_array_equal(rows, before[0])
+    np.testing.assert_array_equal(flat, before[1])
+
+    @jit
+    def on_a_scalar(x):
+        prefetch(x, 0)
+
+    with pytest.raises(numba.core.errors.TypingError):
+        on_a_scalar(1.0)

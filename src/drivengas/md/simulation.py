@@ -591,6 +591,7 @@ class Simulation:
             s.clock,
             s.scratch,
             s.heads,
+            s.la,
             s.pid,
             s.work_f,
             s.work_i,

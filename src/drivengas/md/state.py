@@ -42,6 +42,14 @@ ARRAY_FIELDS = (
     "pid",
 )
 
+LOOK_AHEAD_MIN_PARTICLES = 20_000
+"""From this N on, the event loop's look-ahead cursor hints the caches.
+
+Measured (``benchmarks/engine.py``, ``benchmarks/README.md`` sixth round):
+1.8x at N = 10^6, 1.06-1.12x at 3 x 10^4, and a loss of 6-13 % at N <=
+10^4, where the data sits in the caches anyway.
+"""
+
 
 @dataclass
 class State:
@@ -84,6 +92,11 @@ class State:
     heads : numpy.ndarray
         int32 work space of the event loop (not part of the state): the
         cell-list heads one scan walks.
+    la : numpy.ndarray
+        int64 (``k.N_LA``): the event loop's look-ahead cursor, which hints
+        the caches (not part of the state: it changes no result).  On for
+        the calendar queue from :data:`LOOK_AHEAD_MIN_PARTICLES` particles
+        on; ``la[k.LA_ON]`` switches it.
     pid : numpy.ndarray
         Original number of the particle in each row (rows are re-sorted by
         cell at large N); readers return particles in original order.
@@ -113,6 +126,7 @@ class State:
     rng: np.random.Generator
     scratch: np.ndarray = field(init=False, repr=False)
     heads: np.ndarray = field(init=False, repr=False)
+    la: np.ndarray = field(init=False, repr=False)
     work_f: np.ndarray = field(init=False, repr=False)
     work_i: np.ndarray = field(init=False, repr=False)
     work_pid: np.ndarray = field(init=False, repr=False)
@@ -127,6 +141,10 @@ class State:
                 raise ValueError(f"{name} must be C-contiguous of shape ({n}, {cols})")
         self.scratch = np.zeros((n, 2))
         self.heads = np.zeros(16, dtype=np.int32)  # cell-list heads of one scan
+        self.la = np.zeros(k.N_LA, dtype=np.int64)
+        self.la[k.LA_CUR] = self.la[k.LA_PREV] = -1
+        calendar = self.params[k.QUEUE] == 1.0
+        self.la[k.LA_ON] = int(calendar and n >= LOOK_AHEAD_MIN_PARTICLES)
         # work space of the spatial sort, only when it is on
         m = n if self.params[k.SORT_EVERY] > 0 else 0
         self.work_f = np.zeros((m, 5))

@@ -28,7 +28,8 @@ from __future__ import annotations
 from typing import Any
 
 import numba
-from numba.core import types
+from llvmlite import ir
+from numba.core import cgutils, types
 from numba.core.extending import intrinsic
 from numba.np.arrayobj import populate_array
 
@@ -93,3 +94,41 @@ def fixed_rows(typingctx, a, width):
         return out._getvalue()
 
     return a(a, width), codegen
+
+
+@intrinsic
+def prefetch(typingctx, a, i):
+    """Hint the caches to fetch ``a[i]`` (1D) or the row ``a[i, :]`` (2D); returns nothing.
+
+    ``llvm.prefetch`` (read, keep in all levels, ``prefetcht0``): a hint
+    only, which never faults and changes no result, whatever ``i`` is (an
+    index of -1 or past the end is harmless).  A row is hinted at its first
+    and its last byte: rows are not aligned to cache lines, so a 64-byte row
+    usually spans two.
+    """
+    if not (
+        isinstance(a, types.Array)
+        and a.ndim in (1, 2)
+        and a.layout == "C"
+        and isinstance(i, types.Integer)
+    ):
+        return None
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(a)(context, builder, args[0])
+        intp = context.get_value_type(types.intp)
+        index = context.cast(builder, args[1], signature.args[1], types.intp)
+        stride = builder.extract_value(ary.strides, 0)
+        addr = builder.add(builder.ptrtoint(ary.data, intp), builder.mul(index, stride))
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
+        rw, locality, data_cache = i32(0), i32(3), i32(1)
+        builder.call(fn, [builder.inttoptr(addr, i8p), rw, locality, data_cache])
+        if a.ndim == 2:
+            last = builder.add(addr, builder.sub(stride, intp(1)))
+            builder.call(fn, [builder.inttoptr(last, i8p), rw, locality, data_cache])
+        return context.get_dummy_value()
+
+    return types.void(a, i), codegen

@@ -36,13 +36,19 @@ the collapse check) first view the rows through
 compile-time constants, and the popped particle is tested for >= 0 once,
 so that numba's negative-index fix-up drops out of its every use
 (``benchmarks/README.md``, fifth round).
+
+Cache hints (large N): events popped in time order land at random places
+in memory, and each one's reads are chains of cache misses.  A cursor
+walks the calendar a few bins ahead of the current one and prefetches, one
+link of the chain per event, what each entry's event will read
+(:func:`_look_ahead`; sixth round).  It changes no result.
 """
 
 from __future__ import annotations
 
 import math
 
-from drivengas.md._kernels._jit import fixed_rows, jit
+from drivengas.md._kernels._jit import fixed_rows, jit, prefetch
 from drivengas.md._kernels.calendar import QKEY, QNEXT, QPREV, cq_fill, cq_top, cq_update
 from drivengas.md._kernels.collision import (
     ELLIPSE_MAXITER,
@@ -134,6 +140,12 @@ N_ACCUM = 5
 # clock (float64): local time, absolute time at the last collapse check
 K_TIME, K_CHECK_TIME = 0, 1
 N_CLOCK = 2
+# la (int64): the look-ahead cursor (calendar entry, or -1 at the end of its
+# bin's list), its bin, on (1) or off (0), the entry of one step before
+LA_CUR, LA_BIN, LA_ON, LA_PREV = 0, 1, 2, 3
+N_LA = 4
+LA_START = 2  # bins ahead of the current one at which the cursor (re)starts
+LA_STOP = 6  # bins ahead at which it waits for the queue to catch up
 
 
 @jit(inline="always")
@@ -341,7 +353,9 @@ def _predict(
     kind = NONE
     if partner >= 0:
         kind = PARTICLE
-    if cstart[c + 1] > cstart[c]:
+    # without intruders cstart is not read at all: at N = 10^6 it is 13 MB,
+    # and its lookup was a cache miss on every prediction (9 % of the samples)
+    if (intr.shape[0] > 0) and (cstart[c + 1] > cstart[c]):
         best, k = _scan_intruders(
             c, t, xi, yi, vxi, vyi, excl_w, best, intr, cstart, clist, geo, counters
         )
@@ -429,7 +443,7 @@ def _cross(i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, cou
         pint[i, PARTNER] = partner
         pint[i, PCOUNT] = pint[partner, NCOLL]
         pf[i, CT] = best
-    if cstart[c + 1] > cstart[c]:
+    if (intr.shape[0] > 0) and (cstart[c + 1] > cstart[c]):
         best, k = _scan_intruders(
             c, t, xi, yi, vxi, vyi, -1, best, intr, cstart, clist, geo, counters
         )
@@ -731,6 +745,125 @@ def _collapse_check(pf, params, counters, clock, t_abs):
     return rate > params[COLLAPSE_FACTOR] * params[OMEGA_COEF] * math.sqrt(T_kin)
 
 
+@jit(inline="always")
+def _wrap_index(c, n):
+    # a cell column (row) at most one step outside [0, n), wrapped without a division
+    return c + n if c < 0 else (c - n if c >= n else c)
+
+
+@jit(inline="always")
+def _hint_cell(c, rows, pf, pint, cell_head):
+    # rows False: hint the list head of cell c; True: the rows it points to
+    if rows:
+        # no test for an empty cell (-1): a hint never faults, and the test
+        # would be a branch the predictor cannot learn
+        h = cell_head[c]
+        prefetch(pf, h)
+        prefetch(pint, h)
+    else:
+        prefetch(cell_head, c)
+
+
+@jit(inline="always")
+def _hint_scan(q, rows, pf, pint, cell_head, cstart, has_intruders, gi):
+    """Hint what the next event of particle q will read (:func:`_look_ahead`).
+
+    A crossing: the list it links into and the three cells it enters.
+    Anything else: the 3 x 3 cells around q and the partner's rows.
+    """
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    cx = pint[q, CX]
+    cy = pint[q, CY]
+    if pf[q, CT] > pf[q, XT]:
+        d = pint[q, XDIR]
+        sx = int(d == 0) - int(d == 1)
+        sy = int(d == 2) - int(d == 3)
+        ax = sx * sx
+        ay = sy * sy
+        # the cell entered (c1) and the one beyond it (c2)
+        c1x = _wrap_index(cx + sx, ncx)
+        c1y = _wrap_index(cy + sy, ncy)
+        c2x = _wrap_index(c1x + sx, ncx)
+        c2y = _wrap_index(c1y + sy, ncy)
+        if not rows:
+            prefetch(cell_head, c1y * ncx + c1x)
+            if has_intruders:
+                prefetch(cstart, c1y * ncx + c1x)
+        _hint_cell(c2y * ncx + c2x, rows, pf, pint, cell_head)
+        lo = _wrap_index(c2y - ax, ncy) * ncx + _wrap_index(c2x - ay, ncx)
+        hi = _wrap_index(c2y + ax, ncy) * ncx + _wrap_index(c2x + ay, ncx)
+        _hint_cell(lo, rows, pf, pint, cell_head)
+        _hint_cell(hi, rows, pf, pint, cell_head)
+    else:
+        xw, xe, rs, rc, rn = _neighbourhood(cx, cy, ncx, ncy)
+        _hint_cell(rs + xw, rows, pf, pint, cell_head)
+        _hint_cell(rs + cx, rows, pf, pint, cell_head)
+        _hint_cell(rs + xe, rows, pf, pint, cell_head)
+        _hint_cell(rc + xw, rows, pf, pint, cell_head)
+        _hint_cell(rc + cx, rows, pf, pint, cell_head)
+        _hint_cell(rc + xe, rows, pf, pint, cell_head)
+        _hint_cell(rn + xw, rows, pf, pint, cell_head)
+        _hint_cell(rn + cx, rows, pf, pint, cell_head)
+        _hint_cell(rn + xe, rows, pf, pint, cell_head)
+        if not rows:
+            p = pint[q, PARTNER]
+            prefetch(pf, p)
+            prefetch(pint, p)
+            if has_intruders:
+                prefetch(cstart, rc + cx)
+
+
+@jit(inline="always")
+def _look_ahead(la, b_now, qhead, pint, pf, cell_head, cstart, has_intruders, gi):
+    """Walk the calendar a few bins ahead, one entry per event, and hint the caches.
+
+    At large N an event in global time order lands at a random place in
+    memory, and its reads form chains of cache misses: the bucket's list,
+    the particle's row, its cells' list heads, the rows those point to.
+    The event loop waits on each link in turn.  This cursor walks the
+    entries of the bins :data:`LA_START` to :data:`LA_STOP` ahead of the
+    current one, one entry per event, and moves each entry one link down
+    that chain per event, so that its data is in the cache by the time it
+    is popped:
+
+    1. the rows of the next entry in the bucket's list;
+    2. for the entry whose rows were hinted one event ago: the list heads of
+       the cells its next event will scan, and its partner's rows
+       (:func:`_hint_scan`);
+    3. for the entry of the step before that: the rows those heads point to.
+
+    Hints only (:func:`~drivengas.md._kernels._jit.prefetch`): every read
+    the cursor makes is of a valid index, nothing it does changes a result,
+    and an entry that has moved since is merely a wasted hint.  Measured
+    (``benchmarks/README.md``, sixth round): 1.8x at N = 10^6, a loss below
+    N ~ 2 x 10^4, where the data sits in the caches anyway.
+    """
+    q = la[LA_PREV]
+    if q >= 0:
+        _hint_scan(q, True, pf, pint, cell_head, cstart, has_intruders, gi)
+    j = la[LA_CUR]
+    la[LA_PREV] = j
+    if j >= 0:
+        _hint_scan(j, False, pf, pint, cell_head, cstart, has_intruders, gi)
+        j = pint[j, QNEXT]
+    if j < 0:  # end of the bin's list: the next bin, if not far enough ahead
+        b = la[LA_BIN]
+        ahead = b - b_now
+        if (ahead >= LA_STOP) & (ahead < 4 * LA_STOP):
+            la[LA_CUR] = -1
+            return
+        # behind the queue, or far ahead of it (its clock was reset by a
+        # rebuild): restart
+        b = b + 1 if (ahead + 1 >= LA_START) & (ahead < LA_STOP) else b_now + LA_START
+        la[LA_BIN] = b
+        j = qhead[b & (qhead.shape[0] - 1)]
+    if j >= 0:
+        prefetch(pf, j)
+        prefetch(pint, j)
+    la[LA_CUR] = j
+
+
 @jit
 def run_events(
     pf,
@@ -753,6 +886,7 @@ def run_events(
     clock,
     scratch,
     heads,
+    la,
     pid,
     work_f,
     work_i,
@@ -785,6 +919,10 @@ def run_events(
     heads : numpy.ndarray
         int32 work space (>= 9 entries): the list heads of the cells an event
         scans.
+    la : numpy.ndarray
+        int64 (:data:`N_LA`): the look-ahead cursor (:func:`_look_ahead`),
+        used when ``la[LA_ON]`` is 1 (calendar queue only); its hints change
+        no result.
     pid, work_f, work_i, work_pid : numpy.ndarray
         Original particle numbers (permuted with the rows) and the work
         space of :func:`sort_by_cell` (may be empty if sorting is off).
@@ -816,6 +954,7 @@ def run_events(
     Ly = geo[LY]
     use_cq = params[QUEUE] == 1.0
     inv_w = params[Q_INV_W]
+    has_intruders = intr.shape[0] > 0
     # last calendar bin that can hold an event (keys are < horizon or inf)
     b_last = int(horizon * inv_w) if horizon * inv_w < 2.0**62 else 2**62
     t_off = counters[C_STEP_INDEX] * dt if bath else 0.0
@@ -912,6 +1051,8 @@ def run_events(
         t = tev
         clock[K_TIME] = t
         counters[C_EVENTS] += 1
+        if la[LA_ON] != 0:
+            _look_ahead(la, qmeta[0], qhead, pint, pf, cell_head, cstart, has_intruders, gi)
         if pf[i, CT] <= pf[i, XT]:
             kind = pint[i, KIND]
             if kind == PARTICLE:
