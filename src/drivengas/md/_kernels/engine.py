@@ -321,11 +321,16 @@ def _predict(
     clist,
     counters,
     heads,
+    qhead,
+    inv_w,
+    hint,
 ):
     """Predict particle i afresh at time t: 3x3 cells, own cell's intruders, crossing.
 
     ``excl_p`` / ``excl_w``: the partner / intruder i has just collided with
     (a pair that just collided cannot meet again before another event).
+    ``qhead``, ``inv_w``, ``hint``: the calendar, for the prefetch of the
+    bucket of the crossing time (``hint`` True).
     Returns the new heap key.
     """
     s = t - pf[i, T]
@@ -338,6 +343,13 @@ def _predict(
     c = pint[i, CELL]
     cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
     cy = pint[i, CY]
+    # the crossing first: with ``hint`` (large N, calendar) the bucket its
+    # time falls in is prefetched while the cells are scanned, for the link
+    # into the queue that follows (right for the ~2 in 3 events that are
+    # crossings; measured 1.07x at N = 10^6)
+    xt = _crossing(i, t, horizon, pf, pint, geo)
+    if hint:
+        prefetch(qhead, int(xt * inv_w if xt < horizon else 0.0) & (qhead.shape[0] - 1))
     xw, xe, rs, rc, rn = _neighbourhood(cx, cy, ncx, ncy)
     m = 0
     m = _gather(cell_head[rs + xw], heads, m)
@@ -370,13 +382,15 @@ def _predict(
         pint[i, PARTNER] = partner
         if kind == PARTICLE:
             pint[i, PCOUNT] = pint[partner, NCOLL]
-    xt = _crossing(i, t, horizon, pf, pint, geo)
     pf[i, XT] = xt
     return min(pf[i, CT], xt)
 
 
 @jit(inline="always")
-def _cross(i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, counters, heads):
+def _cross(
+    i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, counters, heads, qhead, inv_w,
+    hint,
+):  # fmt: skip
     """Move i into the next cell, scan only the newly entered cells; return the key."""
     s = t - pf[i, T]
     pf[i, X] += pf[i, VX] * s
@@ -416,6 +430,9 @@ def _cross(i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, cou
     if h >= 0:
         pint[h, PREV] = i
     cell_head[c] = i
+    xt = _crossing(i, t, horizon, pf, pint, geo)
+    if hint:  # as in _predict
+        prefetch(qhead, int(xt * inv_w if xt < horizon else 0.0) & (qhead.shape[0] - 1))
     # the three newly entered cells: one step further in the direction of motion
     best = min(pf[i, CT], horizon)
     xi = pf[i, X]
@@ -451,7 +468,6 @@ def _cross(i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, cou
             pint[i, KIND] = INTRUDER
             pint[i, PARTNER] = k
             pf[i, CT] = best
-    xt = _crossing(i, t, horizon, pf, pint, geo)
     pf[i, XT] = xt
     return min(pf[i, CT], xt)
 
@@ -955,6 +971,7 @@ def run_events(
     use_cq = params[QUEUE] == 1.0
     inv_w = params[Q_INV_W]
     has_intruders = intr.shape[0] > 0
+    hint_q = use_cq and la[LA_ON] != 0
     # last calendar bin that can hold an event (keys are < horizon or inf)
     b_last = int(horizon * inv_w) if horizon * inv_w < 2.0**62 else 2**62
     t_off = counters[C_STEP_INDEX] * dt if bath else 0.0
@@ -1075,6 +1092,9 @@ def run_events(
                         clist,
                         counters,
                         heads,
+                        qhead,
+                        inv_w,
+                        hint_q,
                     )
                     _q_update(
                         i,
@@ -1131,6 +1151,9 @@ def run_events(
                     clist,
                     counters,
                     heads,
+                    qhead,
+                    inv_w,
+                    hint_q,
                 )
                 _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
                 key = _predict(
@@ -1149,6 +1172,9 @@ def run_events(
                     clist,
                     counters,
                     heads,
+                    qhead,
+                    inv_w,
+                    hint_q,
                 )
                 _q_update(j, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
                 if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
@@ -1201,6 +1227,9 @@ def run_events(
                     clist,
                     counters,
                     heads,
+                    qhead,
+                    inv_w,
+                    hint_q,
                 )
                 _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
             else:  # no candidate and no crossing before the horizon: cannot pop
@@ -1222,6 +1251,9 @@ def run_events(
                 clist,
                 counters,
                 heads,
+                qhead,
+                inv_w,
+                hint_q,
             )
             _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
     if status == OK and counters[C_ELLIPSE] > ell0:
