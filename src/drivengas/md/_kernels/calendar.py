@@ -26,13 +26,29 @@ from __future__ import annotations
 
 import math
 
-from drivengas.md._kernels._jit import jit
+from drivengas.md._kernels._jit import jit, prefetch
 
 INF = math.inf
 
 # where the queue keeps its data in the particle rows (engine.py)
 QKEY = 7  # column of the float64 rows pf: the event time
 QNEXT, QPREV = 10, 11  # columns of the int32 rows pint: the bucket-list links
+
+
+@jit(inline="always")
+def _bucket(key, qhead, inv_w):
+    # the bucket of a finite key: its absolute bin modulo the (power of two) nb
+    return int(key * inv_w) & (qhead.shape[0] - 1)
+
+
+@jit(inline="always")
+def cq_prefetch(key, qhead, inv_w):
+    """Hint the caches to fetch the list head of the bucket a key will be linked into.
+
+    For a link that follows later (:mod:`.engine` issues it before the
+    neighbour scan); ``inf`` hints bucket 0, harmlessly.
+    """
+    prefetch(qhead, _bucket(key if key < INF else 0.0, qhead, inv_w))
 
 
 @jit(inline="always")
@@ -45,7 +61,7 @@ def _cq_unlink(i, qhead, pint, pf, inv_w):
     if pv >= 0:
         pint[pv, QNEXT] = nx
     else:
-        qhead[int(pf[i, QKEY] * inv_w) & (qhead.shape[0] - 1)] = nx
+        qhead[_bucket(pf[i, QKEY], qhead, inv_w)] = nx
     if nx >= 0:
         pint[nx, QPREV] = pv
 
@@ -55,7 +71,7 @@ def _cq_link(i, key, qhead, pint, pf, inv_w):
     pf[i, QKEY] = key
     if key == INF:
         return
-    b = int(key * inv_w) & (qhead.shape[0] - 1)
+    b = _bucket(key, qhead, inv_w)
     h = qhead[b]
     pint[i, QNEXT] = h
     pint[i, QPREV] = -1

@@ -49,7 +49,15 @@ from __future__ import annotations
 import math
 
 from drivengas.md._kernels._jit import fixed_rows, jit, prefetch
-from drivengas.md._kernels.calendar import QKEY, QNEXT, QPREV, cq_fill, cq_top, cq_update
+from drivengas.md._kernels.calendar import (
+    QKEY,
+    QNEXT,
+    QPREV,
+    cq_fill,
+    cq_prefetch,
+    cq_top,
+    cq_update,
+)
 from drivengas.md._kernels.collision import (
     ELLIPSE_MAXITER,
     ellipse_distance,
@@ -159,6 +167,12 @@ def _wrap(d, L):
 
 
 @jit(inline="always")
+def _wrap_index(c, n):
+    # a cell column (row) at most one step outside [0, n), wrapped without a division
+    return c + n if c < 0 else (c - n if c >= n else c)
+
+
+@jit(inline="always")
 def _step_cell(c, n, x, L):
     """Column (row) ``c`` of ``n`` after a one-cell step, and the coordinate ``x``.
 
@@ -170,6 +184,16 @@ def _step_cell(c, n, x, L):
     if c < 0:
         return n - 1, x + L
     return c, x
+
+
+@jit(inline="always")
+def _step_of(d):
+    """The one-cell step (sx, sy) of crossing direction d (0: +x, 1: -x, 2: +y, 3: -y).
+
+    As arithmetic, not a four-way branch: the direction of a crossing is
+    unpredictable.
+    """
+    return int(d == 0) - int(d == 1), int(d == 2) - int(d == 3)
 
 
 @jit(inline="always")
@@ -349,7 +373,7 @@ def _predict(
     # crossings; measured 1.07x at N = 10^6)
     xt = _crossing(i, t, horizon, pf, pint, geo)
     if hint:
-        prefetch(qhead, int(xt * inv_w if xt < horizon else 0.0) & (qhead.shape[0] - 1))
+        cq_prefetch(xt, qhead, inv_w)
     xw, xe, rs, rc, rn = _neighbourhood(cx, cy, ncx, ncy)
     m = 0
     m = _gather(cell_head[rs + xw], heads, m)
@@ -410,12 +434,8 @@ def _cross(
         cell_head[c] = nx_
     if nx_ >= 0:
         pint[nx_, PREV] = pv
-    # the step (sx, sy) as arithmetic, not a four-way branch: the direction
-    # of a crossing is unpredictable; only the rare wrap at the box edge
-    # branches
-    d = pint[i, XDIR]
-    sx = int(d == 0) - int(d == 1)
-    sy = int(d == 2) - int(d == 3)
+    # only the rare wrap at the box edge branches
+    sx, sy = _step_of(pint[i, XDIR])
     cx, x = _step_cell(cx + sx, ncx, pf[i, X], geo[LX])
     cy, y = _step_cell(cy + sy, ncy, pf[i, Y], geo[LY])
     pf[i, X] = x
@@ -432,7 +452,7 @@ def _cross(
     cell_head[c] = i
     xt = _crossing(i, t, horizon, pf, pint, geo)
     if hint:  # as in _predict
-        prefetch(qhead, int(xt * inv_w if xt < horizon else 0.0) & (qhead.shape[0] - 1))
+        cq_prefetch(xt, qhead, inv_w)
     # the three newly entered cells: one step further in the direction of motion
     best = min(pf[i, CT], horizon)
     xi = pf[i, X]
@@ -762,12 +782,6 @@ def _collapse_check(pf, params, counters, clock, t_abs):
 
 
 @jit(inline="always")
-def _wrap_index(c, n):
-    # a cell column (row) at most one step outside [0, n), wrapped without a division
-    return c + n if c < 0 else (c - n if c >= n else c)
-
-
-@jit(inline="always")
 def _hint_cell(c, rows, pf, pint, cell_head):
     # rows False: hint the list head of cell c; True: the rows it points to
     if rows:
@@ -792,9 +806,7 @@ def _hint_scan(q, rows, pf, pint, cell_head, cstart, has_intruders, gi):
     cx = pint[q, CX]
     cy = pint[q, CY]
     if pf[q, CT] > pf[q, XT]:
-        d = pint[q, XDIR]
-        sx = int(d == 0) - int(d == 1)
-        sy = int(d == 2) - int(d == 3)
+        sx, sy = _step_of(pint[q, XDIR])
         ax = sx * sx
         ay = sy * sy
         # the cell entered (c1) and the one beyond it (c2)
@@ -971,7 +983,7 @@ def run_events(
     use_cq = params[QUEUE] == 1.0
     inv_w = params[Q_INV_W]
     has_intruders = intr.shape[0] > 0
-    hint_q = use_cq and la[LA_ON] != 0
+    look_ahead = use_cq and la[LA_ON] != 0  # the cursor and the bucket hints
     # last calendar bin that can hold an event (keys are < horizon or inf)
     b_last = int(horizon * inv_w) if horizon * inv_w < 2.0**62 else 2**62
     t_off = counters[C_STEP_INDEX] * dt if bath else 0.0
@@ -1068,7 +1080,7 @@ def run_events(
         t = tev
         clock[K_TIME] = t
         counters[C_EVENTS] += 1
-        if la[LA_ON] != 0:
+        if look_ahead:
             _look_ahead(la, qmeta[0], qhead, pint, pf, cell_head, cstart, has_intruders, gi)
         if pf[i, CT] <= pf[i, XT]:
             kind = pint[i, KIND]
@@ -1094,7 +1106,7 @@ def run_events(
                         heads,
                         qhead,
                         inv_w,
-                        hint_q,
+                        look_ahead,
                     )
                     _q_update(
                         i,
@@ -1153,7 +1165,7 @@ def run_events(
                     heads,
                     qhead,
                     inv_w,
-                    hint_q,
+                    look_ahead,
                 )
                 _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
                 key = _predict(
@@ -1174,7 +1186,7 @@ def run_events(
                     heads,
                     qhead,
                     inv_w,
-                    hint_q,
+                    look_ahead,
                 )
                 _q_update(j, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
                 if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
@@ -1229,7 +1241,7 @@ def run_events(
                     heads,
                     qhead,
                     inv_w,
-                    hint_q,
+                    look_ahead,
                 )
                 _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
             else:  # no candidate and no crossing before the horizon: cannot pop
@@ -1253,7 +1265,7 @@ def run_events(
                 heads,
                 qhead,
                 inv_w,
-                hint_q,
+                look_ahead,
             )
             _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
     if status == OK and counters[C_ELLIPSE] > ell0:
