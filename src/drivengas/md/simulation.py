@@ -22,6 +22,7 @@ import numpy as np
 
 from drivengas.geometry import Box, Disk, Ellipse, validate_intruders
 from drivengas.md._kernels import engine as k
+from drivengas.md._kernels import pcg64
 from drivengas.md.initial import MAX_PHI, MELT_COLLISIONS, initial_positions
 from drivengas.md.state import State
 from drivengas.theory import enskog
@@ -570,36 +571,42 @@ class Simulation:
         target = int(c0[k.C_PP] + collisions) if collisions is not None else np.iinfo(np.int64).max
         t_end = t0 + time if time is not None else math.inf
         cpu0 = _time.process_time()
-        status = k.run_events(
-            s.pf,
-            s.pint,
-            s.heap,
-            s.hkey,
-            s.hpos,
-            s.qhead,
-            s.qmeta,
-            s.cell_head,
-            s.geo,
-            s.gi,
-            s.params,
-            s.intr,
-            s.cstart,
-            s.clist,
-            s.impulse,
-            s.counters,
-            s.accum,
-            s.clock,
-            s.scratch,
-            s.heads,
-            s.la,
-            s.pid,
-            s.work_f,
-            s.work_i,
-            s.work_pid,
-            s.rng,
-            target,
-            t_end,
-        )
+        # the kernel draws from the generator's state as four words (no
+        # numba Generator calls in its loop) and the words go back after
+        rng_words = pcg64.words_of(s.rng.bit_generator)
+        try:
+            status = k.run_events(
+                s.pf,
+                s.pint,
+                s.heap,
+                s.hkey,
+                s.hpos,
+                s.qhead,
+                s.qmeta,
+                s.cell_head,
+                s.geo,
+                s.gi,
+                s.params,
+                s.intr,
+                s.cstart,
+                s.clist,
+                s.impulse,
+                s.counters,
+                s.accum,
+                s.clock,
+                s.scratch,
+                s.heads,
+                s.la,
+                s.pid,
+                s.work_f,
+                s.work_i,
+                s.work_pid,
+                rng_words,
+                target,
+                t_end,
+            )
+        finally:
+            pcg64.set_words(s.rng.bit_generator, rng_words)
         cpu = _time.process_time() - cpu0
         dc = s.counters - c0
         da = s.accum - a0

@@ -101,7 +101,8 @@ class State:
         Original number of the particle in each row (rows are re-sorted by
         cell at large N); readers return particles in original order.
     rng : numpy.random.Generator
-        Source of the bath kicks.
+        Source of the bath kicks, a PCG64 generator: the kernels draw its
+        stream from its state (:mod:`drivengas.md._kernels.pcg64`).
     """
 
     pf: np.ndarray
@@ -139,6 +140,10 @@ class State:
             rows = getattr(self, name)
             if rows.shape != (n, cols) or not rows.flags.c_contiguous:
                 raise ValueError(f"{name} must be C-contiguous of shape ({n}, {cols})")
+        if not isinstance(self.rng.bit_generator, np.random.PCG64):
+            # the kernels draw numpy's PCG64 stream from its state (_kernels/pcg64.py)
+            name = type(self.rng.bit_generator).__name__
+            raise ValueError(f"the bath's generator must be PCG64, not {name}")
         self.scratch = np.zeros((n, 2))
         self.heads = np.zeros(16, dtype=np.int32)  # cell-list heads of one scan
         self.la = np.zeros(k.N_LA, dtype=np.int64)

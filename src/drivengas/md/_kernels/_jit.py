@@ -97,6 +97,24 @@ def fixed_rows(typingctx, a, width):
 
 
 @intrinsic
+def mul_high(typingctx, a, b):
+    """The high 64 bits of the 128-bit product of two uint64 (x86-64: one ``mul``).
+
+    numba has no 128-bit integers; LLVM multiplies as i128 and keeps the
+    upper half.  The low half is numba's own (wrapping) ``a * b``.
+    """
+    if not (a == types.uint64 and b == types.uint64):
+        return None
+
+    def codegen(context, builder, signature, args):
+        i128 = ir.IntType(128)
+        product = builder.mul(builder.zext(args[0], i128), builder.zext(args[1], i128))
+        return builder.trunc(builder.lshr(product, i128(64)), ir.IntType(64))
+
+    return types.uint64(types.uint64, types.uint64), codegen
+
+
+@intrinsic
 def prefetch(typingctx, a, i):
     """Hint the caches to fetch ``a[i]`` (1D) or the row ``a[i, :]`` (2D); returns nothing.
 

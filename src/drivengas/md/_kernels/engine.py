@@ -68,6 +68,7 @@ from drivengas.md._kernels.collision import (
     wall_rule,
 )
 from drivengas.md._kernels.heap import heap_update, heapify
+from drivengas.md._kernels.pcg64 import standard_normal
 
 INF = math.inf
 
@@ -545,7 +546,7 @@ def rebuild(
     clist,
     counters,
     accum,
-    rng,
+    rng_words,
     heads,
 ):
     """Bring all particles to one time, kick them if asked, predict all afresh (O(N)).
@@ -554,8 +555,9 @@ def rebuild(
     clock set to ``t`` (``t_adv - t``: the shift of the local time origin at
     a bath step); with ``kick`` it then gets its bath kick, Gaussian with
     variance ``KICK_SIGMA^2`` per component (REFERENCE.md 1.6), drawn x then
-    y for particles 0, 1, ..., N-1, the exact kinetic-energy change added to
-    the injected energy.  One pass over the particles instead of two (a
+    y for particles 0, 1, ..., N-1 from the PCG64 state ``rng_words``
+    (:mod:`.pcg64`), the exact kinetic-energy change added to the injected
+    energy.  One pass over the particles instead of two (a
     separate bath step): the rows are touched once per step.  Then every
     candidate and crossing up to ``horizon`` is predicted and the queue
     rebuilt.
@@ -587,8 +589,8 @@ def rebuild(
         pf[i, Y] += vy * s
         pf[i, T] = t
         if kick:
-            kx = sig * rng.standard_normal()
-            ky = sig * rng.standard_normal()
+            kx = sig * standard_normal(rng_words)
+            ky = sig * standard_normal(rng_words)
             gain += vx * kx + vy * ky + 0.5 * (kx * kx + ky * ky)
             pf[i, VX] = vx + kx
             pf[i, VY] = vy + ky
@@ -722,7 +724,7 @@ def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
 
 
 @jit
-def _bath_step(t_step, pf, params, accum, scratch, rng):
+def _bath_step(t_step, pf, params, accum, scratch, rng_words):
     """Advance all particles to the step end, kick them with the mean kick removed.
 
     Only for ``REMOVE_MEAN`` (total momentum conserved), since all kicks must
@@ -742,8 +744,8 @@ def _bath_step(t_step, pf, params, accum, scratch, rng):
     mx = 0.0
     my = 0.0
     for i in range(n):
-        kx = sig * rng.standard_normal()
-        ky = sig * rng.standard_normal()
+        kx = sig * standard_normal(rng_words)
+        ky = sig * standard_normal(rng_words)
         scratch[i, 0] = kx
         scratch[i, 1] = ky
         mx += kx
@@ -919,7 +921,7 @@ def run_events(
     work_f,
     work_i,
     work_pid,
-    rng,
+    rng_words,
     target_pp,
     t_end,
 ):
@@ -954,8 +956,9 @@ def run_events(
     pid, work_f, work_i, work_pid : numpy.ndarray
         Original particle numbers (permuted with the rows) and the work
         space of :func:`sort_by_cell` (may be empty if sorting is off).
-    rng : numpy.random.Generator
-        Source of the kicks; advanced in place.
+    rng_words : numpy.ndarray
+        uint64 (4): the state of the kicks' PCG64 generator
+        (:mod:`.pcg64`), advanced in place.
     target_pp : int
         Stop right after the collision that brings ``counters[C_PP]`` to it.
     t_end : float
@@ -1011,7 +1014,7 @@ def run_events(
             clist,
             counters,
             accum,
-            rng,
+            rng_words,
             heads,
         )
         counters[C_READY] = 1
@@ -1032,7 +1035,7 @@ def run_events(
             kick_in_rebuild = kick and params[REMOVE_MEAN] == 0.0
             t_adv = dt
             if kick and not kick_in_rebuild:
-                _bath_step(dt, pf, params, accum, scratch, rng)
+                _bath_step(dt, pf, params, accum, scratch, rng_words)
                 t_adv = 0.0
             if kick:
                 counters[C_STEPS] += 1
@@ -1065,7 +1068,7 @@ def run_events(
                 clist,
                 counters,
                 accum,
-                rng,
+                rng_words,
                 heads,
             )
             continue
