@@ -58,12 +58,13 @@ def _cq_unlink(i, qhead, pint, pf, inv_w):
         return
     nx = pint[i, QNEXT]
     pv = pint[i, QPREV]
-    if pv >= 0:
-        pint[pv, QNEXT] = nx
-    else:
-        qhead[_bucket(pf[i, QKEY], qhead, inv_w)] = nx
-    if nx >= 0:
-        pint[nx, QPREV] = pv
+    # without branches: whether i heads its list or ends it is a coin flip
+    # (lists of ~1 entry); a store that is not needed goes to i's own link,
+    # which holds that value already
+    b = _bucket(pf[i, QKEY], qhead, inv_w)
+    qhead[b] = nx if pv < 0 else qhead[b]
+    pint[pv if pv >= 0 else i, QNEXT] = nx
+    pint[nx if nx >= 0 else i, QPREV] = pv
 
 
 @jit(inline="always")
@@ -74,9 +75,8 @@ def _cq_link(i, key, qhead, pint, pf, inv_w):
     b = _bucket(key, qhead, inv_w)
     h = qhead[b]
     pint[i, QNEXT] = h
+    pint[h if h >= 0 else i, QPREV] = i  # no branch on an empty bucket (as in the unlink)
     pint[i, QPREV] = -1
-    if h >= 0:
-        pint[h, QPREV] = i
     qhead[b] = i
 
 

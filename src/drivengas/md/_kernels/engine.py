@@ -426,15 +426,15 @@ def _cross(
     c = pint[i, CELL]
     cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
     cy = pint[i, CY]
-    # unlink from the old cell
+    # unlink from the old cell, without branches: most cells hold one disk
+    # or none, and whether i heads or ends its list is a coin flip weighted
+    # ~3:1; a store that is not needed goes to i's own link, which holds
+    # that value already (as in calendar._cq_unlink)
     nx_ = pint[i, NEXT]
     pv = pint[i, PREV]
-    if pv >= 0:
-        pint[pv, NEXT] = nx_
-    else:
-        cell_head[c] = nx_
-    if nx_ >= 0:
-        pint[nx_, PREV] = pv
+    cell_head[c] = nx_ if pv < 0 else cell_head[c]
+    pint[pv if pv >= 0 else i, NEXT] = nx_
+    pint[nx_ if nx_ >= 0 else i, PREV] = pv
     # only the rare wrap at the box edge branches
     sx, sy = _step_of(pint[i, XDIR])
     cx, x = _step_cell(cx + sx, ncx, pf[i, X], geo[LX])
@@ -447,9 +447,8 @@ def _cross(
     pint[i, CY] = cy
     h = cell_head[c]
     pint[i, NEXT] = h
+    pint[h if h >= 0 else i, PREV] = i  # (an empty cell: i's own link, reset next)
     pint[i, PREV] = -1
-    if h >= 0:
-        pint[h, PREV] = i
     cell_head[c] = i
     xt = _crossing(i, t, horizon, pf, pint, geo)
     if hint:  # as in _predict
