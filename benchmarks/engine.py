@@ -16,6 +16,7 @@ an elastic case measured after elastic_n3000 in the same run also prints
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import re
@@ -23,9 +24,7 @@ import sys
 import time
 
 from drivengas.config import KEY_BY_PATH
-from drivengas.geometry import Box, Disk
 from drivengas.md import Simulation
-from drivengas.theory import enskog
 
 
 def _bytes_per_particle(sim: Simulation) -> float:
@@ -48,31 +47,38 @@ def _bytes_per_particle(sim: Simulation) -> float:
     return sum(a.nbytes for a in arrays) / s.n_particles
 
 
-def elastic(n: int) -> Simulation:
+def elastic(n: int, package: str = "drivengas") -> Simulation:
     phi = 0.24
     side = math.sqrt(n * math.pi / phi)
-    return Simulation(side, n, seed=1)
+    return importlib.import_module(f"{package}.md").Simulation(side, n, seed=1)
 
 
 DEFAULT_DT = float(KEY_BY_PATH["bath.dt"].default)  # the default bath step [t_mf]
 
 
-def reference_driven(dt: float = DEFAULT_DT) -> Simulation:
-    """The paper's reference: N = 3000, L = 200R, alpha = 0.8, R_I = 10R at 30R."""
-    box = Box.square(200.0)
-    intruders = [Disk(85.0, 100.0, 10.0), Disk(115.0, 100.0, 10.0)]
+def reference_driven(dt: float = DEFAULT_DT, package: str = "drivengas") -> Simulation:
+    """The paper's reference: N = 3000, L = 200R, alpha = 0.8, R_I = 10R at 30R.
+
+    ``package``: the name the package is imported under (``benchmarks/ab.py``
+    imports an older version as ``drivengas_old``).
+    """
+    geometry = importlib.import_module(f"{package}.geometry")
+    enskog_ = importlib.import_module(f"{package}.theory.enskog")
+    box = geometry.Box.square(200.0)
+    intruders = [geometry.Disk(85.0, 100.0, 10.0), geometry.Disk(115.0, 100.0, 10.0)]
     phi = 3000 * math.pi / (box.area - sum(b.area for b in intruders))
-    noise = float(enskog.noise_for_temperature(phi, 0.8, 1.0))  # T_MF = 1
-    return Simulation(box, 3000, alpha=0.8, noise=noise, dt=dt, intruders=intruders, seed=1)
+    noise = float(enskog_.noise_for_temperature(phi, 0.8, 1.0))  # T_MF = 1
+    simulation = importlib.import_module(f"{package}.md").Simulation
+    return simulation(box, 3000, alpha=0.8, noise=noise, dt=dt, intruders=intruders, seed=1)
 
 
-def build(case: str, dt: float = DEFAULT_DT) -> Simulation:
+def build(case: str, dt: float = DEFAULT_DT, package: str = "drivengas") -> Simulation:
     """The simulation of a case: ``elastic_n<N>`` (N an integer or 1e6) or ``reference_driven``."""
     size = re.fullmatch(r"elastic_n(\d+|\de\d+)", case)
     if size:
-        return elastic(int(float(size.group(1))))
+        return elastic(int(float(size.group(1))), package)
     if case == "reference_driven":
-        return reference_driven(dt)
+        return reference_driven(dt, package)
     sys.exit(f"unknown case {case!r} (elastic_n<N> or reference_driven)")
 
 

@@ -1,0 +1,103 @@
+"""Two versions of the engine in one process, in alternating slices: the ratio of their rates.
+
+    PYTHONPATH=src python benchmarks/ab.py --old REV [--case elastic_n3000] [--slices 20]
+        [--collisions 200000] [--dt DT]
+
+The machine is shared and its speed drifts by ~10 % within an hour, so
+two separate runs of ``benchmarks/engine.py`` tell versions apart only
+beyond that.  Here the version at git revision ``REV`` (exported with
+``git archive`` into a temporary directory and imported as
+``drivengas_old``) and the version on ``PYTHONPATH`` run the same case of
+``benchmarks/engine.py`` side by side in one process: alternating slices of
+``--collisions`` collisions, the order of the two swapped every slice, so
+that the machine's load falls on both alike.  Prints one JSON line: the
+median rate of each (collisions per CPU-second) and the median and
+quartiles of the per-slice ratios new / old.  Compilation of both versions
+and a warm-up slice each are excluded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+
+from engine import DEFAULT_DT, build
+
+HERE = Path(__file__).resolve().parent
+OLD = "drivengas_old"
+
+
+def export(rev: str, where: Path) -> None:
+    """Write ``src/drivengas`` at ``rev`` to ``where/drivengas_old``, its imports renamed."""
+    tar = subprocess.run(
+        ["git", "-C", str(HERE.parent), "archive", rev, "src/drivengas"],
+        capture_output=True,
+        check=False,
+    )
+    if tar.returncode != 0:
+        sys.exit(f"git archive {rev}: {tar.stderr.decode().strip()}")
+    with tarfile.open(fileobj=io.BytesIO(tar.stdout)) as archive:
+        # (the "data" filter where this Python has it: 3.11.4 on)
+        safe = {"filter": "data"} if hasattr(tarfile, "data_filter") else {}
+        archive.extractall(where, **safe)
+    (where / "src" / "drivengas").rename(where / OLD)
+    for path in (where / OLD).rglob("*.py"):
+        path.write_text(re.sub(r"\bdrivengas\b", OLD, path.read_text()))
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--old", required=True, help="git revision to compare against")
+    p.add_argument("--case", default="elastic_n3000", help="a case of benchmarks/engine.py")
+    p.add_argument("--slices", type=int, default=20, help="slices of each version")
+    p.add_argument("--collisions", type=int, default=200_000, help="collisions per slice")
+    p.add_argument("--dt", type=float, default=DEFAULT_DT, help="bath step [t_mf]")
+    args = p.parse_args(argv)
+    if args.slices < 2 or args.collisions < 1:
+        sys.exit("--slices must be >= 2 and --collisions >= 1")
+    tmp = Path(tempfile.mkdtemp(prefix="drivengas-ab-"))
+    try:
+        export(args.old, tmp)
+        sys.path.insert(0, str(tmp))
+        sims = {
+            "old": build(args.case, args.dt, OLD),
+            "new": build(args.case, args.dt),
+        }
+        for sim in sims.values():
+            sim.run(collisions=args.collisions)  # compile, warm up
+        rates: dict[str, list[float]] = {"old": [], "new": []}
+        for k in range(args.slices):
+            for name in ("old", "new") if k % 2 == 0 else ("new", "old"):
+                cpu = time.process_time()
+                r = sims[name].run(collisions=args.collisions)
+                rates[name].append(r.collisions / (time.process_time() - cpu))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    ratios = [b / a for a, b in zip(rates["old"], rates["new"], strict=True)]
+    q1, _, q3 = statistics.quantiles(ratios, n=4)
+    line = {
+        "case": args.case,
+        "old": args.old,
+        "collisions_per_cpu_second_old": round(statistics.median(rates["old"])),
+        "collisions_per_cpu_second_new": round(statistics.median(rates["new"])),
+        "ratio_new_over_old": round(statistics.median(ratios), 3),
+        "ratio_q1": round(q1, 3),
+        "ratio_q3": round(q3, 3),
+        "slices": args.slices,
+        "collisions_per_slice": args.collisions,
+    }
+    print(json.dumps(line), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,73 @@
+"""The rate at large N over the rate at N = 3000, measured side by side in one process.
+
+    PYTHONPATH=src python benchmarks/size_ratio.py [--large-case elastic_n1e6]
+        [--slices 12] [--seconds 1.5]
+
+``benchmarks/engine.py`` measures its cases one after the other, and on
+this shared machine the speed can move by 20 % between them, so its
+``ratio_to_n3000`` moves with it.  Here both systems are built (N = 10^6
+needs ~240 MB and a minute of set-up), warmed up, and run in alternating
+slices of about ``--seconds`` CPU-seconds each, the order swapped every
+slice, so that the machine's load falls on both alike.  Prints one JSON
+line: the median rate of each (collisions per CPU-second) and the median
+and quartiles of the per-slice ratios large / N = 3000 (the issue's goal:
+at least 0.5, "within 2x").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+
+from engine import build
+
+SMALL = "elastic_n3000"
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--large-case", default="elastic_n1e6", help="an elastic_n<N> case")
+    p.add_argument("--slices", type=int, default=12, help="slices of each size")
+    p.add_argument("--seconds", type=float, default=1.5, help="CPU seconds per slice")
+    args = p.parse_args(argv)
+    if args.slices < 2 or args.seconds <= 0:
+        sys.exit("--slices must be >= 2 and --seconds > 0")
+    sims = {name: build(name) for name in (SMALL, args.large_case)}
+    chunk = {}
+    for name, sim in sims.items():
+        # warm up (compile, relax) and size the slices from the rate seen
+        n = sim.n_particles
+        warm = min(20 * n, 2_000_000)
+        cpu = time.process_time()
+        sim.run(collisions=warm)
+        chunk[name] = max(int(args.seconds * warm / (time.process_time() - cpu)), 1000)
+    rates: dict[str, list[float]] = {name: [] for name in sims}
+    for k in range(args.slices):
+        order = list(sims) if k % 2 == 0 else list(sims)[::-1]
+        for name in order:
+            r = sims[name].run(collisions=chunk[name])
+            rates[name].append(r.collisions / r.cpu_seconds)
+    ratios = [b / a for a, b in zip(rates[SMALL], rates[args.large_case], strict=True)]
+    q1, _, q3 = statistics.quantiles(ratios, n=4)
+    print(
+        json.dumps(
+            {
+                "small_case": SMALL,
+                "large_case": args.large_case,
+                "collisions_per_cpu_second_small": round(statistics.median(rates[SMALL])),
+                "collisions_per_cpu_second_large": round(statistics.median(rates[args.large_case])),
+                "ratio_large_over_small": round(statistics.median(ratios), 3),
+                "ratio_q1": round(q1, 3),
+                "ratio_q3": round(q3, 3),
+                "slices": args.slices,
+            }
+        ),
+        flush=True,
+    )
+
+
+if __name__ == "__main__":
+    main()
