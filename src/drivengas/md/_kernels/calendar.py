@@ -15,7 +15,7 @@ N and the width w a few mean times between events, so a bucket holds ~1 event
 of the current "year" and a pop scans a handful of entries.  Ties are broken
 by list order, so the queue is deterministic.
 
-Why links through the particle rows: an unlink or a link is a few stores,
+Why links through the particle rows (:mod:`.links`): an unlink or a link is a few stores,
 which the core does not wait on, and the re-walks of the current bucket hit
 the cache.  Buckets of compact (key, particle) blocks were 1.2-1.9x slower,
 and moving the current bin into a small array gained nothing beyond noise
@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 
 from drivengas.md._kernels._jit import jit, prefetch
+from drivengas.md._kernels.links import link, unlink
 
 INF = math.inf
 
@@ -56,15 +57,7 @@ def _cq_unlink(i, qhead, pint, pf, inv_w):
     # the bucket is recomputed from the stored key: no per-particle bin array
     if pf[i, QKEY] == INF:
         return
-    nx = pint[i, QNEXT]
-    pv = pint[i, QPREV]
-    # without branches: whether i heads its list or ends it is a coin flip
-    # (lists of ~1 entry); a store that is not needed goes to i's own link,
-    # which holds that value already
-    b = _bucket(pf[i, QKEY], qhead, inv_w)
-    qhead[b] = nx if pv < 0 else qhead[b]
-    pint[pv if pv >= 0 else i, QNEXT] = nx
-    pint[nx if nx >= 0 else i, QPREV] = pv
+    unlink(i, qhead, _bucket(pf[i, QKEY], qhead, inv_w), pint, QNEXT, QPREV)
 
 
 @jit(inline="always")
@@ -72,12 +65,7 @@ def _cq_link(i, key, qhead, pint, pf, inv_w):
     pf[i, QKEY] = key
     if key == INF:
         return
-    b = _bucket(key, qhead, inv_w)
-    h = qhead[b]
-    pint[i, QNEXT] = h
-    pint[h if h >= 0 else i, QPREV] = i  # no branch on an empty bucket (as in the unlink)
-    pint[i, QPREV] = -1
-    qhead[b] = i
+    link(i, qhead, _bucket(key, qhead, inv_w), pint, QNEXT, QPREV)
 
 
 @jit(inline="always")

@@ -68,6 +68,7 @@ from drivengas.md._kernels.collision import (
     wall_rule,
 )
 from drivengas.md._kernels.heap import heap_update, heapify
+from drivengas.md._kernels.links import link, unlink
 from drivengas.md._kernels.pcg64 import standard_normal
 
 INF = math.inf
@@ -426,15 +427,7 @@ def _cross(
     c = pint[i, CELL]
     cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
     cy = pint[i, CY]
-    # unlink from the old cell, without branches: most cells hold one disk
-    # or none, and whether i heads or ends its list is a coin flip weighted
-    # ~3:1; a store that is not needed goes to i's own link, which holds
-    # that value already (as in calendar._cq_unlink)
-    nx_ = pint[i, NEXT]
-    pv = pint[i, PREV]
-    cell_head[c] = nx_ if pv < 0 else cell_head[c]
-    pint[pv if pv >= 0 else i, NEXT] = nx_
-    pint[nx_ if nx_ >= 0 else i, PREV] = pv
+    unlink(i, cell_head, c, pint, NEXT, PREV)  # from the old cell
     # only the rare wrap at the box edge branches
     sx, sy = _step_of(pint[i, XDIR])
     cx, x = _step_cell(cx + sx, ncx, pf[i, X], geo[LX])
@@ -445,11 +438,7 @@ def _cross(
     pint[i, CELL] = c
     pint[i, CX] = cx
     pint[i, CY] = cy
-    h = cell_head[c]
-    pint[i, NEXT] = h
-    pint[h if h >= 0 else i, PREV] = i  # (an empty cell: i's own link, reset next)
-    pint[i, PREV] = -1
-    cell_head[c] = i
+    link(i, cell_head, c, pint, NEXT, PREV)
     xt = _crossing(i, t, horizon, pf, pint, geo)
     if hint:  # as in _predict
         cq_prefetch(xt, qhead, inv_w)
@@ -672,12 +661,7 @@ def build_cells(pf, pint, cell_head, geo, gi):
         pint[i, CELL] = c
         pint[i, CX] = cx
         pint[i, CY] = cy
-        h = cell_head[c]
-        pint[i, NEXT] = h
-        pint[i, PREV] = -1
-        if h >= 0:
-            pint[h, PREV] = i
-        cell_head[c] = i
+        link(i, cell_head, c, pint, NEXT, PREV)
 
 
 @jit
@@ -712,13 +696,7 @@ def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
     # relink, smallest number first in each cell
     cell_head[:] = -1
     for i in range(n - 1, -1, -1):
-        c = pint[i, CELL]
-        h = cell_head[c]
-        pint[i, NEXT] = h
-        pint[i, PREV] = -1
-        if h >= 0:
-            pint[h, PREV] = i
-        cell_head[c] = i
+        link(i, cell_head, pint[i, CELL], pint, NEXT, PREV)
     _ = gi
 
 

@@ -42,7 +42,6 @@ from drivengas.md._kernels._jit import jit, mul_high
 # PCG_DEFAULT_MULTIPLIER_128 (pcg64.h), as its high and low words
 MULT_HIGH = np.uint64(2549297995355413924)
 MULT_LOW = np.uint64(4865540595714422341)
-N_WORDS = 4  # state low, state high, increment low, increment high
 _LOW64 = (1 << 64) - 1
 
 
