@@ -147,7 +147,7 @@ class State:
         self.scratch = np.zeros((n, 2))
         self.heads = np.zeros(16, dtype=np.int32)  # cell-list heads of one scan
         self.la = np.zeros(k.N_LA, dtype=np.int64)
-        self.la[k.LA_CUR] = self.la[k.LA_PREV] = -1
+        self.la[k.LA_CUR] = self.la[k.LA_PREV] = self.la[k.LA_PREV2] = -1
         calendar = self.params[k.QUEUE] == 1.0
         self.la[k.LA_ON] = int(calendar and n >= LOOK_AHEAD_MIN_PARTICLES)
         # work space of the spatial sort, only when it is on

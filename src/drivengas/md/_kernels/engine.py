@@ -151,9 +151,9 @@ N_ACCUM = 5
 K_TIME, K_CHECK_TIME = 0, 1
 N_CLOCK = 2
 # la (int64): the look-ahead cursor (calendar entry, or -1 at the end of its
-# bin's list), its bin, on (1) or off (0), the entry of one step before
-LA_CUR, LA_BIN, LA_ON, LA_PREV = 0, 1, 2, 3
-N_LA = 4
+# bin's list), its bin, on (1) or off (0), the entries of one and two steps before
+LA_CUR, LA_BIN, LA_ON, LA_PREV, LA_PREV2 = 0, 1, 2, 3, 4
+N_LA = 5
 LA_START = 2  # bins ahead of the current one at which the cursor (re)starts
 LA_STOP = 6  # bins ahead at which it waits for the queue to catch up
 
@@ -822,6 +822,31 @@ def _hint_scan(q, rows, pf, pint, cell_head, cstart, has_intruders, gi):
 
 
 @jit(inline="always")
+def _hint_partner(q, rows, pf, pint, cell_head, gi):
+    """Hint the 3 x 3 cells of q's partner, if q's next event is a collision with a disk.
+
+    After a collision both disks are predicted afresh, and the partner's
+    3 x 3 cells reach up to five beyond q's own (:func:`_hint_scan`).  All
+    nine are hinted: the six-cell variant that skips q's was no faster.
+    ``rows`` as in :func:`_hint_cell`; the partner's own row was hinted
+    by :func:`_hint_scan` one event before.
+    """
+    if (pf[q, CT] <= pf[q, XT]) & (pint[q, KIND] == PARTICLE):
+        p = pint[q, PARTNER]
+        xw, xe, rs, rc, rn = _neighbourhood(pint[p, CX], pint[p, CY], gi[NCX], gi[NCY])
+        cx = pint[p, CX]
+        _hint_cell(rs + xw, rows, pf, pint, cell_head)
+        _hint_cell(rs + cx, rows, pf, pint, cell_head)
+        _hint_cell(rs + xe, rows, pf, pint, cell_head)
+        _hint_cell(rc + xw, rows, pf, pint, cell_head)
+        _hint_cell(rc + cx, rows, pf, pint, cell_head)
+        _hint_cell(rc + xe, rows, pf, pint, cell_head)
+        _hint_cell(rn + xw, rows, pf, pint, cell_head)
+        _hint_cell(rn + cx, rows, pf, pint, cell_head)
+        _hint_cell(rn + xe, rows, pf, pint, cell_head)
+
+
+@jit(inline="always")
 def _look_ahead(la, b_now, qhead, pint, pf, cell_head, cstart, has_intruders, gi):
     """Walk the calendar a few bins ahead, one entry per event, and hint the caches.
 
@@ -838,17 +863,27 @@ def _look_ahead(la, b_now, qhead, pint, pf, cell_head, cstart, has_intruders, gi
     2. for the entry whose rows were hinted one event ago: the list heads of
        the cells its next event will scan, and its partner's rows
        (:func:`_hint_scan`);
-    3. for the entry of the step before that: the rows those heads point to.
+    3. for the entry of the step before that: the rows those heads point
+       to, and, if its event is a collision with a disk, the list heads of
+       the partner's 3 x 3 cells (:func:`_hint_partner`);
+    4. for the entry of the step before that: the rows the partner's heads
+       point to.
 
     Hints only (:func:`~drivengas.md._kernels._jit.prefetch`): every read
     the cursor makes is of a valid index, nothing it does changes a result,
     and an entry that has moved since is merely a wasted hint.  Measured
     (``benchmarks/README.md``, sixth round): 1.8x at N = 10^6, a loss below
-    N ~ 2 x 10^4, where the data sits in the caches anyway.
+    N ~ 2 x 10^4, where the data sits in the caches anyway.  Stages 3-4's
+    partner cells: 1.02-1.03x at N = 10^6 (eighth round).
     """
+    q = la[LA_PREV2]
+    if q >= 0:
+        _hint_partner(q, True, pf, pint, cell_head, gi)
     q = la[LA_PREV]
+    la[LA_PREV2] = q
     if q >= 0:
         _hint_scan(q, True, pf, pint, cell_head, cstart, has_intruders, gi)
+        _hint_partner(q, False, pf, pint, cell_head, gi)
     j = la[LA_CUR]
     la[LA_PREV] = j
     if j >= 0:
