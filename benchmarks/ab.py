@@ -1,7 +1,7 @@
 """Two versions of the engine in one process, in alternating slices: the ratio of their rates.
 
     PYTHONPATH=src python benchmarks/ab.py --old REV [--case elastic_n3000] [--slices 20]
-        [--collisions 200000] [--dt DT]
+        [--collisions 200000] [--dt DT] [--processes 1]
 
 The machine is shared and its speed drifts by ~10 % within an hour, so
 two separate runs of ``benchmarks/engine.py`` tell versions apart only
@@ -14,6 +14,14 @@ that the machine's load falls on both alike.  Prints one JSON line: the
 median rate of each (collisions per CPU-second) and the median and
 quartiles of the per-slice ratios new / old.  Compilation of both versions
 and a warm-up slice each are excluded.
+
+The per-slice quartiles say how steady the ratio was within one process,
+not how it varies between processes, which differ by more than their
+quartiles: the same two versions gave 0.869 in one process and 0.99-1.01
+in three others (``benchmarks/README.md``, eighth round).  ``--processes
+K`` runs the comparison in K fresh processes, one after the other, prints
+each one's line and then a summary line with the median of their ratios:
+quote that one.
 """
 
 from __future__ import annotations
@@ -62,9 +70,13 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--slices", type=int, default=20, help="slices of each version")
     p.add_argument("--collisions", type=int, default=200_000, help="collisions per slice")
     p.add_argument("--dt", type=float, default=DEFAULT_DT, help="bath step [t_mf]")
+    p.add_argument("--processes", type=int, default=1, help="fresh processes, one after the other")
     args = p.parse_args(argv)
-    if args.slices < 2 or args.collisions < 1:
-        sys.exit("--slices must be >= 2 and --collisions >= 1")
+    if args.slices < 2 or args.collisions < 1 or args.processes < 1:
+        sys.exit("--slices must be >= 2, --collisions and --processes >= 1")
+    if args.processes > 1:
+        _in_processes(args)
+        return
     tmp = Path(tempfile.mkdtemp(prefix="drivengas-ab-"))
     try:
         export(args.old, tmp)
@@ -97,6 +109,29 @@ def main(argv: list[str] | None = None) -> None:
         "collisions_per_slice": args.collisions,
     }
     print(json.dumps(line), flush=True)
+
+
+def _in_processes(args: argparse.Namespace) -> None:
+    """Run the comparison in ``args.processes`` fresh processes; print each line and a summary."""
+    command = [sys.executable, str(Path(__file__).resolve()), "--processes", "1"]
+    for name in ("old", "case", "slices", "collisions", "dt"):
+        command += [f"--{name}", str(getattr(args, name))]
+    ratios = []
+    for _ in range(args.processes):
+        run = subprocess.run(command, capture_output=True, text=True, check=False)
+        if run.returncode != 0:
+            sys.exit(run.stderr.strip() or f"ab.py exited with {run.returncode}")
+        line = json.loads(run.stdout.strip().splitlines()[-1])
+        ratios.append(line["ratio_new_over_old"])
+        print(json.dumps(line), flush=True)
+    summary = {
+        "case": args.case,
+        "old": args.old,
+        "processes": args.processes,
+        "ratios_new_over_old": ratios,
+        "ratio_median_over_processes": round(statistics.median(ratios), 3),
+    }
+    print(json.dumps(summary), flush=True)
 
 
 if __name__ == "__main__":

@@ -80,6 +80,29 @@ def test_state_refuses_rows_the_kernels_would_misread():
             State.from_arrays({**saved, name: bad})
 
 
+def test_state_rows_start_on_cache_lines_with_their_values_kept():
+    # numpy gives 16-byte alignment; the state copies the rows onto 64-byte
+    # lines (md/state.py), whatever the arrays it is given
+    from drivengas.md.state import ARRAY_FIELDS, CACHE_LINE
+
+    saved = Simulation(30.0, phi=0.3, seed=2).state.to_arrays()
+    for offset in (0, 16, 48):  # bytes past a line: every kind of misalignment
+        arrays = dict(saved)
+        for name in ("pf", "pint"):
+            rows = saved[name]
+            buf = np.empty(rows.nbytes + 2 * CACHE_LINE, dtype=np.uint8)
+            start = (-buf.ctypes.data) % CACHE_LINE + offset
+            moved = buf[start : start + rows.nbytes].view(rows.dtype).reshape(rows.shape)
+            moved[...] = rows
+            assert moved.ctypes.data % CACHE_LINE == offset
+            arrays[name] = moved
+        state = State(**{n: arrays[n] for n in ARRAY_FIELDS}, rng=np.random.default_rng(0))
+        for name in ("pf", "pint"):
+            assert getattr(state, name).ctypes.data % CACHE_LINE == 0
+            assert getattr(state, name).flags.c_contiguous
+            np.testing.assert_array_equal(getattr(state, name), saved[name])
+
+
 def test_time_target_stops_exactly():
     sim = Simulation(30.0, phi=0.2, seed=1)
     sim.run(time=1.2345)

@@ -51,6 +51,27 @@ Measured (``benchmarks/engine.py``, ``benchmarks/README.md`` sixth round):
 """
 
 
+CACHE_LINE = 64  # bytes
+
+
+def _cache_aligned(a: np.ndarray, align: int = CACHE_LINE) -> np.ndarray:
+    """``a`` itself if its data start on an ``align``-byte boundary, else such a copy.
+
+    numpy aligns to 16 bytes, so every 64-byte row of ``pf`` spanned two
+    cache lines; aligned, each is one line (``pint``'s 48-byte rows span
+    1.5 on average either way).  1.03-1.09x at N = 10^6 (three processes of
+    ``benchmarks/ab.py``), no change at N = 3000, where the rows stay in L2
+    (``benchmarks/README.md``, eighth round).
+    """
+    if a.ctypes.data % align == 0:
+        return a
+    buf = np.empty(a.nbytes + align, dtype=np.uint8)
+    off = (-buf.ctypes.data) % align
+    out = buf[off : off + a.nbytes].view(a.dtype).reshape(a.shape)
+    out[...] = a
+    return out
+
+
 @dataclass
 class State:
     """Arrays of the event-driven engine (layout: :mod:`drivengas.md._kernels.engine`).
@@ -140,6 +161,8 @@ class State:
             rows = getattr(self, name)
             if rows.shape != (n, cols) or not rows.flags.c_contiguous:
                 raise ValueError(f"{name} must be C-contiguous of shape ({n}, {cols})")
+        self.pf = _cache_aligned(self.pf)  # one cache line per row
+        self.pint = _cache_aligned(self.pint)
         if not isinstance(self.rng.bit_generator, np.random.PCG64):
             # the kernels draw numpy's PCG64 stream from its state (_kernels/pcg64.py)
             name = type(self.rng.bit_generator).__name__

@@ -121,8 +121,8 @@ def prefetch(typingctx, a, i):
     ``llvm.prefetch`` (read, keep in all levels, ``prefetcht0``): a hint
     only, which never faults and changes no result, whatever ``i`` is (an
     index of -1 or past the end is harmless).  A row is hinted at its first
-    and its last byte: rows are not aligned to cache lines, so a 64-byte row
-    usually spans two.
+    and its last byte: a 48-byte row of ``pint`` spans two cache lines every
+    other row (the rows of ``pf`` are aligned to lines, ``md/state.py``).
     """
     if not (
         isinstance(a, types.Array)
