@@ -36,10 +36,9 @@ import subprocess
 import sys
 import tarfile
 import tempfile
-import time
 from pathlib import Path
 
-from engine import DEFAULT_DT, build
+from engine import DEFAULT_DT, alternate, build, ratio_quartiles
 
 HERE = Path(__file__).resolve().parent
 OLD = "drivengas_old"
@@ -87,24 +86,19 @@ def main(argv: list[str] | None = None) -> None:
         }
         for sim in sims.values():
             sim.run(collisions=args.collisions)  # compile, warm up
-        rates: dict[str, list[float]] = {"old": [], "new": []}
-        for k in range(args.slices):
-            for name in ("old", "new") if k % 2 == 0 else ("new", "old"):
-                cpu = time.process_time()
-                r = sims[name].run(collisions=args.collisions)
-                rates[name].append(r.collisions / (time.process_time() - cpu))
+        rates = alternate(sims, dict.fromkeys(sims, args.collisions), args.slices)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     ratios = [b / a for a, b in zip(rates["old"], rates["new"], strict=True)]
-    q1, _, q3 = statistics.quantiles(ratios, n=4)
+    median, q1, q3 = ratio_quartiles(ratios)
     line = {
         "case": args.case,
         "old": args.old,
         "collisions_per_cpu_second_old": round(statistics.median(rates["old"])),
         "collisions_per_cpu_second_new": round(statistics.median(rates["new"])),
-        "ratio_new_over_old": round(statistics.median(ratios), 3),
-        "ratio_q1": round(q1, 3),
-        "ratio_q3": round(q3, 3),
+        "ratio_new_over_old": median,
+        "ratio_q1": q1,
+        "ratio_q3": q3,
         "slices": args.slices,
         "collisions_per_slice": args.collisions,
     }

@@ -20,6 +20,7 @@ import importlib
 import json
 import math
 import re
+import statistics
 import sys
 import time
 
@@ -80,6 +81,29 @@ def build(case: str, dt: float = DEFAULT_DT, package: str = "drivengas") -> Simu
     if case == "reference_driven":
         return reference_driven(dt, package)
     sys.exit(f"unknown case {case!r} (elastic_n<N> or reference_driven)")
+
+
+def alternate(
+    sims: dict[str, Simulation], collisions: dict[str, int], slices: int
+) -> dict[str, list[float]]:
+    """Run the simulations in turn for ``slices`` slices, the order reversed every slice.
+
+    So that the shared machine's load falls on all alike
+    (``benchmarks/ab.py``, ``benchmarks/size_ratio.py``).  Returns each
+    one's rate per slice [collisions / CPU-s of the kernel].
+    """
+    rates: dict[str, list[float]] = {name: [] for name in sims}
+    for k in range(slices):
+        for name in list(sims) if k % 2 == 0 else list(sims)[::-1]:
+            r = sims[name].run(collisions=collisions[name])
+            rates[name].append(r.collisions / r.cpu_seconds)
+    return rates
+
+
+def ratio_quartiles(ratios: list[float]) -> tuple[float, float, float]:
+    """Median, first and third quartile of per-slice ratios, rounded to 3 decimals."""
+    q1, _, q3 = statistics.quantiles(ratios, n=4)
+    return round(statistics.median(ratios), 3), round(q1, 3), round(q3, 3)
 
 
 def measure(case: str, sim: Simulation, seconds: float) -> dict:

@@ -22,7 +22,7 @@ import statistics
 import sys
 import time
 
-from engine import build
+from engine import alternate, build, ratio_quartiles
 
 SMALL = "elastic_n3000"
 
@@ -44,14 +44,9 @@ def main(argv: list[str] | None = None) -> None:
         cpu = time.process_time()
         sim.run(collisions=warm)
         chunk[name] = max(int(args.seconds * warm / (time.process_time() - cpu)), 1000)
-    rates: dict[str, list[float]] = {name: [] for name in sims}
-    for k in range(args.slices):
-        order = list(sims) if k % 2 == 0 else list(sims)[::-1]
-        for name in order:
-            r = sims[name].run(collisions=chunk[name])
-            rates[name].append(r.collisions / r.cpu_seconds)
+    rates = alternate(sims, chunk, args.slices)
     ratios = [b / a for a, b in zip(rates[SMALL], rates[args.large_case], strict=True)]
-    q1, _, q3 = statistics.quantiles(ratios, n=4)
+    median, q1, q3 = ratio_quartiles(ratios)
     print(
         json.dumps(
             {
@@ -59,9 +54,9 @@ def main(argv: list[str] | None = None) -> None:
                 "large_case": args.large_case,
                 "collisions_per_cpu_second_small": round(statistics.median(rates[SMALL])),
                 "collisions_per_cpu_second_large": round(statistics.median(rates[args.large_case])),
-                "ratio_large_over_small": round(statistics.median(ratios), 3),
-                "ratio_q1": round(q1, 3),
-                "ratio_q3": round(q3, 3),
+                "ratio_large_over_small": median,
+                "ratio_q1": q1,
+                "ratio_q3": q3,
                 "slices": args.slices,
             }
         ),

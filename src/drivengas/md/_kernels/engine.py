@@ -774,6 +774,22 @@ def _hint_cell(c, rows, pf, pint, cell_head):
 
 
 @jit(inline="always")
+def _hint_3x3(cx, cy, rows, pf, pint, cell_head, gi):
+    """:func:`_hint_cell` for the 3 x 3 cells around (cx, cy); returns the centre row's offset."""
+    xw, xe, rs, rc, rn = _neighbourhood(cx, cy, gi[NCX], gi[NCY])
+    _hint_cell(rs + xw, rows, pf, pint, cell_head)
+    _hint_cell(rs + cx, rows, pf, pint, cell_head)
+    _hint_cell(rs + xe, rows, pf, pint, cell_head)
+    _hint_cell(rc + xw, rows, pf, pint, cell_head)
+    _hint_cell(rc + cx, rows, pf, pint, cell_head)
+    _hint_cell(rc + xe, rows, pf, pint, cell_head)
+    _hint_cell(rn + xw, rows, pf, pint, cell_head)
+    _hint_cell(rn + cx, rows, pf, pint, cell_head)
+    _hint_cell(rn + xe, rows, pf, pint, cell_head)
+    return rc
+
+
+@jit(inline="always")
 def _hint_scan(q, rows, pf, pint, cell_head, cstart, has_intruders, gi):
     """Hint what the next event of particle q will read (:func:`_look_ahead`).
 
@@ -803,16 +819,7 @@ def _hint_scan(q, rows, pf, pint, cell_head, cstart, has_intruders, gi):
         _hint_cell(lo, rows, pf, pint, cell_head)
         _hint_cell(hi, rows, pf, pint, cell_head)
     else:
-        xw, xe, rs, rc, rn = _neighbourhood(cx, cy, ncx, ncy)
-        _hint_cell(rs + xw, rows, pf, pint, cell_head)
-        _hint_cell(rs + cx, rows, pf, pint, cell_head)
-        _hint_cell(rs + xe, rows, pf, pint, cell_head)
-        _hint_cell(rc + xw, rows, pf, pint, cell_head)
-        _hint_cell(rc + cx, rows, pf, pint, cell_head)
-        _hint_cell(rc + xe, rows, pf, pint, cell_head)
-        _hint_cell(rn + xw, rows, pf, pint, cell_head)
-        _hint_cell(rn + cx, rows, pf, pint, cell_head)
-        _hint_cell(rn + xe, rows, pf, pint, cell_head)
+        rc = _hint_3x3(cx, cy, rows, pf, pint, cell_head, gi)
         if not rows:
             p = pint[q, PARTNER]
             prefetch(pf, p)
@@ -833,17 +840,7 @@ def _hint_partner(q, rows, pf, pint, cell_head, gi):
     """
     if (pf[q, CT] <= pf[q, XT]) & (pint[q, KIND] == PARTICLE):
         p = pint[q, PARTNER]
-        xw, xe, rs, rc, rn = _neighbourhood(pint[p, CX], pint[p, CY], gi[NCX], gi[NCY])
-        cx = pint[p, CX]
-        _hint_cell(rs + xw, rows, pf, pint, cell_head)
-        _hint_cell(rs + cx, rows, pf, pint, cell_head)
-        _hint_cell(rs + xe, rows, pf, pint, cell_head)
-        _hint_cell(rc + xw, rows, pf, pint, cell_head)
-        _hint_cell(rc + cx, rows, pf, pint, cell_head)
-        _hint_cell(rc + xe, rows, pf, pint, cell_head)
-        _hint_cell(rn + xw, rows, pf, pint, cell_head)
-        _hint_cell(rn + cx, rows, pf, pint, cell_head)
-        _hint_cell(rn + xe, rows, pf, pint, cell_head)
+        _hint_3x3(pint[p, CX], pint[p, CY], rows, pf, pint, cell_head, gi)
 
 
 @jit(inline="always")
