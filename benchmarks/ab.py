@@ -38,7 +38,7 @@ import tarfile
 import tempfile
 from pathlib import Path
 
-from engine import DEFAULT_DT, alternate, build, ratio_quartiles
+from engine import DEFAULT_DT, alternate, build, in_fresh_processes, ratio_quartiles
 
 HERE = Path(__file__).resolve().parent
 OLD = "drivengas_old"
@@ -107,17 +107,12 @@ def main(argv: list[str] | None = None) -> None:
 
 def _in_processes(args: argparse.Namespace) -> None:
     """Run the comparison in ``args.processes`` fresh processes; print each line and a summary."""
-    command = [sys.executable, str(Path(__file__).resolve()), "--processes", "1"]
+    argv = []
     for name in ("old", "case", "slices", "collisions", "dt"):
-        command += [f"--{name}", str(getattr(args, name))]
-    ratios = []
-    for _ in range(args.processes):
-        run = subprocess.run(command, capture_output=True, text=True, check=False)
-        if run.returncode != 0:
-            sys.exit(run.stderr.strip() or f"ab.py exited with {run.returncode}")
-        line = json.loads(run.stdout.strip().splitlines()[-1])
-        ratios.append(line["ratio_new_over_old"])
-        print(json.dumps(line), flush=True)
+        argv += [f"--{name}", str(getattr(args, name))]
+    ratios = in_fresh_processes(
+        str(Path(__file__).resolve()), argv, args.processes, "ratio_new_over_old"
+    )
     summary = {
         "case": args.case,
         "old": args.old,

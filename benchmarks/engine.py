@@ -21,6 +21,7 @@ import json
 import math
 import re
 import statistics
+import subprocess
 import sys
 import time
 
@@ -104,6 +105,26 @@ def ratio_quartiles(ratios: list[float]) -> tuple[float, float, float]:
     """Median, first and third quartile of per-slice ratios, rounded to 3 decimals."""
     q1, _, q3 = statistics.quantiles(ratios, n=4)
     return round(statistics.median(ratios), 3), round(q1, 3), round(q3, 3)
+
+
+def in_fresh_processes(script: str, argv: list[str], processes: int, ratio_key: str) -> list[float]:
+    """Run ``script argv --processes 1`` in fresh processes, one after the other.
+
+    Prints each process's JSON line as it comes and returns their
+    ``ratio_key`` values.  Fresh processes differ by more than the slices
+    within one (``benchmarks/README.md``, eighth round): a ratio is quoted as
+    the median over processes.  Exits with the child's error if one fails.
+    """
+    command = [sys.executable, script, *argv, "--processes", "1"]
+    ratios = []
+    for _ in range(processes):
+        run = subprocess.run(command, capture_output=True, text=True, check=False)
+        if run.returncode != 0:
+            sys.exit(run.stderr.strip() or f"{script} exited with {run.returncode}")
+        line = json.loads(run.stdout.strip().splitlines()[-1])
+        ratios.append(line[ratio_key])
+        print(json.dumps(line), flush=True)
+    return ratios
 
 
 def measure(case: str, sim: Simulation, seconds: float) -> dict:

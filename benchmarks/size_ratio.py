@@ -1,7 +1,7 @@
 """The rate at large N over the rate at N = 3000, measured side by side in one process.
 
     PYTHONPATH=src python benchmarks/size_ratio.py [--large-case elastic_n1e6]
-        [--slices 12] [--seconds 1.5]
+        [--slices 12] [--seconds 1.5] [--processes 1]
 
 ``benchmarks/engine.py`` measures its cases one after the other, and on
 this shared machine the speed can move by 20 % between them, so its
@@ -11,7 +11,10 @@ slices of about ``--seconds`` CPU-seconds each, the order swapped every
 slice, so that the machine's load falls on both alike.  Prints one JSON
 line: the median rate of each (collisions per CPU-second) and the median
 and quartiles of the per-slice ratios large / N = 3000 (the issue's goal:
-at least 0.5, "within 2x").
+at least 0.5, "within 2x").  ``--processes K`` runs it in K fresh
+processes, one after the other, and ends with a summary line with the
+median of their ratios (processes differ by more than the slices within
+one; quote that line).
 """
 
 from __future__ import annotations
@@ -21,8 +24,9 @@ import json
 import statistics
 import sys
 import time
+from pathlib import Path
 
-from engine import alternate, build, ratio_quartiles
+from engine import alternate, build, in_fresh_processes, ratio_quartiles
 
 SMALL = "elastic_n3000"
 
@@ -32,9 +36,25 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--large-case", default="elastic_n1e6", help="an elastic_n<N> case")
     p.add_argument("--slices", type=int, default=12, help="slices of each size")
     p.add_argument("--seconds", type=float, default=1.5, help="CPU seconds per slice")
+    p.add_argument("--processes", type=int, default=1, help="fresh processes, one after the other")
     args = p.parse_args(argv)
-    if args.slices < 2 or args.seconds <= 0:
-        sys.exit("--slices must be >= 2 and --seconds > 0")
+    if args.slices < 2 or args.seconds <= 0 or args.processes < 1:
+        sys.exit("--slices must be >= 2, --seconds > 0 and --processes >= 1")
+    if args.processes > 1:
+        argv = ["--large-case", args.large_case, "--slices", str(args.slices)]
+        argv += ["--seconds", str(args.seconds)]
+        ratios = in_fresh_processes(
+            str(Path(__file__).resolve()), argv, args.processes, "ratio_large_over_small"
+        )
+        summary = {
+            "small_case": SMALL,
+            "large_case": args.large_case,
+            "processes": args.processes,
+            "ratios_large_over_small": ratios,
+            "ratio_median_over_processes": round(statistics.median(ratios), 3),
+        }
+        print(json.dumps(summary), flush=True)
+        return
     sims = {name: build(name) for name in (SMALL, args.large_case)}
     chunk = {}
     for name, sim in sims.items():
