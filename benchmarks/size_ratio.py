@@ -41,10 +41,10 @@ def main(argv: list[str] | None = None) -> None:
     if args.slices < 2 or args.seconds <= 0 or args.processes < 1:
         sys.exit("--slices must be >= 2, --seconds > 0 and --processes >= 1")
     if args.processes > 1:
-        argv = ["--large-case", args.large_case, "--slices", str(args.slices)]
-        argv += ["--seconds", str(args.seconds)]
+        child_argv = ["--large-case", args.large_case, "--slices", str(args.slices)]
+        child_argv += ["--seconds", str(args.seconds)]
         ratios = in_fresh_processes(
-            str(Path(__file__).resolve()), argv, args.processes, "ratio_large_over_small"
+            str(Path(__file__).resolve()), child_argv, args.processes, "ratio_large_over_small"
         )
         summary = {
             "small_case": SMALL,
