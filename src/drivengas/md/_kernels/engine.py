@@ -1120,18 +1120,7 @@ def run_events(
                         inv_w,
                         look_ahead,
                     )
-                    _q_update(
-                        i,
-                        key,
-                        use_cq,
-                        heap,
-                        hkey,
-                        hpos,
-                        qhead,
-                        pint,
-                        pf,
-                        inv_w,
-                    )
+                    _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
                     continue
                 s = t - pf[i, T]
                 pf[i, X] += pf[i, VX] * s
@@ -1179,7 +1168,13 @@ def run_events(
                     inv_w,
                     look_ahead,
                 )
-                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
+                # at large N, i's link waits for j's prediction, which covers
+                # the miss on its bucket's list head (hinted here)
+                key_i = key
+                if look_ahead:
+                    cq_prefetch(key, qhead, inv_w)
+                else:
+                    _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
                 key = _predict(
                     j,
                     t,
@@ -1200,6 +1195,8 @@ def run_events(
                     inv_w,
                     look_ahead,
                 )
+                if look_ahead:
+                    _q_update(i, key_i, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
                 _q_update(j, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
                 if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
                     if _collapse_check(pf, params, counters, clock, t + t_off):
