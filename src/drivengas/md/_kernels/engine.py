@@ -41,7 +41,9 @@ Cache hints (large N): events popped in time order land at random places
 in memory, and each one's reads are chains of cache misses.  A cursor
 walks the calendar a few bins ahead of the current one and prefetches, one
 link of the chain per event, what each entry's event will read
-(:func:`_look_ahead`; sixth round).  It changes no result.
+(:func:`_look_ahead`; sixth round).  It changes no result.  With the
+cursor on, a collision links i into its new calendar bucket only after j
+has been predicted (tenth round).
 """
 
 from __future__ import annotations
@@ -1168,8 +1170,10 @@ def run_events(
                     inv_w,
                     look_ahead,
                 )
-                # at large N, i's link waits for j's prediction, which covers
-                # the miss on its bucket's list head (hinted here)
+                # at large N (cursor on) i's calendar link waits until j is
+                # predicted, its bucket hinted now: 1.08x at N = 10^6, while
+                # queue work moved earlier lost (benchmarks/README.md, tenth
+                # round).  The queue sees the same operations in the same order.
                 key_i = key
                 if look_ahead:
                     cq_prefetch(key, qhead, inv_w)
