@@ -358,8 +358,10 @@ def test_spatial_sort_during_a_driven_run():
 
 @pytest.mark.parametrize("driven", [False, True])
 def test_the_look_ahead_changes_no_bit(driven):
-    # the cursor only hints the caches: switched on at small N (where it is
-    # off by default) the run must give the same bits, intruders and all
+    # the cursor only hints the caches, and with it on a collision links i
+    # into the calendar after j's prediction: switched on at small N (where
+    # it is off by default) the run must give the same bits, intruders, the
+    # calendar's lists and all
     bodies = [Disk(12.0, 20.0, 3.0), Ellipse(30.0, 20.0, 5.0, 2.0, 0.6)]
     kw = dict(alpha=0.8, noise=1.0, dt=0.2) if driven else {}
     runs = []
@@ -377,6 +379,8 @@ def test_the_look_ahead_changes_no_bit(driven):
     np.testing.assert_array_equal(a.velocities(), b.velocities())
     np.testing.assert_array_equal(a.state.impulse, b.state.impulse)
     np.testing.assert_array_equal(a.state.counters, b.state.counters)
+    for name in ("pf", "pint", "qhead", "qmeta", "cell_head"):
+        np.testing.assert_array_equal(getattr(a.state, name), getattr(b.state, name))
 
 
 def test_the_look_ahead_is_on_for_large_n_and_the_calendar_only():
