@@ -127,9 +127,20 @@ def in_fresh_processes(script: str, argv: list[str], processes: int, ratio_key: 
     return ratios
 
 
+def warm_up(sim: Simulation) -> float:
+    """Compile and relax: min(20 N, 2 x 10^6) collisions; returns their rate [collisions / CPU-s].
+
+    The same warm-up for every script here, so that their rates compare.
+    """
+    collisions = min(20 * sim.n_particles, 2_000_000)
+    cpu = time.process_time()
+    sim.run(collisions=collisions)
+    return collisions / (time.process_time() - cpu)
+
+
 def measure(case: str, sim: Simulation, seconds: float) -> dict:
     n = sim.n_particles
-    sim.run(collisions=min(20 * n, 2_000_000))  # warm-up: compile, relax
+    warm_up(sim)
     chunk = max(n, 100_000)
     totals = dict(
         collisions=0,

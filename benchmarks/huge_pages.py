@@ -28,12 +28,9 @@ import json
 import mmap
 import struct
 import sys
-from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from engine import alternate, build, ratio_quartiles  # noqa: E402
+from engine import alternate, build, ratio_quartiles, warm_up
 
 PAGE = 4096
 HUGE = 2 << 20
@@ -86,14 +83,15 @@ def main(argv: list[str] | None = None) -> None:
     except OSError as err:
         sys.exit(f"cannot read /proc/kpageflags ({err.strerror}): run as root")
     names = args.arrays.split(",")
+    unknown = [n for n in names if n not in ARRAYS]
+    if unknown:  # before the set-up, which takes a minute at N = 10^6
+        sys.exit(f"--arrays: {', '.join(unknown)} not among {', '.join(ARRAYS)}")
     sims = {"plain": build(args.case), "huge": build(args.case)}
     for sim in sims.values():
-        sim.run(collisions=min(20 * sim.n_particles, 2_000_000))  # compile, relax
+        warm_up(sim)
     plain = {n: thp_fraction(getattr(sims["plain"].state, n)) for n in ARRAYS}
     state = sims["huge"].state
     for n in names:
-        if n not in ARRAYS:
-            sys.exit(f"--arrays: {n!r} is not one of {', '.join(ARRAYS)}")
         setattr(state, n, huge_copy(getattr(state, n)))
     copied = {n: thp_fraction(getattr(state, n)) for n in names}
     rates = alternate(sims, dict.fromkeys(sims, args.collisions), args.slices)

@@ -23,10 +23,9 @@ import argparse
 import json
 import statistics
 import sys
-import time
 from pathlib import Path
 
-from engine import alternate, build, in_fresh_processes, ratio_quartiles
+from engine import alternate, build, in_fresh_processes, ratio_quartiles, warm_up
 
 SMALL = "elastic_n3000"
 
@@ -58,12 +57,8 @@ def main(argv: list[str] | None = None) -> None:
     sims = {name: build(name) for name in (SMALL, args.large_case)}
     chunk = {}
     for name, sim in sims.items():
-        # warm up (compile, relax) and size the slices from the rate seen
-        n = sim.n_particles
-        warm = min(20 * n, 2_000_000)
-        cpu = time.process_time()
-        sim.run(collisions=warm)
-        chunk[name] = max(int(args.seconds * warm / (time.process_time() - cpu)), 1000)
+        # the slices sized from the warm-up's rate
+        chunk[name] = max(int(args.seconds * warm_up(sim)), 1000)
     rates = alternate(sims, chunk, args.slices)
     ratios = [b / a for a, b in zip(rates[SMALL], rates[args.large_case], strict=True)]
     median, q1, q3 = ratio_quartiles(ratios)
