@@ -42,12 +42,19 @@ def jit(func=None, *, allocates: bool = False, inline: str = "never"):
     allocates : bool
         The kernel creates arrays, so it needs numba's reference counting.
     inline : {"never", "always"}
-        ``"always"`` inlines a small hot helper into its callers at numba-IR
-        level (longer compilation, measured faster event loop).
+        ``"always"``: the helper is compiled once and LLVM inlines it into
+        every caller (numba's ``forceinline``, LLVM's ``alwaysinline``).
+        Not numba's own ``inline="always"``, which splices the helper's
+        numba IR into each call site before typing: with the event loop's
+        ~350 nested call sites its first compilation took 75 s (median of
+        three; SSA reconstruction, typing and IR copies of one huge
+        function), with LLVM's inlining 34 s, for a loop 1.3 % slower
+        (``benchmarks/ab.py``, five processes: 0.978-0.990;
+        ``benchmarks/README.md``, eleventh round).
     """
-    options: dict[str, Any] = dict(
-        cache=True, error_model="numpy", fastmath=False, nogil=True, inline=inline
-    )
+    options: dict[str, Any] = dict(cache=True, error_model="numpy", fastmath=False, nogil=True)
+    if inline == "always":
+        options["forceinline"] = True
     if not allocates:
         options["_nrt"] = False
     if func is None:
