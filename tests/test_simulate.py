@@ -29,7 +29,7 @@ SMALL = [
 SUMMARY_KEYS = (
     "temperature", "t_mf", "z", "collision_frequency", "a2", "collisions",
     "collisions_per_particle", "force_x", "force_x_err", "force_y", "force_y_err",
-    "wall_seconds", "collisions_per_second", "collision_temperature",
+    "wall_seconds", "collisions_per_second", "collision_temperature", "compile_seconds",
 )  # fmt: skip
 runner = CliRunner()
 
@@ -46,6 +46,7 @@ def test_summary_and_file(small_run):
         assert key in result.summary
     s = result.summary
     assert s["intervals"] == 10
+    assert s["compile_seconds"] >= 0.0  # kept out of wall_seconds
     assert s["measured_collisions_per_particle"] == pytest.approx(100, rel=0.01)
     assert abs(s["energy_balance"]) < 1e-9 * s["n_particles"] * 10
     assert 0.8 < s["temperature"] < 1.4  # steady T near T_MF (T_s > T_MF by fluctuations)

@@ -524,7 +524,7 @@ def simulate(
         typer.echo(
             f"drivengas simulate: N = {config.n_particles}, "
             f"{config.equilibration:g} + {config.collisions_per_particle:g} collisions per "
-            "particle (the very first run also compiles the engine, about 40 s)",
+            "particle (the very first run also compiles the engine, about 45 s)",
             err=True,
         )
     try:
@@ -570,6 +570,7 @@ def simulate(
         ),
         ("energy balance", summary["energy_balance"], "E"),
         ("collisions per second", summary["collisions_per_second"], "1/s"),
+        ("compiling the engine (cached after the first run)", summary["compile_seconds"], "s"),
     ]
     if summary["force_x"] is not None:
         rows.append(

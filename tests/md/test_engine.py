@@ -49,6 +49,19 @@ def test_same_seed_same_bits_and_chunking_is_invisible():
     assert not np.array_equal(a.positions(), d.positions())
 
 
+def test_compile_changes_nothing_and_types_the_arguments_as_run_does():
+    sim = Simulation(30.0, phi=0.3, alpha=0.8, noise=0.5, dt=0.2, seed=5)
+    before = sim.state.to_arrays()
+    assert sim.compile() >= 0.0
+    after = sim.state.to_arrays()
+    assert after.pop("rng_state") == before.pop("rng_state")
+    for name, array in before.items():
+        np.testing.assert_array_equal(after[name], array, err_msg=name)
+    compiled = len(k.run_events.signatures)
+    sim.run(collisions=1_000)
+    assert len(k.run_events.signatures) == compiled  # run found what compile made
+
+
 def test_state_round_trip_continues_bit_for_bit():
     sim = Simulation(
         30.0,

@@ -121,7 +121,8 @@ class _Accumulators:
     local_m4: list[list[float]] = field(default_factory=list)
     local_m2sq: list[list[float]] = field(default_factory=list)
     cpu_seconds: float = 0.0
-    wall_seconds: float = 0.0
+    wall_seconds: float = 0.0  # of the steps: compilation not included
+    compile_seconds: float = 0.0  # compiling or loading the engine, summed over resumes
     total_collisions: int = 0
 
 
@@ -308,6 +309,8 @@ def run_simulation(
     if acc.structure is None and config.structure_every > 0:
         acc.structure = StructureFactorAccumulator(box[0], box[1], config.structure_k_max)
         acc.maps = FieldMaps(box[0], box[1])
+    # the one-time compilation (or cache load) of the engine, outside the timings
+    acc.compile_seconds += sim.compile()
     stop = {"requested": False}
 
     def request_stop(signum: int, frame: Any) -> None:
@@ -586,6 +589,7 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         "energy_balance": acc.energy_change - (acc.energy_injected - acc.energy_lost),
         "wall_seconds": acc.wall_seconds,
         "cpu_seconds": acc.cpu_seconds,
+        "compile_seconds": acc.compile_seconds,
         "collisions_per_second": acc.total_collisions / acc.wall_seconds
         if acc.wall_seconds > 0
         else math.nan,

@@ -18,6 +18,7 @@ import math
 import time as _time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from drivengas.geometry import Box, Disk, Ellipse, validate_intruders
@@ -554,6 +555,60 @@ class Simulation:
         s.impulse[:] = 0.0
 
     # -- running ------------------------------------------------------------
+    def _kernel_args(self, rng_words: np.ndarray, target: int, t_end: float) -> tuple:
+        # the arguments of the event loop (engine.run_events), in its order
+        s = self._state
+        return (
+            s.pf,
+            s.pint,
+            s.heap,
+            s.hkey,
+            s.hpos,
+            s.qhead,
+            s.qmeta,
+            s.cell_head,
+            s.geo,
+            s.gi,
+            s.params,
+            s.intr,
+            s.cstart,
+            s.clist,
+            s.impulse,
+            s.counters,
+            s.accum,
+            s.clock,
+            s.scratch,
+            s.heads,
+            s.la,
+            s.pid,
+            s.work_f,
+            s.work_i,
+            s.work_pid,
+            rng_words,
+            target,
+            t_end,
+        )
+
+    def compile(self) -> float:
+        """Compile the event loop for this state's arrays, or load it from numba's cache.
+
+        :meth:`run` does this on its first call anyway; calling it first keeps
+        the one-time cost out of a run's timing (``drivengas simulate`` does).
+        On a first run of a fresh install numba compiles the engine (about
+        30 s on one core); afterwards it loads the cached machine code
+        (about a second).  Changes nothing in the state.
+
+        Returns
+        -------
+        float
+            Wall-clock time it took [s].
+        """
+        wall0 = _time.perf_counter()
+        words = pcg64.words_of(self._state.rng.bit_generator)  # a copy: the state is untouched
+        args = self._kernel_args(words, 0, math.inf)
+        k.run_events.compile(tuple(numba.typeof(a) for a in args))
+        return _time.perf_counter() - wall0
+
     def run(self, collisions: int | None = None, time: float | None = None) -> RunResult:
         """Advance by ``collisions`` disk-disk collisions and/or by ``time`` [time].
 
@@ -575,36 +630,7 @@ class Simulation:
         # numba Generator calls in its loop) and the words go back after
         rng_words = pcg64.words_of(s.rng.bit_generator)
         try:
-            status = k.run_events(
-                s.pf,
-                s.pint,
-                s.heap,
-                s.hkey,
-                s.hpos,
-                s.qhead,
-                s.qmeta,
-                s.cell_head,
-                s.geo,
-                s.gi,
-                s.params,
-                s.intr,
-                s.cstart,
-                s.clist,
-                s.impulse,
-                s.counters,
-                s.accum,
-                s.clock,
-                s.scratch,
-                s.heads,
-                s.la,
-                s.pid,
-                s.work_f,
-                s.work_i,
-                s.work_pid,
-                rng_words,
-                target,
-                t_end,
-            )
+            status = k.run_events(*self._kernel_args(rng_words, target, t_end))
         finally:
             pcg64.set_words(s.rng.bit_generator, rng_words)
         cpu = _time.process_time() - cpu0
