@@ -128,10 +128,13 @@ def in_fresh_processes(script: str, argv: list[str], processes: int, ratio_key: 
 
 
 def warm_up(sim: Simulation) -> float:
-    """Compile and relax: min(20 N, 2 x 10^6) collisions; returns their rate [collisions / CPU-s].
+    """Compile, then relax: min(20 N, 2 x 10^6) collisions; returns their rate [collisions / CPU-s].
 
     The same warm-up for every script here, so that their rates compare.
+    The compilation (``Simulation.compile``, 30-45 s on a fresh numba cache)
+    is kept out of the rate, which ``size_ratio.py`` sizes its slices from.
     """
+    sim.compile()
     collisions = min(20 * sim.n_particles, 2_000_000)
     cpu = time.process_time()
     sim.run(collisions=collisions)
