@@ -1,4 +1,4 @@
-"""The event queue on its own, against two layouts that were tried instead: one JSON line each.
+"""The event queue on its own, against three layouts that were tried instead: one JSON line each.
 
     PYTHONPATH=src python benchmarks/event_queue.py [--sizes 3000,1000000] [--events 3000000]
 
@@ -20,13 +20,25 @@ reschedules a random second particle.  The queues:
   the hole;
 - ``front``: the list calendar, but the current bin's entries are moved
   into a small array when the bin becomes current, so that a pop scans
-  that array instead of walking the bucket's list again.
+  that array instead of walking the bucket's list again;
+- ``ladder``: a two-tier calendar with lazy deletion, whose writes stay in
+  a few hundred kilobytes.  Bins of the same width are grouped into
+  windows of ``LADDER_NF`` bins; the current window's bins are singly
+  linked lists of compact (key, particle) entries; a later event is
+  appended to the tail block of one of ``LADDER_NC`` coarse buckets, one
+  per window ahead (a ring; beyond it, a far list re-read once per turn);
+  when a window is used up, the next one's bucket is poured into the fine
+  lists in one pass.  An update never unlinks: the old entry stays and is
+  dropped when it is poured or scanned, as its key is no longer the
+  particle's.
 
 Each line gives ``ns_per_event`` (CPU time per pop with its 1.33
 reschedulings, the cost of the random numbers subtracted) and
 ``ratio_to_list``; all three queues must pop the same event times (checked,
 ``same_times``).  The measured numbers and what they mean are in
-``benchmarks/README.md`` (fourth round): neither alternative beats the list.
+``benchmarks/README.md`` (fourth round): neither ``blocks`` nor ``front``
+beats the list; ``ladder`` does at N = 10^6, on its own, but not in the
+engine (twelfth round).
 """
 
 from __future__ import annotations
@@ -197,6 +209,165 @@ def _front_top(qhead, pint, pf, fmeta, fkey, fid, inv_w):
     return found, best
 
 
+# ---- ladder: two tiers, lazy deletion ----------------------------------------
+# fine tier (the current window): heads lfhead (LADDER_NF), entries lfkey,
+# lfent (particle, next); coarse tier: lchead (LADDER_NC + 1, 3) = (first
+# block, tail block, entries in the tail), blocks lbkey, lbid (nblk,
+# LADDER_E), lblink (nblk, 2) = (next block, free stack).  lmeta (int64):
+# 0 current bin, 1 current window, 2 fine entries used, 3 free blocks.
+LADDER_NF_LOG = 11
+LADDER_NF = 1 << LADDER_NF_LOG  # bins per window (1024-4096: within noise)
+LADDER_NC = 1024  # coarse buckets in the ring (256-4096: within noise)
+LADDER_E = 64  # entries per coarse block
+
+
+@jit(inline="always")
+def _ladder_append(bucket, key, i, lchead, lbkey, lbid, lblink, lmeta):
+    tail = lchead[bucket, 1]
+    used = lchead[bucket, 2]
+    if (tail < 0) | (used == LADDER_E):
+        top = lmeta[3] - 1
+        new = lblink[top, 1]
+        lmeta[3] = top
+        lblink[new, 0] = -1
+        if tail < 0:
+            lchead[bucket, 0] = new
+        else:
+            lblink[tail, 0] = new
+        lchead[bucket, 1] = new
+        tail = new
+        used = 0
+    lbkey[tail, used] = key
+    lbid[tail, used] = i
+    lchead[bucket, 2] = used + 1
+
+
+@jit(inline="always")
+def _ladder_push(fb, key, i, lfhead, lfkey, lfent, lmeta):
+    m = lmeta[2]
+    lfkey[m] = key
+    lfent[m, 0] = i
+    lfent[m, 1] = lfhead[fb]
+    lfhead[fb] = m
+    lmeta[2] = m + 1
+
+
+@jit(inline="always")
+def _ladder_place(i, key, q):
+    lfhead, lfkey, lfent, lchead, lbkey, lbid, lblink, lmeta, qkey, inv_w = q
+    b = int(key * inv_w)
+    ahead = (b >> LADDER_NF_LOG) - lmeta[1]
+    if ahead == 0:
+        _ladder_push(b & (LADDER_NF - 1), key, i, lfhead, lfkey, lfent, lmeta)
+    else:
+        bucket = (b >> LADDER_NF_LOG) & (LADDER_NC - 1) if ahead < LADDER_NC else LADDER_NC
+        _ladder_append(bucket, key, i, lchead, lbkey, lbid, lblink, lmeta)
+
+
+@jit(inline="always")
+def _ladder_update(i, key, q):
+    qkey = q[8]
+    qkey[i] = key
+    _ladder_place(i, key, q)
+
+
+@jit(inline="always")
+def _ladder_pour(bucket, into_fine, q):
+    lfhead, lfkey, lfent, lchead, lbkey, lbid, lblink, lmeta, qkey, inv_w = q
+    blk = lchead[bucket, 0]
+    used = lchead[bucket, 2]
+    lchead[bucket, 0] = -1
+    lchead[bucket, 1] = -1
+    lchead[bucket, 2] = 0
+    while blk >= 0:
+        nxt = lblink[blk, 0]
+        for s in range(LADDER_E if nxt >= 0 else used):
+            key = lbkey[blk, s]
+            i = lbid[blk, s]
+            if qkey[i] == key:  # a stale entry is dropped here
+                if into_fine:
+                    fb = int(key * inv_w) & (LADDER_NF - 1)
+                    _ladder_push(fb, key, i, lfhead, lfkey, lfent, lmeta)
+                else:
+                    _ladder_place(i, key, q)
+        lblink[lmeta[3], 1] = blk
+        lmeta[3] += 1
+        blk = nxt
+
+
+@jit(inline="always")
+def _ladder_top(q):
+    # the stream never runs dry
+    lfhead, lfkey, lfent, lchead, lbkey, lbid, lblink, lmeta, qkey, inv_w = q
+    B = lmeta[0]
+    while True:
+        fb = B & (LADDER_NF - 1)
+        best = INF
+        found = -1
+        prev = -1
+        e = lfhead[fb]
+        while e >= 0:
+            key = lfkey[e]
+            i = lfent[e, 0]
+            nxt = lfent[e, 1]
+            if qkey[i] == key:
+                take = key < best
+                best = key if take else best
+                found = i if take else found
+                prev = e
+            elif prev < 0:  # stale: unlinked
+                lfhead[fb] = nxt
+            else:
+                lfent[prev, 1] = nxt
+            e = nxt
+        if found >= 0:
+            lmeta[0] = B
+            return found, best
+        B += 1
+        lmeta[0] = B
+        if (B & (LADDER_NF - 1)) == 0:  # the next window: pour its bucket
+            W = lmeta[1] + 1
+            lmeta[1] = W
+            lfhead[:] = -1
+            lmeta[2] = 0
+            if (W & (LADDER_NC - 1)) == 0:  # once per turn of the ring
+                _ladder_pour(LADDER_NC, False, q)
+            _ladder_pour(W & (LADDER_NC - 1), True, q)
+
+
+@jit(inline="always")
+def _ladder_top_of(q):
+    return _ladder_top(q)
+
+
+def _ladder_queue(n: int, inv_w: float, keys: np.ndarray) -> tuple:
+    """A filled ladder; its keys, the truth its entries are checked against, in engine rows.
+
+    As the list's: in the 64-byte rows of ``pf`` (a strided view of its
+    ``QKEY`` column), so that a test for a stale entry reads a particle's
+    row as it would in the engine.
+    """
+    nblk = 4 * n // LADDER_E + 2 * (LADDER_NC + 1) + 16
+    fcap = max(1 << 16, n // 2)
+    lchead = np.full((LADDER_NC + 1, 3), -1, dtype=np.int32)
+    lchead[:, 2] = 0
+    lblink = np.full((nblk, 2), -1, dtype=np.int32)
+    lblink[:, 1] = np.arange(nblk)
+    q = (
+        np.full(LADDER_NF, -1, dtype=np.int32), np.zeros(fcap), np.zeros((fcap, 2), dtype=np.int32),
+        lchead, np.zeros((nblk, LADDER_E)), np.zeros((nblk, LADDER_E), dtype=np.int32), lblink,
+        np.array([0, 0, 0, nblk], dtype=np.int64), _engine_rows(n)[0][:, QKEY], inv_w,
+    )  # fmt: skip
+    _fill_ladder(keys, q)
+    return q
+
+
+@jit
+def _fill_ladder(keys, q):
+    for i in range(keys.shape[0]):
+        _ladder_update(i, keys[i], q)
+
+
 # ---- the event streams -------------------------------------------------------
 # Each queue is a state tuple with top(state) -> (particle, time) and
 # update(i, key, state); one loop drives them all, so every queue sees the
@@ -274,6 +445,7 @@ STREAMS = {
     "list": _stream_of(_list_top, _list_update),
     "blocks": _stream_of(_blocks_top_of, _blocks_update),
     "front": _stream_of(_front_top_of, _front_update),
+    "ladder": _stream_of(_ladder_top_of, _ladder_update),
     # the same draws without a queue: their cost is subtracted
     "none": _stream_of(_no_top, _no_update),
 }
@@ -311,6 +483,7 @@ def measure(n: int, n_events: int) -> list[dict]:
         np.zeros(256), np.zeros(256, dtype=np.int32), inv_w,
     )  # fmt: skip
     _fill_front(keys0, queues["front"])
+    queues["ladder"] = _ladder_queue(n, inv_w, keys0)
     queues["none"] = queues["list"]  # untouched by the null stream
 
     cpu, times = {}, {}
@@ -324,7 +497,9 @@ def measure(n: int, n_events: int) -> list[dict]:
         raise RuntimeError("the front array was full at some pop: enlarge it")
 
     lines = []
-    per_event = {name: (cpu[name] - cpu["none"]) / n_events for name in ("list", "blocks", "front")}
+    per_event = {
+        name: (cpu[name] - cpu["none"]) / n_events for name in ("list", "blocks", "front", "ladder")
+    }
     for name, value in per_event.items():
         lines.append(
             {
