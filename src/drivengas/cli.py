@@ -524,7 +524,7 @@ def simulate(
         typer.echo(
             f"drivengas simulate: N = {config.n_particles}, "
             f"{config.equilibration:g} + {config.collisions_per_particle:g} collisions per "
-            "particle (the very first run also compiles the engine, about 45 s)",
+            "particle (the very first run also compiles the engine, about 25 s)",
             err=True,
         )
     try:

@@ -479,3 +479,43 @@ def test_stress_thin_ellipses_driven_never_overlap(phi):
         assert abs(r.energy_balance) < 1e-11 * (r.energy_injected + r.energy_start)
     c = sim.state.counters
     assert c[k.C_ELLIPSE] == 0 and c[k.C_WALL] > 10_000
+
+
+_COUNT_SIGNATURES = """
+import json, numba
+from drivengas.geometry import Disk, Ellipse
+from drivengas.md import Simulation
+from drivengas.md._kernels import calendar, collision, engine, heap, links, pcg64
+intruders = (Disk(15.0, 30.0, 4.0), Ellipse(45.0, 30.0, 5.0, 3.0, 0.3))
+Simulation(60.0, 100, alpha=0.8, noise=0.1, intruders=intruders, seed=1).compile()
+counts = {}
+for module in (calendar, collision, engine, heap, links, pcg64):
+    for name, f in vars(module).items():
+        if isinstance(f, numba.core.registry.CPUDispatcher) and f.__module__ == module.__name__:
+            counts[module.__name__.rsplit(".", 1)[1] + "." + name] = len(f.signatures)
+print(json.dumps(counts))
+"""
+
+
+@pytest.mark.slow
+def test_every_helper_of_the_event_loop_is_compiled_once(tmp_path):
+    # A helper called with a literal (-1, True) or an int32 index where another
+    # call site passes an int64 is compiled once more: 74 signatures made the
+    # first compilation 37 s instead of 22 s (benchmarks/README.md, twelfth
+    # round).  A fresh numba cache, so that every helper is compiled here.
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    proc = subprocess.run(
+        [sys.executable, "-c", _COUNT_SIGNATURES], env=env, capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    counts = json.loads(proc.stdout)
+    assert counts["engine.run_events"] == 1
+    assert counts["engine._predict"] == 1  # compiled, not loaded: the check means something
+    # the list links once per list (cells, calendar buckets): their columns are literals
+    expected = {"links.link": 2, "links.unlink": 2}
+    assert {name: n for name, n in counts.items() if n > 1} == expected

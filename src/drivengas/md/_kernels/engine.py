@@ -37,6 +37,17 @@ compile-time constants, and the popped particle is tested for >= 0 once,
 so that numba's negative-index fix-up drops out of its every use
 (``benchmarks/README.md``, fifth round).
 
+Compilation: numba compiles a helper once per distinct signature, and a
+literal argument (``-1``, ``True``) or an int32 index read from ``pint``
+where another call site passes an int64 makes a signature of its own.
+Call sites therefore pass particle and cell indices as int64
+(``np.int64(pint[i, PARTNER])``) and flags and "no partner" as typed
+values (``np.bool_(True)``, ``none = np.int64(-1)``): one copy of each
+helper (LLVM still specialises every inlined copy for its constants).
+That took ``Simulation.compile()`` from an empty cache from 36.6 to 20.3 s
+(medians of three; ``benchmarks/README.md``, twelfth round), and a test
+checks the counts.
+
 Cache hints (large N): events popped in time order land at random places
 in memory, and each one's reads are chains of cache misses.  A cursor
 walks the calendar a few bins ahead of the current one and prefetches, one
@@ -49,6 +60,8 @@ has been predicted (tenth round).
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from drivengas.md._kernels._jit import fixed_rows, jit, prefetch
 from drivengas.md._kernels.calendar import (
@@ -368,7 +381,7 @@ def _predict(
     yi = pf[i, Y] + vyi * s
     ncx = gi[NCX]
     ncy = gi[NCY]
-    c = pint[i, CELL]
+    c = np.int64(pint[i, CELL])
     cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
     cy = pint[i, CY]
     # the crossing first: with ``hint`` (large N, calendar) the bucket its
@@ -379,7 +392,7 @@ def _predict(
     if hint:
         cq_prefetch(xt, qhead, inv_w)
     xw, xe, rs, rc, rn = _neighbourhood(cx, cy, ncx, ncy)
-    m = 0
+    m = np.int64(0)  # typed, as every later m: one copy of _gather
     m = _gather(cell_head[rs + xw], heads, m)
     m = _gather(cell_head[rs + cx], heads, m)
     m = _gather(cell_head[rs + xe], heads, m)
@@ -426,7 +439,7 @@ def _cross(
     pf[i, T] = t
     ncx = gi[NCX]
     ncy = gi[NCY]
-    c = pint[i, CELL]
+    c = np.int64(pint[i, CELL])
     cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
     cy = pint[i, CY]
     unlink(i, cell_head, c, pint, NEXT, PREV)  # from the old cell
@@ -452,7 +465,7 @@ def _cross(
     vyi = pf[i, VY]
     ax = sx * sx
     ay = sy * sy
-    m = 0
+    m = np.int64(0)
     for q in range(-1, 2):
         xx = cx + sx + q * ay
         yy = cy + sy + q * ax
@@ -465,7 +478,8 @@ def _cross(
         elif yy >= ncy:
             yy -= ncy
         m = _gather(cell_head[yy * ncx + xx], heads, m)
-    best, partner = _scan_lists(heads, m, t, xi, yi, vxi, vyi, -1, best, pf, pint, geo)
+    none = np.int64(-1)  # no partner to exclude (typed, not a literal: module docstring)
+    best, partner = _scan_lists(heads, m, t, xi, yi, vxi, vyi, none, best, pf, pint, geo)
     if partner >= 0:
         pint[i, KIND] = PARTICLE
         pint[i, PARTNER] = partner
@@ -473,7 +487,7 @@ def _cross(
         pf[i, CT] = best
     if (intr.shape[0] > 0) and (cstart[c + 1] > cstart[c]):
         best, k = _scan_intruders(
-            c, t, xi, yi, vxi, vyi, -1, best, intr, cstart, clist, geo, counters
+            c, t, xi, yi, vxi, vyi, none, best, intr, cstart, clist, geo, counters
         )
         if k >= 0:
             pint[i, KIND] = INTRUDER
@@ -593,7 +607,7 @@ def rebuild(
         cx = pint[i, CX]
         xw, xe, _, rc, rn = _neighbourhood(cx, pint[i, CY], ncx, ncy)
         # half shell: the rest of the own cell, then E, NE, N, NW
-        m = 0
+        m = np.int64(0)
         m = _gather(pint[i, NEXT], heads, m)
         m = _gather(cell_head[rc + xe], heads, m)
         m = _gather(cell_head[rn + xe], heads, m)
@@ -613,7 +627,7 @@ def rebuild(
         pint[i, KIND] = PARTICLE if found else NONE
         pint[i, PCOUNT] = pint[partner if found else i, NCOLL]
         pf[i, CT] = pf[i, CT] + t if found else INF
-        c = pint[i, CELL]
+        c = np.int64(pint[i, CELL])
         if cstart[c + 1] > cstart[c]:
             best = pf[i, CT] if pf[i, CT] < horizon else horizon
             best, k = _scan_intruders(
@@ -623,7 +637,7 @@ def rebuild(
                 pf[i, Y],
                 pf[i, VX],
                 pf[i, VY],
-                -1,
+                np.int64(-1),
                 best,
                 intr,
                 cstart,
@@ -698,7 +712,7 @@ def sort_by_cell(pf, pint, pid, cell_head, gi, work_f, work_i, work_pid):
     # relink, smallest number first in each cell
     cell_head[:] = -1
     for i in range(n - 1, -1, -1):
-        link(i, cell_head, pint[i, CELL], pint, NEXT, PREV)
+        link(i, cell_head, np.int64(pint[i, CELL]), pint, NEXT, PREV)
     _ = gi
 
 
@@ -877,16 +891,16 @@ def _look_ahead(la, b_now, qhead, pint, pf, cell_head, cstart, has_intruders, gi
     """
     q = la[LA_PREV2]
     if q >= 0:
-        _hint_partner(q, True, pf, pint, cell_head, gi)
+        _hint_partner(q, np.bool_(True), pf, pint, cell_head, gi)
     q = la[LA_PREV]
     la[LA_PREV2] = q
     if q >= 0:
-        _hint_scan(q, True, pf, pint, cell_head, cstart, has_intruders, gi)
-        _hint_partner(q, False, pf, pint, cell_head, gi)
+        _hint_scan(q, np.bool_(True), pf, pint, cell_head, cstart, has_intruders, gi)
+        _hint_partner(q, np.bool_(False), pf, pint, cell_head, gi)
     j = la[LA_CUR]
     la[LA_PREV] = j
     if j >= 0:
-        _hint_scan(j, False, pf, pint, cell_head, cstart, has_intruders, gi)
+        _hint_scan(j, np.bool_(False), pf, pint, cell_head, cstart, has_intruders, gi)
         j = pint[j, QNEXT]
     if j < 0:  # end of the bin's list: the next bin, if not far enough ahead
         b = la[LA_BIN]
@@ -1002,12 +1016,13 @@ def run_events(
     b_last = int(horizon * inv_w) if horizon * inv_w < 2.0**62 else 2**62
     t_off = counters[C_STEP_INDEX] * dt if bath else 0.0
     t_end_local = t_end - t_off
+    none = np.int64(-1)  # no partner to exclude (typed, not a literal: module docstring)
     if counters[C_READY] == 0:
         t0 = clock[K_TIME]
         rebuild(
             t0,
             t0,
-            False,
+            np.bool_(False),
             horizon,
             pf,
             pint,
@@ -1099,14 +1114,14 @@ def run_events(
         if pf[i, CT] <= pf[i, XT]:
             kind = pint[i, KIND]
             if kind == PARTICLE:
-                j = pint[i, PARTNER]
+                j = np.int64(pint[i, PARTNER])
                 if pint[j, NCOLL] != pint[i, PCOUNT]:
                     counters[C_INVALID] += 1
                     key = _predict(
                         i,
                         t,
-                        -1,
-                        -1,
+                        none,
+                        none,
                         horizon,
                         pf,
                         pint,
@@ -1154,7 +1169,7 @@ def run_events(
                     i,
                     t,
                     j,
-                    -1,
+                    none,
                     horizon,
                     pf,
                     pint,
@@ -1183,7 +1198,7 @@ def run_events(
                     j,
                     t,
                     i,
-                    -1,
+                    none,
                     horizon,
                     pf,
                     pint,
@@ -1207,7 +1222,7 @@ def run_events(
                         status = COLLAPSE
                         break
             elif kind == INTRUDER:
-                k = pint[i, PARTNER]
+                k = np.int64(pint[i, PARTNER])
                 s = t - pf[i, T]
                 pf[i, X] += pf[i, VX] * s
                 pf[i, Y] += pf[i, VY] * s
@@ -1239,7 +1254,7 @@ def run_events(
                 key = _predict(
                     i,
                     t,
-                    -1,
+                    none,
                     k,
                     horizon,
                     pf,

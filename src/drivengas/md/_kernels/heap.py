@@ -8,6 +8,8 @@ O(log N); :func:`heapify` builds the heap from scratch in O(N).
 
 from __future__ import annotations
 
+import numpy as np
+
 from drivengas.md._kernels._jit import jit
 
 
@@ -51,7 +53,7 @@ def _sift_down(p, i, key, heap, hkey, hpos):
 @jit(inline="always")
 def heap_update(i, key, heap, hkey, hpos):
     """Set particle ``i``'s event time to ``key`` and restore the heap order."""
-    p = hpos[i]
+    p = np.int64(hpos[i])  # int64, as heapify's: one compiled copy of each sift
     if key < hkey[p]:
         _sift_up(p, i, key, heap, hkey, hpos)
     else:
@@ -67,4 +69,4 @@ def heapify(keys, heap, hkey, hpos):
         hkey[i] = keys[i]
         hpos[i] = i
     for p in range((n - 2) // 2, -1, -1):
-        _sift_down(p, heap[p], hkey[p], heap, hkey, hpos)
+        _sift_down(p, np.int64(heap[p]), hkey[p], heap, hkey, hpos)
