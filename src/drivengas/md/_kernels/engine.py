@@ -41,9 +41,11 @@ Compilation: numba compiles a helper once per distinct signature, and a
 literal argument (``-1``, ``True``) or an int32 index read from ``pint``
 where another call site passes an int64 makes a signature of its own.
 Call sites therefore pass particle and cell indices as int64
-(``np.int64(pint[i, PARTNER])``) and flags and "no partner" as typed
-values (``np.bool_(True)``, ``none = np.int64(-1)``): one copy of each
-helper (LLVM still specialises every inlined copy for its constants).
+(``np.int64(pint[i, PARTNER])``) and flags, counts and "no partner" as
+typed values (``np.bool_(True)``, ``np.int64(0)``, ``none =
+np.int64(-1)``): one copy of each helper, except the list links, one per
+kind of list (their columns are literals).  LLVM still specialises every
+inlined copy for its constants.
 That took ``Simulation.compile()`` from an empty cache from 36.6 to 20.3 s
 (medians of three; ``benchmarks/README.md``, twelfth round), and a test
 checks the counts.
