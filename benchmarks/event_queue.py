@@ -214,7 +214,8 @@ def _front_top(qhead, pint, pf, fmeta, fkey, fid, inv_w):
 # lfent (particle, next); coarse tier: lchead (LADDER_NC + 1, 3) = (first
 # block, tail block, entries in the tail), blocks lbkey, lbid (nblk,
 # LADDER_E), lblink (nblk, 2) = (next block, free stack).  lmeta (int64):
-# 0 current bin, 1 current window, 2 fine entries used, 3 free blocks.
+# 0 current bin, 1 current window, 2 fine entries used, 3 free blocks, 4 set
+# if the blocks or the fine entries ever ran out (the run is then rejected).
 LADDER_NF_LOG = 11
 LADDER_NF = 1 << LADDER_NF_LOG  # bins per window (1024-4096: within noise)
 LADDER_NC = 1024  # coarse buckets in the ring (256-4096: within noise)
@@ -227,6 +228,9 @@ def _ladder_append(bucket, key, i, lchead, lbkey, lbid, lblink, lmeta):
     used = lchead[bucket, 2]
     if (tail < 0) | (used == LADDER_E):
         top = lmeta[3] - 1
+        if top < 0:  # out of blocks: the run is rejected (lmeta[4])
+            lmeta[4] = 1
+            return
         new = lblink[top, 1]
         lmeta[3] = top
         lblink[new, 0] = -1
@@ -245,6 +249,9 @@ def _ladder_append(bucket, key, i, lchead, lbkey, lbid, lblink, lmeta):
 @jit(inline="always")
 def _ladder_push(fb, key, i, lfhead, lfkey, lfent, lmeta):
     m = lmeta[2]
+    if m == lfkey.shape[0]:  # out of fine entries: the run is rejected (lmeta[4])
+        lmeta[4] = 1
+        return
     lfkey[m] = key
     lfent[m, 0] = i
     lfent[m, 1] = lfhead[fb]
@@ -356,7 +363,7 @@ def _ladder_queue(n: int, inv_w: float, keys: np.ndarray) -> tuple:
     q = (
         np.full(LADDER_NF, -1, dtype=np.int32), np.zeros(fcap), np.zeros((fcap, 2), dtype=np.int32),
         lchead, np.zeros((nblk, LADDER_E)), np.zeros((nblk, LADDER_E), dtype=np.int32), lblink,
-        np.array([0, 0, 0, nblk], dtype=np.int64), _engine_rows(n)[0][:, QKEY], inv_w,
+        np.array([0, 0, 0, nblk, 0], dtype=np.int64), _engine_rows(n)[0][:, QKEY], inv_w,
     )  # fmt: skip
     _fill_ladder(keys, q)
     return q
@@ -495,6 +502,8 @@ def measure(n: int, n_events: int) -> list[dict]:
         cpu[name] = time.process_time() - start
     if fmeta[2]:
         raise RuntimeError("the front array was full at some pop: enlarge it")
+    if queues["ladder"][7][4]:
+        raise RuntimeError("the ladder ran out of blocks or fine entries: enlarge them")
 
     lines = []
     per_event = {
