@@ -131,7 +131,7 @@ def warm_up(sim: Simulation) -> float:
     """Compile, then relax: min(20 N, 2 x 10^6) collisions; returns their rate [collisions / CPU-s].
 
     The same warm-up for every script here, so that their rates compare.
-    The compilation (``Simulation.compile``, 30-45 s on a fresh numba cache)
+    The compilation (``Simulation.compile``, 20-25 s on a fresh numba cache)
     is kept out of the rate, which ``size_ratio.py`` sizes its slices from.
     """
     sim.compile()

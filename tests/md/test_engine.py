@@ -1,6 +1,10 @@
 """Event loop: conservation, no overlaps, reproducibility, pressure, driven state."""
 
+import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -501,13 +505,8 @@ print(json.dumps(counts))
 def test_every_helper_of_the_event_loop_is_compiled_once(tmp_path):
     # A helper called with a literal (-1, True) or an int32 index where another
     # call site passes an int64 is compiled once more: 74 signatures made the
-    # first compilation 37 s instead of 22 s (benchmarks/README.md, twelfth
+    # first compilation 37 s instead of 20 s (benchmarks/README.md, twelfth
     # round).  A fresh numba cache, so that every helper is compiled here.
-    import json
-    import os
-    import subprocess
-    import sys
-
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     proc = subprocess.run(
         [sys.executable, "-c", _COUNT_SIGNATURES], env=env, capture_output=True, text=True
