@@ -152,8 +152,13 @@ def prefetch(typingctx, a, i):
         rw, locality, data_cache = i32(0), i32(3), i32(1)
         builder.call(fn, [builder.inttoptr(addr, i8p), rw, locality, data_cache])
         if a.ndim == 2:
+            # the last byte only when a row is not whole cache lines (pint's
+            # 48 bytes); for pf's 64-byte rows the stride is a constant under
+            # fixed_rows and LLVM drops the test and the hint
             last = builder.add(addr, builder.sub(stride, intp(1)))
-            builder.call(fn, [builder.inttoptr(last, i8p), rw, locality, data_cache])
+            partial = builder.icmp_unsigned("!=", builder.and_(stride, intp(63)), intp(0))
+            with builder.if_then(partial):
+                builder.call(fn, [builder.inttoptr(last, i8p), rw, locality, data_cache])
         return context.get_dummy_value()
 
     return types.void(a, i), codegen
