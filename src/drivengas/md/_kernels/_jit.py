@@ -128,8 +128,12 @@ def prefetch(typingctx, a, i):
     ``llvm.prefetch`` (read, keep in all levels, ``prefetcht0``): a hint
     only, which never faults and changes no result, whatever ``i`` is (an
     index of -1 or past the end is harmless).  A row is hinted at its first
-    and its last byte: a 48-byte row of ``pint`` spans two cache lines every
-    other row (the rows of ``pf`` are aligned to lines, ``md/state.py``).
+    byte and, unless its stride is a whole number of cache lines, at its
+    last: a 48-byte row of ``pint`` spans two lines every other row, while
+    the 64-byte rows of ``pf`` are aligned to lines (``md/state.py``), and
+    the second hint to the same line was a wasted slot in the core's full
+    miss buffers (1.02x at N = 10^6, ``benchmarks/README.md``, thirteenth
+    round).
     """
     if not (
         isinstance(a, types.Array)
