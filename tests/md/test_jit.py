@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from drivengas.md._kernels._jit import fixed_rows, jit, prefetch
-from drivengas.md._kernels.engine import PF_COLS
+from drivengas.md._kernels.engine import PF_COLS, PINT_COLS
 
 
 @jit
@@ -74,3 +74,31 @@ def test_prefetch_is_only_a_hint():
 
     with pytest.raises(numba.core.errors.TypingError):
         on_a_scalar(1.0)
+
+
+# numba.njit, not jit: numba cannot show the machine code of cached
+# functions (no reference counting, as jit: fixed_rows views are not counted)
+@numba.njit(_nrt=False)
+def _hint_float_row(rows, i):
+    prefetch(fixed_rows(rows, PF_COLS), i)
+
+
+@numba.njit(_nrt=False)
+def _hint_int_row(rows, i):
+    prefetch(fixed_rows(rows, PINT_COLS), i)
+
+
+def _prefetches(dispatcher, rows) -> int:
+    # the prefetch instructions in the machine code compiled for these rows
+    dispatcher(rows, 1)
+    (asm,) = dispatcher.inspect_asm().values()
+    return asm.count("prefetch")
+
+
+def test_a_row_of_whole_cache_lines_is_hinted_once():
+    # pf's 64-byte rows are aligned to lines: a second hint at the last byte
+    # would hint the same line; pint's 48-byte rows span two lines every
+    # other row, so both ends are hinted
+    assert PF_COLS * 8 == 64 and (PINT_COLS * 4) % 64 != 0
+    assert _prefetches(_hint_float_row, np.zeros((4, PF_COLS))) == 1
+    assert _prefetches(_hint_int_row, np.zeros((4, PINT_COLS), dtype=np.int32)) == 2
