@@ -2,7 +2,7 @@ import numba
 import numpy as np
 import pytest
 
-from drivengas.md._kernels._jit import fixed_rows, jit, prefetch
+from drivengas.md._kernels._jit import CACHE_LINE, fixed_rows, jit, prefetch
 from drivengas.md._kernels.engine import PF_COLS, PINT_COLS
 
 
@@ -99,6 +99,6 @@ def test_a_row_of_whole_cache_lines_is_hinted_once():
     # pf's 64-byte rows are aligned to lines: a second hint at the last byte
     # would hint the same line; pint's 48-byte rows span two lines every
     # other row, so both ends are hinted
-    assert PF_COLS * 8 == 64 and (PINT_COLS * 4) % 64 != 0
+    assert PF_COLS * 8 == CACHE_LINE and (PINT_COLS * 4) % CACHE_LINE != 0
     assert _prefetches(_hint_float_row, np.zeros((4, PF_COLS))) == 1
     assert _prefetches(_hint_int_row, np.zeros((4, PINT_COLS), dtype=np.int32)) == 2

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drivengas.md._kernels import engine as k
+from drivengas.md._kernels._jit import CACHE_LINE
 
 ARRAY_FIELDS = (
     "pf",
@@ -49,9 +50,6 @@ Measured (``benchmarks/engine.py``, ``benchmarks/README.md`` sixth round):
 1.8x at N = 10^6, 1.06-1.12x at 3 x 10^4, and a loss of 6-13 % at N <=
 10^4, where the data sits in the caches anyway.
 """
-
-
-CACHE_LINE = 64  # bytes
 
 
 def _cache_aligned(a: np.ndarray, align: int = CACHE_LINE) -> np.ndarray:

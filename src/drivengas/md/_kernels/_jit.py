@@ -33,6 +33,8 @@ from numba.core import cgutils, types
 from numba.core.extending import intrinsic
 from numba.np.arrayobj import populate_array
 
+CACHE_LINE = 64  # bytes: the rows' alignment (md/state.py) and the hints' unit (prefetch)
+
 
 def jit(func=None, *, allocates: bool = False, inline: str = "never"):
     """``numba.njit`` with drivengas's fixed options; use as ``@jit`` or ``@jit(...)``.
@@ -160,7 +162,9 @@ def prefetch(typingctx, a, i):
             # 48 bytes); for pf's 64-byte rows the stride is a constant under
             # fixed_rows and LLVM drops the test and the hint
             last = builder.add(addr, builder.sub(stride, intp(1)))
-            partial = builder.icmp_unsigned("!=", builder.and_(stride, intp(63)), intp(0))
+            partial = builder.icmp_unsigned(
+                "!=", builder.and_(stride, intp(CACHE_LINE - 1)), intp(0)
+            )
             with builder.if_then(partial):
                 builder.call(fn, [builder.inttoptr(last, i8p), rw, locality, data_cache])
         return context.get_dummy_value()
