@@ -42,8 +42,8 @@ literal argument (``-1``, ``True``) or an int32 index read from ``pint``
 where another call site passes an int64 makes a signature of its own.
 Call sites therefore pass particle and cell indices as int64
 (``np.int64(pint[i, PARTNER])``) and flags, counts and "no partner" as
-typed values (``np.bool_(True)``, ``np.int64(0)``, ``none =
-np.int64(-1)``): one copy of each helper, except the list links, one per
+typed values (``np.bool_(True)``, ``np.int64(0)``,
+:data:`NO_PARTNER`): one copy of each helper, except the list links, one per
 kind of list (their columns are literals).  LLVM still specialises every
 inlined copy for its constants.
 That took ``Simulation.compile()`` from an empty cache from 36.6 to 20.3 s
@@ -115,6 +115,9 @@ N_PINT_OWN = 6  # the particle's own state; the rest is recomputed by a rebuild
 PINT_COLS = 12
 assert XT < QKEY < PF_COLS and XDIR < QNEXT < QPREV < PINT_COLS  # the queue's columns are its own
 NONE, PARTICLE, INTRUDER = 0, 1, 2
+# "no partner to exclude", an int64 and not the literal -1, which would make
+# a signature of its own (module docstring, "Compilation")
+NO_PARTNER = np.int64(-1)
 # geo (float64): Lx, Ly, cell width wx, wy, disk radius R, sigma^2 = (2R)^2
 LX, LY, WX, WY, RAD, SIG2 = 0, 1, 2, 3, 4, 5
 # gi (int64): cells along x, along y
@@ -480,8 +483,7 @@ def _cross(
         elif yy >= ncy:
             yy -= ncy
         m = _gather(cell_head[yy * ncx + xx], heads, m)
-    none = np.int64(-1)  # no partner to exclude (typed, not a literal: module docstring)
-    best, partner = _scan_lists(heads, m, t, xi, yi, vxi, vyi, none, best, pf, pint, geo)
+    best, partner = _scan_lists(heads, m, t, xi, yi, vxi, vyi, NO_PARTNER, best, pf, pint, geo)
     if partner >= 0:
         pint[i, KIND] = PARTICLE
         pint[i, PARTNER] = partner
@@ -489,7 +491,7 @@ def _cross(
         pf[i, CT] = best
     if (intr.shape[0] > 0) and (cstart[c + 1] > cstart[c]):
         best, k = _scan_intruders(
-            c, t, xi, yi, vxi, vyi, none, best, intr, cstart, clist, geo, counters
+            c, t, xi, yi, vxi, vyi, NO_PARTNER, best, intr, cstart, clist, geo, counters
         )
         if k >= 0:
             pint[i, KIND] = INTRUDER
@@ -639,7 +641,7 @@ def rebuild(
                 pf[i, Y],
                 pf[i, VX],
                 pf[i, VY],
-                np.int64(-1),
+                NO_PARTNER,
                 best,
                 intr,
                 cstart,
@@ -1018,7 +1020,6 @@ def run_events(
     b_last = int(horizon * inv_w) if horizon * inv_w < 2.0**62 else 2**62
     t_off = counters[C_STEP_INDEX] * dt if bath else 0.0
     t_end_local = t_end - t_off
-    none = np.int64(-1)  # no partner to exclude (typed, not a literal: module docstring)
     if counters[C_READY] == 0:
         t0 = clock[K_TIME]
         rebuild(
@@ -1122,8 +1123,8 @@ def run_events(
                     key = _predict(
                         i,
                         t,
-                        none,
-                        none,
+                        NO_PARTNER,
+                        NO_PARTNER,
                         horizon,
                         pf,
                         pint,
@@ -1171,7 +1172,7 @@ def run_events(
                     i,
                     t,
                     j,
-                    none,
+                    NO_PARTNER,
                     horizon,
                     pf,
                     pint,
@@ -1200,7 +1201,7 @@ def run_events(
                     j,
                     t,
                     i,
-                    none,
+                    NO_PARTNER,
                     horizon,
                     pf,
                     pint,
@@ -1256,7 +1257,7 @@ def run_events(
                 key = _predict(
                     i,
                     t,
-                    none,
+                    NO_PARTNER,
                     k,
                     horizon,
                     pf,
