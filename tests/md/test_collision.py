@@ -173,3 +173,54 @@ def test_pair_time_before_is_pair_time_within_the_window(x, y, vx, vy, sigma, wi
         assert tw == t
     else:
         assert tw == math.inf
+
+
+any_float = st.floats(allow_nan=False, width=64)  # infinities and subnormals included
+
+
+@given(st.floats(-1e300, 1e300), any_float, st.floats(0.0, math.inf, width=64))
+def test_the_rebuilds_pair_filter_lets_by_every_pair_that_can_meet(b, c, window):
+    # the plain test it stands for, in the same IEEE operations; what it lets
+    # by beyond that has b >= 0 (b = -0.0 included), for which pair_time is inf.
+    # (|b| >= 2^1023 with window = 0 makes -2 b window a NaN: not covered)
+    from drivengas.md._kernels.engine import _may_meet
+
+    plain = (b < 0.0) and (c <= -2.0 * b * window)
+    filtered = _may_meet(b, c, window)
+    assert filtered or not plain
+    assert plain or not filtered or b >= 0.0
+
+
+@given(coord, coord, vel, vel, st.floats(0.5, 3.0), st.floats(0.0, 5.0))
+def test_the_rebuilds_pair_filter_keeps_every_pair_time(x, y, vx, vy, sigma, window):
+    from drivengas.md._kernels.engine import _may_meet
+
+    b = x * vx + y * vy
+    c = x * x + y * y - sigma * sigma
+    t = pair_time(x, y, vx, vy, sigma * sigma)
+    plain = t if (b < 0.0) and (c <= -2.0 * b * window) else math.inf
+    assert (t if _may_meet(b, c, window) else math.inf) == plain
+
+
+def test_the_rebuilds_pair_filter_at_its_edges():
+    from drivengas.md._kernels.engine import _may_meet
+
+    tiny = 5e-324  # the smallest subnormal: 2 b window underflows to 0
+    b_zero = 0.0 * -1.0 + 2.5 * -0.0  # r = (0, 2.5), v = (-1, -0): r . v is -0.0
+    assert math.copysign(1.0, b_zero) < 0.0
+    cases = [
+        (b_zero, 0.5, 1.0),  # gets by; pair_time is inf for it
+        (-1.0, 0.0, 0.0),  # touching, empty window: c == -2 b window == 0
+        (-1.0, -0.0, 0.0),
+        (-1.0, 1e300, math.inf),  # an infinite window reaches every approaching pair
+        (-tiny, 0.0, tiny),  # -2 b window underflows to +0.0
+        (-tiny, tiny, 1.0),  # c equal to a subnormal -2 b window
+        (-tiny, 2 * tiny, 1.0),
+        (1.0, -2.0, 1.0),  # receding and overlapping by round-off: c == -2 b window
+        (1.0, 0.5, 1.0),
+    ]
+    for b, c, window in cases:
+        plain = (b < 0.0) and (c <= -2.0 * b * window)
+        filtered = _may_meet(b, c, window)
+        assert filtered or not plain, (b, c, window)
+        assert plain or not filtered or b >= 0.0, (b, c, window)

@@ -2,7 +2,7 @@ import numba
 import numpy as np
 import pytest
 
-from drivengas.md._kernels._jit import CACHE_LINE, fixed_rows, jit, prefetch
+from drivengas.md._kernels._jit import CACHE_LINE, both_negative, fixed_rows, jit, prefetch
 from drivengas.md._kernels.engine import PF_COLS, PINT_COLS
 
 
@@ -102,3 +102,16 @@ def test_a_row_of_whole_cache_lines_is_hinted_once():
     assert PF_COLS * 8 == CACHE_LINE and (PINT_COLS * 4) % CACHE_LINE != 0
     assert _prefetches(_hint_float_row, np.zeros((4, PF_COLS))) == 1
     assert _prefetches(_hint_int_row, np.zeros((4, PINT_COLS), dtype=np.int32)) == 2
+
+
+@jit
+def _both_negative(a, b):
+    return both_negative(a, b)
+
+
+def test_both_negative_is_the_and_of_the_two_sign_bits():
+    specials = [0.0, -0.0, 1.0, -1.0, 5e-324, -5e-324, 1e308, -1e308, np.inf, -np.inf]
+    specials += [np.nan, -np.nan]
+    for a in specials:
+        for b in specials:
+            assert _both_negative(a, b) == bool(np.signbit(a) and np.signbit(b)), (a, b)

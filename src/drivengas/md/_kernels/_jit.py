@@ -124,6 +124,29 @@ def mul_high(typingctx, a, b):
 
 
 @intrinsic
+def both_negative(typingctx, a, b):
+    """Whether the sign bits of two float64 are both set: a test of a < 0 and b < 0 in one compare.
+
+    The bits are ANDed as int64 and compared with 0, so LLVM keeps one
+    compare and one branch.  Written as ``(a < 0) & (b < 0)`` it splits
+    the condition into two branches (x86's cheap jumps, CodeGenPrepare),
+    and the first, the sign of r . v in a pair test, is a coin flip that
+    the branch predictor cannot learn.  Not the same as ``a < 0 and b <
+    0`` for -0.0 and for NaNs whose sign bit is set: callers use it as a
+    filter in front of the exact test.
+    """
+    if not (a == types.float64 and b == types.float64):
+        return None
+
+    def codegen(context, builder, signature, args):
+        i64 = ir.IntType(64)
+        bits = builder.and_(builder.bitcast(args[0], i64), builder.bitcast(args[1], i64))
+        return builder.icmp_signed("<", bits, i64(0))
+
+    return types.boolean(types.float64, types.float64), codegen
+
+
+@intrinsic
 def prefetch(typingctx, a, i):
     """Hint the caches to fetch ``a[i]`` (1D) or the row ``a[i, :]`` (2D); returns nothing.
 
