@@ -71,9 +71,14 @@ def pair_time_before(dx, dy, dvx, dvy, sigma2, window):
     root c / (-b + sqrt(b^2 - v^2 c)) >= c / (-2 b), a pair with
     c >= -2 b window cannot meet in the window and is rejected without the
     square root and the division (most pairs once a candidate is known).
-    The two tests are one branch (``&``, not ``and``): "receding" alone is a
-    coin flip the branch predictor cannot learn, while "approaching and
-    near enough" is rarely true (measured 1.03x on elastic runs).
+    LLVM compiles the ``&`` of the first two tests as two branches, the
+    sign of b first, a coin flip the branch predictor cannot learn.  As
+    one compare instead (the rebuild's :func:`~.engine._may_meet`), the
+    event loop ran 0.91x on elastic runs (0.95x with the sign of the
+    discriminant in the same compare; 0.985x on the driven reference):
+    until a first candidate is found the window is infinite, the combined
+    test is the same coin flip, and it is resolved later, after c and the
+    product are known (``benchmarks/README.md``, fifteenth round).
     """
     b = dx * dvx + dy * dvy
     c = dx * dx + dy * dy - sigma2
