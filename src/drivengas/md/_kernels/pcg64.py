@@ -39,6 +39,11 @@ from numba.np.random._constants import (
 
 from drivengas.md._kernels._jit import jit, mul_high
 
+# the rectangles' bounds as int64 (they are < 2^52): rabs < ki[idx] is then an
+# integer compare, where int64 < uint64 made numba convert both to float64
+KI_INT64 = ki_double.astype(np.int64)
+assert np.array_equal(KI_INT64.astype(np.uint64), ki_double)
+
 # PCG_DEFAULT_MULTIPLIER_128 (pcg64.h), as its high and low words
 MULT_HIGH = np.uint64(2549297995355413924)
 MULT_LOW = np.uint64(4865540595714422341)
@@ -98,7 +103,7 @@ def standard_normal(words):
         # the sign as a factor of +-1 (exact), not a branch: a branch on a
         # random bit is mispredicted half the time (2x slower, measured)
         x = float(rabs) * wi_double[idx] * float(1 - 2 * int64(r & uint64(1)))
-        if rabs < ki_double[idx]:
+        if rabs < KI_INT64[idx]:
             return x  # inside the layer's rectangle: ~99 % of the draws
         if idx == 0:  # the tail beyond r, by Marsaglia's exponential method
             while True:
