@@ -99,12 +99,17 @@ def cq_top(qhead, pint, pf, qmeta, inv_w, b_last):
         # "in bin B" is key * inv_w < B + 1
         b_end = B + 1.0
         j = qhead[B & mask]
-        # selects, not branches: which entry wins is unpredictable.  (A
-        # branchy copy for large N compiled to the same selects: LLVM
-        # if-converts it, as the disassembly of the event loop shows.)
+        # selects, not branches: which entry wins is unpredictable.  Their
+        # condition is one compare of the larger of key - best and
+        # key * inv_w - (B + 1) with 0 (each has the sign of the exact
+        # difference): on the two compares ANDed, x86's float select
+        # became a branch, mispredicted on the entries that win (1.07x at
+        # N = 3000, benchmarks/README.md, fifteenth round).
         while j >= 0:
             key = pf[j, QKEY]
-            take = (key < best) & (key * inv_w < b_end)
+            d_best = key - best
+            d_bin = key * inv_w - b_end
+            take = (d_best if d_best > d_bin else d_bin) < 0.0
             best = key if take else best
             found = j if take else found
             j = pint[j, QNEXT]
