@@ -101,10 +101,12 @@ def cq_top(qhead, pint, pf, qmeta, inv_w, b_last):
         j = qhead[B & mask]
         # selects, not branches: which entry wins is unpredictable.  Their
         # condition is one compare of the larger of key - best and
-        # key * inv_w - (B + 1) with 0 (each has the sign of the exact
-        # difference): on the two compares ANDed, x86's float select
-        # became a branch, mispredicted on the entries that win (1.07x at
-        # N = 3000, benchmarks/README.md, fifteenth round).
+        # key * inv_w - (B + 1) with 0 (keys in a bucket are finite, and
+        # each difference has the sign of the exact one; a tie is not
+        # taken, so ties still go by list order): on the two compares
+        # ANDed, x86's float select became a branch, mispredicted on the
+        # entries that win (1.07x at N = 3000, benchmarks/README.md,
+        # fifteenth round).
         while j >= 0:
             key = pf[j, QKEY]
             d_best = key - best
