@@ -178,33 +178,36 @@ def test_pair_time_before_is_pair_time_within_the_window(x, y, vx, vy, sigma, wi
 any_float = st.floats(allow_nan=False, width=64)  # infinities and subnormals included
 
 
-@given(st.floats(-1e300, 1e300), any_float, st.floats(0.0, math.inf, width=64))
-def test_the_rebuilds_pair_filter_lets_by_every_pair_that_can_meet(b, c, window):
-    # the plain test it stands for, in the same IEEE operations; what it lets
-    # by beyond that has b >= 0 (b = -0.0 included), for which pair_time is inf.
-    # (|b| >= 2^1023 with window = 0 makes -2 b window a NaN: not covered)
-    from drivengas.md._kernels.engine import _may_meet
+def _assert_filter_is_exact(b, c, window):
+    # the plain test the rebuild's filter stands for, in the same IEEE
+    # operations: every pair it passes gets by, and what else gets by has
+    # b >= 0 (b = -0.0 included), for which pair_time is inf
+    from drivengas.md._kernels.collision import may_meet
 
     plain = (b < 0.0) and (c <= -2.0 * b * window)
-    filtered = _may_meet(b, c, window)
-    assert filtered or not plain
-    assert plain or not filtered or b >= 0.0
+    filtered = may_meet(b, c, window)
+    assert filtered or not plain, (b, c, window)
+    assert plain or not filtered or b >= 0.0, (b, c, window)
+
+
+@given(st.floats(-1e300, 1e300), any_float, st.floats(0.0, math.inf, width=64))
+def test_the_rebuilds_pair_filter_lets_by_every_pair_that_can_meet(b, c, window):
+    # (|b| >= 2^1023 with window = 0 makes -2 b window a NaN: not covered)
+    _assert_filter_is_exact(b, c, window)
 
 
 @given(coord, coord, vel, vel, st.floats(0.5, 3.0), st.floats(0.0, 5.0))
 def test_the_rebuilds_pair_filter_keeps_every_pair_time(x, y, vx, vy, sigma, window):
-    from drivengas.md._kernels.engine import _may_meet
+    from drivengas.md._kernels.collision import may_meet
 
     b = x * vx + y * vy
     c = x * x + y * y - sigma * sigma
     t = pair_time(x, y, vx, vy, sigma * sigma)
     plain = t if (b < 0.0) and (c <= -2.0 * b * window) else math.inf
-    assert (t if _may_meet(b, c, window) else math.inf) == plain
+    assert (t if may_meet(b, c, window) else math.inf) == plain
 
 
 def test_the_rebuilds_pair_filter_at_its_edges():
-    from drivengas.md._kernels.engine import _may_meet
-
     tiny = 5e-324  # the smallest subnormal: 2 b window underflows to 0
     b_zero = 0.0 * -1.0 + 2.5 * -0.0  # r = (0, 2.5), v = (-1, -0): r . v is -0.0
     assert math.copysign(1.0, b_zero) < 0.0
@@ -220,7 +223,4 @@ def test_the_rebuilds_pair_filter_at_its_edges():
         (1.0, 0.5, 1.0),
     ]
     for b, c, window in cases:
-        plain = (b < 0.0) and (c <= -2.0 * b * window)
-        filtered = _may_meet(b, c, window)
-        assert filtered or not plain, (b, c, window)
-        assert plain or not filtered or b >= 0.0, (b, c, window)
+        _assert_filter_is_exact(b, c, window)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from drivengas.md._kernels._jit import jit
+from drivengas.md._kernels._jit import both_negative, jit
 
 INF = math.inf
 
@@ -64,6 +64,30 @@ def pair_time(dx, dy, dvx, dvy, sigma2):
 
 
 @jit(inline="always")
+def may_meet(b, c, window):
+    """The rebuild's pair filter: True for every pair that can touch within ``window`` [time].
+
+    b = r . v and c = r^2 - sigma^2 of the pair [R^2 / time, R^2].  Since
+    |r + v s|^2 >= r^2 + 2 b s, an approaching pair (b < 0) with
+    c > -2 b window cannot touch before the window ends.  The test is one
+    compare, :func:`~._jit.both_negative` of b and c + 2 b window (IEEE
+    subtraction with gradual underflow gives the sign of the exact
+    difference, and 0 only for equal operands), then ``c == -2 b window``.
+    Written as ``(b < 0) & (c <= -2 b window)``, LLVM split it into two
+    branches, the first on the sign of b: a coin flip the predictor cannot
+    learn, for every pair of the rebuild's search (:mod:`.engine`; 1.07x on
+    the driven reference, ``benchmarks/README.md``, fifteenth round).  It
+    also lets by pairs with b = -0.0, and with b >= 0 if c = -2 b window
+    exactly; for those :func:`pair_time` is inf.  Exact unless -2 b window
+    is a NaN for some b < 0 (-2 b overflowing, |b| >= 2^1023, with a window
+    of 0): the rebuild's window is a bath step or infinite, and |b| is of
+    the order of R times a speed.
+    """
+    reach = -2.0 * b * window
+    return both_negative(b, c - reach) | (c == reach)
+
+
+@jit(inline="always")
 def pair_time_before(dx, dy, dvx, dvy, sigma2, window):
     """:func:`pair_time` if it is shorter than ``window`` [time], else ``inf``.
 
@@ -73,7 +97,7 @@ def pair_time_before(dx, dy, dvx, dvy, sigma2, window):
     square root and the division (most pairs once a candidate is known).
     LLVM compiles the ``&`` of the first two tests as two branches, the
     sign of b first, a coin flip the branch predictor cannot learn.  As
-    one compare instead (the rebuild's :func:`~.engine._may_meet`), the
+    one compare instead (the rebuild's :func:`may_meet`), the
     event loop ran 0.91x on elastic runs (0.95x with the sign of the
     discriminant in the same compare; 0.985x on the driven reference):
     until a first candidate is found the window is infinite, the combined

@@ -65,7 +65,7 @@ import math
 
 import numpy as np
 
-from drivengas.md._kernels._jit import both_negative, fixed_rows, jit, prefetch
+from drivengas.md._kernels._jit import fixed_rows, jit, prefetch
 from drivengas.md._kernels.calendar import (
     QKEY,
     QNEXT,
@@ -79,6 +79,7 @@ from drivengas.md._kernels.collision import (
     ELLIPSE_MAXITER,
     ellipse_distance,
     ellipse_time,
+    may_meet,
     pair_rule,
     pair_time,
     pair_time_before,
@@ -502,30 +503,6 @@ def _cross(
 
 
 @jit(inline="always")
-def _may_meet(b, c, window):
-    """The rebuild's pair filter: True for every pair that can touch within ``window`` [time].
-
-    b = r . v and c = r^2 - sigma^2 of the pair [R^2 / time, R^2].  Since
-    |r + v s|^2 >= r^2 + 2 b s, an approaching pair (b < 0) with
-    c > -2 b window cannot touch before the window ends.  The test is one
-    compare, :func:`~._jit.both_negative` of b and c + 2 b window (IEEE
-    subtraction with gradual underflow gives the sign of the exact
-    difference, and 0 only for equal operands), then ``c == -2 b window``.
-    Written as ``(b < 0) & (c <= -2 b window)``, LLVM split it into two
-    branches, the first on the sign of b: a coin flip the predictor cannot
-    learn, for every pair of the rebuild's search (1.07x on the driven
-    reference, ``benchmarks/README.md``, fifteenth round).  It also lets by
-    pairs with b = -0.0, and with b >= 0 if c = -2 b window exactly; for
-    those :func:`pair_time` is inf.  Exact unless -2 b window is a NaN for
-    some b < 0 (-2 b overflowing, |b| >= 2^1023, with a window of 0): the
-    rebuild's window is a bath step or infinite, and |b| is of the order of
-    R times a speed.
-    """
-    reach = -2.0 * b * window
-    return both_negative(b, c - reach) | (c == reach)
-
-
-@jit(inline="always")
 def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo):
     """Offer the collisions of i with j and the rest of j's cell list to both.
 
@@ -543,7 +520,7 @@ def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo):
         dvx = pf[j, VX] - vxi
         dvy = pf[j, VY] - vyi
         b = dx * dvx + dy * dvy
-        if _may_meet(b, dx * dx + dy * dy - sigma2, window):
+        if may_meet(b, dx * dx + dy * dy - sigma2, window):
             tc = pair_time(dx, dy, dvx, dvy, sigma2)
             if tc < pf[i, CT]:
                 pf[i, CT] = tc
