@@ -10,6 +10,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import naive
+from drivengas import geometry as G
 from drivengas.geometry import Box, Disk, Ellipse, contact_function, overlap, validate_intruders
 
 # Closed-form geometry: round-off only.
@@ -195,3 +196,12 @@ def test_bad_shapes_raise():
         Box(-1.0, 10.0)
     with pytest.raises(ValueError, match="ly"):
         Box(10.0, math.inf)
+
+
+@pytest.mark.parametrize("free_area", [40000.0, 29929.0, 40000.0 - 2 * math.pi * 100.0, 12.6])
+@pytest.mark.parametrize("radius", [1.0, 0.5])
+def test_max_gas_disks_is_the_largest_count_within_the_limit(free_area, radius):
+    n = G.max_gas_disks(free_area, radius)
+    disk = math.pi * radius * radius
+    assert n * disk / free_area <= G.MAX_GAS_PHI
+    assert (n + 1) * disk / free_area > G.MAX_GAS_PHI

@@ -25,8 +25,7 @@ from typing import Any
 
 import tomli_w
 
-MAX_GAS_PHI = 0.70
-"""Densest gas (area fraction outside the intruders) an initial state can be built at."""
+from drivengas.geometry import MAX_GAS_PHI, max_gas_disks
 
 
 class ConfigError(ValueError):
@@ -74,7 +73,7 @@ KEYS: tuple[Key, ...] = (
         "1",
         "area fraction N pi R^2 / (Lx Ly), instead of n_particles (N rounded)",
         0.0,
-        0.70,
+        MAX_GAS_PHI,
         closed_low=False,
     ),
     Key(
@@ -490,10 +489,11 @@ def _check_geometry(config: Config) -> Config:
     """Check the intruders against the box and the gas's density; return the config.
 
     ``system.phi`` sets N = round(phi Lx Ly / (pi R^2)), and the rounding
-    alone may put the gas a fraction of a disk over :data:`MAX_GAS_PHI`
-    (phi = 0.70 without intruders gives 8913 disks in a box of 200 R, gas
-    fraction 0.700025).  A requested phi whose gas fraction is within the
-    limit is then given the largest N that is, as
+    alone may put the gas a fraction of a disk over
+    :data:`~drivengas.geometry.MAX_GAS_PHI` (phi = 0.70 without intruders
+    gives 8913 disks in a box of 200 R, gas fraction 0.700025).  A
+    requested phi whose gas fraction is within the limit is then given the
+    largest N that is (:func:`~drivengas.geometry.max_gas_disks`), as
     :class:`~drivengas.md.simulation.Simulation` does for its own ``phi``.
     """
     from drivengas.geometry import validate_intruders
@@ -513,7 +513,7 @@ def _check_geometry(config: Config) -> Config:
     except ValueError as err:
         raise ConfigError(f"intruders: {err}") from None
     free_area = box.area - sum(shape.area for shape in shapes)
-    n_max = int(MAX_GAS_PHI * free_area / math.pi)
+    n_max = max_gas_disks(free_area)
     requested = config.phi_requested
     if (
         requested is not None

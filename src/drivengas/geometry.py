@@ -30,6 +30,24 @@ from numpy.typing import ArrayLike
 
 Axis = Literal["x", "y"]
 
+MAX_GAS_PHI = 0.70
+"""Densest gas (area fraction outside the intruders) a simulation starts from.
+
+The hard-disk fluid ends near 0.70 (Bernard & Krauth 2011); the
+configuration, :class:`~drivengas.md.simulation.Simulation` and the
+initial-state builder all check against this one value.
+"""
+
+
+def max_gas_disks(free_area: float, radius: float = 1.0) -> int:
+    """Most disks of ``radius`` [R] whose area fraction of ``free_area`` [R^2] is <= MAX_GAS_PHI.
+
+    Where N is rounded from a requested area fraction, the rounding alone
+    can put the gas a fraction of a disk over :data:`MAX_GAS_PHI` (phi =
+    0.70 in an empty box of 200 R: 8913 disks, 0.700025); callers cap N here.
+    """
+    return int(MAX_GAS_PHI * free_area / (math.pi * radius * radius))
+
 
 @dataclass(frozen=True)
 class Box:

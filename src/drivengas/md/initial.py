@@ -23,10 +23,8 @@ import math
 
 import numpy as np
 
+from drivengas.geometry import MAX_GAS_PHI
 from drivengas.md._kernels.initial import clear_of_intruders, rsa
-
-MAX_PHI = 0.70
-"""Largest gas area fraction accepted (the hard-disk fluid ends near 0.70)."""
 
 RSA_MAX_PHI = 0.45
 """Up to this area fraction the initial state comes from random sequential addition."""
@@ -35,11 +33,6 @@ MELT_COLLISIONS = 20
 """Collisions per particle of the elastic run that melts a lattice start."""
 
 _GAP = 1e-9  # [R] every initial contact distance exceeds 2R by at least this
-
-
-def free_area(box_area: float, intruder_area: float) -> float:
-    """Area available to the gas [R^2]: box minus intruders."""
-    return box_area - intruder_area
 
 
 def lattice_sites(lx: float, ly: float, n_min: int, intr: np.ndarray, R: float = 1.0) -> np.ndarray:
@@ -115,13 +108,13 @@ def initial_positions(
     Raises
     ------
     ValueError
-        If phi > :data:`MAX_PHI` or the disks do not fit.
+        If phi > :data:`~drivengas.geometry.MAX_GAS_PHI` or the disks do not fit.
     """
     if not 0 < n:
         raise ValueError(f"n_particles = {n} must be >= 1")
-    if not phi <= MAX_PHI + 1e-12:
+    if not phi <= MAX_GAS_PHI + 1e-12:
         raise ValueError(
-            f"phi = {phi:.4g} is above the largest area fraction {MAX_PHI} this "
+            f"phi = {phi:.4g} is above the largest area fraction {MAX_GAS_PHI} this "
             "engine can "
             "start from (the hard-disk fluid ends near 0.70): lower phi or n_particles"
         )

@@ -21,10 +21,17 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from drivengas.geometry import Box, Disk, Ellipse, validate_intruders
+from drivengas.geometry import (
+    MAX_GAS_PHI,
+    Box,
+    Disk,
+    Ellipse,
+    max_gas_disks,
+    validate_intruders,
+)
 from drivengas.md._kernels import engine as k
 from drivengas.md._kernels import pcg64
-from drivengas.md.initial import MAX_PHI, MELT_COLLISIONS, initial_positions
+from drivengas.md.initial import MELT_COLLISIONS, initial_positions
 from drivengas.md.state import State
 from drivengas.theory import enskog
 
@@ -374,8 +381,8 @@ class Simulation:
         if n_particles is None:
             assert phi is not None
             n_particles = int(round(phi * area_free / (math.pi * R * R)))
-            if phi <= MAX_PHI:  # rounding N must not push phi over the limit
-                n_particles = min(n_particles, int(MAX_PHI * area_free / (math.pi * R * R)))
+            if phi <= MAX_GAS_PHI:  # rounding N must not push phi over the limit
+                n_particles = min(n_particles, max_gas_disks(area_free, R))
         n_particles = int(n_particles)
         if n_particles < 2:
             raise ValueError(f"n_particles = {n_particles} must be >= 2")
