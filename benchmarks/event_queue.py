@@ -391,7 +391,8 @@ def _list_top(q):
 @jit(inline="always")
 def _list_update(i, key, q):
     qhead, pint, pf, _, inv_w = q
-    cq_update(i, key, qhead, fixed_rows(pint, PINT_COLS), fixed_rows(pf, PF_COLS), inv_w)
+    # the engine's unlink for a cached bucket (its form for a cold one: cold=True)
+    cq_update(i, key, qhead, fixed_rows(pint, PINT_COLS), fixed_rows(pf, PF_COLS), inv_w, False)
 
 
 @jit(inline="always")

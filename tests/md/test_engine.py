@@ -516,5 +516,5 @@ def test_every_helper_of_the_event_loop_is_compiled_once(tmp_path):
     assert counts["engine.run_events"] == 1
     assert counts["engine._predict"] == 1  # compiled, not loaded: the check means something
     # the list links once per list (cells, calendar buckets): their columns are literals
-    expected = {"links.link": 2, "links.unlink": 2}
+    expected = {"links.link": 2, "links.unlink": 2, "links.unlink_cold": 2}
     assert {name: n for name, n in counts.items() if n > 1} == expected

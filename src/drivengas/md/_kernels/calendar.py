@@ -29,7 +29,7 @@ import math
 from numba import uint64
 
 from drivengas.md._kernels._jit import jit, prefetch
-from drivengas.md._kernels.links import link, unlink
+from drivengas.md._kernels.links import link, unlink, unlink_cold
 
 INF = math.inf
 
@@ -55,11 +55,15 @@ def cq_prefetch(key, qhead, inv_w):
 
 
 @jit(inline="always")
-def _cq_unlink(i, qhead, pint, pf, inv_w):
+def _cq_unlink(i, qhead, pint, pf, inv_w, cold):
     # the bucket is recomputed from the stored key: no per-particle bin array
     if pf[i, QKEY] == INF:
         return
-    unlink(i, qhead, _bucket(pf[i, QKEY], qhead, inv_w), pint, QNEXT, QPREV)
+    b = _bucket(pf[i, QKEY], qhead, inv_w)
+    if cold:
+        unlink_cold(i, qhead, b, pint, QNEXT, QPREV)
+    else:
+        unlink(i, qhead, b, pint, QNEXT, QPREV)
 
 
 @jit(inline="always")
@@ -71,9 +75,13 @@ def _cq_link(i, key, qhead, pint, pf, inv_w):
 
 
 @jit(inline="always")
-def cq_update(i, key, qhead, pint, pf, inv_w):
-    """Give particle i the event time ``key`` (``inf``: no event)."""
-    _cq_unlink(i, qhead, pint, pf, inv_w)
+def cq_update(i, key, qhead, pint, pf, inv_w, cold):
+    """Give particle i the event time ``key`` (``inf``: no event).
+
+    ``cold``: i's present bucket is likely not in the cache
+    (:func:`~drivengas.md._kernels.links.unlink_cold`).
+    """
+    _cq_unlink(i, qhead, pint, pf, inv_w, cold)
     _cq_link(i, key, qhead, pint, pf, inv_w)
 
 

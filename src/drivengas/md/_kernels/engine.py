@@ -86,7 +86,7 @@ from drivengas.md._kernels.collision import (
     wall_rule,
 )
 from drivengas.md._kernels.heap import heap_update, heapify
-from drivengas.md._kernels.links import link, unlink
+from drivengas.md._kernels.links import link, unlink, unlink_cold
 from drivengas.md._kernels.pcg64 import standard_normal
 
 INF = math.inf
@@ -220,10 +220,11 @@ def _step_of(d):
 
 
 @jit(inline="always")
-def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w):
-    # the one place where the event loop talks to its queue
+def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, cold):
+    # the one place where the event loop talks to its queue; ``cold``: i's
+    # bucket is likely not in the cache (calendar.cq_update)
     if use_cq:
-        cq_update(i, key, qhead, pint, pf, inv_w)
+        cq_update(i, key, qhead, pint, pf, inv_w, cold)
     else:
         heap_update(i, key, heap, hkey, hpos)
 
@@ -459,7 +460,10 @@ def _cross(
     c = np.int64(pint[i, CELL])
     cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
     cy = pint[i, CY]
-    unlink(i, cell_head, c, pint, NEXT, PREV)  # from the old cell
+    if hint:  # large N: the old cell's head is likely not cached
+        unlink_cold(i, cell_head, c, pint, NEXT, PREV)
+    else:
+        unlink(i, cell_head, c, pint, NEXT, PREV)
     # only the rare wrap at the box edge branches
     sx, sy = _step_of(pint[i, XDIR])
     cx, x = _step_cell(cx + sx, ncx, pf[i, X], geo[LX])
@@ -1026,6 +1030,7 @@ def run_events(
     inv_w = params[Q_INV_W]
     has_intruders = intr.shape[0] > 0
     look_ahead = use_cq and la[LA_ON] != 0  # the cursor and the bucket hints
+    warm = np.bool_(False)  # the popped particle's bucket, the current one, is cached
     # last calendar bin that can hold an event (keys are < horizon or inf)
     b_last = int(horizon * inv_w) if horizon * inv_w < 2.0**62 else 2**62
     t_off = counters[C_STEP_INDEX] * dt if bath else 0.0
@@ -1150,7 +1155,7 @@ def run_events(
                         inv_w,
                         look_ahead,
                     )
-                    _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
+                    _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, warm)
                     continue
                 s = t - pf[i, T]
                 pf[i, X] += pf[i, VX] * s
@@ -1206,7 +1211,7 @@ def run_events(
                 if look_ahead:
                     cq_prefetch(key, qhead, inv_w)
                 else:
-                    _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
+                    _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, warm)
                 key = _predict(
                     j,
                     t,
@@ -1228,8 +1233,9 @@ def run_events(
                     look_ahead,
                 )
                 if look_ahead:
-                    _q_update(i, key_i, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
-                _q_update(j, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
+                    _q_update(i, key_i, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, warm)
+                # j's bucket is a random one: at large N (the cursor on), not cached
+                _q_update(j, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, look_ahead)
                 if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
                     if _collapse_check(pf, params, counters, clock, t + t_off):
                         status = COLLAPSE
@@ -1284,7 +1290,7 @@ def run_events(
                     inv_w,
                     look_ahead,
                 )
-                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
+                _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, warm)
             else:  # no candidate and no crossing before the horizon: cannot pop
                 status = NO_EVENTS
                 break
@@ -1308,7 +1314,7 @@ def run_events(
                 inv_w,
                 look_ahead,
             )
-            _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w)
+            _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, warm)
     if status == OK and counters[C_ELLIPSE] > ell0:
         status = ELLIPSE_FAILURE
     return status

@@ -3,7 +3,7 @@
 Contract: a list is a head slot ``heads[slot]`` (-1: empty) and, for each
 member i, its next and previous member in two int32 columns of the rows
 ``pint`` (``next_col``, ``prev_col``; -1: none).  :func:`link` puts i at
-the head of a list, :func:`unlink` takes it out.  The engine's cell lists
+the head of a list, :func:`unlink` (or :func:`unlink_cold`) takes it out.  The engine's cell lists
 (``cell_head``) and the calendar's bucket lists (``qhead``) are both such
 lists.
 
@@ -16,14 +16,41 @@ that is not needed goes to i's own link, which holds that value already
 
 from __future__ import annotations
 
-from numba import uint64
+from numba import int64, uint64
 
 from drivengas.md._kernels._jit import jit
 
 
 @jit(inline="always")
 def unlink(i, heads, slot, pint, next_col, prev_col):
-    """Take i out of the list headed at ``heads[slot]`` (i must be in it)."""
+    """Take i out of the list headed at ``heads[slot]`` (i must be in it).
+
+    For a list whose head is in the cache.  The choices are bit masks, not
+    conditional expressions: LLVM made ``heads[slot] = nx if pv < 0 else
+    heads[slot]`` a store under a branch (storing back the value just read
+    is a no-op to it), and the index choice below with it, mispredicted on
+    ~0.4 of the calendar's unlinks at N = 3000 (``benchmarks/README.md``,
+    seventeenth round).
+    """
+    nx = int64(pint[i, next_col])
+    pv = int64(pint[i, prev_col])
+    pv_none = pv >> 63  # all ones if pv < 0 (i heads the list), else 0
+    nx_none = nx >> 63
+    h = int64(heads[uint64(slot)])
+    heads[uint64(slot)] = (nx & pv_none) | (h & ~pv_none)
+    pint[uint64((i & pv_none) | (pv & ~pv_none)), next_col] = nx
+    pint[uint64((i & nx_none) | (nx & ~nx_none)), prev_col] = pv
+
+
+@jit(inline="always")
+def unlink_cold(i, heads, slot, pint, next_col, prev_col):
+    """:func:`unlink` for a list whose head is likely not in the cache (large N).
+
+    Reads the head only if i heads the list: a branch the predictor may
+    miss instead of a load that would miss the cache (the branch-free
+    form lost 3 % at N = 10^6, where a collision partner's bucket is a
+    random one).
+    """
     nx = pint[i, next_col]
     pv = pint[i, prev_col]
     heads[uint64(slot)] = nx if pv < 0 else heads[uint64(slot)]
