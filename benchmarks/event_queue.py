@@ -472,7 +472,8 @@ def measure(n: int, n_events: int) -> list[dict]:
 
     pf, pint = _engine_rows(n)
     qhead = np.full(n_buckets, -1, dtype=np.int32)
-    cq_fill(0.0, keys0, qhead, pint, pf, np.zeros(1, dtype=np.int64), inv_w)
+    work = np.zeros(n, dtype=np.int32)
+    cq_fill(0.0, keys0, qhead, pint, pf, np.zeros(1, dtype=np.int64), inv_w, work)
     queues = {"list": (qhead, pint, pf, np.zeros(1, dtype=np.int64), inv_w)}
 
     qkey = _engine_rows(n)[0][:, QKEY]

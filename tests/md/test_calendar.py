@@ -16,7 +16,7 @@ def _queue(keys, n_buckets, inv_w, t=0.0):
     pint = np.zeros((n, QPREV + 1), dtype=np.int32)
     pf = np.zeros((n, QKEY + 1))
     qmeta = np.zeros(1, dtype=np.int64)
-    cq_fill(t, keys, qhead, pint, pf, qmeta, inv_w)
+    cq_fill(t, keys, qhead, pint, pf, qmeta, inv_w, np.zeros(n, dtype=np.int32))
     return qhead, pint, pf, qmeta
 
 

@@ -141,9 +141,24 @@ def cq_top(qhead, pint, pf, qmeta, inv_w, b_last):
 
 
 @jit(inline="always")  # into the rebuild, whose rows have constant widths
-def cq_fill(t, keys, qhead, pint, pf, qmeta, inv_w):
-    """Rebuild the queue from the event times ``keys`` at time t (O(N + nb))."""
+def cq_fill(t, keys, qhead, pint, pf, qmeta, inv_w, work):
+    """Rebuild the queue from the event times ``keys`` at time t (O(N + nb)).
+
+    The particles with a finite key are listed first (``work``: int32, at
+    least N entries), then linked in the same order: whether a key is
+    finite is a coin flip in driven runs (~70 % of the particles have no
+    event within a short bath step), and a branch on it was mispredicted
+    on ~0.4 of the particles of each rebuild (``benchmarks/README.md``,
+    seventeenth round).
+    """
     qhead[:] = -1
+    m = 0
     for i in range(keys.shape[0]):
-        _cq_link(i, keys[i], qhead, pint, pf, inv_w)
+        key = keys[i]
+        pf[i, QKEY] = key
+        work[m] = i
+        m += key < INF
+    for q in range(m):
+        i = work[q]
+        link(i, qhead, _bucket(keys[i], qhead, inv_w), pint, QNEXT, QPREV)
     qmeta[0] = int(t * inv_w)

@@ -116,6 +116,7 @@ N_PINT_OWN = 6  # the particle's own state; the rest is recomputed by a rebuild
 PINT_COLS = 12
 assert XT < QKEY < PF_COLS and XDIR < QNEXT < QPREV < PINT_COLS  # the queue's columns are its own
 NONE, PARTICLE, INTRUDER = 0, 1, 2
+assert NONE == PARTICLE - 1  # the rebuild's kind is PARTICLE + a mask of all ones or 0
 # "no partner to exclude", an int64 and not the literal -1, which would make
 # a signature of its own (module docstring, "Compilation")
 NO_PARTNER = np.int64(-1)
@@ -175,6 +176,14 @@ N_CLOCK = 2
 # bin's list), its bin, on (1) or off (0), the entries of one and two steps before
 LA_CUR, LA_BIN, LA_ON, LA_PREV, LA_PREV2 = 0, 1, 2, 3, 4
 N_LA = 5
+# the rebuild's pair search gathers the half-shell lists of this many
+# particles at a time, then walks them: one loop exit per block instead of a
+# test for no list and a loop exit per particle, both coin flips
+# (benchmarks/README.md, seventeenth round); ``heads`` holds the lists'
+# heads from 0 and their owners from OWNERS
+REBUILD_BLOCK = 64
+OWNERS = 5 * REBUILD_BLOCK
+N_HEADS = 2 * OWNERS  # entries of the work space ``heads``
 LA_START = 2  # bins ahead of the current one at which the cursor (re)starts
 LA_STOP = 6  # bins ahead at which it waits for the queue to catch up
 
@@ -260,6 +269,14 @@ def _gather(h, heads, m):
     walked in one loop (measured 1.9x on the rebuild's pair search).
     """
     heads[m] = h
+    return m + (h >= 0)
+
+
+@jit(inline="always")
+def _gather_owned(h, i, heads, m):
+    """:func:`_gather` for the rebuild: also note the particle i whose list it is."""
+    heads[np.uint64(m)] = h
+    heads[np.uint64(OWNERS + m)] = i
     return m + (h >= 0)
 
 
@@ -593,7 +610,7 @@ def rebuild(
     reference state.  Each pair is offered with the same orientation as a
     loop over cells would, so candidate times are the same bits.  The
     result is the same candidate set as :func:`_predict` for every
-    particle.  ``heads``: int32 work space of at least 9 entries.
+    particle.  ``heads``: int32 work space of :data:`N_HEADS` entries.
     """
     n = pf.shape[0]
     pf = fixed_rows(pf, PF_COLS)
@@ -621,30 +638,39 @@ def rebuild(
     if kick:
         accum[A_INJECTED] += gain
     # candidate times relative to t (0 for the bath step) while pairs are offered
-    for i in range(n):
-        cx = pint[i, CX]
-        xw, xe, _, rc, rn = _neighbourhood(cx, pint[i, CY], ncx, ncy)
-        # half shell: the rest of the own cell, then E, NE, N, NW
+    # in blocks of REBUILD_BLOCK particles: the non-empty half-shell lists of
+    # the whole block are gathered first (head and owner), then walked in one
+    # loop, in the order a loop per particle would walk them
+    for i0 in range(0, n, REBUILD_BLOCK):
         m = np.int64(0)
-        m = _gather(pint[i, NEXT], heads, m)
-        m = _gather(_head(cell_head, rc + xe), heads, m)
-        m = _gather(_head(cell_head, rn + xe), heads, m)
-        m = _gather(_head(cell_head, rn + cx), heads, m)
-        m = _gather(_head(cell_head, rn + xw), heads, m)
-        xi = pf[i, X]
-        yi = pf[i, Y]
-        vxi = pf[i, VX]
-        vyi = pf[i, VY]
+        for i in range(i0, min(i0 + REBUILD_BLOCK, n)):
+            cx = pint[i, CX]
+            xw, xe, _, rc, rn = _neighbourhood(cx, pint[i, CY], ncx, ncy)
+            # half shell: the rest of the own cell, then E, NE, N, NW
+            m = _gather_owned(pint[i, NEXT], i, heads, m)
+            m = _gather_owned(_head(cell_head, rc + xe), i, heads, m)
+            m = _gather_owned(_head(cell_head, rn + xe), i, heads, m)
+            m = _gather_owned(_head(cell_head, rn + cx), i, heads, m)
+            m = _gather_owned(_head(cell_head, rn + xw), i, heads, m)
         for q in range(m):
+            i = np.int64(heads[OWNERS + q])
+            xi = pf[i, X]
+            yi = pf[i, Y]
+            vxi = pf[i, VX]
+            vyi = pf[i, VY]
             _pair_candidates(i, heads[q], window, xi, yi, vxi, vyi, pf, pint, geo)
     for i in range(n):
-        # selects: whether a particle found a partner in the step is a coin
-        # flip weighted 15:85 at the reference state
-        partner = pint[i, PARTNER]
-        found = partner >= 0
-        pint[i, KIND] = PARTICLE if found else NONE
-        pint[i, PCOUNT] = pint[partner if found else i, NCOLL]
-        pf[i, CT] = pf[i, CT] + t if found else INF
+        # whether a particle found a partner in the step is a coin flip
+        # weighted 15:85 at the reference state.  As conditional expressions
+        # on partner >= 0 the three choices became one branch (LLVM); as bit
+        # masks and a float select on one float compare (a partner was found
+        # iff the candidate time went below the window) there is none
+        partner = np.int64(pint[i, PARTNER])
+        none = partner >> 63  # all ones if no partner, else 0
+        pint[i, KIND] = PARTICLE + none  # NONE = PARTICLE - 1
+        pint[i, PCOUNT] = pint[np.uint64((i & none) | (partner & ~none)), NCOLL]
+        ct = pf[i, CT]
+        pf[i, CT] = ct + t if ct < window else INF
         c = np.int64(pint[i, CELL])
         if cstart[c + 1] > cstart[c]:
             best = pf[i, CT] if pf[i, CT] < horizon else horizon
@@ -671,7 +697,8 @@ def rebuild(
         pf[i, XT] = xt
         hkey[i] = min(pf[i, CT], xt)
     if params[QUEUE] == 1.0:
-        cq_fill(t, hkey, qhead, pint, pf, qmeta, params[Q_INV_W])
+        # the heap's array, unused with the calendar, is the fill's work space
+        cq_fill(t, hkey, qhead, pint, pf, qmeta, params[Q_INV_W], heap)
     else:
         heapify(hkey, heap, hkey, hpos)
     counters[C_REBUILDS] += 1
@@ -990,8 +1017,8 @@ def run_events(
     scratch : numpy.ndarray
         (N, 2) float64 work space for the kicks.
     heads : numpy.ndarray
-        int32 work space (>= 9 entries): the list heads of the cells an event
-        scans.
+        int32 work space (:data:`N_HEADS` entries): the list heads of the cells
+        an event scans, and of the rebuild's pair search.
     la : numpy.ndarray
         int64 (:data:`N_LA`): the look-ahead cursor (:func:`_look_ahead`),
         used when ``la[LA_ON]`` is 1 (calendar queue only); its hints change
