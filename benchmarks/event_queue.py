@@ -169,7 +169,7 @@ def _front_link(i, key, qhead, pint, pf, fmeta, fkey, fid, inv_w):
 @jit(inline="always")
 def _front_unlink(i, qhead, pint, pf, fmeta, fkey, fid, inv_w):
     if pint[i, QNEXT] != IN_FRONT:
-        _cq_unlink(i, qhead, pint, pf, inv_w)
+        _cq_unlink(i, qhead, pint, pf, inv_w, False)
         return
     m = fmeta[1] - 1
     slot = 0
@@ -192,7 +192,7 @@ def _front_top(qhead, pint, pf, fmeta, fkey, fid, inv_w):
             nxt = pint[j, QNEXT]
             fmeta[2] |= m == fkey.shape[0]
             if (pf[j, QKEY] * inv_w < B + 1.0) & (m < fkey.shape[0]):
-                _cq_unlink(j, qhead, pint, pf, inv_w)
+                _cq_unlink(j, qhead, pint, pf, inv_w, False)
                 fkey[m] = pf[j, QKEY]
                 fid[m] = j
                 pint[j, QNEXT] = IN_FRONT
