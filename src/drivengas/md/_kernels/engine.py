@@ -607,8 +607,11 @@ def rebuild(
     particles, not cells (most cells are empty, and skipping them was an
     unpredictable branch per cell), with the heads of the five lists
     gathered first (:func:`_gather`): 63 -> 34 us per rebuild at the
-    reference state.  Each pair is offered with the same orientation as a
-    loop over cells would, so candidate times are the same bits.  The
+    reference state.  They are gathered for :data:`REBUILD_BLOCK`
+    particles at a time and walked in one loop (a loop per particle ended
+    on a coin flip, 0 to 5 lists: 1.03x on the driven reference).  Each
+    pair is offered with the same orientation as a loop over cells would,
+    so candidate times are the same bits.  The
     result is the same candidate set as :func:`_predict` for every
     particle.  ``heads``: int32 work space of :data:`N_HEADS` entries.
     """
