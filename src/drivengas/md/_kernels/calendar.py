@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from numba import uint64
+from numba import int64, uint64
 
 from drivengas.md._kernels._jit import jit, prefetch
 from drivengas.md._kernels.links import link, unlink, unlink_cold
@@ -159,6 +159,6 @@ def cq_fill(t, keys, qhead, pint, pf, qmeta, inv_w, work):
         work[m] = i
         m += key < INF
     for q in range(m):
-        i = work[q]
+        i = int64(work[q])  # int64, as at every other call: one compiled link
         link(i, qhead, _bucket(keys[i], qhead, inv_w), pint, QNEXT, QPREV)
     qmeta[0] = int(t * inv_w)
