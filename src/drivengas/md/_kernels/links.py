@@ -3,15 +3,17 @@
 Contract: a list is a head slot ``heads[slot]`` (-1: empty) and, for each
 member i, its next and previous member in two int32 columns of the rows
 ``pint`` (``next_col``, ``prev_col``; -1: none).  :func:`link` puts i at
-the head of a list, :func:`unlink` (or :func:`unlink_cold`) takes it out.  The engine's cell lists
-(``cell_head``) and the calendar's bucket lists (``qhead``) are both such
-lists.
+the head of a list, :func:`unlink` (or :func:`unlink_cold`) takes it
+out.  The engine's cell lists (``cell_head``) and the calendar's bucket
+lists (``qhead``) are both such lists.
 
-Neither branches: most lists hold about one entry (0.31 disks per cell,
-0.73 entries per bucket), so whether i heads its list, ends it, or joins
-an empty one is a coin flip the branch predictor cannot learn.  A store
-that is not needed goes to i's own link, which holds that value already
-(1.031x at N = 3000, ``benchmarks/README.md``, seventh round).
+:func:`link` and :func:`unlink` do not branch: most lists hold about one
+entry (0.31 disks per cell, 0.73 entries per bucket), so whether i heads
+its list, ends it, or joins an empty one is a coin flip the branch
+predictor cannot learn.  A store that is not needed goes to i's own link,
+which holds that value already (1.031x at N = 3000,
+``benchmarks/README.md``, seventh round).  :func:`unlink_cold` branches
+on purpose, for lists whose head is likely not cached.
 """
 
 from __future__ import annotations
