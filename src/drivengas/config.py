@@ -25,7 +25,14 @@ from typing import Any
 
 import tomli_w
 
-from drivengas.geometry import MAX_GAS_PHI, max_gas_disks
+from drivengas.geometry import (
+    MAX_GAS_PHI,
+    Box,
+    Disk,
+    Ellipse,
+    max_gas_disks,
+    validate_intruders,
+)
 
 
 class ConfigError(ValueError):
@@ -251,8 +258,6 @@ class IntruderSpec:
 
     def to_geometry(self) -> Any:
         """The :mod:`drivengas.geometry` shape (theta converted to radians)."""
-        from drivengas.geometry import Disk, Ellipse
-
         if self.shape == "disk":
             return Disk(self.x, self.y, float(self.radius))  # type: ignore[arg-type]
         return Ellipse(self.x, self.y, float(self.a), float(self.b), math.radians(self.theta))  # type: ignore[arg-type]
@@ -297,8 +302,6 @@ class Config:
 
     def geometry(self) -> tuple[Any, Any]:
         """(Box, tuple of intruder shapes) of :mod:`drivengas.geometry`."""
-        from drivengas.geometry import Box
-
         return Box(*self.box), tuple(spec.to_geometry() for spec in self.intruders)
 
     def to_dict(self) -> dict[str, Any]:
@@ -496,8 +499,6 @@ def _check_geometry(config: Config) -> Config:
     largest N that is (:func:`~drivengas.geometry.max_gas_disks`), as
     :class:`~drivengas.md.simulation.Simulation` does for its own ``phi``.
     """
-    from drivengas.geometry import validate_intruders
-
     lx, ly = config.box
     for i, spec in enumerate(config.intruders):
         for coord, side in (("x", lx), ("y", ly)):

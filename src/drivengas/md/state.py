@@ -166,7 +166,7 @@ class State:
             name = type(self.rng.bit_generator).__name__
             raise ValueError(f"the bath's generator must be PCG64, not {name}")
         self.scratch = np.zeros((n, 2))
-        self.heads = np.zeros(k.N_HEADS, dtype=np.int32)  # cell-list heads of one scan
+        self.heads = np.zeros(k.N_HEADS, dtype=np.int32)  # list heads of a scan or a rebuild block
         self.la = np.zeros(k.N_LA, dtype=np.int64)
         self.la[k.LA_CUR] = self.la[k.LA_PREV] = self.la[k.LA_PREV2] = -1
         calendar = self.params[k.QUEUE] == 1.0
