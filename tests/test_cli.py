@@ -10,7 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 from drivengas import io
-from drivengas.cli import _pm_text, app
+from drivengas.cli import app
+from drivengas.cli.common import pm_text as _pm_text
 from drivengas.geometry import Box
 from drivengas.theory import hydro
 from drivengas.theory.force import REFERENCE_PHI, intruder_forces, pair_layout

@@ -252,7 +252,7 @@ def test_points_of_an_older_default_are_named(tmp_path, capsys):
     """A stored point that differs only in a key the sweep file leaves unset is reported."""
     import dataclasses
 
-    from drivengas.cli import _warn_default_drift
+    from drivengas.cli.sweep import _warn_default_drift
 
     base = {"system": {"n_particles": 200, "box": 36.0}, "intruders": []}
     sweep = sweep_from_mapping({"replicas": 1, "base": base, "grid": {"system.alpha": [0.8, 0.9]}})

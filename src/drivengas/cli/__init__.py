@@ -1,0 +1,35 @@
+"""The ``drivengas`` command: one module per command group; each parses, calls the library, prints.
+
+Every command validates its options before any work and reports bad input as
+``Error: --option = value ...`` with exit code 2 and no traceback.
+"""
+
+from __future__ import annotations
+
+import typer
+
+from drivengas.cli.reproduce import reproduce_command
+from drivengas.cli.simulate import config_command, simulate
+from drivengas.cli.sweep import sweep_command
+from drivengas.cli.theory import theory_app
+
+app = typer.Typer(
+    help="Fluctuation-induced forces in randomly driven granular gases.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+    rich_markup_mode=None,  # units are written in [brackets], which rich would eat
+)
+app.command("config")(config_command)
+app.command("simulate")(simulate)
+app.command("sweep")(sweep_command)
+app.command("reproduce")(reproduce_command)
+app.add_typer(theory_app, name="theory")
+
+
+def main() -> None:
+    """Entry point of ``python -m drivengas``."""
+    app()
+
+
+__all__ = ["app", "main"]

@@ -1,0 +1,106 @@
+"""``drivengas reproduce``: the paper's simulations and theory side by side."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from drivengas.cli.common import (
+    CollisionalNoiseOption,
+    JsonOption,
+    SchedulerOption,
+    SlurmFlag,
+    SlurmOptions,
+    UsageError,
+    WorkersOption,
+    cluster_options,
+    dump_json,
+    interrupted,
+    pm_text,
+    print_table,
+    report_failures,
+    sweep_progress,
+    user_errors,
+)
+
+
+def reproduce_command(
+    out: Annotated[
+        Path, typer.Option(help="Output directory; rerunning continues what is unfinished.")
+    ] = Path("drivengas-reproduce"),
+    budget: Annotated[
+        float,
+        typer.Option(
+            help="Wall-time budget in minutes: the simulations are sized to fit it, up to "
+            "the paper's statistics."
+        ),
+    ] = 30.0,
+    scheduler: SchedulerOption = None,
+    slurm: SlurmFlag = False,
+    slurm_option: SlurmOptions = None,
+    workers: WorkersOption = None,
+    collisional_noise: CollisionalNoiseOption = False,
+    as_json: JsonOption = False,
+) -> None:
+    """Reproduce the paper: simulations and theory side by side, figures, OUT/report.md.
+
+    Runs the paper's Fig. 2 and Fig. 3 simulations, two ellipses at several
+    orientations and the bath-step check, sized to the budget, on Dask; writes
+    every figure with simulation points on the theory's lines and a report
+    with the table paper vs. ours.
+    """
+    from drivengas.reproduce import ReproduceError, reproduce
+    from drivengas.sweep import dask_client
+
+    with user_errors():
+        if not (math.isfinite(budget) and budget > 0):
+            raise UsageError(f"--budget = {budget:g} is outside the allowed range (0, inf) [min]")
+        slurm_options = cluster_options("reproduce", scheduler, slurm, slurm_option, workers, out)
+    command = f"drivengas reproduce --out {out} --budget {budget:g}"
+    if collisional_noise:
+        command += " --collisional-noise"
+    log = (lambda text: typer.echo(text, err=True)) if sys.stderr.isatty() else (lambda t: None)
+    try:
+        with sweep_progress() as progress:
+            numbers = reproduce(
+                out,
+                budget,
+                lambda: dask_client(scheduler, workers, slurm_options),
+                workers=workers if scheduler is None else None,
+                progress=progress,
+                log=log,
+                command=command,
+                collisional_noise=collisional_noise,
+            )
+    except ReproduceError as err:  # e.g. OUT planned for another budget
+        typer.echo(f"Error: {err}", err=True)
+        raise typer.Exit(2) from None
+    except KeyboardInterrupt:
+        interrupted(out)
+    if as_json:
+        typer.echo(dump_json({**numbers, "report": str(out / "report.md")}))
+    else:
+        ref = numbers["reference"]
+        rows: list[tuple[str, Any, str]] = [
+            ("F_B,x at the reference (paper F_0 = 0.015)", pm_text(ref, "force_x"), "T_MF/R"),
+            ("(F_B - F_A)/2 at the reference", pm_text(ref, "force_antisymmetric"), "T_MF/R"),
+            ("intervals at the reference (paper: 10^4)", ref["intervals"], ""),
+            ("T_s / T_MF", pm_text(ref, "temperature"), ""),
+            ("wall time, this invocation", numbers["wall_minutes"], "min"),
+            (
+                f"wall time, all {numbers['invocations']} invocation(s)",
+                numbers["total_wall_minutes"],
+                "min",
+            ),  # fmt: skip
+        ]
+        for reading, value in numbers["phi_c"]["theory"].items():
+            rows.append((f"phi_c theory, {reading}", "none" if value is None else value, ""))
+        sim = numbers["phi_c"]["simulation"]
+        rows.append(("phi_c simulation", "none" if sim is None else sim["phi_c"], ""))
+        print_table(f"drivengas reproduce -> {out / 'report.md'}", rows)
+        typer.echo(numbers["verdict"])
+    report_failures(numbers["failures"])
