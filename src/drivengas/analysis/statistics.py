@@ -153,3 +153,27 @@ def gaussian_fit(samples: ArrayLike) -> tuple[float, float]:
     if x.size < 2:
         raise ValueError("a Gaussian fit needs at least 2 samples")
     return float(x.mean()), float(x.std(ddof=0))
+
+
+MIN_INTERVALS_FOR_ERRORS = 20
+"""Intervals below which a block-averaged error is itself too uncertain to trust.
+
+With n intervals the blocking analysis has at most log2(n / min_blocks) + 1
+block sizes, and the error of an error estimated from n_b blocks is about
+1 / sqrt(2 (n_b - 1)): below ~20 intervals a quoted error is uncertain by
+more than ~20 % and its plateau cannot be seen.  Every printed error of a run
+with fewer intervals carries :func:`few_intervals_note`.
+"""
+
+MIN_INTERVALS_FOR_FIT = 10
+"""Intervals below which a histogram of the force series gets no Gaussian fit."""
+
+
+def few_intervals_note(n_intervals: int) -> str:
+    """A short warning to print beside an error bar of a run with too few intervals.
+
+    Empty when ``n_intervals >= MIN_INTERVALS_FOR_ERRORS``.
+    """
+    if n_intervals >= MIN_INTERVALS_FOR_ERRORS:
+        return ""
+    return f"(only {n_intervals} intervals: error unreliable below {MIN_INTERVALS_FOR_ERRORS})"
