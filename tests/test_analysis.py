@@ -232,3 +232,20 @@ def test_local_sonine_removes_temperature_and_flow_fields():
     for shape, (m4, m2sq) in sums.items():
         # within-cell gradients leave ~ (0.4 * 2 pi * 10 / 200)^2 / 12 ~ 2e-3
         assert m4 / (2 * m2sq) - 1 == pytest.approx((1 - shape) / (2 * shape), abs=0.01)
+
+
+def test_structure_modes_summed_over_particle_blocks_match_one_block(monkeypatch):
+    """Blocking the Fourier sums bounds a sample's memory and changes only round-off."""
+    from drivengas.analysis import structure
+
+    rng = np.random.default_rng(7)
+    n = 1000
+    positions = rng.uniform(0.0, 60.0, (n, 2))
+    velocities = rng.normal(size=(n, 2))
+    acc = structure.StructureFactorAccumulator(60.0, 60.0, 1.0)
+    whole = acc.modes(positions, velocities)
+    monkeypatch.setattr(structure, "MODE_BLOCK", 97)  # uneven blocks, a short last one
+    blocked = acc.modes(positions, velocities)
+    for name, value in whole.items():
+        scale = np.abs(value).max()
+        np.testing.assert_allclose(blocked[name], value, rtol=0, atol=1e-12 * scale)

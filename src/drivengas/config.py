@@ -53,6 +53,14 @@ class Key:
     closed_low: bool = True
     closed_high: bool = True
     choices: tuple[str, ...] = ()
+    follows: str = ""
+    """The key whose value this key's default is derived from ("" for a fixed default)."""
+    follow_rule: str = ""
+    """How the default follows it, as the TOML template's placeholder (default: its name)."""
+
+    def placeholder(self) -> str:
+        """``<alpha>``: the value a following key takes by default, in the TOML template."""
+        return f"<{self.follow_rule or self.follows.rsplit('.', 1)[-1]}>"
 
     def range_text(self) -> str:
         """The allowed range, as it appears in error messages."""
@@ -112,6 +120,7 @@ KEYS: tuple[Key, ...] = (
         0.0,
         1.0,
         closed_low=False,
+        follows="system.alpha",
     ),
     Key(
         "system.temperature",
@@ -132,6 +141,8 @@ KEYS: tuple[Key, ...] = (
         "default: the Gamma whose mean-field temperature T_MF is system.temperature",
         0.0,
         None,
+        follows="system.temperature",
+        follow_rule="the Gamma whose T_MF is temperature",
     ),
     Key(
         "bath.dt",
@@ -166,7 +177,8 @@ KEYS: tuple[Key, ...] = (
         3000.0,
         "collisions per particle",
         "length of the measured run, after equilibration (one collision per particle "
-        "is 2 disk-disk collisions / N)",
+        "is 2 disk-disk collisions / N); whole intervals are run; --resume with a larger "
+        "value extends a run",
         0.0,
         None,
         closed_low=False,
@@ -225,7 +237,8 @@ KEYS: tuple[Key, ...] = (
         "float",
         5.0,
         "minutes",
-        "wall time between checkpoints (also written on Ctrl-C and at the end)",
+        "wall time between checkpoints after the first, which comes 30 s into the run or at "
+        "the end of equilibration (also written on Ctrl-C and at the end); --resume may change it",
         0.0,
         None,
         closed_low=False,
@@ -333,7 +346,12 @@ class Config:
         }
 
     def to_toml(self) -> str:
-        """TOML text that :func:`load_config` reads back to an equal Config."""
+        """TOML text that :func:`load_config` reads back to an equal Config.
+
+        Complete: every key is written with its value (result files and
+        checkpoints store this); :func:`template_toml` writes the keys that
+        follow another one as comments instead.
+        """
         return tomli_w.dumps(self.to_dict())
 
 
@@ -613,11 +631,63 @@ def config_of_result(attrs: Mapping[str, Any]) -> Config:
     return config_from_mapping(tomllib.loads(str(attrs["config_toml"])))
 
 
+TEMPLATE_HEADER = (
+    "# drivengas simulate configuration (`drivengas config` explains every key).\n"
+    "# A key written as a comment follows the key in its placeholder: set it to fix it.\n"
+)
+
+
+def _follows_default(config: Config, key: Key) -> bool:
+    """Whether ``config``'s value of ``key`` is the one its default derives from another key."""
+    data = config.to_dict()
+    section, name = key.path.split(".")
+    if name not in data[section]:
+        return True
+    del data[section][name]
+    try:
+        rebuilt = config_from_mapping(data)
+    except ConfigError:
+        return False
+    return replace(rebuilt, phi_requested=None) == replace(config, phi_requested=None)
+
+
+def template_toml(config: Config | None = None) -> str:
+    """TOML of ``config`` (default: the defaults) for a user to edit (``drivengas config --toml``).
+
+    As :meth:`Config.to_toml`, except that a key declared to follow another
+    (:attr:`Key.follows`) and at the value it follows is written as a
+    comment, ``# alpha_wall = <alpha>``: read back, it still follows, so
+    that editing ``alpha`` alone moves ``alpha_wall`` too.  Reads back to
+    an equal Config.
+    """
+    config = load_config() if config is None else config
+    data = config.to_dict()
+    parts = [TEMPLATE_HEADER]
+    if not data["intruders"]:  # a top-level key goes before the first table
+        parts.append("intruders = []\n")
+    for section in SECTIONS:
+        lines = [f"[{section}]"]
+        for key in KEYS:
+            owner, _, name = key.path.partition(".")
+            if owner != section:
+                continue
+            if key.follows and _follows_default(config, key):
+                lines.append(f"# {name} = {key.placeholder()}  (follows {key.follows} unless set)")
+            elif name in data[section]:
+                lines.append(tomli_w.dumps({name: data[section][name]}).strip())
+        parts.append("\n".join(lines) + "\n")
+    for table in data["intruders"]:
+        parts.append("[[intruders]]\n" + tomli_w.dumps(table))
+    return "\n".join(parts)
+
+
 def describe_keys(wrap: Callable[[str], str] = str) -> str:
     """A plain-text table of every key with its unit, default, range and meaning."""
     lines = []
     for key in KEYS:
         default = "(see doc)" if key.default is None else key.default
+        if key.follows:
+            default = f"follows {key.follows}"
         if key.path == "intruders":
             default = "two disks of radius 10 at (85, 100) and (115, 100)"
         lines.append(

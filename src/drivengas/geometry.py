@@ -2,7 +2,9 @@
 
 Contract: a shape is a frozen dataclass with a centre (x, y) [R] and a
 quadratic form; :meth:`chord` gives where a line parallel to an axis enters
-and leaves it, :func:`overlap` says whether two shapes intersect.
+and leaves it, :func:`overlap` says whether two shapes intersect and
+:func:`contact_distance` at which centre-to-centre distance along a
+direction they touch.
 
 Conventions: lengths in units of the gas-disk radius R; a :class:`Box` spans
 [0, lx) x [0, ly) with periodic boundaries; an :class:`Ellipse` has semi-axes
@@ -239,6 +241,9 @@ class Ellipse(_Conic):
 
 Intruder = Disk | Ellipse
 
+SHAPES: tuple[str, ...] = ("disk", "ellipse")
+"""The intruder shapes, as the configuration and the command line name them."""
+
 
 def contact_function(first: Intruder, second: Intruder, separation: ArrayLike) -> float:
     """Perram-Wertheim contact function of two ellipses.
@@ -260,6 +265,47 @@ def contact_function(first: Intruder, second: Intruder, separation: ArrayLike) -
 
     res = minimize_scalar(negative, bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-12})
     return -float(res.fun)
+
+
+def contact_distance(first: Intruder, second: Intruder, direction: ArrayLike) -> float:
+    """Centre-to-centre distance [R] at which two shapes touch along ``direction``.
+
+    With both orientations fixed and the centre of ``second`` at
+    ``first.center + s u`` (u the unit vector along ``direction``), the
+    shapes overlap for 0 <= s < s_c, touch at s = s_c and are apart beyond
+    (the set of separations at which two convex shapes overlap is convex
+    and contains 0).  The Perram-Wertheim function (:func:`contact_function`)
+    is quadratic in the separation, F(s u) = s^2 F(u), since G(lambda) does
+    not depend on it; hence s_c = 1 / sqrt(F(u)) in closed form, with no root
+    to bracket.  For two disks s_c = r_1 + r_2 in every direction.
+
+    Parameters
+    ----------
+    first, second : Disk or Ellipse
+        The two shapes; only their sizes and orientations enter, not their
+        centres.
+    direction : array_like, shape (2,)
+        Direction from the centre of ``first`` to that of ``second``; any
+        nonzero length.
+
+    Returns
+    -------
+    float
+        s_c [R].  The same for ``-direction`` and for the shapes exchanged
+        (both are centrally symmetric).
+
+    Raises
+    ------
+    ValueError
+        If ``direction`` is zero or not finite.
+    """
+    u = np.asarray(direction, dtype=float).reshape(2)
+    norm = float(np.hypot(u[0], u[1]))
+    if not (math.isfinite(norm) and norm > 0):
+        raise ValueError(f"direction = {tuple(u.tolist())} must be a finite nonzero vector")
+    if isinstance(first, Disk) and isinstance(second, Disk):
+        return first.radius + second.radius
+    return 1.0 / math.sqrt(contact_function(first, second, u / norm))
 
 
 def periodic_separation(first: Intruder, second: Intruder, box: Box) -> np.ndarray:

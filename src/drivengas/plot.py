@@ -224,116 +224,299 @@ def figure_structure_factors(ds: xr.Dataset) -> Figure:
     return fig
 
 
+def _run_config(ds: xr.Dataset) -> dict[str, Any]:
+    """The run's configuration as stored in ``config_toml`` (empty if absent)."""
+    import tomllib
+
+    try:
+        return tomllib.loads(str(ds.attrs["config_toml"]))
+    except (KeyError, tomllib.TOMLDecodeError):
+        return {}
+
+
+def _run_geometry(ds: xr.Dataset) -> tuple[Box | None, list[Intruder]]:
+    """The box and intruders of a simulation result, from its stored configuration."""
+    from drivengas.config import IntruderSpec
+
+    config = _run_config(ds)
+    side = config.get("system", {}).get("box")
+    if side is None:
+        return None, []
+    lx, ly = (side, side) if isinstance(side, int | float) else side
+    shapes = [IntruderSpec(**spec).to_geometry() for spec in config.get("intruders", [])]
+    return Box(float(lx), float(ly)), shapes
+
+
+def _time(ds: xr.Dataset, name: str) -> tuple[np.ndarray, str]:
+    """Times of coordinate ``name`` in R sqrt(m / T_MF) and the axis label.
+
+    Results store times in R sqrt(m/E), E the unit of ``system.temperature``;
+    with the run's T_MF known the axis is in its natural unit.
+    """
+    t = ds[name].values
+    t_mf = ds.attrs.get("t_mf")
+    if t_mf is None:
+        return t, r"$t$ [$R\sqrt{m/E}$], $E$: unit of system.temperature"
+    return t * np.sqrt(float(t_mf)), r"$t$ [$R\sqrt{m/T_{\rm MF}}$]"
+
+
 def plot_temperature_series(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
     """T(t) / T_MF of a simulation from its random start (paper Fig. 2a), steady mean dashed."""
     ax = _axes(ax)
-    ax.plot(ds["sample_time"].values, ds["temperature"].values, color="tab:blue", linewidth=0.8)
+    t, label = _time(ds, "sample_time")
+    ax.plot(t, ds["temperature"].values, color="tab:blue", linewidth=0.8)
     steady = ds.attrs.get("temperature")
     if steady is not None:
         ax.axhline(float(steady), color="0.3", linestyle="--", linewidth=1, label="steady mean")
         ax.legend(fontsize="small")
-    ax.set_xlabel(r"$t$ [$R\sqrt{m/E}$]")
+    ax.set_xlabel(label)
     ax.set_ylabel(r"$T / T_{\rm MF}$")
     return ax
 
 
-def _along_pair(ds: xr.Dataset, intruder: int) -> np.ndarray:
-    """Force series on ``intruder`` along x (the paper's F), [T_MF/R]."""
-    return ds["force"].isel(intruder=intruder, component=0).values
+def _force_component(ds: xr.Dataset, intruder: int) -> tuple[np.ndarray, str]:
+    """Series of the force on ``intruder`` [T_MF/R] and its symbol.
+
+    With two intruders: along A -> B (the paper's F, the summary's
+    ``force_x``); otherwise along the box's x axis.
+    """
+    from drivengas.geometry import label
+
+    force = ds["force"].isel(intruder=intruder).values
+    name = label(intruder)
+    axis = ds.attrs.get("pair_axis")
+    if ds.sizes.get("intruder", 0) == 2 and axis is not None:
+        return force @ np.asarray(axis, dtype=float), rf"$F_{name}$ along A$\to$B"
+    return force[:, 0], rf"$F_{{{name},x}}$ (box frame)"
+
+
+def _too_short(ax: Axes, n: int) -> None:
+    """The visible note on a force panel whose series is too short for statistics."""
+    from drivengas.analysis.statistics import MIN_INTERVALS_FOR_FIT
+
+    ax.text(
+        0.5, 0.5, f"too short for statistics:\n{n} intervals (a fit needs {MIN_INTERVALS_FOR_FIT})",
+        transform=ax.transAxes, ha="center", va="center", color="tab:red", fontsize="medium",
+        bbox={"facecolor": "white", "edgecolor": "tab:red", "alpha": 0.85},
+    )  # fmt: skip
 
 
 def plot_force_series(ds: xr.Dataset, ax: Axes | None = None, intruder: int = 1) -> Axes:
-    """Force on one intruder per interval against time (paper Fig. 2b)."""
+    """Force on one intruder per interval against time (paper Fig. 2b), its mean in red.
+
+    With two intruders the force is along A -> B, else along the box's x
+    axis; a series shorter than MIN_INTERVALS_FOR_FIT intervals says so.
+    """
+    from drivengas.analysis.statistics import MIN_INTERVALS_FOR_FIT
+
     ax = _axes(ax)
-    f = _along_pair(ds, intruder)
-    ax.plot(ds["interval_end"].values, f, color="tab:gray", linewidth=0.6)
-    ax.axhline(float(np.mean(f)) if f.size else 0.0, color="tab:red", linewidth=1)
-    ax.set_xlabel(r"$t$ [$R\sqrt{m/E}$]")
-    ax.set_ylabel(rf"$F_{{{chr(65 + intruder)},x}}$ [$T_{{\rm MF}}/R$]")
+    f, symbol = _force_component(ds, intruder)
+    t, label = _time(ds, "interval_end")
+    ax.plot(t, f, color="tab:gray", linewidth=0.6, marker="." if f.size < 50 else None)
+    if f.size:
+        mean = float(np.mean(f))
+        ax.axhline(mean, color="tab:red", linewidth=1, label=f"mean {mean:.3g}")
+        ax.legend(fontsize="x-small", loc="upper right")
+    if f.size < MIN_INTERVALS_FOR_FIT:
+        _too_short(ax, f.size)
+    ax.set_xlabel(label)
+    ax.set_ylabel(rf"{symbol} [$T_{{\rm MF}}/R$]")
     return ax
 
 
 def plot_force_distribution(ds: xr.Dataset, ax: Axes | None = None, intruder: int = 1) -> Axes:
-    """Distribution of the per-interval force with its Gaussian fit (paper Fig. 2c)."""
+    """Distribution of the per-interval force with its Gaussian fit (paper Fig. 2c).
+
+    Below MIN_INTERVALS_FOR_FIT intervals: the histogram alone, no fit, and a note.
+    """
+    from drivengas.analysis.statistics import MIN_INTERVALS_FOR_FIT, gaussian_fit
+
     ax = _axes(ax)
-    f = _along_pair(ds, intruder)
+    f, symbol = _force_component(ds, intruder)
     if f.size >= 2:
-        mean, sd = float(np.mean(f)), float(np.std(f))
         ax.hist(f, bins=max(10, int(np.sqrt(f.size))), density=True, color="0.75")
+    if f.size >= MIN_INTERVALS_FOR_FIT:
+        mean, sd = gaussian_fit(f)
         grid = np.linspace(mean - 4 * sd, mean + 4 * sd, 200)
         gauss = np.exp(-0.5 * ((grid - mean) / sd) ** 2) / (sd * np.sqrt(2 * np.pi))
         ax.plot(grid, gauss, "k--", label=f"Gaussian: mean {mean:.3g}, sd {sd:.3g}")
-        ax.legend(fontsize="x-small")
-    ax.set_xlabel(rf"$F_{{{chr(65 + intruder)},x}}$ [$T_{{\rm MF}}/R$]")
+        ax.legend(fontsize="x-small", title=f"{f.size} intervals", title_fontsize="x-small")
+    else:
+        _too_short(ax, f.size)
+    ax.set_xlabel(rf"{symbol} [$T_{{\rm MF}}/R$]")
     ax.set_ylabel("probability density")
     return ax
+
+
+def _energy_power(units: str) -> int:
+    """Power of the energy unit in a units string: 'E^2 R^2' -> 2, 'E R^2/m' -> 1, '1/R^2' -> 0."""
+    if "E^2" in units or "T_MF^2" in units:
+        return 2
+    return 1 if "E" in units or "T_MF" in units else 0
 
 
 def plot_structure_comparison(
     measured: xr.Dataset,
     predicted: xr.Dataset | None = None,
     ax: Axes | None = None,
-    components: Sequence[str] = ("nn", "tt", "ll"),
+    components: Sequence[str] = ("nn", "nT", "tt", "ll"),
 ) -> Axes:
-    """Measured S(k) (points with error bars) against the theory's full S(k) (lines)."""
+    """Measured |S(k)| (points with error bars) against the theory's full S(k) (lines).
+
+    Both in T_MF units: a measured S in the unit E of ``system.temperature``
+    is divided by T_MF [E] to its power (the result's ``t_mf``), the unit the
+    theory's S is in.  S_nT is negative; magnitudes are drawn.
+    """
     ax = _axes(ax)
     cmap = mpl.colormaps["tab10"]
+    t_mf = measured.attrs.get("t_mf")
+    # values above their errors set the lower limit: S_nT at large k is noise about
+    # zero, and its error bars would otherwise stretch the axis over decades
+    significant: list[np.ndarray] = []
     for c, name in enumerate(components):
         var = f"S_{name}"
         if var not in measured:
             continue
+        units = str(measured[var].attrs.get("units", ""))
+        power = _energy_power(units)
+        scale = float(t_mf) ** power if t_mf is not None else 1.0
+        shown = units.replace("E", "T_MF") if t_mf is not None else units
+        symbol = f"|{var}|" if name == "nT" else var
+        values = np.abs(measured[var].values) / scale
+        errors = measured[f"{var}_err"].values / scale
+        significant.append(values[(values > errors) & (values > 0)])
         ax.errorbar(
             measured["k"].values,
-            np.abs(measured[var].values),
-            yerr=measured[f"{var}_err"].values,
+            values,
+            yerr=errors,
             fmt="o",
             markersize=3,
             color=cmap(c),
-            label=f"{var} measured",
+            label=f"{symbol} [{shown}]",
         )
         if predicted is not None and var in predicted:
             ax.plot(
                 predicted["k"].values,
                 np.abs(predicted[var].sel(model="full").values),
                 color=cmap(c),
-                label=f"{var} theory",
             )
+    from matplotlib.ticker import NullFormatter
+
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.xaxis.set_minor_formatter(NullFormatter())  # k spans less than a decade: labels collide
+    shown_values = np.concatenate(significant) if significant else np.empty(0)
+    if shown_values.size:
+        ax.set_ylim(bottom=0.3 * float(shown_values.min()))
     ax.set_xlabel(r"$k$ [$1/R$]")
-    ax.set_ylabel(r"$S(k)$")
-    ax.legend(fontsize="x-small")
+    ax.set_ylabel(r"$|S_{ab}(k)|$")
+    title = "points: measured, lines: theory" if predicted is not None else "measured"
+    ax.legend(fontsize="x-small", title=title, title_fontsize="x-small", ncols=2)
     return ax
 
 
+def _draw_intruders(ax: Axes, box: Box, intruders: Sequence[Intruder]) -> None:
+    """Intruders as grey shapes labelled A, B, ..., periodic images included, clipped to the box."""
+    from matplotlib.patches import Ellipse as EllipsePatch
+
+    from drivengas.geometry import label
+
+    for i, body in enumerate(intruders):
+        if isinstance(body, Disk):
+            w = h = 2 * body.radius
+            angle = 0.0
+        else:
+            w, h, angle = 2 * body.a, 2 * body.b, float(np.degrees(body.theta))
+        for sx in (-box.lx, 0.0, box.lx):
+            for sy in (-box.ly, 0.0, box.ly):
+                ax.add_patch(
+                    EllipsePatch(
+                        (body.x + sx, body.y + sy), w, h, angle=angle,
+                        facecolor="0.55", edgecolor="k", linewidth=0.8, zorder=3,
+                    )
+                )  # fmt: skip
+        ax.text(body.x, body.y, label(i), color="white", ha="center", va="center", zorder=4)
+    ax.set_xlim(0, box.lx)
+    ax.set_ylim(0, box.ly)
+
+
 def plot_field_map(ds: xr.Dataset, name: str = "density_map", ax: Axes | None = None) -> Axes:
-    """A density or temperature map of the gas (bins inside intruders are blank)."""
+    """A density or temperature map of the gas, with the intruders drawn over it.
+
+    Bins no disk ever entered (inside and at the rims of the intruders) are
+    grey in either map: the temperature is undefined there and the density
+    zero, and both maps show them alike.
+    """
     ax = _axes(ax)
     var = ds[name]
-    mesh = ax.pcolormesh(ds["x"].values, ds["y"].values, var.values, shading="nearest")
+    values = var.values
+    if "density_map" in ds:
+        values = np.where(ds["density_map"].values > 0, values, np.nan)
+    cmap = mpl.colormaps["viridis"].with_extremes(bad="0.8")
+    mesh = ax.pcolormesh(ds["x"].values, ds["y"].values, values, shading="nearest", cmap=cmap)
     cbar = ax.figure.colorbar(mesh, ax=ax)
     cbar.set_label(f"{var.attrs.get('long_name', name)} [{var.attrs.get('units', '')}]")
+    box, intruders = _run_geometry(ds)
+    if box is not None:
+        _draw_intruders(ax, box, intruders)
     ax.set_aspect("equal")
     ax.set_xlabel(r"$x$ [$R$]")
     ax.set_ylabel(r"$y$ [$R$]")
     return ax
 
 
+def _simulation_title(ds: xr.Dataset) -> str:
+    """N, phi_gas, alpha, alpha_wall, dt, run length and seed of a result, on one line."""
+    config = _run_config(ds)
+    system, bath, run = (config.get(s, {}) for s in ("system", "bath", "run"))
+    attrs = ds.attrs
+    alpha = attrs.get("alpha", system.get("alpha"))
+    alpha_wall = attrs.get("alpha_wall", system.get("alpha_wall", alpha))
+    parts = [
+        f"$N$ = {attrs.get('n_particles', system.get('n_particles'))}",
+        rf"$\phi_{{\rm gas}}$ = {float(attrs['phi_gas']):.4f}" if "phi_gas" in attrs else None,
+        rf"$\alpha$ = {alpha:g}" if alpha is not None else None,
+        rf"$\alpha_{{\rm wall}}$ = {alpha_wall:g}" if alpha_wall is not None else None,
+        rf"$\Delta t$ = {bath['dt']:g} mean free times" if "dt" in bath else None,
+        f"run {run['equilibration']:g} + {run['collisions_per_particle']:g} collisions per "
+        f"particle ({ds.sizes.get('interval', 0)} intervals of {run['interval']:g})"
+        if {"equilibration", "collisions_per_particle", "interval"} <= run.keys()
+        else None,
+        f"seed {attrs.get('seed', run.get('seed'))}",
+    ]
+    return ", ".join(p for p in parts if p is not None)
+
+
 def figure_simulation(ds: xr.Dataset, predicted: xr.Dataset | None = None) -> Figure:
-    """Overview of one run: T(t), force series and distribution (Fig. 2), S(k), maps."""
-    fig = Figure(figsize=(13.0, 7.5), layout="constrained")
+    """Overview of one run: T(t), force series and distribution (Fig. 2), S(k), maps.
+
+    The force panels show B along A -> B with two intruders, else A along
+    the box's x axis; ``predicted`` (:func:`~drivengas.theory.figures.structure_factor_curves`)
+    adds the theory's S(k) to the measured one.
+    """
+    fig = Figure(figsize=(13.0, 7.8), layout="constrained")
+    fig.suptitle(_simulation_title(ds), fontsize="medium")
     axes = fig.subplots(2, 3)
     plot_temperature_series(ds, ax=axes[0, 0])
-    has_force = ds["force"].sizes.get("interval", 0) > 0 and ds["force"].sizes["intruder"] > 0
-    intruder = 1 if has_force and ds["force"].sizes["intruder"] > 1 else 0
-    if has_force:
+    n_intruders = ds["force"].sizes.get("intruder", 0)
+    intruder = 1 if n_intruders == 2 else 0
+    if n_intruders:
         plot_force_series(ds, ax=axes[0, 1], intruder=intruder)
         plot_force_distribution(ds, ax=axes[0, 2], intruder=intruder)
+    else:
+        for ax in axes[0, 1:]:
+            ax.text(0.5, 0.5, "no intruders: no force", ha="center", va="center")
+            ax.set_axis_off()
     if "S_nn" in ds:
         plot_structure_comparison(ds, predicted, ax=axes[1, 0])
+    else:
+        axes[1, 0].set_axis_off()
     if "density_map" in ds:
         plot_field_map(ds, "density_map", ax=axes[1, 1])
         plot_field_map(ds, "temperature_map", ax=axes[1, 2])
+    else:
+        for ax in axes[1, 1:]:
+            ax.set_axis_off()
     return fig
 
 

@@ -30,6 +30,8 @@ from numpy.typing import ArrayLike
 from drivengas.analysis.statistics import block_average
 
 FIELDS = ("nn", "nT", "TT", "ll", "tt")
+MODE_BLOCK = 8192
+"""Particles per block of the Fourier sums in :meth:`StructureFactorAccumulator.modes`."""
 
 
 def box_wave_vectors(lx: float, ly: float, k_max: float) -> tuple[np.ndarray, np.ndarray]:
@@ -113,12 +115,26 @@ class StructureFactorAccumulator:
         # exp(-i k.r) = exp(-i kx x) exp(-i ky y): two small tables and a matrix product.
         ix = np.arange(self.i.min(), self.i.max() + 1)
         jy = np.arange(0, self.j.max() + 1)
-        ex = _phase_table(np.exp(-2j * np.pi * r[:, 0] / self.lx), int(ix[0]), int(ix[-1]))
-        ey = _phase_table(np.exp(-2j * np.pi * r[:, 1] / self.ly), 0, int(jy[-1]))
         weights = np.column_stack((np.ones(N), e - T, c[:, 0], c[:, 1]))
-        # sum_n w_n ex_ni ey_nj for the four weights at once, as one complex matrix product
-        left = (weights[:, :, None] * ex[:, None, :]).reshape(N, -1)
-        grids = (left.T @ ey).reshape(weights.shape[1], ix.size, jy.size)
+        # The tables take N (5 n_ix + n_jy) complex numbers: summed over blocks of
+        # MODE_BLOCK particles, a sample's memory stays bounded at any N (one block,
+        # and so the same bits, up to MODE_BLOCK).
+        grids: np.ndarray | None = None
+        for start in range(0, N, MODE_BLOCK):
+            block = slice(start, min(N, start + MODE_BLOCK))
+            x, y = r[block, 0], r[block, 1]
+            ex = _phase_table(np.exp(-2j * np.pi * x / self.lx), int(ix[0]), int(ix[-1]))
+            ey = _phase_table(np.exp(-2j * np.pi * y / self.ly), 0, int(jy[-1]))
+            # sum_n w_n ex_ni ey_nj for the four weights at once, as one complex matrix product
+            left = (weights[block, :, None] * ex[:, None, :]).reshape(x.size, -1)
+            product = (left.T @ ey).reshape(weights.shape[1], -1)
+            if grids is None:
+                grids = product
+            else:
+                grids += product
+            del ex, ey, left, product  # before the next block's tables are built
+        assert grids is not None  # N >= 1
+        grids = grids.reshape(weights.shape[1], ix.size, jy.size)
         sel = grids[:, self.i - ix[0], self.j]
         dn, de, vx, vy = sel
         khat = self.k_vectors / self.k[:, None]

@@ -1,4 +1,4 @@
-"""What the command groups share: input checks, option types, tables, progress bars.
+"""What the command groups share: input checks, option types, tables, progress reports.
 
 Every command validates its options before any work and reports bad input as
 ``Error: --option = value ...`` with exit code 2 and no traceback.
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -15,7 +16,13 @@ from typing import Annotated, Any, NoReturn
 
 import typer
 
-from drivengas.theory.force import STRUCTURES
+from drivengas.geometry import SHAPES
+from drivengas.theory.force import (
+    REFERENCE_BOX,
+    REFERENCE_INTRUDER_RADIUS,
+    REFERENCE_PHI,
+    STRUCTURES,
+)
 
 
 class UsageError(Exception):
@@ -49,6 +56,12 @@ def check_structure(structure: str) -> None:
         raise UsageError(f"--structure = {structure!r} is not one of {', '.join(STRUCTURES)}")
 
 
+def check_shape(shape: str) -> None:
+    """Raise UsageError unless ``shape`` is one of the intruder shapes."""
+    if shape not in SHAPES:
+        raise UsageError(f"--shape = {shape!r} is not one of {', '.join(SHAPES)}")
+
+
 def check_state(phi: float, alpha: float) -> None:
     """Raise UsageError unless (phi, alpha) is a state the theory covers."""
     from drivengas.theory.enskog import MAX_PHI
@@ -57,8 +70,25 @@ def check_state(phi: float, alpha: float) -> None:
     check_range("--alpha", alpha, 0.0, 1.0, False, True)
 
 
+def _reference_phi_gas() -> float:
+    """phi_gas of the reference run: its N disks over the box minus the two intruders."""
+    n = round(REFERENCE_PHI * REFERENCE_BOX**2 / math.pi)
+    return n * math.pi / (REFERENCE_BOX**2 - 2 * math.pi * REFERENCE_INTRUDER_RADIUS**2)
+
+
 PhiOption = Annotated[
-    float, typer.Option(help="Area fraction of the gas (default: 3000 disks in L = 200 R).")
+    float,
+    typer.Option(
+        help="Area fraction phi of the homogeneous gas whose structure factors, pressure "
+        "and T_MF the theory uses; the intruders take no area from it (default: "
+        f"{round(REFERENCE_PHI * REFERENCE_BOX**2 / math.pi)} disks in L = {REFERENCE_BOX:g} "
+        "R). To compare with a simulation, pass that run's phi_gas, the area fraction of "
+        "its gas outside the intruders (printed by drivengas simulate; "
+        f"{_reference_phi_gas():.4f} at system.phi = {REFERENCE_PHI:.4g}), not its "
+        f"system.phi.  [default: {REFERENCE_PHI:.4g}]",
+        # written into the help: a string show_default is printed in parentheses
+        show_default=False,
+    ),
 ]
 AlphaOption = Annotated[float, typer.Option(help="Normal restitution coefficient, in (0, 1].")]
 BoxOption = Annotated[float, typer.Option(help="Side L of the square periodic box [R].")]
@@ -69,7 +99,17 @@ RadiusOption = Annotated[
     float, typer.Option("--intruder-radius", help="Radius R_I of disk intruders [R].")
 ]
 StructureOption = Annotated[
-    str, typer.Option(help="Structure-factor reading: leading, full or nonequilibrium.")
+    str,
+    typer.Option(
+        metavar=f"[{'|'.join(STRUCTURES)}]",
+        help=f"Structure-factor reading, one of {', '.join(STRUCTURES)}.",
+    ),
+]
+ShapeOption = Annotated[
+    str,
+    typer.Option(
+        metavar=f"[{'|'.join(SHAPES)}]", help=f"Intruder shape, one of {', '.join(SHAPES)}."
+    ),
 ]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
 
@@ -203,11 +243,240 @@ def cluster_options(
     return slurm_options
 
 
+PROGRESS_EVERY_FRACTION = 0.1
+"""A plain progress line whenever this fraction more of the work is done ..."""
+PROGRESS_EVERY_SECONDS = 300.0
+"""... or this much wall time [s] has passed since the last line, whichever comes first."""
+
+
+class ProgressLines:
+    """Plain progress lines for a log: what a command prints when stderr is not a terminal.
+
+    A Slurm log or a ``nohup`` file keeps every byte a progress bar redraws,
+    so instead of a bar: a line at the start (:meth:`start`); a line at the
+    first update (the rate shows early); then a line whenever
+    ``every_fraction`` more of the work is done or ``every_seconds`` have
+    passed since the last line, whichever comes first; and a line at the end
+    (the update that reaches 100 %, else :meth:`finish` or :meth:`stop`).
+    Each update line gives the percentage done, the collisions per second,
+    the estimated time left and the time since the reporter was made::
+
+        drivengas simulate: 40% done (measuring), 2.31e+06 collisions/s, 1:02 left, 0:41 elapsed
+
+    Parameters
+    ----------
+    name : str
+        Prefix of every line (``drivengas simulate``).
+    write : callable, optional
+        Prints one line (default: to stderr, flushed).
+    clock : callable, optional
+        Monotonic wall time [s] (default :func:`time.monotonic`).
+    every_fraction : float, optional
+        Fraction of the work between lines.
+    every_seconds : float, optional
+        Wall time between lines [s].
+    """
+
+    def __init__(
+        self,
+        name: str,
+        write: Callable[[str], None] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        every_fraction: float = PROGRESS_EVERY_FRACTION,
+        every_seconds: float = PROGRESS_EVERY_SECONDS,
+    ) -> None:
+        self.name = name
+        self._write = write or (lambda text: typer.echo(text, err=True))
+        self._clock = clock
+        self.every_fraction = every_fraction
+        self.every_seconds = every_seconds
+        self._started = clock()
+        self._last_time: float | None = None  # of the last update line
+        self._last_fraction = 0.0
+        self._latest: tuple[float, float, str] | None = None  # fraction, rate, detail
+        self._ended = False
+
+    def start(self, text: str) -> None:
+        """Print the start line, ``name: text``."""
+        self._write(f"{self.name}: {text}")
+
+    def update(
+        self, fraction: float, collisions_per_second: float, seconds_left: float, detail: str = ""
+    ) -> None:
+        """Report the state of the work; prints a line when one is due (class docstring).
+
+        Parameters
+        ----------
+        fraction : float
+            Fraction of the work done, in [0, 1].
+        collisions_per_second : float
+            Collisions per wall-clock second [1/s] (NaN or 0: not known yet).
+        seconds_left : float
+            Estimated wall time left [s] (inf: not known yet).
+        detail : str, optional
+            Shown in parentheses after the percentage (the phase, tasks done).
+        """
+        if self._ended:
+            return
+        now = self._clock()
+        fraction = min(max(float(fraction), 0.0), 1.0)
+        self._latest = (fraction, collisions_per_second, detail)
+        due = (
+            self._last_time is None
+            or fraction >= 1.0
+            # (the tolerance: 0.3 - 0.2 < 0.1 in binary)
+            or fraction - self._last_fraction >= self.every_fraction - 1e-9
+            or now - self._last_time >= self.every_seconds
+        )
+        if not due:
+            return
+        left = 0.0 if fraction >= 1.0 else seconds_left
+        self._write(
+            f"{self.name}: {_percent_text(fraction)} done{_detail_text(detail)}, "
+            f"{_rate_text(collisions_per_second)}, {_left_text(left)} left, "
+            f"{duration_text(now - self._started)} elapsed"
+        )
+        self._last_time, self._last_fraction = now, fraction
+        self._ended = fraction >= 1.0
+
+    def finish(self) -> None:
+        """The end line of work that ended normally, unless the 100 % line was it."""
+        if self._ended:
+            return
+        self._ended = True
+        elapsed = duration_text(self._clock() - self._started)
+        if self._latest is None:  # nothing was left to run
+            self._write(f"{self.name}: finished, {elapsed} elapsed")
+            return
+        fraction, rate, detail = self._latest
+        self._write(
+            f"{self.name}: ended at {_percent_text(fraction)} done{_detail_text(detail)}, "
+            f"{_rate_text(rate)}, {elapsed} elapsed"
+        )
+
+    def stop(self) -> None:
+        """The end line of work stopped by an error or an interrupt (after an update only)."""
+        if self._ended or self._latest is None:
+            return
+        self._ended = True
+        fraction, _, detail = self._latest
+        self._write(
+            f"{self.name}: stopped at {_percent_text(fraction)} done{_detail_text(detail)}, "
+            f"{duration_text(self._clock() - self._started)} elapsed"
+        )
+
+    @contextmanager
+    def running(self) -> Iterator[ProgressLines]:
+        """Within the block the work runs; at its end :meth:`finish`, or :meth:`stop` on error."""
+        try:
+            yield self
+        except BaseException:
+            self.stop()
+            raise
+        self.finish()
+
+
+def _percent_text(fraction: float) -> str:
+    # floored, so that 100% means done
+    return f"{math.floor(100.0 * fraction + 1e-9):d}%"
+
+
+def _detail_text(detail: str) -> str:
+    return f" ({detail})" if detail else ""
+
+
+def _rate_text(rate: float) -> str:
+    return f"{rate:.3g} collisions/s" if math.isfinite(rate) and rate > 0 else "? collisions/s"
+
+
+def _left_text(seconds: float) -> str:
+    return duration_text(seconds) if math.isfinite(seconds) and seconds >= 0 else "?"
+
+
 @contextmanager
-def sweep_progress() -> Iterator[Callable[[Any], None] | None]:
-    """A rich progress bar (tasks done, collisions/s over all workers, time left) on a terminal."""
+def simulation_progress(start: str | None = None) -> Iterator[Callable[[Any], None]]:
+    """Progress of one run: a rich bar on a terminal, else :class:`ProgressLines`.
+
+    Parameters
+    ----------
+    start : str, optional
+        What the run is, printed first as ``drivengas simulate: start``.
+
+    Yields
+    ------
+    callable
+        Takes a :class:`drivengas.md.runner.Progress` after every step.
+    """
+    name = "drivengas simulate"
     if not sys.stderr.isatty():
-        yield None
+        lines = ProgressLines(name)
+        if start:
+            lines.start(start)
+
+        def report(p: Any) -> None:
+            # run time so far per step (this and earlier invocations, no compilation)
+            left = p.wall_seconds * (p.total_steps - p.step) / p.step if p.step > 0 else math.inf
+            lines.update(p.step / max(p.total_steps, 1), p.collisions_per_second, left, p.phase)
+
+        with lines.running():
+            yield report
+        return
+    if start:
+        typer.echo(f"{name}: {start}", err=True)
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("t = {task.fields[t]:.4g}"),
+        TextColumn("{task.fields[cpp]:.0f} coll/particle"),
+        TextColumn("{task.fields[rate]:.3g} coll/s"),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+    ) as bar:
+        task = bar.add_task("starting", total=1, t=0.0, cpp=0.0, rate=0.0)
+
+        def update(p: Any) -> None:
+            bar.update(
+                task,
+                completed=p.step,
+                total=p.total_steps,
+                description=p.phase,
+                t=p.time,
+                cpp=p.collisions_per_particle,
+                rate=p.collisions_per_second,
+            )
+
+        yield update
+
+
+@contextmanager
+def sweep_progress(name: str = "drivengas sweep") -> Iterator[Callable[[Any], None]]:
+    """Progress of a sweep's tasks: a rich bar on a terminal, else :class:`ProgressLines`.
+
+    Parameters
+    ----------
+    name : str
+        The command, prefix of the plain lines (``drivengas reproduce``).
+
+    Yields
+    ------
+    callable
+        Takes a :class:`drivengas.sweep.SweepProgress` after every task.
+    """
+    if not sys.stderr.isatty():
+        lines = ProgressLines(name)
+
+        def report(p: Any) -> None:
+            fraction = p.tasks_done / p.tasks_total if p.tasks_total else 1.0
+            detail = f"{p.tasks_done}/{p.tasks_total} tasks"
+            if p.failed:
+                detail += f", {p.failed} failed"
+            lines.update(fraction, p.collisions_per_second, p.seconds_left, detail)
+
+        with lines.running():
+            yield report
         return
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -17,19 +14,25 @@ from drivengas.cli.common import (
     dump_json,
     pm_text,
     print_table,
+    simulation_progress,
     user_errors,
 )
 
 
 def config_command(
     toml: Annotated[
-        bool, typer.Option("--toml", help="Print the default configuration as TOML.")
+        bool,
+        typer.Option(
+            "--toml",
+            help="Print the default configuration as TOML to edit; keys whose default "
+            "follows another key (alpha_wall, noise) are comments, so they keep following.",
+        ),
     ] = False,
 ) -> None:
     """Every configuration key of `drivengas simulate`, with unit, default and range."""
-    from drivengas.config import describe_keys, load_config
+    from drivengas.config import describe_keys, template_toml
 
-    typer.echo(load_config().to_toml() if toml else describe_keys())
+    typer.echo(template_toml() if toml else describe_keys(), nl=not toml)
 
 
 def simulate(
@@ -47,7 +50,13 @@ def simulate(
         "drivengas-run"
     ),
     resume: Annotated[
-        bool, typer.Option("--resume", help="Continue from the checkpoint in --out.")
+        bool,
+        typer.Option(
+            "--resume",
+            help="Continue the run in --out from its checkpoint; a larger "
+            "run.collisions_per_particle (or another run.checkpoint_minutes) extends "
+            "it, finished or not; nothing else may change.",
+        ),
     ] = False,
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Start afresh even if --out holds a run.")
@@ -56,13 +65,27 @@ def simulate(
 ) -> None:
     """Event-driven simulation of the driven gas around fixed intruders.
 
-    Forces are on intruder B (the second) along the A->B axis, positive =
-    repulsive, in T_MF/R; `drivengas config` lists every key.
+    Forces are in T_MF/R: with two intruders, on B (the second) along the
+    A->B axis (positive = repulsive) and across it, and (F_B - F_A)/2; with
+    any other number, on each intruder along the box's x and y axes.
+    `drivengas config` lists every key.
     """
     from drivengas.config import ConfigError, load_config
-    from drivengas.md.runner import CHECKPOINT_NAME, RESULT_NAME, RunInterrupted, run_simulation
+    from drivengas.md.memory import GB, available_memory_bytes, check_memory
+    from drivengas.md.runner import (
+        CHECKPOINT_NAME,
+        RESULT_NAME,
+        RunInterrupted,
+        checkpoint_status,
+        run_simulation,
+    )
 
     with user_errors():
+        if resume and overwrite:
+            raise UsageError(
+                "--resume and --overwrite contradict each other: --resume continues the "
+                "run in --out, --overwrite replaces it; pass one"
+            )
         try:
             config = load_config(config_file, set_values or [])
         except ConfigError as err:
@@ -78,15 +101,28 @@ def simulate(
             )
         if resume and not (out / CHECKPOINT_NAME).exists():
             raise UsageError(f"--resume: there is no {CHECKPOINT_NAME} in {str(out)!r}")
-    if sys.stderr.isatty():
-        typer.echo(
-            f"drivengas simulate: N = {config.n_particles}, "
-            f"{config.equilibration:g} + {config.collisions_per_particle:g} collisions per "
-            "particle (the very first run also compiles the engine, about 25 s)",
-            err=True,
-        )
+        if resume:
+            done, total = checkpoint_status(config, out)
+            if done == total and (out / RESULT_NAME).exists():
+                intervals = int(config.collisions_per_particle // config.interval)
+                typer.echo(
+                    f"Nothing to add: {str(out)!r} holds a finished run with all {intervals} "
+                    f"intervals of run.interval = {config.interval:g} that "
+                    f"run.collisions_per_particle = {config.collisions_per_particle:g} asks "
+                    f"for; {RESULT_NAME}, result.png and {CHECKPOINT_NAME} are unchanged "
+                    "(a larger run.collisions_per_particle extends it)",
+                    err=True,
+                )
+                raise typer.Exit(0)
+        # before anything is allocated: a run that cannot fit is refused, not killed
+        estimate = check_memory(config)
+    start = (
+        f"N = {config.n_particles}, "
+        f"{config.equilibration:g} + {config.collisions_per_particle:g} collisions per "
+        "particle (the very first run also compiles the engine, about 25 s)"
+    )
     try:
-        with _simulation_progress() as progress:
+        with simulation_progress(start) as progress:
             output = run_simulation(config, out, resume=resume, progress=progress)
     except RunInterrupted as err:
         typer.echo(f"Interrupted: {err}. Continue with --resume.", err=True)
@@ -97,55 +133,128 @@ def simulate(
     except RuntimeError as err:  # inelastic collapse and other engine failures
         typer.echo(f"Error: {err}", err=True)
         raise typer.Exit(1) from None
+    except MemoryError:  # the estimate fell short, or other programs took the memory
+        available = available_memory_bytes()
+        room = "unknown" if available is None else f"{available / GB:.3g} GB"
+        typer.echo(
+            f"Error: out of memory (the run was estimated at {estimate / GB:.3g} GB; "
+            f"available now: {room}); lower system.n_particles or system.box, or set "
+            "run.structure_every = 0",
+            err=True,
+        )
+        raise typer.Exit(1) from None
     summary = output.summary
     _write_simulation_figure(output.dataset, out / "result.png")
     if as_json:
         typer.echo(dump_json(summary))
         return
-    rows = [
+    print_table(f"drivengas simulate -> {out / RESULT_NAME}", _summary_rows(summary))
+
+
+def _error_note(samples: int) -> str:
+    """:func:`few_intervals_note` for a series of per-step (or per-sample) values."""
+    from drivengas.analysis.statistics import MIN_INTERVALS_FOR_ERRORS
+
+    if samples >= MIN_INTERVALS_FOR_ERRORS:
+        return ""
+    return f"(only {samples} samples: error unreliable below {MIN_INTERVALS_FOR_ERRORS})"
+
+
+def _with_note(text: str, note: str) -> str:
+    return f"{text} {note}" if note and "+-" in text else text
+
+
+def _memory_text(n_bytes: int) -> tuple[str, str]:
+    """(value, unit) of a byte count in MB below a gigabyte, else in GB."""
+    if n_bytes >= 1e9:
+        return f"{n_bytes / 1e9:.3g}", "GB"
+    return f"{n_bytes / 1e6:.3g}", "MB"
+
+
+def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
+    """The (quantity, value, unit) rows of the `drivengas simulate` table.
+
+    An error bar that rests on few samples says so beside it: the forces'
+    errors come from the interval series and carry
+    :func:`~drivengas.analysis.statistics.few_intervals_note`; the errors of
+    T_s, Z, the collision frequency, T_coll and a2 come from the per-step
+    series (one sample per ``run.sample_every``, usually hundreds) and a2
+    local's from the structure samples, and the same rule holds for them
+    with their own sample counts: an error estimated from fewer than
+    MIN_INTERVALS_FOR_ERRORS samples is flagged.
+    """
+    from drivengas.analysis.statistics import few_intervals_note
+    from drivengas.geometry import label
+
+    energy = "E (unit of system.temperature)"
+    step_note = _error_note(int(summary.get("measured_steps", 0)))
+    sample_note = _error_note(int(summary.get("structure_samples", 0)))
+    force_note = few_intervals_note(int(summary["intervals"]))
+
+    def per_step(key: str) -> str:
+        return _with_note(pm_text(summary, key), step_note)
+
+    memory, memory_unit = _memory_text(int(summary["memory_bytes"]))
+    rows: list[tuple[str, Any, str]] = [
         ("gas disks N", summary["n_particles"], ""),
         (
             "area fraction phi (box) / phi_gas",
             f"{summary['phi']:.4f} / {summary['phi_gas']:.4f}",
             "",
         ),
-        ("collisions per particle", summary["collisions_per_particle"], ""),
-        ("steady temperature T_s", pm_text(summary, "temperature"), "T_MF"),
-        ("T_MF", summary["t_mf"], "E"),
-        ("Z = p / (n T) (Enskog)", f"{pm_text(summary, 'z')} ({summary['z_enskog']:.4f})", ""),
         (
-            "collision frequency (Enskog)",
-            f"{pm_text(summary, 'collision_frequency')} "
-            f"({summary['collision_frequency_enskog']:.4f})",
-            summary["collision_frequency_units"],
-        ),
-        ("collision temperature T_coll", pm_text(summary, "collision_temperature"), "T_MF"),
-        ("a2 (van Noije & Ernst)", f"{pm_text(summary, 'a2')} ({summary['a2_theory']:.4f})", ""),
-        (
-            f"a2 local, cells of {summary['a2_local_cell']:g} R",
-            pm_text(summary, "a2_local"),
+            "alpha (gas-gas) / alpha_wall (gas-intruder)",
+            f"{summary['alpha']:g} / {summary['alpha_wall']:g}",
             "",
         ),
-        ("energy balance", summary["energy_balance"], "E"),
+        (
+            "collisions per particle, total (incl. equilibration)",
+            summary["collisions_per_particle"],
+            "",
+        ),
+        (
+            "collisions per particle, measured (after equilibration)",
+            summary["measured_collisions_per_particle"],
+            "",
+        ),
+        ("force intervals measured", summary["intervals"], ""),
+        ("steady temperature T_s", per_step("temperature"), "T_MF"),
+        ("mean-field temperature T_MF", summary["t_mf"], energy),
+        ("Z = p / (n T) (Enskog)", f"{per_step('z')} ({summary['z_enskog']:.4f})", ""),
+        (
+            "collision frequency (Enskog)",
+            f"{per_step('collision_frequency')} ({summary['collision_frequency_enskog']:.4f})",
+            summary["collision_frequency_units"],
+        ),
+        ("collision temperature T_coll", per_step("collision_temperature"), "T_MF"),
+        ("a2 (van Noije & Ernst)", f"{per_step('a2')} ({summary['a2_theory']:.4f})", ""),
+        (
+            f"a2 local, cells of {summary['a2_local_cell']:g} R",
+            _with_note(pm_text(summary, "a2_local"), sample_note),
+            "",
+        ),
+        ("energy balance (change - injected + lost)", summary["energy_balance"], energy),
+        ("memory (estimated)", memory, memory_unit),
         ("collisions per second", summary["collisions_per_second"], "1/s"),
         ("compiling the engine (cached after the first run)", summary["compile_seconds"], "s"),
     ]
-    if summary["force_x"] is not None:
-        rows.append(
-            (
-                "force on B along A->B",
-                pm_text(summary, "force_x"),
-                "T_MF/R",
+    forces = summary.get("intruder_forces") or []
+    if len(forces) == 2:
+        for name, key in (
+            ("force on B along A->B (x-axis of the pair; +: repulsive)", "force_x"),
+            ("force on B across A->B (y-axis of the pair)", "force_y"),
+            ("(F_B - F_A)/2 along A->B: the force to quote", "force_antisymmetric"),
+        ):
+            rows.append((name, _with_note(pm_text(summary, key), force_note), "T_MF/R"))
+    else:
+        for entry in forces:
+            name = (
+                f"force on {label(entry['index'])} ({entry['shape']} at "
+                f"({entry['x']:g}, {entry['y']:g})), box frame"
             )
-        )
-        rows.append(
-            (
-                "force on B across",
-                pm_text(summary, "force_y"),
-                "T_MF/R",
-            )
-        )
-    print_table(f"drivengas simulate -> {out / RESULT_NAME}", rows)
+            value = f"F_x = {pm_text(entry, 'fx')}, F_y = {pm_text(entry, 'fy')}"
+            rows.append((name, _with_note(value, force_note), "T_MF/R"))
+    return rows
 
 
 def _write_simulation_figure(ds: Any, path: Path) -> None:
@@ -157,9 +266,11 @@ def _write_simulation_figure(ds: Any, path: Path) -> None:
     from drivengas.theory.figures import structure_factor_curves
 
     predicted = None
-    if "k" in ds.coords and float(ds.attrs.get("alpha", 1.0)) < 1.0:
+    driven = float(ds.attrs.get("alpha", 1.0)) < 1.0 and float(ds.attrs.get("noise", 0.0)) > 0
+    if "k" in ds.coords and driven:
         k = ds["k"].values
-        # The theory at the measured steady temperature's state point (T in T_MF units).
+        # The theory of the driven gas at phi_gas and alpha, in T_MF units; the figure
+        # draws the measured S in the same units.
         predicted = structure_factor_curves(
             k=np.geomspace(k.min(), k.max(), 100), phi=float(ds.attrs["phi_gas"]),
             alpha=float(ds.attrs["alpha"]),
@@ -167,37 +278,3 @@ def _write_simulation_figure(ds: Any, path: Path) -> None:
     fig = plot.figure_simulation(ds, predicted)
     with io.atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
-
-
-@contextmanager
-def _simulation_progress() -> Iterator[Callable[[Any], None] | None]:
-    """A rich progress bar (simulated time, cpp, collisions/s, time left) on a terminal."""
-    if not sys.stderr.isatty():
-        yield None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("t = {task.fields[t]:.4g}"),
-        TextColumn("{task.fields[cpp]:.0f} coll/particle"),
-        TextColumn("{task.fields[rate]:.3g} coll/s"),
-        TimeRemainingColumn(),
-        console=Console(stderr=True),
-    ) as bar:
-        task = bar.add_task("starting", total=1, t=0.0, cpp=0.0, rate=0.0)
-
-        def update(p: Any) -> None:
-            bar.update(
-                task,
-                completed=p.step,
-                total=p.total_steps,
-                description=p.phase,
-                t=p.time,
-                cpp=p.collisions_per_particle,
-                rate=p.collisions_per_second,
-            )
-
-        yield update

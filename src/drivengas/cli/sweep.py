@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -18,6 +17,7 @@ from drivengas.cli.common import (
     cluster_options,
     dump_json,
     interrupted,
+    pm_text,
     print_table,
     report_failures,
     sweep_progress,
@@ -74,17 +74,22 @@ def sweep_command(
             raise UsageError(str(err)) from None
     _warn_default_drift(sweep, out, sweep_file)
     n_runs = len(sweep.unique_points()) * sweep.replicas
-    if sys.stderr.isatty():
-        typer.echo(
-            f"drivengas sweep: {len(sweep.points)} state points x {sweep.replicas} replicas "
-            f"({n_runs} runs) -> {out}",
-            err=True,
-        )
+    typer.echo(  # the start line, on a terminal and in a batch log alike
+        f"drivengas sweep: {len(sweep.points)} state points x {sweep.replicas} replicas "
+        f"({n_runs} runs) -> {out}",
+        err=True,
+    )
     try:
         report, merged = _run_sweep(sweep, out, scheduler, workers, slurm_options)
     except KeyboardInterrupt:
         interrupted(out)
-    result = {**report.to_dict(), "out": str(out), "merged": str(out / "sweep.nc")}
+    points = point_summaries(sweep, merged)
+    result = {
+        **report.to_dict(),
+        "out": str(out),
+        "merged": str(out / "sweep.nc"),
+        "state_points": points,
+    }
     if as_json:
         typer.echo(dump_json(result))
     else:
@@ -98,7 +103,101 @@ def sweep_command(
             ("failed replicas", len(report.failures), ""),
         ]
         print_table(f"drivengas sweep -> {out / 'sweep.nc'}", rows)
+        _print_points(points)
     report_failures(report.failures)
+
+
+POINT_QUANTITIES = (
+    ("temperature", "T_s/T_MF"),
+    ("z", "Z"),
+    ("force_antisymmetric", "(F_B - F_A)/2"),
+)
+"""The merged observables the summary shows per state point: (name in sweep.nc, heading)."""
+
+
+def point_summaries(sweep: Any, merged: Any) -> list[dict[str, Any]]:
+    """Per state point: its grid values, finished replicas, intervals and main observables.
+
+    Parameters
+    ----------
+    sweep : drivengas.sweep.Sweep
+        The sweep.
+    merged : xarray.Dataset
+        Its :func:`drivengas.sweep.merge_sweep` Dataset: each value is the mean
+        over the finished replicas, its error the replicas' scatter / sqrt(R)
+        (R >= 2), else the one replica's block-averaged error.
+
+    Returns
+    -------
+    list of dict
+        One per state point in grid order: ``point`` {key: value text},
+        ``replicas`` (finished), ``intervals`` (force intervals, summed over
+        the finished replicas), and ``temperature`` [T_MF], ``z`` [1],
+        ``force_antisymmetric`` [T_MF/R], each with ``_err``; None where
+        nothing finished (or, for the force, without two intruders).
+    """
+    import numpy as np
+
+    def number(name: str, index: tuple[int, ...]) -> float | None:
+        value = float(merged[name].values[index])
+        return value if np.isfinite(value) else None
+
+    summaries = []
+    for point in sweep.points:
+        intervals = merged["intervals"].values[point.index]
+        entry: dict[str, Any] = {
+            "point": sweep.describe(point),
+            "replicas": int(merged["n_replicas"].values[point.index]),
+            "intervals": int(np.nansum(intervals)),
+        }
+        for name, _ in POINT_QUANTITIES:
+            entry[name] = number(name, point.index)
+            entry[f"{name}_err"] = number(f"{name}_err", point.index)
+        summaries.append(entry)
+    return summaries
+
+
+def _print_points(points: list[dict[str, Any]]) -> None:
+    """The state points' table: grid values, replicas, intervals, T_s, Z, (F_B - F_A)/2.
+
+    An error from fewer than MIN_INTERVALS_FOR_ERRORS intervals carries a
+    ``*``, explained under the table (a column would not fit 80 characters).
+    """
+    from rich import box
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    from drivengas.analysis.statistics import few_intervals_note
+
+    table = Table(
+        title="per state point: mean over the R replicas +- their scatter / sqrt(R) "
+        "(R = 1: its block error); T_s in T_MF, (F_B - F_A)/2 along A->B in T_MF/R",
+        # no column rules, one space between columns: the numbers fit 80 characters
+        box=box.SIMPLE_HEAD,
+        collapse_padding=True,
+        pad_edge=False,
+    )
+    table.add_column("state point", overflow="fold", min_width=12)
+    table.add_column("R", justify="right", no_wrap=True)
+    table.add_column("intervals", justify="right", no_wrap=True)
+    for _, heading in POINT_QUANTITIES:
+        table.add_column(heading, justify="right", no_wrap=True)
+    footnotes = []
+    for point in points:
+        where = ", ".join(f"{k} = {v}" for k, v in point["point"].items()) or "the one point"
+        note = few_intervals_note(point["intervals"]) if point["replicas"] else ""
+        cells = [where, str(point["replicas"]), str(point["intervals"])]
+        for name, _ in POINT_QUANTITIES:
+            text = pm_text(point, name)
+            cells.append(f"{text} *" if note and "+-" in text else text)
+        if note and any("+-" in cell for cell in cells):
+            footnotes.append(f"* {where}: {note.strip('()')}")
+        table.add_row(*(Text(cell) for cell in cells))  # grid values are not markup
+    console = Console()
+    console.print(table)
+    for line in footnotes:
+        console.print(Text(line), soft_wrap=True)
 
 
 def _run_sweep(

@@ -20,9 +20,11 @@ from drivengas.cli.common import (
     JsonOption,
     PhiOption,
     RadiusOption,
+    ShapeOption,
     StructureOption,
     UsageError,
     check_range,
+    check_shape,
     check_state,
     check_structure,
     dump_json,
@@ -51,7 +53,7 @@ def theory_force(
     box: BoxOption = REFERENCE_BOX,
     distance: DistanceOption = REFERENCE_DISTANCE,
     intruder_radius: RadiusOption = REFERENCE_INTRUDER_RADIUS,
-    shape: Annotated[str, typer.Option(help="Intruder shape: disk or ellipse.")] = "disk",
+    shape: ShapeOption = "disk",
     a: Annotated[
         float | None, typer.Option("--a", help="Ellipse semi-major axis [R] (default 10).")
     ] = None,
@@ -81,8 +83,7 @@ def theory_force(
         check_structure(structure)
         if not (math.isfinite(box) and box > 0):
             raise UsageError(f"--box = {box:g} must be a positive length (in R)")
-        if shape not in ("disk", "ellipse"):
-            raise UsageError(f"--shape = {shape!r} is not one of disk, ellipse")
+        check_shape(shape)
         if shape == "disk" and (a is not None or b is not None):
             raise UsageError("--a and --b apply to --shape ellipse only")
         if shape == "ellipse":
@@ -108,7 +109,12 @@ def theory_force(
     print_table(
         "drivengas theory force",
         [
-            ("area fraction phi", result["phi"], ""),
+            ("area fraction phi (input: the theory's gas)", result["phi"], ""),
+            (
+                "phi_gas of a run at system.phi = phi",
+                result["phi_gas"],
+                f"N = {result['n_particles_equivalent']:.6g} disks outside the intruders",
+            ),
             ("restitution alpha", result["alpha"], ""),
             ("box L", result["box"], "R"),
             ("distance D_AB", result["distance"], "R"),
@@ -116,7 +122,11 @@ def theory_force(
             ("structure reading", result["structure"], ""),
             ("collisional-loss noise", "on" if result["collisional_noise"] else "off", ""),
             ("k_max", result["k_max"], "1/R"),
-            ("T_MF", result["t_mf"], "E" if noise is not None else "T_MF"),
+            (
+                "T_MF",
+                result["t_mf"],
+                "E (the energy unit of --noise)" if noise is not None else "T_MF",
+            ),
             ("force on B, x (+: repulsive)", result["force_x"], "T_MF/R"),
             ("force on B, y", result["force_y"], "T_MF/R"),
             ("force on A, x", result["force_a_x"], "T_MF/R"),
@@ -124,33 +134,41 @@ def theory_force(
     )
 
 
-def _check_pair_geometry(layout: tuple[Any, Any], box: Any) -> None:
-    """Name the option and its allowed range when the pair A-B does not fit or touches."""
-    from scipy.optimize import brentq
+CONTACT_MARGIN = 1e-9
+"""Relative margin [1] by which D_AB must exceed the contact distance.
 
-    from drivengas.geometry import contact_function, validate_intruders
+Touching counts as overlap; the margin keeps a pair that touches to
+round-off (the contact distance comes from a one-dimensional maximisation)
+from passing as apart.
+"""
+
+
+def _check_pair_geometry(layout: tuple[Any, Any], distance: float, box: Any) -> None:
+    """Name the option and its smallest admissible value when the pair A-B touches or overlaps.
+
+    The pair lies along x at centre-to-centre distance ``distance`` [R]; it
+    fits in the square periodic box when A and B keep a gap on both sides
+    (L - D_AB exceeds the contact distance too) and each intruder is
+    narrower than the box in x and y (then no image across the y boundary
+    can reach either).
+    """
+    from drivengas.geometry import contact_distance, validate_intruders
 
     first, second = layout
-    distance = second.x - first.x
-    # Contact distance along x: the smallest D at which the pair stops overlapping.
-    reach = first.half_extent("x") + second.half_extent("x")
-    if first.shape == "disk":
-        contact = reach
-    else:
-        contact = brentq(
-            lambda d: contact_function(first, second, (d, 0.0)) - 1.0, 1e-9, reach, xtol=1e-10
-        )
+    contact = contact_distance(first, second, (1.0, 0.0)) * (1.0 + CONTACT_MARGIN)
     if not distance > contact:
         raise UsageError(
-            f"--distance = {distance:g} leaves no gap between intruders A and B: "
-            f"it must be > {contact:.6g} R for these shapes"
+            f"--distance = {distance:g} puts intruders A and B in contact or overlap: "
+            f"it must be > {contact:.6g} R, their contact distance along A->B for these "
+            "shapes and orientations"
         )
-    width_y = 2.0 * max(first.half_extent("y"), second.half_extent("y"))
-    need = max(distance + contact, width_y)
+    widths = [2.0 * body.half_extent(axis) for body in layout for axis in ("x", "y")]
+    need = max(distance + contact, *widths)
     if not box.lx > need:
         raise UsageError(
             f"--box = {box.lx:g} is too small for this pair: it must be > {need:.6g} R "
-            "(the gap across the periodic boundary and the intruders' height must fit)"
+            "(A and B must not touch across the periodic boundary, L > D_AB + their contact "
+            "distance, and each must be narrower than the box)"
         )
     validate_intruders(list(layout), box)
 
@@ -194,9 +212,13 @@ def _force_result(
         theta_a=math.radians(theta_a),
         theta_b=math.radians(theta_b),
     )
-    _check_pair_geometry(layout, box)
+    _check_pair_geometry(layout, distance, box)
     coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
     forces = intruder_forces(layout, box, coeffs, structure, validate=False)  # type: ignore[arg-type]
+    # phi_gas: N = phi L^2 / (pi R^2) disks spread over the area outside the intruders,
+    # the area fraction a simulation of this box with system.phi = phi has.
+    n_equivalent = phi * box.area / math.pi
+    phi_gas = n_equivalent * math.pi / (box.area - sum(body.area for body in layout))
     t_mf = 1.0 if noise is None else float(enskog.t_mf(phi, alpha, noise))
     result: dict[str, Any] = {
         "force_x": float(forces[1, 0]),
@@ -205,6 +227,7 @@ def _force_result(
         "force_a_y": float(forces[0, 1]),
         "force_units": "T_MF/R",
         "phi": phi,
+        "phi_gas": phi_gas,
         "alpha": alpha,
         "structure": structure,
         "collisional_noise": collisional_noise,
@@ -216,7 +239,7 @@ def _force_result(
         "k_max": k_max(phi),
         "k_perp": 2 * math.pi / box_side,
         "mean_free_path": float(enskog.mean_free_path(phi)),
-        "n_particles_equivalent": phi * box_side**2 / math.pi,
+        "n_particles_equivalent": n_equivalent,
     }
     if shape == "disk":
         result["intruder_radius"] = intruder_radius
@@ -225,7 +248,19 @@ def _force_result(
     return result
 
 
-@theory_app.command("transition")
+def _transition_help() -> str:
+    from drivengas.geometry import MAX_GAS_PHI
+    from drivengas.theory.enskog import MAX_PHI
+    from drivengas.theory.transition import PHI_SCAN
+
+    return (
+        f"Area fraction phi_c in [{PHI_SCAN[0]:g}, {MAX_PHI:g}] where the force between "
+        f"two disks changes sign. A phi_c above {MAX_GAS_PHI:.2f}, beyond the hard-disk fluid, "
+        "is flagged (beyond_fluid_range) with a warning."
+    )
+
+
+@theory_app.command("transition", help=_transition_help())
 def theory_transition(
     alpha: AlphaOption = REFERENCE_ALPHA,
     distance: DistanceOption = REFERENCE_DISTANCE,
@@ -235,10 +270,11 @@ def theory_transition(
     collisional_noise: CollisionalNoiseOption = False,
     as_json: JsonOption = False,
 ) -> None:
-    """Area fraction phi_c in [0.01, 0.75] where the force between two disks changes sign."""
-    from drivengas.geometry import Box
+    """Area fraction phi_c where the force between two disks changes sign."""
+    from drivengas.geometry import MAX_GAS_PHI, Box
+    from drivengas.theory.enskog import MAX_PHI
     from drivengas.theory.force import pair_layout
-    from drivengas.theory.transition import transition_densities
+    from drivengas.theory.transition import PHI_SCAN, beyond_fluid_range, transition_densities
 
     with user_errors():
         check_range("--alpha", alpha, 0.0, 1.0, False, True)
@@ -251,16 +287,21 @@ def theory_transition(
             raise UsageError(f"--intruder-radius = {intruder_radius:g} must be > 0 (in R)")
         the_box = Box.square(box)
         layout = pair_layout(distance, the_box, radius=intruder_radius)
-        _check_pair_geometry(layout, the_box)
+        _check_pair_geometry(layout, distance, the_box)
         start = time.perf_counter()
         roots = transition_densities(
             alpha, distance, structure, the_box, layout,  # type: ignore[arg-type]
             collisional_noise=collisional_noise,
         )  # fmt: skip
         seconds = time.perf_counter() - start
+    beyond = [beyond_fluid_range(r) for r in roots]
     result = {
         "phi_c": roots[0] if roots else None,
         "all_phi_c": roots,
+        # false without a phi_c: no root is reported, none beyond the fluid
+        "beyond_fluid_range": bool(beyond and beyond[0]),
+        "all_beyond_fluid_range": beyond,
+        "fluid_limit_phi": MAX_GAS_PHI,
         "alpha": alpha,
         "distance": distance,
         "structure": structure,
@@ -269,9 +310,20 @@ def theory_transition(
         "collisional_noise": collisional_noise,
         "seconds": seconds,
     }
+    flagged = [r for r, out in zip(roots, beyond, strict=True) if out]
+    warning = (
+        f"phi_c = {', '.join(f'{r:.4f}' for r in flagged)} lies beyond the hard-disk fluid "
+        f"(phi > {MAX_GAS_PHI:.2f}; liquid-hexatic transition at 0.700-0.716, Bernard & Krauth "
+        "2011): hard disks are no longer the homogeneous Enskog fluid the theory describes"
+        if flagged
+        else ""
+    )
+    if warning:
+        typer.echo(f"Warning: {warning}", err=True)
     if as_json:
         typer.echo(dump_json(result))
         return
+    scanned = f"[{PHI_SCAN[0]:g}, {MAX_PHI:g}]"
     print_table(
         "drivengas theory transition",
         [
@@ -281,8 +333,19 @@ def theory_transition(
             ("collisional-loss noise", "on" if collisional_noise else "off", ""),
             (
                 "phi_c",
-                "none in [0.01, 0.75]" if not roots else ", ".join(f"{r:.6f}" for r in roots),
+                f"none in {scanned}" if not roots else ", ".join(f"{r:.6f}" for r in roots),
                 "(repulsive below, attractive above)" if roots else "",
+            ),
+            *(
+                [
+                    (
+                        f"beyond the fluid range (phi > {MAX_GAS_PHI:.2f})",
+                        ", ".join("yes" if out else "no" for out in beyond),
+                        "WARNING: past the hard-disk fluid (see stderr)" if flagged else "",
+                    )
+                ]
+                if roots
+                else []
             ),
         ],
     )
@@ -309,6 +372,9 @@ def theory_figures(
         typer.Option(help=f"Only these figures (repeatable): {', '.join(FIGURES)}."),
     ] = None,
     collisional_noise: CollisionalNoiseOption = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace figure files that --out already holds.")
+    ] = False,
 ) -> None:
     """Compute every theory figure of the paper; write NAME.nc and NAME.png into --out."""
     import matplotlib
@@ -324,6 +390,17 @@ def theory_figures(
             raise UsageError(f"--only = {unknown[0]!r} is not one of {', '.join(FIGURES)}")
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out = {str(out)!r} exists and is not a directory")
+        existing = [
+            f"{name}.{ext}"
+            for name in names
+            for ext in ("nc", "png")
+            if (out / f"{name}.{ext}").exists()
+        ]
+        if existing and not overwrite:
+            raise UsageError(
+                f"--out = {str(out)!r} already holds {', '.join(existing)}: "
+                "pass --overwrite to replace them, or choose another --out"
+            )
     written = []
     with _progress(len(names)) as advance:
         for name in names:

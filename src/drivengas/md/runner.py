@@ -8,7 +8,12 @@ checkpoints it gives the same bits as uninterrupted.
 Order of operations (all counts in collisions per particle, cpp = 2 x
 disk-disk collisions / N)::
 
-    build the simulation from the config (or load the checkpoint)
+    build the simulation from the config, or load the checkpoint (whose
+        config may differ in run.collisions_per_particle and
+        run.checkpoint_minutes only; a checkpoint past the run's end is refused)
+    if the checkpoint is of a finished run with nothing to add and result.nc
+        exists: return its results; nothing is compiled, run or written
+    compile (or load from numba's cache) the engine, outside the timings
     for each step of run.sample_every cpp:          # equilibration, then measurement
         advance the engine by exactly round(sample_every N / 2) collisions
         add the step's impulse on each intruder to the current interval
@@ -16,8 +21,20 @@ disk-disk collisions / N)::
             velocities (a2, histogram), and S(k), the local a2 and the density
             and temperature maps every run.structure_every steps
         when an interval of run.interval cpp is complete: force = impulse / duration
-        every run.checkpoint_minutes of wall time, and on Ctrl-C: checkpoint
-    write the results (netCDF, atomically)
+        checkpoint: first at the end of equilibration or after
+            first_checkpoint_seconds (30 s) of this invocation's stepping,
+            whichever comes first, then every run.checkpoint_minutes of wall
+            time, and on Ctrl-C
+    write the results (netCDF, atomically), then the final checkpoint
+
+The measurement of a step depends only on the steps before it, never on
+where the run will end: the run length is the number of intervals,
+run.collisions_per_particle // run.interval, and the number of steps
+follows from it.  A checkpoint (of a finished run, too) therefore resumes
+with a larger run.collisions_per_particle and gives the same bits as a run
+made that long from the start; a smaller one is accepted while the
+checkpoint has not passed the new end (the run stops there, as if made that
+short), and refused once it has, since measured steps cannot be undone.
 
 A measurement sees the state after the step's last collision.  The
 temperature is that of the peculiar velocities (relative to the mean
@@ -59,6 +76,9 @@ from drivengas.theory import enskog
 CHECKPOINT_NAME = "checkpoint.pkl"
 RESULT_NAME = "result.nc"
 CHECKPOINT_VERSION = 1
+FIRST_CHECKPOINT_SECONDS = 30.0
+"""Wall time [s] of stepping before an invocation's first checkpoint (or equilibration's end)."""
+_clock = time.monotonic  # the checkpoints' wall clock (a fake one in tests)
 VELOCITY_BINS = np.linspace(-5.0, 5.0, 101)
 """Bin edges of the velocity-component histogram, in units of sqrt(T/m)."""
 LOCAL_A2_CELL_SIZES = (10.0, 20.0, 40.0)
@@ -122,7 +142,7 @@ class _Accumulators:
     local_m2sq: list[list[float]] = field(default_factory=list)
     cpu_seconds: float = 0.0
     wall_seconds: float = 0.0  # of the steps: compilation not included
-    compile_seconds: float = 0.0  # compiling or loading the engine, summed over resumes
+    compile_seconds: float = 0.0  # compiling or loading the engine in the latest invocation
     total_collisions: int = 0
 
 
@@ -132,6 +152,8 @@ class RunOutput:
 
     dataset: xr.Dataset
     summary: dict[str, Any]
+    unchanged: bool = False
+    """True when a resumed run was finished and had nothing to add: nothing was run or written."""
 
 
 @dataclass(frozen=True)
@@ -209,18 +231,71 @@ def _save_checkpoint(path: Path, config: Config, sim: Any, acc: _Accumulators) -
     io.atomic_write_bytes(path, pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL))
 
 
-def _load_checkpoint(path: Path, config: Config) -> tuple[Any, _Accumulators]:
-    from drivengas.md.simulation import Simulation
-    from drivengas.md.state import State
+RESUMABLE_KEYS = ("run.collisions_per_particle", "run.checkpoint_minutes")
+"""The keys in which a resumed run may differ from its checkpoint (module docstring)."""
 
+
+def _flat_config(config: Config) -> dict[str, Any]:
+    """``section.key`` -> value of every key :meth:`Config.to_dict` writes (``intruders`` whole)."""
+    flat: dict[str, Any] = {}
+    for section, content in config.to_dict().items():
+        if isinstance(content, dict):
+            flat.update({f"{section}.{name}": value for name, value in content.items()})
+        else:
+            flat[section] = content
+    return flat
+
+
+def _differences(stored_toml: str, config: Config) -> tuple[Config | None, list[str]]:
+    """The checkpoint's config and the keys, other than :data:`RESUMABLE_KEYS`, where it differs.
+
+    The comparison is of values, not of the TOML text, so that a checkpoint of
+    an older drivengas (which may write the same config differently) resumes.
+    """
+    import tomllib
+
+    from drivengas.config import ConfigError, config_from_mapping
+
+    if stored_toml == config.to_toml():
+        return config, []
+    try:
+        stored = config_from_mapping(tomllib.loads(stored_toml))
+    except (ConfigError, tomllib.TOMLDecodeError):
+        return None, ["the checkpoint's configuration, which this drivengas cannot read"]
+    old, new = _flat_config(stored), _flat_config(config)
+    missing = object()
+    differing = []
+    for name in sorted(old.keys() | new.keys()):
+        if name in RESUMABLE_KEYS or old.get(name, missing) == new.get(name, missing):
+            continue
+        if name == "intruders" or name not in old or name not in new:
+            differing.append(name)
+        else:
+            differing.append(f"{name} ({old[name]!r} in the checkpoint, {new[name]!r} now)")
+    return stored, differing
+
+
+def _read_checkpoint(path: Path, config: Config) -> tuple[dict[str, Any], _Accumulators, Config]:
+    """The payload, the accumulators and the config of the checkpoint at ``path``.
+
+    Raises
+    ------
+    ValueError
+        If the checkpoint's configuration differs from ``config`` in other
+        keys than :data:`RESUMABLE_KEYS` (the message names them).
+    """
     payload = pickle.loads(path.read_bytes())
     if payload.get("version") != CHECKPOINT_VERSION:
         raise ValueError(f"{path}: checkpoint version {payload.get('version')} is not supported")
-    if payload["config_toml"] != config.to_toml():
+    stored, differing = _differences(payload["config_toml"], config)
+    if differing:
         raise ValueError(
-            f"{path} was written by a different configuration; "
-            "resume with the same CONFIG and --set options, or use another --out"
+            f"{path} was written by a different configuration: {'; '.join(differing)} "
+            f"{'differs' if len(differing) == 1 else 'differ'}; resume with the same CONFIG "
+            f"and --set options (only {' and '.join(RESUMABLE_KEYS)} may change), "
+            "or use another --out"
         )
+    assert stored is not None
     acc = payload["accumulators"]
     # Checkpoints of an older drivengas lack the newer measurements: those start empty
     # (so they cover the resumed part only) and everything else continues bit for bit.
@@ -229,7 +304,59 @@ def _load_checkpoint(path: Path, config: Config) -> tuple[Any, _Accumulators]:
             factory = spec.default_factory
             value = spec.default if factory is dataclasses.MISSING else factory()  # type: ignore[operator]
             setattr(acc, spec.name, value)
-    return Simulation.from_state(State.from_arrays(payload["state"])), acc
+    return payload, acc, stored
+
+
+def _check_not_past_end(path: Path, config: Config, acc: _Accumulators) -> int:
+    """Raise ValueError if the checkpoint is past the run's last step; return that step."""
+    _, n_equil, _, n_measure = _steps(config)
+    total = n_equil + n_measure
+    if acc.step > total:
+        done = 2.0 * acc.measured_collisions / config.n_particles
+        raise ValueError(
+            f"run.collisions_per_particle = {config.collisions_per_particle:g} ends the "
+            f"run at step {total}, but {path} is at step {acc.step} with {done:.6g} "
+            "collisions per particle measured: a run cannot be shortened past its "
+            "checkpoint; resume with a run.collisions_per_particle that ends at or "
+            "after it, or start afresh with --overwrite"
+        )
+    return total
+
+
+def _load_checkpoint(path: Path, config: Config) -> tuple[Any, _Accumulators, Config]:
+    """The simulation, the accumulators and the config of the checkpoint at ``path``.
+
+    Raises
+    ------
+    ValueError
+        As :func:`_read_checkpoint`, and if the checkpoint is past the end of ``config``'s run.
+    """
+    from drivengas.md.simulation import Simulation
+    from drivengas.md.state import State
+
+    payload, acc, stored = _read_checkpoint(path, config)
+    _check_not_past_end(path, config, acc)
+    state = State.from_arrays(payload.pop("state"))
+    return Simulation.from_state(state), acc, stored
+
+
+def checkpoint_status(config: Config, out_dir: Path) -> tuple[int, int]:
+    """(steps done, steps of ``config``'s run) of the checkpoint in ``out_dir``.
+
+    Checks, without building the simulation, what resuming ``config`` from it
+    would check.
+
+    Raises
+    ------
+    ValueError
+        If there is no checkpoint, it is of another configuration (other than
+        in :data:`RESUMABLE_KEYS`), or past the end of ``config``'s run.
+    """
+    path = Path(out_dir) / CHECKPOINT_NAME
+    if not path.exists():
+        raise ValueError(f"--resume: no checkpoint at {path}")
+    _, acc, _ = _read_checkpoint(path, config)
+    return acc.step, _check_not_past_end(path, config, acc)
 
 
 @overload
@@ -240,6 +367,7 @@ def run_simulation(
     progress: Callable[[Progress], None] | None = None,
     checkpoint_seconds: float | None = None,
     until_step: None = None,
+    first_checkpoint_seconds: float = FIRST_CHECKPOINT_SECONDS,
 ) -> RunOutput: ...
 
 
@@ -251,6 +379,7 @@ def run_simulation(
     progress: Callable[[Progress], None] | None = None,
     checkpoint_seconds: float | None = None,
     until_step: int | None = None,
+    first_checkpoint_seconds: float = FIRST_CHECKPOINT_SECONDS,
 ) -> RunOutput | Unfinished: ...
 
 
@@ -261,6 +390,7 @@ def run_simulation(
     progress: Callable[[Progress], None] | None = None,
     checkpoint_seconds: float | None = None,
     until_step: int | None = None,
+    first_checkpoint_seconds: float = FIRST_CHECKPOINT_SECONDS,
 ) -> RunOutput | Unfinished:
     """Run ``config`` to the end, measuring as the module docstring says.
 
@@ -271,11 +401,16 @@ def run_simulation(
     out_dir : Path, optional
         Where the checkpoint and ``result.nc`` go; without it nothing is written.
     resume : bool
-        Continue from ``out_dir/checkpoint.pkl`` (same config required).
+        Continue from ``out_dir/checkpoint.pkl``.  Its configuration must be
+        ``config`` but for :data:`RESUMABLE_KEYS`: a longer
+        ``run.collisions_per_particle`` extends the run (a finished one too),
+        a shorter one ends it early unless the checkpoint is already past
+        the new end.  A finished run with nothing to add returns its results
+        with ``unchanged`` set, and nothing is run or written.
     progress : callable, optional
         Called with a :class:`Progress` after every step.
     checkpoint_seconds : float, optional
-        Wall time between checkpoints (default ``run.checkpoint_minutes``).
+        Wall time between checkpoints [s] (default ``run.checkpoint_minutes``).
     until_step : int, optional
         Stop once the run has done this many steps (equilibration and
         measurement together, ``run.sample_every`` collisions per particle
@@ -283,25 +418,36 @@ def run_simulation(
         :class:`Unfinished` instead of the results.  A run already at or past
         it returns at once; at or past the last step the run finishes as
         usual.  Stopping and resuming do not change a bit of the results.
+    first_checkpoint_seconds : float, default :data:`FIRST_CHECKPOINT_SECONDS`
+        Wall time of stepping after which this invocation writes its first
+        checkpoint [s], unless the end of equilibration comes first (or
+        ``checkpoint_seconds`` is shorter); later ones follow every
+        ``checkpoint_seconds``.
 
     Raises
     ------
     RunInterrupted
         On Ctrl-C, after the checkpoint is written.
+    ValueError
+        If the checkpoint is missing, of another configuration, or past the
+        end of a shortened run.
     """
     checkpoint = None if out_dir is None else Path(out_dir) / CHECKPOINT_NAME
     if until_step is not None and checkpoint is None:
         raise ValueError("until_step needs out_dir: the checkpoint is where the run goes on")
+    per_step, n_equil, per_interval, n_measure = _steps(config)
+    total = n_equil + n_measure
     if resume:
         if checkpoint is None or not checkpoint.exists():
             raise ValueError(f"--resume: no checkpoint at {checkpoint}")
-        sim, acc = _load_checkpoint(checkpoint, config)
+        sim, acc, stored = _load_checkpoint(checkpoint, config)
+        if acc.step == total and checkpoint.with_name(RESULT_NAME).exists():
+            # A finished run, and the results on disk are those of this length.
+            return dataclasses.replace(_results(stored, acc), unchanged=True)
     else:
         sim, acc = build_simulation(config), _Accumulators()
     if checkpoint_seconds is None:
         checkpoint_seconds = 60.0 * config.checkpoint_minutes
-    per_step, n_equil, per_interval, n_measure = _steps(config)
-    total = n_equil + n_measure
     n_intruders = len(config.intruders)
     if acc.interval_impulse is None:
         acc.interval_impulse = np.zeros((n_intruders, 2))
@@ -309,8 +455,9 @@ def run_simulation(
     if acc.structure is None and config.structure_every > 0:
         acc.structure = StructureFactorAccumulator(box[0], box[1], config.structure_k_max)
         acc.maps = FieldMaps(box[0], box[1])
-    # the one-time compilation (or cache load) of the engine, outside the timings
-    acc.compile_seconds += sim.compile()
+    # the one-time compilation (or cache load) of the engine, outside the timings;
+    # the summary reports this invocation's, the one a user waited for
+    acc.compile_seconds = sim.compile()
     stop = {"requested": False}
 
     def request_stop(signum: int, frame: Any) -> None:
@@ -321,7 +468,10 @@ def run_simulation(
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, request_stop) if in_main else None
     stop_step = total if until_step is None else min(total, until_step)
-    last_checkpoint = time.monotonic()
+    # A run killed early keeps its work: the first checkpoint comes soon (or at
+    # the end of equilibration), the later ones every checkpoint_seconds.
+    next_checkpoint = _clock() + min(first_checkpoint_seconds, checkpoint_seconds)
+    written = False
     wall_start, wall_before = time.perf_counter(), acc.wall_seconds
     try:
         while acc.step < stop_step:
@@ -358,10 +508,11 @@ def run_simulation(
                         acc.wall_seconds,
                     )
                 )
-            due = time.monotonic() - last_checkpoint > checkpoint_seconds
+            due = _clock() >= next_checkpoint or (not written and acc.step == n_equil)
             if checkpoint is not None and (due or stop["requested"]):
                 _save_checkpoint(checkpoint, config, sim, acc)
-                last_checkpoint = time.monotonic()
+                written = True
+                next_checkpoint = _clock() + checkpoint_seconds
             if stop["requested"]:
                 raise RunInterrupted(
                     f"stopped at step {acc.step} of {total}; checkpoint: {checkpoint}"
@@ -482,6 +633,84 @@ def _pair_axes(config: Config) -> tuple[np.ndarray, np.ndarray] | None:
     return e, np.array([-e[1], e[0]])
 
 
+ENERGY_UNIT = "E, the energy unit set by system.temperature"
+"""What ``E`` means wherever a result is in it (time in R sqrt(m/E), S(k), T_MF)."""
+FORCE_MIN_BLOCKS = 4
+"""Fewest blocks a force error rests on: a run has tens of intervals, not thousands."""
+
+
+def _mean_and_error(series: np.ndarray) -> tuple[float | None, float | None]:
+    """Mean and block-averaged error of a force series; None where there are too few intervals."""
+    if series.size == 0:
+        return None, None
+    if series.size < 2:
+        return float(series[0]), None
+    stats = block_average(series, min_blocks=FORCE_MIN_BLOCKS)
+    return stats.mean, stats.error
+
+
+def _intruder_forces(config: Config, forces: np.ndarray) -> list[dict[str, Any]]:
+    """The summary's ``intruder_forces``: per intruder, its mean force in the box frame.
+
+    ``forces`` has shape (intervals, intruders, 2) [T_MF/R].
+    """
+    entries = []
+    for i, spec in enumerate(config.intruders):
+        fx, fx_err = _mean_and_error(forces[:, i, 0])
+        fy, fy_err = _mean_and_error(forces[:, i, 1])
+        entries.append(
+            {"index": i, "shape": spec.shape, "x": spec.x, "y": spec.y,
+             "fx": fx, "fx_err": fx_err, "fy": fy, "fy_err": fy_err}
+        )  # fmt: skip
+    return entries
+
+
+def _pair_forces(config: Config, forces: np.ndarray) -> dict[str, Any]:
+    """The pair's keys: F_B along A -> B (``force_x``) and across it (``force_y``), (F_B - F_A)/2.
+
+    Every key is None unless there are exactly two intruders and two or more intervals.
+    """
+    keys = ("force_x", "force_x_err", "force_y", "force_y_err", "force_x_gaussian_sd",
+            "force_antisymmetric", "force_antisymmetric_err")  # fmt: skip
+    out: dict[str, Any] = dict.fromkeys(keys)
+    axes = _pair_axes(config)
+    if len(config.intruders) != 2 or forces.shape[0] < 2 or axes is None:
+        return out
+    along, across = axes
+    out["force_x"], out["force_x_err"] = _mean_and_error(forces[:, 1, :] @ along)
+    out["force_y"], out["force_y_err"] = _mean_and_error(forces[:, 1, :] @ across)
+    out["force_x_gaussian_sd"] = gaussian_fit(forces[:, 1, :] @ along)[1]
+    anti = 0.5 * (forces[:, 1, :] - forces[:, 0, :]) @ along
+    out["force_antisymmetric"], out["force_antisymmetric_err"] = _mean_and_error(anti)
+    return out
+
+
+def _force_convention(n_intruders: int) -> str:
+    """The ``force_convention`` attribute of a result with ``n_intruders`` intruders."""
+    frame = (
+        "variable force and summary intruder_forces: the force on each intruder, "
+        "components along the box's x and y axes, in T_MF/R"
+    )
+    if n_intruders == 0:
+        return "no intruders: no forces"
+    if n_intruders == 2:
+        return (
+            "force_x, force_y: force on B along A->B (minimum image; the x-axis of the "
+            "pair) and across it (the y-axis of the pair), positive force_x: repulsive; "
+            "force_antisymmetric: (F_B - F_A)/2 along A->B; " + frame
+        )
+    return f"{frame} (force_x, force_y, force_antisymmetric need exactly two intruders)"
+
+
+def _with_energy_unit(attrs: dict[str, Any], t_mf: float) -> dict[str, Any]:
+    """``attrs`` with the meaning of E added to its long_name when its units use E."""
+    if "E" not in str(attrs.get("units", "")):  # no other unit symbol has a capital E
+        return attrs
+    note = f"{ENERGY_UNIT}; T_MF = {t_mf:.6g} E"
+    name = attrs.get("long_name")
+    return {**attrs, "long_name": f"{name}; {note}" if name else note}
+
+
 def _results(config: Config, acc: _Accumulators) -> RunOutput:
     n = config.n_particles
     t_mf = t_mf_of(config)
@@ -524,7 +753,11 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
     a2 = float(np.mean(acc.sample_a2)) if acc.sample_a2 else math.nan
     a2_err = block_average(acc.sample_a2).error if len(acc.sample_a2) >= 2 else math.nan
     a2_local, a2_local_err = _local_a2(acc)
+    from drivengas.md.memory import estimate_memory_bytes
+
     quoted = _quoted_cell(config, a2_local.size)
+    time_units = "R sqrt(m/E)"
+    time_note = f"{ENERGY_UNIT}; T_MF = {t_mf:.6g} E"
     data: dict[str, Any] = {
         "temperature": (
             "sample",
@@ -534,7 +767,12 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         "force": (
             ("interval", "intruder", "component"),
             forces,
-            {"units": "T_MF/R", "long_name": "mean force on each intruder over one interval"},
+            {
+                "units": "T_MF/R",
+                "long_name": "mean force on each intruder over one interval, "
+                "components along the box's x and y axes",
+                "frame": "box",
+            },
         ),
     }
     counts = acc.velocity_counts
@@ -545,11 +783,38 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         density,
         {"units": "1", "long_name": "distribution of c_x, c_y in units of sqrt(T/m)"},
     )
+    sample_time = np.array(acc.sample_time, dtype=float)
+    interval_end = np.array(acc.interval_end_time, dtype=float)
+    sample_attrs = {
+        "units": time_units,
+        "long_name": "time of the sample (the end of its step, equilibration included); "
+        + time_note,
+    }
+    interval_attrs = {"units": time_units, "long_name": "end time of the interval; " + time_note}
     coords: dict[str, Any] = {
-        "sample_time": ("sample", np.array(acc.sample_time), {"units": "R sqrt(m/E)"}),
-        "interval_end": ("interval", np.array(acc.interval_end_time), {"units": "R sqrt(m/E)"}),
+        # The dimensions' own coordinates are the times; sample_time and interval_end
+        # carry the same values under the names that readers of older results use.
+        "sample": ("sample", sample_time, sample_attrs),
+        "interval": ("interval", interval_end, interval_attrs),
+        "sample_time": ("sample", sample_time, sample_attrs),
+        "interval_end": ("interval", interval_end, interval_attrs),
         "intruder": ("intruder", [chr(ord("A") + i) for i in range(len(config.intruders))]),
-        "component": ("component", ["x", "y"]),
+        "intruder_shape": ("intruder", [spec.shape for spec in config.intruders]),
+        "intruder_x": (
+            "intruder",
+            np.array([spec.x for spec in config.intruders], dtype=float),
+            {"units": "R", "long_name": "x of the intruder's centre"},
+        ),
+        "intruder_y": (
+            "intruder",
+            np.array([spec.y for spec in config.intruders], dtype=float),
+            {"units": "R", "long_name": "y of the intruder's centre"},
+        ),
+        "component": (
+            "component",
+            ["x", "y"],
+            {"long_name": "Cartesian component along the box's axes"},
+        ),
         "velocity": (
             "velocity",
             0.5 * (VELOCITY_BINS[:-1] + VELOCITY_BINS[1:]),
@@ -561,11 +826,15 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         "temperature_err": temperature_err,
         "temperature_units": "T_MF",
         "t_mf": t_mf,
+        "t_mf_units": "E",
+        "energy_unit": ENERGY_UNIT,
         "noise": noise,
+        "noise_units": "m^(1/2) E^(3/2) / R",
         "phi": config.phi,
         "phi_gas": phi_gas,
         "n_particles": n,
         "alpha": config.alpha,
+        "alpha_wall": config.alpha_wall,
         "z": z,
         "z_err": z_err,
         "z_enskog": float(enskog.collisional_compressibility_factor(phi_gas, config.alpha)),
@@ -586,7 +855,11 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         "collisions_per_particle": 2.0 * acc.total_collisions / n,
         "measured_collisions_per_particle": 2.0 * acc.measured_collisions / n,
         "intervals": int(forces.shape[0]),
+        "measured_steps": len(acc.step_temperature),
+        "structure_samples": acc.structure.n_samples if acc.structure is not None else 0,
         "energy_balance": acc.energy_change - (acc.energy_injected - acc.energy_lost),
+        "energy_balance_units": "E",
+        "memory_bytes": int(estimate_memory_bytes(config)),
         "wall_seconds": acc.wall_seconds,
         "cpu_seconds": acc.cpu_seconds,
         "compile_seconds": acc.compile_seconds,
@@ -596,29 +869,17 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
         "seed": config.seed,
         "free_area": free_area,
         "box_area": area,
+        "force_units": "T_MF/R",
     }
-    axes = _pair_axes(config)
-    for key in ("force_x", "force_x_err", "force_y", "force_y_err"):
-        summary[key] = None
-    if forces.shape[0] >= 2 and len(config.intruders) >= 1:
-        b = 1 if len(config.intruders) >= 2 else 0
-        along, across = (np.array([1.0, 0.0]), np.array([0.0, 1.0])) if axes is None else axes
-        for key, unit in (("x", along), ("y", across)):
-            series = forces[:, b, :] @ unit
-            stats = block_average(series, min_blocks=4)
-            summary[f"force_{key}"] = stats.mean
-            summary[f"force_{key}_err"] = stats.error
-        mean, sd = gaussian_fit(forces[:, b, :] @ along)
-        summary["force_x_gaussian_sd"] = sd
-        if axes is not None:
-            anti = 0.5 * (forces[:, 1, :] - forces[:, 0, :]) @ along
-            stats = block_average(anti, min_blocks=4)
-            summary["force_antisymmetric"] = stats.mean
-            summary["force_antisymmetric_err"] = stats.error
+    summary.update(_pair_forces(config, forces))
+    axes = _pair_axes(config) if len(config.intruders) == 2 else None
+    summary["pair_axis"] = None if axes is None else [float(v) for v in axes[0]]
+    summary["intruder_forces"] = _intruder_forces(config, forces)
     if acc.structure is not None and acc.structure.n_samples:
         sk = acc.structure.to_dataset()
         for name in sk.data_vars:
-            data[str(name)] = (("k",), sk[name].values, dict(sk[name].attrs))
+            attrs = _with_energy_unit(dict(sk[name].attrs), t_mf)
+            data[str(name)] = (("k",), sk[name].values, attrs)
         coords["k"] = ("k", sk["k"].values, {"units": "1/R"})
         coords["n_modes"] = ("k", sk["n_modes"].values)
     if a2_local.size:
@@ -636,6 +897,8 @@ def _results(config: Config, acc: _Accumulators) -> RunOutput:
     attrs = {
         **{k: v for k, v in summary.items() if isinstance(v, int | float | str) and v is not None},
         "config_toml": config.to_toml(),
-        "force_convention": "force on B along A->B (x) and across it (y); positive x: repulsive",
+        "force_convention": _force_convention(len(config.intruders)),
     }
+    if axes is not None:
+        attrs["pair_axis"] = axes[0]  # the unit vector A -> B that force_x is along
     return RunOutput(xr.Dataset(data, coords=coords, attrs=attrs), summary)

@@ -3,14 +3,15 @@
 Contract: :func:`transition_densities` lists every sign change of the force
 on intruder B in phi in [0.01, 0.75] (below 0.01 the mean free path
 outgrows the paper's box); :func:`transition_density` returns the
-first (the repulsion-to-attraction threshold of the paper's Fig. 3b), or None.
+first (the repulsion-to-attraction threshold of the paper's Fig. 3b), or None;
+:func:`beyond_fluid_range` says whether a phi_c lies past the hard-disk fluid.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from drivengas.geometry import Box, Intruder, validate_intruders
+from drivengas.geometry import MAX_GAS_PHI, Box, Intruder, validate_intruders
 from drivengas.theory import enskog, hydro
 from drivengas.theory.force import (
     REFERENCE_ALPHA,
@@ -25,6 +26,32 @@ from drivengas.theory.force import (
 
 PHI_SCAN = np.concatenate((np.linspace(0.01, 0.7, 24), [enskog.MAX_PHI]))
 """Area fractions at which the force's sign is sampled before refinement."""
+
+
+def beyond_fluid_range(phi: float) -> bool:
+    """Whether area fraction ``phi`` lies beyond the hard-disk fluid, phi > MAX_GAS_PHI.
+
+    The fluid of hard disks ends at its liquid-hexatic transition, a
+    first-order one with coexistence over phi = 0.700-0.716 (Bernard &
+    Krauth, Phys. Rev. Lett. 107, 155704 (2011)); beyond it the gas is no
+    longer the homogeneous fluid whose Enskog equation of state and transport
+    coefficients the theory uses, and a simulation cannot start from a fluid
+    (:data:`~drivengas.geometry.MAX_GAS_PHI` = 0.70 is that limit).  The
+    theory's formulas go on to :data:`~drivengas.theory.enskog.MAX_PHI`, so
+    a phi_c in (0.70, 0.75] is the formulas' root, not a prediction for a
+    granular fluid.
+
+    Parameters
+    ----------
+    phi : float
+        Area fraction [1].
+
+    Returns
+    -------
+    bool
+        True when phi > :data:`~drivengas.geometry.MAX_GAS_PHI`.
+    """
+    return bool(phi > MAX_GAS_PHI)
 
 
 def force_along_pair(

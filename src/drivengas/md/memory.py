@@ -1,0 +1,297 @@
+"""The memory a simulation run needs, counted before anything is allocated.
+
+Contract: :func:`estimate_memory_bytes` returns the peak number of bytes of
+the arrays a run of a :class:`~drivengas.config.Config` allocates (the
+engine's state, its event queue and cell lists, the observables and the
+largest temporary arrays of one step, one S(k) sample or one checkpoint),
+from the configuration alone; :func:`available_memory_bytes` reads what the
+machine (or its cgroup) allows; :func:`check_memory` raises
+:class:`MemoryLimitError` when the first exceeds the second.
+
+What scales, with N gas disks in a box Lx x Ly [R] (cells of side ~2R, so
+C ~ Lx Ly / 4 cells) and n_k ~ k_max^2 Lx Ly / (8 pi) wave vectors of S(k):
+
+- particle rows and queue: ~160 bytes per disk, ~230 from
+  :data:`~drivengas.md.simulation.SORT_MIN_PARTICLES` disks on (the
+  spatial sort's work space);
+- cell lists (heads and intruder lists): 8 C bytes, and 12 C more while
+  they are built;
+- one S(k) sample: the phase tables exp(-i k_x x_j) and their products with
+  four weights, 16 N (5 (2 i_max + 1) + j_max + 1) bytes, i_max ~ k_max Lx /
+  (2 pi), j_max ~ k_max Ly / (2 pi): at the reference state (N = 3000, L =
+  200 R, k_max = 1 / R) this is 16 MB, thirty times the engine's state, and
+  it grows as N L;
+- the density and temperature maps: two float64 arrays of bins 2R x 2R,
+  4 Lx Ly bytes;
+- a checkpoint: a copy of the state's arrays and the pickled bytes of it
+  and of the observables, twice the state on top of the state itself.
+
+The counts follow :class:`~drivengas.md.state.State`,
+:class:`~drivengas.md.simulation.Simulation`,
+:class:`~drivengas.analysis.structure.StructureFactorAccumulator`,
+:class:`~drivengas.analysis.maps.FieldMaps` and the run loop of
+:mod:`drivengas.md.runner`; ``tests/test_memory.py`` compares them with the
+arrays of real runs (the traced peak of a run, within a few per cent from
+N = 3000 on).  The interpreter and its libraries (about 240 MB of resident
+memory after a small run) are not counted.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from drivengas.analysis.structure import MODE_BLOCK
+from drivengas.config import Config
+from drivengas.md._kernels import engine as k
+from drivengas.md.simulation import SIGMA, SORT_MIN_PARTICLES
+
+GB = 1e9
+"""Bytes per gigabyte, as the messages quote them."""
+
+_FLOAT, _INT32, _INT64, _COMPLEX = 8, 4, 8, 16
+_LIST_ENTRY = 8 + 24  # a pointer and a float object per entry of a Python list
+_ARRAY_HEADER = 112  # an ndarray object without its data
+_UFUNC_BUFFERS = 2 * 8192 * 16  # numpy's buffers of a strided complex accumulate (8192 items)
+
+
+class MemoryLimitError(ValueError):
+    """The run would need more memory than the machine (or its cgroup) makes available."""
+
+
+def _cells(config: Config) -> tuple[int, int]:
+    lx, ly = config.box
+    return int(lx / (SIGMA * (1 + 1e-9))), int(ly / (SIGMA * (1 + 1e-9)))
+
+
+def _wave_vector_counts(config: Config) -> tuple[int, int, int, int]:
+    """(i_max, j_max, wave vectors, shells) of the S(k) accumulator of ``config``."""
+    lx, ly = config.box
+    k_max = config.structure_k_max
+    i_max, j_max = int(k_max * lx / (2 * math.pi)), int(k_max * ly / (2 * math.pi))
+    # half the disk |k| <= k_max, one mode per (2 pi)^2 / (Lx Ly)
+    n_k = max(1, round(0.5 * math.pi * k_max**2 * lx * ly / (4 * math.pi**2)))
+    n_shells = int(k_max / (0.25 * 2 * math.pi / max(lx, ly))) + 1
+    return i_max, j_max, n_k, n_shells
+
+
+def _steps(config: Config) -> tuple[int, int, int]:
+    """(equilibration steps, measured steps, measured intervals) as the run loop counts them."""
+    equilibration = round(config.equilibration / config.sample_every)
+    per_interval = max(1, round(config.interval / config.sample_every))
+    intervals = int(config.collisions_per_particle // config.interval)
+    return equilibration, intervals * per_interval, intervals
+
+
+HELD = ("particles", "queue", "cells", "series", "structure", "maps")
+"""The parts of :func:`memory_breakdown` held through the run."""
+TEMPORARY = ("setup", "step", "sample", "checkpoint", "results")
+"""The parts of :func:`memory_breakdown` that exist one at a time, on top of the held ones."""
+
+
+def memory_breakdown(config: Config) -> dict[str, int]:
+    """Bytes of each part of a run of ``config``, the parts :func:`estimate_memory_bytes` adds.
+
+    Parameters
+    ----------
+    config : Config
+        The validated configuration.
+
+    Returns
+    -------
+    dict of str to int
+        Bytes [B] of the parts held through the run (:data:`HELD`):
+        ``particles`` (the particle rows, identities, the kicks' and the
+        spatial sort's work space), ``queue`` (heap and calendar), ``cells``
+        (cell-list heads, intruder lists, the small tables), ``series`` (the
+        per-step and per-interval lists of the accumulators), ``structure``
+        (the S(k) accumulator: wave vectors, mode sums, per-sample shell
+        means) and ``maps`` (density and temperature maps); and of the
+        temporary arrays (:data:`TEMPORARY`) of ``setup`` (building the
+        initial state), ``step`` (the samples of one step), ``sample`` (one
+        S(k), map and local a2 sample), ``checkpoint`` (writing one) and
+        ``results`` (the final dataset).
+    """
+    n = config.n_particles
+    n_intruders = len(config.intruders)
+    ncx, ncy = _cells(config)
+    n_cells = ncx * ncy
+    n_buckets = 1 << max((n - 1).bit_length(), 4)
+    rows = n * (k.PF_COLS * _FLOAT + k.PINT_COLS * _INT32 + _INT64)  # pf, pint, pid
+    scratch = n * 2 * _FLOAT  # the kicks
+    sort = n * (5 * _FLOAT + k.N_PINT_OWN * _INT32 + _INT64) if n >= SORT_MIN_PARTICLES else 0
+    queue = n * (_INT32 + _FLOAT + _INT32) + n_buckets * _INT32  # heap, hkey, hpos; qhead
+    # intruder lists: the cells of each intruder's bounding box, offset by R
+    width = config.box[0] / max(ncx, 1)
+    listed = 0
+    for spec in config.intruders:
+        reach = (spec.radius if spec.shape == "disk" else spec.a) or 0.0
+        listed += (int(2 * (reach + 1.0) / width) + 2) ** 2
+    cells = (2 * n_cells + 1 + listed) * _INT32  # heads, cstart, clist
+    cells += 1024 + n_intruders * 9 * _FLOAT + k.N_HEADS * _INT32  # tables, counters, heads
+
+    n_equil, n_measure, n_intervals = _steps(config)
+    total_steps = n_equil + n_measure
+    # runner._Accumulators: two series over all steps, six over the measured ones
+    series = _LIST_ENTRY * (2 * total_steps + 6 * n_measure)
+    series += n_intervals * (_ARRAY_HEADER + n_intruders * 2 * _FLOAT + _LIST_ENTRY)
+    structure = maps = sample = 0
+    if config.structure_every > 0:
+        n_samples = total_steps // config.structure_every - n_equil // config.structure_every
+        i_max, j_max, n_k, n_shells = _wave_vector_counts(config)
+        n_ix, n_jy = 2 * i_max + 1, j_max + 1
+        # mode sums (4 complex), i, j, k_vectors, k, shell and its inverse (56 B per
+        # mode); per sample, the shell means of the five fields and the local a2 sums
+        structure = n_k * (4 * _COMPLEX + 7 * _FLOAT) + n_shells * _FLOAT
+        structure += n_samples * (_ARRAY_HEADER + 5 * n_shells * _FLOAT + 7 * _LIST_ENTRY)
+        nx_map, ny_map = max(1, round(config.box[0] / 2.0)), max(1, round(config.box[1] / 2.0))
+        maps = 2 * nx_map * ny_map * _FLOAT
+        # one sample: positions and velocities (with their temporaries), then the
+        # phase tables ex (N x n_ix) and ey (N x n_jy), the weighted product
+        # (N x 4 n_ix), its matrix product with ey, and the modes at the wave vectors
+        # the tables are built for MODE_BLOCK particles at a time, summed into the grids
+        block = min(n, MODE_BLOCK)
+        fourier = (
+            block * _COMPLEX * (n_ix + n_jy + 4 * n_ix)
+            + n * (4 * _FLOAT + 2 * _COMPLEX)
+            + (2 if n > block else 1) * 4 * n_ix * n_jy * _COMPLEX
+            + 3 * 4 * n_k * _COMPLEX
+            + _UFUNC_BUFFERS  # the phase tables' running products
+        )
+        binned = n * 5 * _INT64 + 3 * nx_map * ny_map * _FLOAT  # the maps' indices and bincounts
+        sample = 6 * n * 2 * _FLOAT + max(fourier, binned)
+    step = 8 * n * 2 * _FLOAT  # velocities, peculiar velocities, |c|^2, the histogram's input
+    # a checkpoint copies the state's arrays (State.to_arrays), then pickles the
+    # copy and the accumulators
+    state_arrays = rows + queue + cells
+    checkpoint = 2 * state_arrays + series + structure + maps
+    # building: the initial positions and their wrapped copy, the aligned copy of
+    # the rows, the intruder lists' cumulative sum
+    setup = n * (4 + k.PF_COLS) * _FLOAT + n_cells * (_INT64 + _INT32)
+    # the results: arrays of the series and, of S(k) and the maps, the datasets
+    results = 8 * total_steps * _FLOAT + structure + maps
+    return {
+        "particles": rows + scratch + sort,
+        "queue": queue,
+        "cells": cells,
+        "series": series,
+        "structure": structure,
+        "maps": maps,
+        "setup": setup,
+        "step": step,
+        "sample": sample,
+        "checkpoint": checkpoint,
+        "results": results,
+    }
+
+
+def estimate_memory_bytes(config: Config) -> int:
+    """Peak bytes of the arrays a run of ``config`` allocates.
+
+    The engine's state and the observables held through the run
+    (:data:`HELD`), plus the largest of the temporary arrays
+    (:data:`TEMPORARY`: building the state, one step, one S(k) sample, one
+    checkpoint, the results); the interpreter and its libraries are not
+    counted (see the module docstring).
+
+    Parameters
+    ----------
+    config : Config
+        The validated configuration.
+
+    Returns
+    -------
+    int
+        Estimated peak memory [B].
+    """
+    part = memory_breakdown(config)
+    return int(sum(part[name] for name in HELD) + max(part[name] for name in TEMPORARY))
+
+
+def _meminfo_available(path: Path = Path("/proc/meminfo")) -> int | None:
+    try:
+        for line in path.read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024  # kB
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def _cgroup_available(root: Path = Path("/sys/fs/cgroup")) -> int | None:
+    """The cgroup's limit less its current use (v2 ``memory.max``, v1 ``limit_in_bytes``)."""
+    for limit_name, usage_name in (
+        ("memory.max", "memory.current"),
+        ("memory/memory.limit_in_bytes", "memory/memory.usage_in_bytes"),
+    ):
+        try:
+            text = (root / limit_name).read_text().strip()
+        except OSError:
+            continue
+        if text == "max":
+            return None
+        try:
+            limit = int(text)
+        except ValueError:
+            return None
+        if limit >= 1 << 60:  # cgroup v1's "no limit"
+            return None
+        try:
+            used = int((root / usage_name).read_text().strip())
+        except (OSError, ValueError):
+            used = 0
+        return max(0, limit - used)
+    return None
+
+
+def available_memory_bytes() -> int | None:
+    """Memory a new allocation can get [B]: MemAvailable, or the cgroup's room if smaller.
+
+    Returns
+    -------
+    int or None
+        ``MemAvailable`` of ``/proc/meminfo``, or the cgroup limit
+        (``/sys/fs/cgroup/memory.max``) less its current use when that is
+        smaller; None where neither can be read (then nothing is checked).
+    """
+    candidates = [v for v in (_meminfo_available(), _cgroup_available()) if v is not None]
+    return min(candidates) if candidates else None
+
+
+def check_memory(config: Config, available: int | None = None) -> int:
+    """Raise :class:`MemoryLimitError` if a run of ``config`` needs more memory than is available.
+
+    Parameters
+    ----------
+    config : Config
+        The validated configuration.
+    available : int, optional
+        Memory available [B] (default: :func:`available_memory_bytes`).
+
+    Returns
+    -------
+    int
+        The estimate [B] (:func:`estimate_memory_bytes`).
+    """
+    estimate = estimate_memory_bytes(config)
+    if available is None:
+        available = available_memory_bytes()
+    if available is not None and estimate > available:
+        part = memory_breakdown(config)
+        hints = {
+            "sample": "one S(k) sample (run.structure_every = 0 or a smaller "
+            "run.structure_k_max avoids it)",
+            "particles": "the particles (system.n_particles)",
+            "cells": "the cell lists (system.box)",
+            "structure": "the S(k) modes (run.structure_k_max, system.box)",
+            "maps": "the density and temperature maps (system.box)",
+            "series": "the per-step series (run.sample_every)",
+            "checkpoint": "writing a checkpoint (a copy of the state)",
+        }
+        largest = max(hints, key=part.__getitem__)
+        hint = hints[largest]
+        raise MemoryLimitError(
+            f"the run needs about {estimate / GB:.3g} GB of memory, more than the "
+            f"{available / GB:.3g} GB available; the largest part is {hint}"
+        )
+    return estimate
