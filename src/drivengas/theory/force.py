@@ -15,7 +15,7 @@ generalised to any number of disks and ellipses anywhere in the box:
 
 * A surface point whose free length along x is ``l`` (the distance, along
   the line through it, to the next intruder surface or to the periodic image
-  of its own intruder) sees the modes with |k_x| >= 2 pi / l:
+  of its own intruder) sees the modes with |k_x| >= 2 pi / l::
 
       p(l) = Integral over 2 pi / l <= |k_x| <= k_max, k_perp <= |k_y| <= k_max
              of d^2k / (2 pi)^2 G(|k|)

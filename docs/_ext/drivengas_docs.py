@@ -1,0 +1,231 @@
+"""Sphinx extension of the drivengas documentation: reference pages generated from the code.
+
+Contract: the directive ``drivengas-cli`` renders every command and option of
+the ``drivengas`` Typer app (Typer's own documentation generator, on the click
+object of :data:`drivengas.cli.app`); ``drivengas-config-keys`` renders
+:data:`drivengas.config.KEYS` as a table (key, type, unit, default, allowed
+range, meaning); ``drivengas-sweep-variables`` the variables of ``sweep.nc``
+from the tables of :mod:`drivengas.sweep`; so no such page can drift from the
+code that reads the input or writes the output.  A docstring hook lets the
+docstrings keep their plain-text physics notation (``|k|``, ``OUT/*.png``,
+``NAME_``) under reStructuredText.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import typer
+import typer.cli
+from docutils import nodes
+from docutils.parsers.rst import Directive
+from docutils.statemachine import StringList
+from sphinx.application import Sphinx
+
+from drivengas import config
+from drivengas.cli import app
+
+_KIND = {
+    "int": "integer",
+    "float": "number",
+    "bool": "boolean",
+    "str": "string",
+    "box": "number or [Lx, Ly]",
+    "intruders": "array of tables",
+}
+
+
+def _number(value: Any) -> str:
+    if isinstance(value, float) and value.is_integer():
+        return f"{value:.1f}"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _intruder_text(table: Any) -> str:
+    shape = table.get("shape", "?")
+    where = f"({_number(table.get('x'))}, {_number(table.get('y'))})"
+    if shape == "disk":
+        return f"disk of radius {_number(table.get('radius'))} at {where}"
+    return (
+        f"ellipse a = {_number(table.get('a'))}, b = {_number(table.get('b'))}, "
+        f"theta = {_number(table.get('theta', 0.0))} at {where}"
+    )
+
+
+def default_text(key: Any) -> str:
+    """The default of one key as the table shows it."""
+    if key.follows:
+        return f"follows {key.follows}"
+    if key.default is None:
+        return "unset"
+    if key.kind == "intruders":
+        if not key.default:
+            return "none"
+        return "; ".join(_intruder_text(t) for t in key.default)
+    if key.kind == "bool":
+        return "true" if key.default else "false"
+    if key.kind == "str":
+        return f'"{key.default}"'
+    return _number(key.default)
+
+
+def range_text(key: Any) -> str:
+    """The allowed values of one key as the table shows them."""
+    if key.kind == "bool":
+        return "true, false"
+    if key.kind == "intruders":
+        return "see meaning"
+    return key.range_text()
+
+
+def _table(header: list[str], rows: list[list[str]], widths: list[int]) -> nodes.table:
+    table = nodes.table(classes=["drivengas-keys"])
+    group = nodes.tgroup(cols=len(header))
+    table += group
+    for width in widths:
+        group += nodes.colspec(colwidth=width)
+    head = nodes.thead()
+    group += head
+    body = nodes.tbody()
+    group += body
+    for target, cells, literal_first in ((head, [header], False), (body, rows, True)):
+        for cells_of_row in cells:
+            row = nodes.row()
+            for i, text in enumerate(cells_of_row):
+                entry = nodes.entry()
+                para = nodes.paragraph()
+                literal = literal_first and i == 0
+                para += nodes.literal(text, text) if literal else nodes.Text(text)
+                entry += para
+                row += entry
+            target += row
+    return table
+
+
+class ConfigKeys(Directive):
+    """``.. drivengas-config-keys::``: every configuration key of :data:`drivengas.config.KEYS`."""
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        """The table, one row per key."""
+        rows = [
+            [
+                key.path,
+                _KIND.get(key.kind, key.kind),
+                key.unit or "-",
+                default_text(key),
+                range_text(key),
+                key.doc,
+            ]
+            for key in config.KEYS
+        ]
+        header = ["key", "type", "unit", "default", "allowed", "meaning"]
+        return [_table(header, rows, [18, 10, 10, 14, 12, 36])]
+
+
+class SweepVariables(Directive):
+    """``drivengas-sweep-variables``: the variables of ``sweep.nc``, from :mod:`drivengas.sweep`."""
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        """The table, four rows per merged observable, one per other variable."""
+        from drivengas import sweep
+
+        rows = []
+        for name, (units, long_name) in sweep.OBSERVABLES.items():
+            rows.append([name, "grid", units, long_name + ", replicas merged (mean of the means)"])
+            rows.append([f"{name}_err", "grid", units, f"standard error of {name}"])
+            rows.append([f"{name}_replica", "grid x replica", units, long_name + ", per replica"])
+            rows.append(
+                [
+                    f"{name}_replica_err",
+                    "grid x replica",
+                    units,
+                    "block-averaged error, one replica",
+                ]
+            )
+        for name, (units, long_name) in sweep.REPLICA_SCALARS.items():
+            rows.append([name, "grid x replica", units, long_name])
+        for name, (units, long_name) in sweep.POINT_SCALARS.items():
+            rows.append([name, "grid", units, long_name])
+        header = ["variable", "dimensions", "units", "meaning"]
+        return [_table(header, rows, [22, 12, 14, 40])]
+
+
+def cli_markdown(heading_level: int = 2) -> str:
+    """Markdown of every command and option of ``drivengas``, top heading at ``heading_level``."""
+    command = typer.main.get_command(app)
+    ctx = typer.Context(command, info_name="drivengas")
+    text = typer.cli.get_docs_for_click(obj=command, ctx=ctx, name="drivengas", title="drivengas")
+    out = []
+    fenced = False
+    for line in text.splitlines():
+        if line.startswith("```"):
+            fenced = not fenced
+        elif not fenced and line.startswith("#"):
+            line = "#" * (heading_level - 1) + line
+        out.append(line)
+    return "\n".join(out)
+
+
+class CommandLine(Directive):
+    """``drivengas-cli`` (in a MyST page): every command, argument and option, with defaults."""
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        """The Markdown of :func:`cli_markdown`, parsed in place."""
+        container = nodes.section()
+        lines = StringList(cli_markdown().splitlines(), source="drivengas-cli")
+        self.state.nested_parse(lines, self.content_offset, container, match_titles=True)
+        return list(container.children)
+
+
+_LITERAL_INLINE = re.compile(r"(``.+?``)")
+_TRAILING_UNDERSCORE = re.compile(r"(?<=\w)_(?=[\s.,;:)]|$)")
+
+
+def _escape_plain(text: str) -> str:
+    parts = _LITERAL_INLINE.split(text)
+    for i in range(0, len(parts), 2):
+        part = parts[i].replace("|", "\\|").replace("/*", "/\\*")
+        parts[i] = _TRAILING_UNDERSCORE.sub("\\\\_", part)
+    return "".join(parts)
+
+
+def escape_docstring(lines: list[str]) -> None:
+    """Escape, in place, what plain-text notation would make markup, outside literal blocks.
+
+    ``|x|`` (absolute values) would be a substitution, ``/*`` the start of
+    emphasis and ``NAME_`` a hyperlink reference; literal blocks (after a
+    line ending in ``::``) and inline literals are left as they are.
+    """
+    literal_indent: int | None = None
+    for i, line in enumerate(lines):
+        stripped = line.strip()
+        indent = len(line) - len(line.lstrip())
+        if literal_indent is not None:
+            if not stripped or indent > literal_indent:
+                continue
+            literal_indent = None
+        if stripped.endswith("::"):
+            literal_indent = indent
+        lines[i] = _escape_plain(line)
+
+
+def _process_docstring(
+    app: Sphinx, what: str, name: str, obj: Any, options: Any, lines: list[str]
+) -> None:
+    escape_docstring(lines)
+
+
+def setup(app: Sphinx) -> dict[str, Any]:
+    """Register the directives and the docstring hook (before numpydoc's)."""
+    app.add_directive("drivengas-config-keys", ConfigKeys)
+    app.add_directive("drivengas-cli", CommandLine)
+    app.add_directive("drivengas-sweep-variables", SweepVariables)
+    app.connect("autodoc-process-docstring", _process_docstring, priority=100)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
