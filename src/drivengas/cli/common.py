@@ -7,6 +7,7 @@ Every command validates its options before any work and reports bad input as
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -151,6 +152,10 @@ CollisionalNoiseOption = Annotated[
 ]
 
 
+PIPED_TABLE_WIDTH = 120
+"""Columns of a table printed to a file or a pipe."""
+
+
 def print_table(title: str, rows: list[tuple[str, Any, str]]) -> None:
     """Print (quantity, value, unit) rows as a rich table on stdout."""
     from rich.console import Console
@@ -163,7 +168,10 @@ def print_table(title: str, rows: list[tuple[str, Any, str]]) -> None:
     for name, value, unit in rows:
         text = f"{value:.6g}" if isinstance(value, float) else str(value)
         table.add_row(name, text, unit)
-    Console().print(table)
+    # A log or a pipe gets 120 columns (rich would assume 80 and wrap every row);
+    # a terminal, or COLUMNS, sets its own width.
+    piped = not sys.stdout.isatty() and "COLUMNS" not in os.environ
+    Console(width=PIPED_TABLE_WIDTH if piped else None).print(table)
 
 
 def pm_text(values: dict[str, Any], key: str) -> str:
