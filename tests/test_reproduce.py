@@ -13,6 +13,7 @@ import xarray as xr
 from typer.testing import CliRunner
 
 from drivengas import io
+from drivengas.analysis.statistics import few_intervals_note
 from drivengas.cli import app
 from drivengas.md.runner import RESULT_NAME
 from drivengas.reproduce import ReproduceError, Setup, analysis, plan, reproduce
@@ -128,8 +129,13 @@ def test_sign_change():
     x = np.array([0.3, 0.1, 0.2, 0.4])
     y = np.array([-1.0, 3.0, 1.0, -2.0])
     root = analysis.sign_change(x, y, np.full(4, 0.1))
-    assert root == {"phi_c": pytest.approx(0.25), "between": [0.2, 0.3], "significant": True}
-    assert not analysis.sign_change(x, y, np.full(4, 0.6))["significant"]
+    assert root["phi_c"] == pytest.approx(0.25) and root["between"] == [0.2, 0.3]
+    assert root["significant"]
+    # the neighbours are within 2 sigma, the outer points not: the change is between those
+    wide = analysis.sign_change(x, y, np.full(4, 0.6))
+    assert wide["significant"] and wide["between"] == [0.1, 0.4]
+    assert wide["phi_c"] == pytest.approx(0.25)
+    assert analysis.sign_change(x, y, np.full(4, 1.1))["phi_c"] is None
     assert analysis.sign_change(x, np.abs(y), np.ones(4)) is None
 
 
@@ -226,7 +232,8 @@ def small_reproduction(tmp_path_factory):
     from drivengas.sweep import dask_client
 
     out = tmp_path_factory.mktemp("reproduce")
-    numbers = reproduce(out, 0.05, lambda: dask_client(workers=2), setup=SMALL)
+    # below the shortest plan, which runs when asked for
+    numbers = reproduce(out, 0.05, lambda: dask_client(workers=2), setup=SMALL, allow_short=True)
     return out, numbers
 
 
@@ -267,6 +274,14 @@ def test_small_reproduction_writes_report_figures_and_data(small_reproduction):
     # replica scatter check: reference 3 replicas, 4 more force points of 2 (dt left out)
     assert numbers["error_check"]["dof"] == 2 + 4 * 1
     assert "chi^2 / dof" in text
+    # 4 intervals per replica: every error bar says so, nothing is decided, no phi_c
+    assert numbers["reference"]["intervals_per_replica"] == MIN_INTERVALS
+    assert text.count(few_intervals_note(MIN_INTERVALS)) == text.count(" ± ") > 10
+    assert not numbers["decision"]["decided"] and numbers["decision"]["reading"] is None
+    assert numbers["verdict"].startswith("Not enough statistics to decide between")
+    assert "supports" not in numbers["verdict"] and numbers["verdict"] in text
+    for root in (numbers["phi_c"]["simulation"], numbers["phi_c"]["simulation_nonequilibrium"]):
+        assert root is None or root["phi_c"] is None
 
 
 def test_report_numbers_follow_from_the_stored_replicas(small_reproduction):

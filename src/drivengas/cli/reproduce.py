@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -35,8 +34,11 @@ def reproduce_command(
     budget: Annotated[
         float,
         typer.Option(
-            help="Wall-time budget in minutes: the simulations are sized to fit it, up to "
-            "the paper's statistics."
+            help="Wall-time budget in minutes, everything included: the simulations are "
+            "sized to fit it, up to the paper's statistics. Checked right after a short "
+            "calibration of the engine on the workers, before any study runs: a budget "
+            "below the shortest plan (4 intervals per replica, with the fixed costs) is "
+            "refused (exit code 2, nothing written), naming the shortest budget that works."
         ),
     ] = 30.0,
     scheduler: SchedulerOption = None,
@@ -53,7 +55,9 @@ def reproduce_command(
     every figure with simulation points on the theory's lines and a report
     with the table paper vs. ours.
     """
+    from drivengas.analysis.statistics import few_intervals_note
     from drivengas.reproduce import ReproduceError, reproduce
+    from drivengas.reproduce.report import phi_c_text
     from drivengas.sweep import dask_client
 
     with user_errors():
@@ -63,9 +67,13 @@ def reproduce_command(
     command = f"drivengas reproduce --out {out} --budget {budget:g}"
     if collisional_noise:
         command += " --collisional-noise"
-    log = (lambda text: typer.echo(text, err=True)) if sys.stderr.isatty() else (lambda t: None)
+    name = "drivengas reproduce"
+
+    def log(text: str) -> None:  # plain lines, on a terminal and in a batch log alike
+        typer.echo(f"{name}: {text}", err=True)
+
     try:
-        with sweep_progress() as progress:
+        with sweep_progress(name) as progress:
             numbers = reproduce(
                 out,
                 budget,
@@ -85,11 +93,20 @@ def reproduce_command(
         typer.echo(dump_json({**numbers, "report": str(out / "report.md")}))
     else:
         ref = numbers["reference"]
+        few = few_intervals_note(ref["intervals_per_replica"])
+
+        def pm(key: str) -> str:  # every error bar with the note of a short run
+            return f"{pm_text(ref, key)} {few}".rstrip()
+
         rows: list[tuple[str, Any, str]] = [
-            ("F_B,x at the reference (paper F_0 = 0.015)", pm_text(ref, "force_x"), "T_MF/R"),
-            ("(F_B - F_A)/2 at the reference", pm_text(ref, "force_antisymmetric"), "T_MF/R"),
-            ("intervals at the reference (paper: 10^4)", ref["intervals"], ""),
-            ("T_s / T_MF", pm_text(ref, "temperature"), ""),
+            ("F_B,x at the reference (paper F_0 = 0.015)", pm("force_x"), "T_MF/R"),
+            ("(F_B - F_A)/2 at the reference", pm("force_antisymmetric"), "T_MF/R"),
+            (
+                "intervals at the reference (paper: 10^4)",
+                f"{ref['intervals']} ({ref['replicas']} replicas x {ref['intervals_per_replica']})",
+                "",
+            ),  # fmt: skip
+            ("T_s / T_MF", pm("temperature"), ""),
             ("wall time, this invocation", numbers["wall_minutes"], "min"),
             (
                 f"wall time, all {numbers['invocations']} invocation(s)",
@@ -100,7 +117,7 @@ def reproduce_command(
         for reading, value in numbers["phi_c"]["theory"].items():
             rows.append((f"phi_c theory, {reading}", "none" if value is None else value, ""))
         sim = numbers["phi_c"]["simulation"]
-        rows.append(("phi_c simulation", "none" if sim is None else sim["phi_c"], ""))
+        rows.append(("phi_c simulation", phi_c_text(sim, prefix=""), ""))
         print_table(f"drivengas reproduce -> {out / 'report.md'}", rows)
         typer.echo(numbers["verdict"])
     report_failures(numbers["failures"])

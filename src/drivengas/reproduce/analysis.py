@@ -3,9 +3,10 @@
 Contract: :func:`study_table` turns a merged sweep (one study) into a Dataset
 over its state points with replica-combined means and errors and the theory's
 force in every reading at the same state; :func:`sign_change`,
-:func:`reading_support` and :func:`orientation_ratios` derive the report's
-comparisons from such tables; :func:`measured_structure_force` puts the
-simulation's own structure factors through the theory's force recipe.
+:func:`reading_support`, :func:`reading_separation`, :func:`decide_reading`
+and :func:`orientation_ratios` derive the report's comparisons from such
+tables; :func:`measured_structure_force` puts the simulation's own structure
+factors through the theory's force recipe.
 
 Combining replicas.  Each replica's mean has a block-averaged standard error
 sigma_r (correlation in time, :func:`drivengas.analysis.statistics.block_average`).
@@ -16,6 +17,23 @@ sum ((x_r - mean) / sigma_r)^2 with R - 1 degrees of freedom, is kept as a
 check of the block errors (``*_chi2``); with two replicas it alone would be
 too noisy an error estimate, which is why it is not used as the error.
 
+When the data decide.  An error bar of a replica with fewer than
+:data:`~drivengas.analysis.statistics.MIN_INTERVALS_FOR_ERRORS` intervals is
+itself unreliable (no plateau of the blocking analysis can be seen), so such
+points never decide anything below.  Two theory readings are told apart
+(:func:`reading_separation`) when at some state point, with reliable errors,
+their predictions of the same simulated quantity differ by more than
+:data:`VERDICT_SIGMAS` = 3 standard errors of it: were either reading
+exact, a Gaussian error would put the simulation that far towards the other
+one with probability 0.13 %, and that one point alone gives their chi^2 a
+difference of about 9 or more.  A reading is named the one the simulation
+supports (:func:`decide_reading`) only when it has the least chi^2, is told
+apart from every other reading, and its chi^2 is smaller than each other's by
+:data:`CHI2_PREFERENCE` = 4 or more (a likelihood ratio of e^2 ~ 7).  Otherwise
+the statistics needed are estimated from the present errors, which shrink
+as 1 / sqrt(intervals).  A sign change of the force along the phi study
+gives phi_c only when it is significant (:func:`sign_change`).
+
 Theory at a simulated state.  The theory is evaluated at the gas's own area
 fraction phi_gas = N pi R^2 / (box area - intruder area) (the one T_MF is
 computed from), for the simulated intruder layout, at T = T_MF: forces in
@@ -25,6 +43,7 @@ T_MF / R on B along A -> B, positive = repulsive, the simulation's convention.
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -32,6 +51,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from drivengas.analysis.statistics import MIN_INTERVALS_FOR_ERRORS
 from drivengas.config import Config, config_of_result
 from drivengas.geometry import Box
 from drivengas.sweep import OBSERVABLES, Sweep
@@ -39,6 +59,13 @@ from drivengas.theory import force, hydro
 from drivengas.theory.force import STRUCTURES, ForceCalculator
 
 READINGS: tuple[str, ...] = tuple(STRUCTURES)
+VERDICT_SIGMAS = 3.0
+"""Standard errors by which two readings' predictions must differ at one state point
+for the simulation to tell them apart (module docstring, :func:`reading_separation`)."""
+CHI2_PREFERENCE = 4.0
+"""Least chi^2 difference by which the supported reading beats every other one."""
+PHI_C_SIGMAS = 2.0
+"""Standard errors from zero of the points on each side of a significant sign change."""
 
 
 def gas_phi(config: Config) -> float:
@@ -412,26 +439,83 @@ def subtract_equilibrium(driven: xr.Dataset, equilibrium: xr.Dataset, key: str) 
 
 
 def sign_change(
-    x: np.ndarray, y: np.ndarray, err: np.ndarray, error_scale: float = 1.0
+    x: np.ndarray,
+    y: np.ndarray,
+    err: np.ndarray,
+    error_scale: float = 1.0,
+    intervals_per_replica: np.ndarray | None = None,
+    sigmas: float = PHI_C_SIGMAS,
 ) -> dict[str, Any] | None:
-    """The first sign change of y(x) (x ascending), by linear interpolation; None if none.
+    """The sign change of y(x) along a scan, and whether it is significant; None if none.
 
-    ``significant``: both neighbours are more than two standard errors
-    (``err`` times ``error_scale``, see :func:`replica_scatter`) from zero
-    on opposite sides, so that the change is not noise.
+    A point is clearly of one sign when |y| exceeds ``sigmas`` standard
+    errors (``err`` times ``error_scale``, see :func:`replica_scatter`) and
+    its replicas have at least
+    :data:`~drivengas.analysis.statistics.MIN_INTERVALS_FOR_ERRORS`
+    intervals each (``intervals_per_replica``; not checked when None).  The
+    sign change is significant when two such points, with no other such
+    point between them, have opposite signs: then the force changes sign
+    between them, and noise alone would have put one of them that far on
+    the wrong side of zero with probability 2.3 % (one-sided, Gaussian).
+    ``phi_c`` is then the first zero of the linear interpolation through
+    the points from one to the other, ``between`` those two points' x.
+    Otherwise the first change of sign between neighbours is returned with
+    ``phi_c`` None (no value is claimed) and ``between`` the neighbours' x.
+
+    Parameters
+    ----------
+    x, y, err : numpy.ndarray
+        The scan (any order; NaN entries are left out), the values and their
+        standard errors, in the units of y.
+    error_scale : float, default 1
+        Factor on ``err``.
+    intervals_per_replica : numpy.ndarray, optional
+        Force intervals of each point's replicas.
+    sigmas : float, default :data:`PHI_C_SIGMAS`
+        Standard errors from zero a point needs to count as clearly signed.
+
+    Returns
+    -------
+    dict or None
+        ``phi_c`` (float or None), ``between`` [x_lo, x_hi], ``significant``,
+        ``sigmas`` (the two points' |y| / error) and
+        ``intervals_per_replica`` (the fewer of the two points', or None).
     """
-    err = np.asarray(err, dtype=float) * error_scale
-    order = np.argsort(x)
-    x, y, err = x[order], y[order], err[order]
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    e = np.asarray(err, dtype=float) * error_scale
+    n = (
+        np.full(x.shape, np.inf)
+        if intervals_per_replica is None
+        else np.asarray(intervals_per_replica, dtype=float)
+    )
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(e) & (e > 0)
+    order = np.argsort(x[ok])
+    x, y, e, n = x[ok][order], y[ok][order], e[ok][order], n[ok][order]
+
+    def found(lo: int, hi: int, root: float | None) -> dict[str, Any]:
+        fewest = min(n[lo], n[hi])
+        return {
+            "phi_c": None if root is None else float(root),
+            "between": [float(x[lo]), float(x[hi])],
+            "significant": root is not None,
+            "sigmas": [float(abs(y[lo]) / e[lo]), float(abs(y[hi]) / e[hi])],
+            "intervals_per_replica": int(fewest) if math.isfinite(fewest) else None,
+        }
+
+    clear = [
+        int(i) for i in np.flatnonzero((np.abs(y) > sigmas * e) & (n >= MIN_INTERVALS_FOR_ERRORS))
+    ]
+    for lo, hi in itertools.pairwise(clear):
+        if y[lo] * y[hi] < 0:
+            for i in range(lo, hi):
+                if y[i + 1] == 0.0:
+                    return found(lo, hi, x[i + 1])
+                if y[i] * y[i + 1] < 0:
+                    return found(lo, hi, x[i] - y[i] * (x[i + 1] - x[i]) / (y[i + 1] - y[i]))
     for i in range(len(x) - 1):
-        if np.isfinite(y[i]) and np.isfinite(y[i + 1]) and y[i] * y[i + 1] < 0:
-            root = x[i] - y[i] * (x[i + 1] - x[i]) / (y[i + 1] - y[i])
-            significant = abs(y[i]) > 2 * err[i] and abs(y[i + 1]) > 2 * err[i + 1]
-            return {
-                "phi_c": float(root),
-                "between": [float(x[i]), float(x[i + 1])],
-                "significant": bool(significant),
-            }
+        if y[i] * y[i + 1] < 0:
+            return found(i, i + 1, None)
     return None
 
 
@@ -517,6 +601,190 @@ def reading_support(
             "p_value": float(chi2_dist.sf(chi2, n)) if n else math.nan,
             "error_scale": float(error_scale),
         }
+    return out
+
+
+def point_label(table: xr.Dataset, j: int) -> str:
+    """A state point of a study table in words: D_AB, phi_gas and the ellipses' angles."""
+    parts = []
+    distance = float(table["distance"].values[j]) if "distance" in table.coords else math.nan
+    if math.isfinite(distance):
+        parts.append(f"D_AB = {distance:g} R")
+    if "phi_gas" in table.coords:
+        parts.append(f"phi_gas = {float(table['phi_gas'].values[j]):.4f}")
+    if "theta_a" in table.coords and math.isfinite(float(table["theta_a"].values[j])):
+        parts.append(
+            f"theta_A, theta_B = {float(table['theta_a'].values[j]):g}, "
+            f"{float(table['theta_b'].values[j]):g} degree"
+        )
+    return ", ".join(parts) or f"point {j}"
+
+
+def _rows_with(
+    tables: Mapping[str, xr.Dataset], names: Sequence[str]
+) -> dict[str, tuple[xr.Dataset, int]]:
+    """digest -> (table, row) of every point where all ``names`` have a value and an error.
+
+    A point shared by studies is taken from the first table that has it (as
+    in :func:`_force_points`).
+    """
+    seen: dict[str, tuple[xr.Dataset, int]] = {}
+    for table in tables.values():
+        if not all(name in table for name in names):
+            continue
+        for j in range(table.sizes["point"]):
+            values = [float(table[name].values[j]) for name in names]
+            errors = [float(table[f"{name}_err"].values[j]) for name in names]
+            if all(math.isfinite(v) for v in values) and all(
+                math.isfinite(err) and err > 0 for err in errors
+            ):
+                seen.setdefault(str(table["point_digest"].values[j]), (table, j))
+    return seen
+
+
+def reading_separation(
+    tables: Mapping[str, xr.Dataset],
+    observables: Mapping[str, str] | str = "force_antisymmetric",
+    error_scale: float = 1.0,
+    sigmas: float = VERDICT_SIGMAS,
+) -> list[dict[str, Any]]:
+    """Whether the simulation can tell each pair of readings apart (module docstring).
+
+    Reading r is compared with the simulated observable o_r (``observables``,
+    as for :func:`reading_support`).  At a state point where both of a pair's
+    observables have a value, the two predictions of the same quantity
+    differ by |(theory_a - o_a) - (theory_b - o_b)| (|theory_a - theory_b|
+    when o_a = o_b; a reading compared with the force minus the equilibrium
+    force predicts the force as its theory plus that measured force), in
+    units of sigma, the larger of the two observables' errors times
+    ``error_scale``: the separation s.  The pair is ``resolved`` when some
+    point has s > ``sigmas`` and replicas of at least
+    :data:`~drivengas.analysis.statistics.MIN_INTERVALS_FOR_ERRORS`
+    intervals each.  Every replica of a reproduction runs the same number
+    of intervals n, and errors shrink as 1 / sqrt(n), so a point needs
+    ``factor`` = max((sigmas / s)^2, MIN_INTERVALS_FOR_ERRORS / n) times its
+    intervals to resolve the pair; the point reported is the one that needs
+    the least.
+
+    Returns
+    -------
+    list of dict
+        One per pair: ``readings`` [a, b], ``points`` compared,
+        ``max_separation`` (the largest s at any point), and at the point
+        reported: ``point`` (:func:`point_label`), ``separation`` (s),
+        ``intervals_per_replica`` (n), ``factor`` (None when the predictions
+        coincide), ``intervals_per_replica_needed`` (ceil(n factor), None
+        likewise); ``resolved``.  Without a common point all but
+        ``readings``, ``points`` and ``resolved`` are None.
+    """
+    readings = [str(r) for r in next(iter(tables.values()))["reading"].values]
+    names = {r: observables if isinstance(observables, str) else observables[r] for r in readings}
+    out = []
+    for a, b in itertools.combinations(readings, 2):
+        ia, ib = readings.index(a), readings.index(b)
+        pair = [names[a], names[b]]
+        best: tuple[tuple[bool, float, float], dict[str, Any]] | None = None
+        points, widest = 0, 0.0
+        for table, j in _rows_with(tables, sorted(set(pair))).values():
+            theory = table["theory_force"].values[:, j]
+            if not (np.isfinite(theory[ia]) and np.isfinite(theory[ib])):
+                continue
+            points += 1
+            values = [float(table[name].values[j]) for name in pair]
+            sigma = error_scale * max(float(table[f"{name}_err"].values[j]) for name in pair)
+            gap = abs((theory[ia] - values[0]) - (theory[ib] - values[1]))
+            separation = float(gap / sigma)
+            n = float(table["intervals"].values[j]) / float(table["n_replicas"].values[j])
+            resolved = separation > sigmas and n >= MIN_INTERVALS_FOR_ERRORS
+            factor = (
+                max((sigmas / separation) ** 2, MIN_INTERVALS_FOR_ERRORS / n)
+                if separation > 0
+                else math.inf
+            )
+            row = {
+                "point": point_label(table, j),
+                "separation": separation,
+                "intervals_per_replica": int(round(n)),
+                "factor": factor if math.isfinite(factor) else None,
+                "intervals_per_replica_needed": (
+                    math.ceil(round(n * factor, 6)) if math.isfinite(factor) else None
+                ),
+                "resolved": resolved,
+            }
+            key = (not resolved, factor, -separation)
+            if best is None or key < best[0]:
+                best = (key, row)
+            widest = max(widest, separation)
+        empty = dict.fromkeys(("point", "separation", "intervals_per_replica", "factor",
+                               "intervals_per_replica_needed"))  # fmt: skip
+        row = best[1] if best is not None else {**empty, "resolved": False}
+        out.append({"readings": [a, b], "points": points,
+                    "max_separation": widest if points else None, **row})  # fmt: skip
+    return out
+
+
+def decide_reading(
+    support: Mapping[str, Mapping[str, Any]], separation: Sequence[Mapping[str, Any]]
+) -> dict[str, Any]:
+    """Which reading the simulation supports, if the data can tell (module docstring).
+
+    ``support`` as :func:`reading_support` returns it, ``separation`` as
+    :func:`reading_separation` (the same comparison).  The reading with the
+    least chi^2 (``best``) is ``reading`` when it is told apart from every
+    other reading and beats each one's chi^2 by :data:`CHI2_PREFERENCE`.
+
+    Returns
+    -------
+    dict
+        ``decided``; ``reading`` (None unless decided); ``best``;
+        ``unresolved`` (the readings not told apart from ``best``),
+        ``unfavoured`` (told apart, but within :data:`CHI2_PREFERENCE` of
+        its chi^2); ``factor`` and ``intervals_per_replica_needed``: the
+        most any unresolved pair needs (None when no run length resolves
+        one, or all are resolved); ``intervals_per_replica``; ``criterion``
+        in words.
+    """
+    criterion = (
+        f"a reading is named when it has the least chi^2, beats every other one's by "
+        f"{CHI2_PREFERENCE:g} or more, and at some state point whose replicas have at least "
+        f"{MIN_INTERVALS_FOR_ERRORS} intervals each the two readings' predictions differ by "
+        f"more than {VERDICT_SIGMAS:g} standard errors of the simulated value"
+    )
+    ranked = sorted((r for r in support if support[r]["points"]), key=lambda r: support[r]["chi2"])
+    out: dict[str, Any] = {
+        "decided": False, "reading": None, "best": ranked[0] if ranked else None,
+        "unresolved": [], "unfavoured": [], "factor": None, "intervals_per_replica": None,
+        "intervals_per_replica_needed": None, "criterion": criterion,
+    }  # fmt: skip
+    if not ranked:
+        return out
+    best = ranked[0]
+    pairs = {
+        (p["readings"][1] if p["readings"][0] == best else p["readings"][0]): p
+        for p in separation
+        if best in p["readings"]
+    }
+    others = [r for r in ranked[1:] if r in pairs]
+    unresolved = [r for r in others if not pairs[r]["resolved"]]
+    unfavoured = [
+        r for r in others
+        if pairs[r]["resolved"] and support[r]["chi2"] - support[best]["chi2"] < CHI2_PREFERENCE
+    ]  # fmt: skip
+    factors = [pairs[r]["factor"] for r in unresolved]
+    counts = [pairs[r]["intervals_per_replica"] for r in others]
+    out.update(
+        decided=not unresolved and not unfavoured,
+        reading=best if not unresolved and not unfavoured else None,
+        unresolved=unresolved,
+        unfavoured=unfavoured,
+        intervals_per_replica=next((c for c in counts if c is not None), None),
+    )
+    if unresolved and all(f is not None for f in factors):
+        worst = max(unresolved, key=lambda r: pairs[r]["factor"])
+        out.update(
+            factor=pairs[worst]["factor"],
+            intervals_per_replica_needed=pairs[worst]["intervals_per_replica_needed"],
+        )
     return out
 
 

@@ -22,11 +22,22 @@ being cheaper)
 and cpp is the largest multiple of the interval tau for which that cost fits
 into the budget at the calibrated rate (collisions per second per worker,
 measured with all workers running at once, measurement included) times the
-workers times :data:`EFFICIENCY`, after the
-time already spent and :data:`RESERVE_SECONDS` for theory and report.  It is
-never more than the paper's statistics at the reference state (10^4 intervals
-of tau = 250 cpp over all its replicas), nor less than :data:`MIN_INTERVALS`
-intervals per replica (``Plan.short`` then says that the budget was too small).
+workers times :data:`EFFICIENCY`, after the fixed costs: the time already
+spent (starting the workers, loading or compiling the engine, the
+calibration itself), every task's overhead outside the event loop (reading
+and writing its checkpoint, writing a finished replica's results: measured
+by the calibration, :class:`Calibration`) and :data:`RESERVE_SECONDS` for
+theory and report.  It is never more than the paper's statistics at the
+reference state (10^4 intervals of tau = 250 cpp over all its replicas),
+nor less than :data:`MIN_INTERVALS` intervals per replica.
+
+The shortest budget.  A budget below the shortest plan (``Plan.short``) is
+refused by :func:`drivengas.reproduce.reproduce` before any study runs,
+naming ``Plan.shortest_budget_minutes``: the fixed costs plus the shortest
+plan's simulations at the calibrated rate, times :data:`BUDGET_MARGIN`
+(the next calibration measures another rate), rounded up to 0.1 min.  It
+can be known only after the calibration, which is therefore the one thing a
+refused reproduction spends time on.
 """
 
 from __future__ import annotations
@@ -52,7 +63,14 @@ What is lost: Dask's own threads, chunk checkpoints, and workers idle at the
 end while the last replicas finish (benchmarks/sweep.py measures the first
 two at 0.90-0.91 of plain processes)."""
 RESERVE_SECONDS = 45.0
-"""Wall time kept for the theory curves, figures and report after the simulations."""
+"""Wall time kept for the theory curves, figures and report after the simulations.
+
+Measured: about 25 s at the default setup on a 2-core machine (merging the
+studies ~15 s, figures ~5 s, theory ~3 s)."""
+BUDGET_MARGIN = 1.1
+"""Factor on the shortest plan's cost in the budget a refusal names: the calibrated
+rate of two invocations differs by several per cent on an idle machine (by far more
+when other work shares it)."""
 MIN_INTERVALS = 4
 """Fewest force intervals per replica (block averaging needs four blocks)."""
 CHUNKS_PER_REPLICA = 4
@@ -294,7 +312,18 @@ class Plan:
     paper_fraction : float
         reference_intervals / the paper's 10^4.
     short : bool
-        The budget is smaller than the shortest plan (which then runs).
+        The budget is smaller than the shortest plan (which runs only when
+        asked for: ``reproduce(..., allow_short=True)``).
+    task_seconds : float
+        Calibrated wall time of one task outside the event loop [s].
+    tasks : int
+        Tasks of the plan over all replicas.
+    fixed_seconds : float
+        Wall time counted before the simulations: already spent at planning,
+        plus :data:`RESERVE_SECONDS` [s] (the tasks' overhead is in ``minutes``).
+    shortest_budget_minutes : float
+        The smallest budget that gives a plan that is not short, with
+        :data:`BUDGET_MARGIN`, rounded up to 0.1 min [min] (module docstring).
     """
 
     budget_minutes: float
@@ -308,6 +337,11 @@ class Plan:
     reference_intervals: int
     paper_fraction: float
     short: bool
+    # defaults: plans stored before these were recorded
+    task_seconds: float = 0.0
+    tasks: int = 0
+    fixed_seconds: float = 0.0
+    shortest_budget_minutes: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
@@ -324,11 +358,29 @@ class Plan:
             f"{100 * self.paper_fraction:.3g} % of the paper's 10^4"
         )
         if self.short:
+            shortest = (
+                f", --budget {self.shortest_budget_minutes:g} here"
+                if self.shortest_budget_minutes > 0
+                else ""
+            )
             text += (
                 f"; the budget of {self.budget_minutes:g} min is below the shortest plan "
-                f"({MIN_INTERVALS} intervals per replica), which runs instead"
+                f"({MIN_INTERVALS} intervals per replica{shortest}), which runs instead"
             )
         return text + "."
+
+    def refusal(self, setup: Setup) -> str:
+        """Why the budget is too small and which one works (meant for a ``short`` plan)."""
+        return (
+            f"--budget = {self.budget_minutes:g} min is below the shortest plan at the "
+            f"engine speed measured now ({MIN_INTERVALS} intervals of {setup.interval:g} "
+            f"collisions per particle per replica, {self.runs} replicas): "
+            f"{self.fixed_seconds - RESERVE_SECONDS:.0f} s "
+            f"to start {self.workers} worker(s) and calibrate, {60.0 * self.minutes:.0f} s of "
+            f"simulation ({self.tasks} tasks at the calibrated {self.rate:.3g} collisions/s "
+            f"per worker), {RESERVE_SECONDS:.0f} s for theory, figures and report; give "
+            f"--budget {self.shortest_budget_minutes:g} or more"
+        )
 
 
 def plan_reproduction(
@@ -337,27 +389,39 @@ def plan_reproduction(
     rate: float,
     workers: int,
     spent_seconds: float = 0.0,
+    task_seconds: float = 0.0,
 ) -> Plan:
-    """The run length that fits ``budget_minutes`` (module docstring)."""
+    """The run length that fits ``budget_minutes`` (module docstring).
+
+    ``rate`` [collisions / s of one worker] and ``task_seconds`` [s per
+    task] as :func:`calibrate` measures them; ``spent_seconds`` [s]: wall
+    time already spent by this invocation.
+    """
     if not (budget_minutes > 0 and math.isfinite(budget_minutes)):
         raise ValueError(f"budget = {budget_minutes!r} minutes must be positive")
     if not (rate > 0 and math.isfinite(rate)) or workers < 1:
         raise ValueError(f"rate = {rate!r} and workers = {workers!r} must be positive")
+    if not (task_seconds >= 0 and math.isfinite(task_seconds)):
+        raise ValueError(f"task_seconds = {task_seconds!r} must be >= 0")
     # The cost per cpp does not depend on the run length: count it on a probe plan.
     runs = unique_runs(list(studies(setup, setup.interval, setup.interval).values()))
     # driven-collision equivalents per cpp, all replicas
     per_cpp = sum(n * (1.0 if driven else UNDRIVEN_COST) for n, _, driven in runs) / 2.0
     throughput = rate * workers * EFFICIENCY
-    usable = budget_minutes * 60.0 - spent_seconds - RESERVE_SECONDS
-    fit = usable * throughput / per_cpp - setup.equilibration
+    fixed = spent_seconds + RESERVE_SECONDS
+    # at most CHUNKS_PER_REPLICA tasks per replica (the chunks are rounded up)
+    overhead = CHUNKS_PER_REPLICA * len(runs) * task_seconds / workers
+    fit = (budget_minutes * 60.0 - fixed - overhead) * throughput / per_cpp - setup.equilibration
     cap = PAPER_INTERVALS * setup.interval / setup.reference_replicas
     shortest = MIN_INTERVALS * setup.interval
     cpp = max(min(math.floor(fit / setup.interval), math.ceil(cap / setup.interval)), 0)
     cpp_value = max(cpp * setup.interval, shortest)
     total = cpp_value + setup.equilibration
     chunk = setup.interval * max(1, math.ceil(total / CHUNKS_PER_REPLICA / setup.interval))
+    tasks = len(runs) * math.ceil(total / chunk)
     intervals = int(cpp_value // setup.interval) * setup.reference_replicas
     collisions = per_cpp * total
+    least = fixed + overhead + per_cpp * (shortest + setup.equilibration) / throughput
     return Plan(
         budget_minutes=float(budget_minutes),
         workers=int(workers),
@@ -366,23 +430,61 @@ def plan_reproduction(
         chunk_collisions_per_particle=float(chunk),
         runs=len(runs),
         collisions=float(collisions),
-        minutes=collisions / throughput / 60.0,
+        minutes=(collisions / throughput + tasks * task_seconds / workers) / 60.0,
         reference_intervals=intervals,
         paper_fraction=intervals / PAPER_INTERVALS,
         short=fit < shortest,
+        task_seconds=float(task_seconds),
+        tasks=int(tasks),
+        fixed_seconds=float(fixed),
+        shortest_budget_minutes=math.ceil(round(BUDGET_MARGIN * least / 6.0, 6)) / 10.0,
     )
 
 
-def _calibration_run(data: Mapping[str, Any], warm_up: bool) -> tuple[int, float]:
-    """(collisions, wall seconds) of one run of the configuration ``data`` in a scratch dir."""
-    from drivengas.md.runner import run_simulation
+@dataclass(frozen=True)
+class Calibration:
+    """What :func:`calibrate` measures: the engine's speed and a task's overhead.
+
+    Attributes
+    ----------
+    rate : float
+        Collisions per wall second of one worker's event loop, measurement
+        included, all workers running at once (the mean over them) [1/s].
+    task_seconds : float
+        Wall time a task spends outside the event loop: building or reading
+        the state, writing its checkpoint, writing a finished replica's
+        results (the mean over the calibration's tasks) [s].
+    """
+
+    rate: float
+    task_seconds: float
+
+
+CALIBRATION_TASKS = 2
+"""Tasks the timed calibration run is split into, as a sweep splits a replica."""
+
+
+def _calibration_run(data: Mapping[str, Any], tasks: int) -> tuple[int, float, float]:
+    """(collisions, loop seconds, task seconds) of one run of ``data`` in a scratch dir.
+
+    The run is ``tasks`` tasks of :func:`drivengas.sweep.run_chunk`, as a sweep runs
+    a replica; task seconds are those of the tasks outside the event loop.
+    """
+    from drivengas import io
+    from drivengas.md.runner import RESULT_NAME, _steps
+    from drivengas.sweep import run_chunk
 
     config = config_from_mapping(data)
+    _, n_equil, _, n_measure = _steps(config)
+    total = n_equil + n_measure
+    walls = 0.0  # of the tasks, loop included
     with tempfile.TemporaryDirectory(prefix="drivengas-calibrate-") as tmp:
-        output = run_simulation(config, Path(tmp))
-    if warm_up:
-        return 0, 0.0
-    return int(output.summary["collisions"]), float(output.summary["wall_seconds"])
+        for i in range(1, tasks + 1):
+            until = total if i == tasks else max(1, round(i * total / tasks))
+            walls += run_chunk(config, tmp, until).wall_seconds
+        summary = io.read_dataset(Path(tmp) / RESULT_NAME).attrs
+        collisions, loop = int(summary["collisions"]), float(summary["wall_seconds"])
+    return collisions, loop, max(0.0, walls - loop) / tasks
 
 
 def calibration_configs(setup: Setup, collisions_per_particle: float) -> tuple[dict, dict]:
@@ -399,30 +501,34 @@ def calibration_configs(setup: Setup, collisions_per_particle: float) -> tuple[d
 def calibrate(
     setup: Setup, client: Any = None, workers: int | None = None,
     collisions_per_particle: float = 1000.0,
-) -> float:  # fmt: skip
-    """Collisions per wall second of one worker at the reference state, measurement included.
+) -> Calibration:  # fmt: skip
+    """The engine's rate and a task's overhead at the reference state (:class:`Calibration`).
 
     With a Dask ``client``, the reference configuration runs on ``workers``
     of its workers (default all) at the same time, each after a tiny warm-up
     run that loads or compiles numba's kernels, so the rate is that of
     workers sharing the machine as the sweep's will (the mean over them);
-    without one, in this process.
+    without one, in this process.  Each timed run is
+    :data:`CALIBRATION_TASKS` tasks, as a sweep's replica is.
     """
     warm, timed = calibration_configs(setup, collisions_per_particle)
     if client is None:
-        _calibration_run(warm, True)
-        collisions, wall = _calibration_run(timed, False)
-        return collisions / wall
-    addresses = sorted(client.scheduler_info()["workers"])[: workers or None]
+        _calibration_run(warm, 1)
+        runs = [_calibration_run(timed, CALIBRATION_TASKS)]
+    else:
+        addresses = sorted(client.scheduler_info()["workers"])[: workers or None]
 
-    def on_each(data: Mapping[str, Any], warm_up: bool) -> list[tuple[int, float]]:
-        futures = [
-            client.submit(_calibration_run, data, warm_up, workers=[address],
-                          allow_other_workers=False, pure=False)
-            for address in addresses
-        ]  # fmt: skip
-        return list(client.gather(futures))
+        def on_each(data: Mapping[str, Any], tasks: int) -> list[tuple[int, float, float]]:
+            futures = [
+                client.submit(_calibration_run, data, tasks, workers=[address],
+                              allow_other_workers=False, pure=False)
+                for address in addresses
+            ]  # fmt: skip
+            return list(client.gather(futures))
 
-    on_each(warm, True)
-    runs = on_each(timed, False)
-    return float(np.mean([collisions / wall for collisions, wall in runs]))
+        on_each(warm, 1)
+        runs = on_each(timed, CALIBRATION_TASKS)
+    return Calibration(
+        rate=float(np.mean([collisions / loop for collisions, loop, _ in runs])),
+        task_seconds=float(np.mean([task for _, _, task in runs])),
+    )

@@ -19,9 +19,9 @@ import xarray as xr
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from drivengas.analysis.statistics import gaussian_fit
+from drivengas.analysis.statistics import MIN_INTERVALS_FOR_ERRORS, few_intervals_note, gaussian_fit
 from drivengas.plot import STRUCTURE_STYLE, plot_orientation_map, plot_temperature_series
-from drivengas.reproduce.analysis import combine_runs
+from drivengas.reproduce.analysis import PHI_C_SIGMAS, combine_runs
 
 PAPER_F0 = 0.015
 """The paper's F_0 [T_MF/R] (Sec. V B, Fig. 2c)."""
@@ -118,7 +118,10 @@ def figure_force_curve(
     """Paper Fig. 3a (x = "distance") or 3b (x = "phi"): one panel per theory reading.
 
     The readings differ by two orders of magnitude (``full`` is attractive),
-    hence a panel each; simulation points are the same in all panels.
+    hence a panel each; simulation points are the same in all panels.  The
+    simulated phi_c (``phi_c["simulation"]``, :func:`drivengas.reproduce.analysis.sign_change`)
+    is marked only when its sign change is significant; otherwise the
+    caption says so.
     """
     readings = [str(r) for r in theory["structure"].values]
     fig = Figure(figsize=(4.4 * len(readings), 3.9), layout="constrained")
@@ -136,7 +139,7 @@ def figure_force_curve(
                 ax.axvline(theory_root, color=_style(reading)["color"], linestyle=":",
                            label=rf"theory $\phi_c$ = {theory_root:.3f}")  # fmt: skip
             sim = phi_c.get("simulation")
-            if sim is not None:
+            if sim is not None and sim["significant"]:
                 ax.axvspan(*sim["between"], color="0.85", zorder=0,
                            label=rf"simulation $\phi_c$ = {sim['phi_c']:.2f}")  # fmt: skip
         ax.set_xlabel(xlabel)
@@ -154,8 +157,32 @@ def figure_force_curve(
             if values.size:
                 pad = 0.1 * (values.max() - values.min() + 1e-12)
                 ax.set_ylim(values.min() - pad, values.max() + pad)
+    sim = None if phi_c is None else phi_c.get("simulation")
+    if phi_c is not None:
+        note += "\n" + phi_c_text(sim)
     _note(fig, note)
     return fig
+
+
+def phi_c_text(root: Mapping[str, Any] | None, prefix: str = "simulation: ") -> str:
+    """The simulated phi_c in words: its value only when the sign change is significant."""
+    if root is None:
+        return f"{prefix}no sign change in the simulated range, no phi_c"
+    lo, hi = root["between"]
+    if root["significant"]:
+        return (
+            f"{prefix}phi_c = {root['phi_c']:.3f} (the force changes sign between "
+            f"{lo:.3f} and {hi:.3f}, both beyond {PHI_C_SIGMAS:g} standard errors from zero)"
+        )
+    text = (
+        f"{prefix}no phi_c: the sign change between {lo:.3f} and {hi:.3f} is not "
+        f"significant ({root['sigmas'][0]:.2g} and {root['sigmas'][1]:.2g} standard errors "
+        f"from zero, more than {PHI_C_SIGMAS:g} needed"
+    )
+    n = root.get("intervals_per_replica")
+    if n is not None and n < MIN_INTERVALS_FOR_ERRORS:
+        text += f", with errors from {n} intervals per replica, below {MIN_INTERVALS_FOR_ERRORS}"
+    return text + ")"
 
 
 def figure_orientation(table: xr.Dataset, theory: xr.Dataset, note: str) -> Figure:
@@ -313,12 +340,21 @@ def figure_dt(table: xr.Dataset, note: str) -> Figure:
 # --------------------------------------------------------------------------- Markdown
 
 
-def _pm(value: Any, error: Any, digits: int = 4) -> str:
+def _pm(value: Any, error: Any, digits: int = 4, note: str = "") -> str:
+    """``value ± error``, with ``note`` (:func:`few_intervals_note`) beside the error."""
     if value is None or not np.isfinite(value):
         return "n/a"
     if error is None or not np.isfinite(error):
         return f"{value:.{digits}f}"
-    return f"{value:.{digits}f} ± {error:.{digits}f}"
+    return f"{value:.{digits}f} ± {error:.{digits}f}" + (f" {note}" if note else "")
+
+
+def _per_replica(row: Mapping[str, Any]) -> int | None:
+    """Force intervals of each replica of a state point (all its replicas run as long)."""
+    intervals, replicas = row.get("intervals"), row.get("n_replicas")
+    if intervals is None or not replicas:
+        return None
+    return int(intervals) // int(replicas)
 
 
 def _num(value: Any, digits: int = 4) -> str:
@@ -360,35 +396,34 @@ def markdown(report: Mapping[str, Any]) -> str:
     def row(name: str, paper: str, sim: str, theory: Sequence[str]) -> None:
         lines.append(f"| {name} | {paper} | {sim} | " + " | ".join(theory) + " |")
 
-    run_length = f"{ref['intervals']} intervals, {ref['collisions']:.3g} collisions"
+    per_replica = ref.get("intervals_per_replica")
+    few = few_intervals_note(per_replica) if per_replica is not None else ""
+    run_length = (
+        f"{ref['intervals']} intervals ({ref['replicas']} replicas x {per_replica}), "
+        f"{ref['collisions']:.3g} collisions"
+    )
     row("F_0 = F_B,x, reference state", f"{PAPER_F0} (>10^4 intervals)",
-        f"{_pm(ref['force_x'], ref['force_x_err'])} ({run_length})",
+        f"{_pm(ref['force_x'], ref['force_x_err'], note=few)} ({run_length})",
         [_num(th[r]) for r in readings])  # fmt: skip
     row("(F_B - F_A)/2, reference state", "",
-        _pm(ref["force_antisymmetric"], ref["force_antisymmetric_err"]),
+        _pm(ref["force_antisymmetric"], ref["force_antisymmetric_err"], note=few),
         [_num(th[r]) for r in readings])  # fmt: skip
     if ref.get("force_nonequilibrium") is not None:
         row("(F_B - F_A)/2 minus the equilibrium force, reference state", "",
-            _pm(ref["force_nonequilibrium"], ref["force_nonequilibrium_err"]),
+            _pm(ref["force_nonequilibrium"], ref["force_nonequilibrium_err"], note=few),
             [_num(th[r]) for r in readings])  # fmt: skip
         row("equilibrium force (elastic, undriven, at T_s), reference state", "",
-            _pm(ref["force_equilibrium"], ref["force_equilibrium_err"]),
+            _pm(ref["force_equilibrium"], ref["force_equilibrium_err"], note=few),
             [""] * len(readings))  # fmt: skip
     if ref.get("force_measured_structure") is not None:
         row(f"the theory's recipe fed the simulated S_nn, S_nT (k R <= "
             f"{ref['measured_structure_k_cut']:g}; `nonequilibrium` above), reference state", "",
-            _pm(ref["force_measured_structure"], ref["force_measured_structure_err"]),
+            _pm(ref["force_measured_structure"], ref["force_measured_structure_err"], note=few),
             [""] * len(readings))  # fmt: skip
     row("sd of F_B,x per interval", f"{PAPER_SD}", _num(ref["force_sd"], 3), [""] * len(readings))
 
     def root_text(root: Mapping[str, Any] | None) -> str:
-        if root is None:
-            return "no sign change in the simulated range"
-        significance = "significant" if root["significant"] else "not significant at 2 sigma"
-        return (
-            f"{root['phi_c']:.3f} (between {root['between'][0]:.3f} and "
-            f"{root['between'][1]:.3f}; {significance})"
-        )
+        return phi_c_text(root, prefix="")
 
     distance = report["setup"]["distance"]
     row(f"phi_c (D_AB = {distance:g} R), (F_B - F_A)/2", f"~{PAPER_PHI_C}",
@@ -398,20 +433,21 @@ def markdown(report: Mapping[str, Any]) -> str:
         row(f"phi_c (D_AB = {distance:g} R), minus the equilibrium force", "",
             root_text(report["phi_c"]["simulation_nonequilibrium"]),
             [_num(report["phi_c"]["theory"].get(r), 3) for r in readings])  # fmt: skip
-    row("T_s / T_MF", "converges (Fig. 2a)", _pm(ref["temperature"], ref["temperature_err"]),
+    row("T_s / T_MF", "converges (Fig. 2a)",
+        _pm(ref["temperature"], ref["temperature_err"], note=few),
         ["1 (mean field)"] * len(readings))  # fmt: skip
     if ref.get("collision_temperature") is not None:
         row("T_coll / T_MF, the colliding pairs' m v_n^2 / 4 (README: why T_s is above T_MF)", "",
-            _pm(ref["collision_temperature"], ref["collision_temperature_err"]),
+            _pm(ref["collision_temperature"], ref["collision_temperature_err"], note=few),
             ["1 (molecular chaos)"] * len(readings))  # fmt: skip
-    row("a2", "", _pm(ref["a2"], ref["a2_err"]),
+    row("a2", "", _pm(ref["a2"], ref["a2_err"], note=few),
         [f"{ref['a2_theory']:.4f} (van Noije & Ernst)"] + [""] * (len(readings) - 1))  # fmt: skip
     if ref.get("a2_local") is not None:
         theory_a2 = f"{ref['a2_theory']:.4f} (van Noije & Ernst)"
         row("a2 about each cell's own flow and temperature", "",
-            _pm(ref["a2_local"], ref.get("a2_local_err")),
+            _pm(ref["a2_local"], ref.get("a2_local_err"), note=few),
             [theory_a2] + [""] * (len(readings) - 1))  # fmt: skip
-    row("Z = p / (n T)", "", _pm(ref["z"], ref["z_err"]),
+    row("Z = p / (n T)", "", _pm(ref["z"], ref["z_err"], note=few),
         [f"{ref['z_enskog']:.4f} (Enskog)"] + [""] * (len(readings) - 1))  # fmt: skip
     for e in report["ellipse"]:
         if e["theta_a"] == 0.0 and e["theta_b"] == 0.0:
@@ -419,7 +455,7 @@ def markdown(report: Mapping[str, Any]) -> str:
         row(
             f"ellipses F(theta_A = {e['theta_a']:g}, theta_B = {e['theta_b']:g}) / F(0, 0)",
             "",
-            _pm(e["ratio"], e["ratio_err"], 2),
+            _pm(e["ratio"], e["ratio_err"], 2, note=few),
             [_num(e["theory_ratio"].get(r), 3) for r in readings],
         )
     check = report["error_check"]
@@ -452,7 +488,34 @@ def markdown(report: Mapping[str, Any]) -> str:
                 f"{s['chi2_per_point']:.3g} | {s['p_value']:.3g} |"
             )
         lines.append("")
-    lines += ["", report["verdict"], ""]
+        pairs = report.get("separation", {}).get(kind)
+        if pairs:
+            lines += [
+                "How far apart the readings' predictions are, in standard errors of the "
+                "simulated value (the state point where they are best told apart):",
+                "",
+                "| readings | separation | at | intervals per replica | "
+                "told apart | intervals per replica needed |",
+                "|---|---|---|---|---|---|",
+            ]
+            for p in pairs:
+                needed = p["intervals_per_replica_needed"]
+                gap = "n/a" if p["separation"] is None else f"{p['separation']:.3g}"
+                lines.append(
+                    f"| {' / '.join(p['readings'])} | {gap} | "
+                    f"{p['point'] or 'no common point'} | {p['intervals_per_replica']} | "
+                    f"{'yes' if p['resolved'] else 'no'} | "
+                    f"{'-' if p['resolved'] else ('never' if needed is None else needed)} |"
+                )
+            lines.append("")
+    decision = report.get("decision")
+    if decision is not None:
+        lines += [
+            f"Criterion ({decision['comparison']} comparison): {decision['criterion']}; "
+            "errors shrink as 1/sqrt(intervals), which gives the intervals needed.",
+            "",
+        ]
+    lines += [report["verdict"], ""]
     lines += [
         "Notes: the theory is evaluated at T = T_MF (the measured T_s / T_MF above would "
         "scale a force proportional to T by that factor); at the densities of the phi study "
@@ -522,7 +585,10 @@ def markdown(report: Mapping[str, Any]) -> str:
             for _, key, err in columns:
                 value = r.get(key)
                 if err is not None:
-                    cells.append(_pm(value, r[err]))
+                    n = _per_replica(r)
+                    cells.append(_pm(value, r[err], note=few_intervals_note(n) if n else ""))
+                elif key == "intervals" and _per_replica(r) is not None:
+                    cells.append(f"{value} ({r['n_replicas']} x {_per_replica(r)})")
                 elif isinstance(value, float):
                     cells.append(f"{value:.4g}")
                 else:

@@ -32,6 +32,7 @@ import numpy as np
 import xarray as xr
 
 from drivengas import io
+from drivengas.analysis.statistics import MIN_INTERVALS_FOR_ERRORS, few_intervals_note
 from drivengas.reproduce import analysis, report
 from drivengas.reproduce.plan import Plan, Setup, calibrate, plan_reproduction, studies
 from drivengas.sweep import (
@@ -142,28 +143,102 @@ def _eq_keys(setup: Setup) -> tuple[str, ...]:
             "force_nonequilibrium_err")  # fmt: skip
 
 
-def _verdict(support: dict[str, dict[str, float]]) -> str:
-    ranked = sorted(support, key=lambda r: support[r]["chi2"])
-    if not ranked or not support[ranked[0]]["points"]:
+def _names(readings: list[str]) -> str:
+    quoted = [f"`{r}`" for r in readings]
+    return quoted[0] if len(quoted) == 1 else ", ".join(quoted[:-1]) + " and " + quoted[-1]
+
+
+def _verdict(
+    support: dict[str, dict[str, Any]],
+    separation: list[dict[str, Any]],
+    decision: dict[str, Any],
+) -> str:
+    """The report's verdict in words (:func:`drivengas.reproduce.analysis.decide_reading`)."""
+    best = decision["best"]
+    if best is None:
         return "No force point has an error bar yet: no reading can be judged."
-    best, rest = ranked[0], ranked[1:]
     s = support[best]
-    text = (
-        f"The simulation supports the `{best}` reading: chi^2 / point = "
-        f"{s['chi2_per_point']:.3g} over {s['points']} state points (p = {s['p_value']:.3g})"
-    )
-    others = ", ".join(
-        f"`{r}` {support[r]['chi2_per_point']:.3g} (p = {support[r]['p_value']:.3g})" for r in rest
-    )
-    text += f"; the others give {others}." if others else "."
-    if rest and support[rest[0]]["chi2"] - s["chi2"] < 4.0:
-        text += (
-            f" The data do not distinguish `{best}` from `{rest[0]}` "
-            f"(their chi^2 differ by {support[rest[0]]['chi2'] - s['chi2']:.2f} < 4)."
+    pairs = {r: p for p in separation if best in p["readings"]
+             for r in p["readings"] if r != best}  # fmt: skip
+    others = [r for r in sorted(support, key=lambda r: support[r]["chi2"]) if r in pairs]
+
+    def fit(r: str) -> str:
+        q = support[r]
+        return f"chi^2 / point = {q['chi2_per_point']:.3g} (p = {q['p_value']:.3g})"
+
+    def apart(r: str) -> str:
+        p = pairs[r]
+        return f"`{r}` by {p['separation']:.3g} standard errors at {p['point']}"
+
+    told = [r for r in others if pairs[r]["resolved"]]
+    sigmas = analysis.VERDICT_SIGMAS
+    if decision["decided"]:
+        text = (
+            f"The simulation supports the `{best}` reading: {fit(best)} over {s['points']} "
+            f"state points"
         )
-    if s["p_value"] < 0.01:
-        text += " None is consistent with the simulation at p > 0.01."
-    return text
+        if others:
+            text += "; " + ", ".join(f"`{r}` {fit(r)}" for r in others)
+            text += f". Its predictions differ from those of {', '.join(apart(r) for r in told)}"
+        text += "."
+        if s["p_value"] < 0.01:
+            text += " None is consistent with the simulation at p > 0.01."
+        return text
+    parts = []
+    unresolved = decision["unresolved"]
+    if unresolved:
+        n = decision["intervals_per_replica"]
+        reasons = []
+        close = [r for r in unresolved if (pairs[r]["max_separation"] or 0.0) <= sigmas]
+        if close:
+            widest = max(pairs[r]["max_separation"] or 0.0 for r in close)
+            reasons.append(
+                f"the predictions of `{best}` and {_names(close)} differ by at most "
+                f"{widest:.2g} standard errors of the simulated value at any state point "
+                f"(more than {sigmas:g} needed)"
+            )
+        if n is not None and n < MIN_INTERVALS_FOR_ERRORS:
+            reasons.append(
+                f"the replicas have {n} intervals each, too few for reliable errors "
+                f"(at least {MIN_INTERVALS_FOR_ERRORS})"
+            )
+        text = (
+            f"Not enough statistics to decide between {_names([best, *unresolved])}: "
+            + "; ".join(reasons)
+            + "."
+        )
+        needs = [
+            (r, pairs[r]["intervals_per_replica_needed"])
+            for r in unresolved
+            if pairs[r]["intervals_per_replica_needed"] is not None
+        ]
+        if needs:
+            first, *rest = needs
+            text += (
+                f" Errors shrink as 1/sqrt(intervals): telling `{best}` from `{first[0]}` "
+                f"would need about {first[1]} intervals per replica"
+                + "".join(f", from `{r}` about {k}" for r, k in rest)
+                + f" (now {n})."
+            )
+        never = [r for r in unresolved if pairs[r]["intervals_per_replica_needed"] is None]
+        if never:
+            text += (
+                f" The predictions of `{best}` and {_names(never)} coincide at the simulated "
+                "state points: no run length tells them apart."
+            )
+        parts.append(text)
+    if decision["unfavoured"]:
+        parts.append(
+            f"The data tell `{best}` apart from {_names(decision['unfavoured'])} but favour "
+            f"neither: their chi^2 differ by less than {analysis.CHI2_PREFERENCE:g}."
+        )
+    if told:
+        parts.append(
+            f"Told apart from `{best}`: "
+            + "; ".join(f"{apart(r)}, {fit(r)}" for r in told)
+            + f" (`{best}`: {fit(best)})."
+        )
+    return " ".join(parts)
 
 
 def reproduce(
@@ -176,6 +251,7 @@ def reproduce(
     log: Callable[[str], None] = lambda text: None,
     command: str = "drivengas reproduce",
     collisional_noise: bool = False,
+    allow_short: bool = False,
 ) -> dict[str, Any]:
     """Run the reproduction into ``out`` (module docstring); returns the report's numbers.
 
@@ -185,6 +261,11 @@ def reproduce(
     :func:`drivengas.theory.hydro.collisional_loss_noise` into every theory
     number and curve (not in the paper); the simulations do not depend on
     it, so a finished OUT is re-reported either way without rerunning them.
+
+    A budget below the shortest plan (:mod:`drivengas.reproduce.plan`) raises
+    :class:`ReproduceError` right after the calibration, naming the shortest
+    budget that works, with nothing written to ``out``; ``allow_short`` runs
+    the shortest plan instead (over budget).
     """
     start = time.perf_counter()
     setup = setup or Setup()
@@ -200,10 +281,13 @@ def reproduce(
             if workers is None:
                 workers = max(1, len(dask_client.scheduler_info()["workers"]))
             log(f"calibrating the engine's throughput on {workers} worker(s) ...")
-            rate = calibrate(setup, dask_client, workers)
+            calibration = calibrate(setup, dask_client, workers)
             plan = plan_reproduction(
-                setup, budget_minutes, rate, workers, time.perf_counter() - start
-            )
+                setup, budget_minutes, calibration.rate, workers, time.perf_counter() - start,
+                calibration.task_seconds,
+            )  # fmt: skip
+            if plan.short and not allow_short:
+                raise ReproduceError(plan.refusal(setup))
             io.atomic_write_bytes(
                 out / PLAN_NAME,
                 json.dumps({"setup": setup.to_dict(), "plan": plan.to_dict()}, indent=2).encode(),
@@ -310,6 +394,8 @@ def _numbers(m: _Material) -> dict[str, Any]:
     reference.update(
         force_sd=_finite(force_sd),
         intervals=int(ref_table["intervals"].values[0]),
+        intervals_per_replica=int(ref_table["intervals"].values[0])
+        // max(1, int(ref_table["n_replicas"].values[0])),
         collisions=float(
             ref_table["measured_collisions_per_particle"].values[0] * setup.n_particles / 2
         ),
@@ -323,10 +409,12 @@ def _numbers(m: _Material) -> dict[str, Any]:
     phi_table = tables["phi"]
     force_tables = {k: tables[k] for k in ("reference", "distance", "phi", "ellipse")}
     scatter = analysis.replica_scatter(force_tables)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per_replica = phi_table["intervals"].values / phi_table["n_replicas"].values
     roots = {
         name: analysis.sign_change(
             phi_table["phi_gas"].values, phi_table[name].values,
-            phi_table[f"{name}_err"].values, scatter["scale"],
+            phi_table[f"{name}_err"].values, scatter["scale"], per_replica,
         )
         for name in ("force_antisymmetric", "force_nonequilibrium")
         if name in phi_table
@@ -346,18 +434,23 @@ def _numbers(m: _Material) -> dict[str, Any]:
             theory["phi"]["structure"].values, theory["phi"]["phi_c"].values, strict=True
         )  # fmt: skip
     }
-    support = {
-        "raw": analysis.reading_support(force_tables, error_scale=scatter["scale"]),
-    }
+    comparisons: dict[str, str | dict[str, str]] = {"raw": "force_antisymmetric"}
     if setup.equilibrium:
         # each reading against what it describes: full includes the equilibrium part
         # of the pressure fluctuations, leading and nonequilibrium leave it out
-        support["matched"] = analysis.reading_support(
-            force_tables,
-            {r: "force_antisymmetric" if r == "full" else "force_nonequilibrium"
-             for r in readings},
-            error_scale=scatter["scale"],
-        )  # fmt: skip
+        comparisons["matched"] = {
+            r: "force_antisymmetric" if r == "full" else "force_nonequilibrium" for r in readings
+        }
+    support = {
+        kind: analysis.reading_support(force_tables, observables, error_scale=scatter["scale"])
+        for kind, observables in comparisons.items()
+    }
+    separation = {
+        kind: analysis.reading_separation(force_tables, observables, scatter["scale"])
+        for kind, observables in comparisons.items()
+    }
+    kind = "matched" if setup.equilibrium else "raw"
+    decision = {"comparison": kind, **analysis.decide_reading(support[kind], separation[kind])}
     return {
         "setup": setup.to_dict(),
         "plan": m.plan.to_dict(),
@@ -376,8 +469,10 @@ def _numbers(m: _Material) -> dict[str, Any]:
             ("dt", "temperature", "temperature_err", "a2", "a2_err", "z", "z_err", *FORCE_KEYS),
         ),
         "support": support,
+        "separation": separation,
+        "decision": decision,
         "error_check": scatter,
-        "verdict": _verdict(support["matched" if setup.equilibrium else "raw"]),
+        "verdict": _verdict(support[kind], separation[kind], decision),
     }
 
 
@@ -392,6 +487,9 @@ def _figures(m: _Material, phi_c: dict[str, Any], directory: Path) -> dict[str, 
         f"reference), budget {plan.budget_minutes:g} min; the reference state has "
         f"{100 * plan.paper_fraction:.3g} % of the paper's statistics"
     )
+    few = few_intervals_note(int(plan.collisions_per_particle // setup.interval))
+    if few:
+        note += f"; every error bar {few}"
     runs = m.runs
     made = {
         "fig3a_force_vs_distance": report.figure_force_curve(
