@@ -2,7 +2,7 @@
 
 Build: ``.venv/bin/sphinx-build -W -b html docs docs/_build/html`` (warnings are
 errors).  The reference pages are generated from the code at build time: the
-command line from the Typer app (sphinx-click), the configuration keys from
+command line from the Typer app (Typer's own Markdown generator), the configuration keys from
 ``drivengas.config.KEYS`` (``_ext/drivengas_docs.py``) and the Python API by
 autodoc with numpydoc.
 """
@@ -30,7 +30,6 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.mathjax",
     "numpydoc",
-    "sphinx_click",
     "drivengas_docs",
 ]
 
