@@ -288,3 +288,15 @@ def test_figures_refuse_to_overwrite(tmp_path):
     again = run(*args)
     assert again.exit_code == 2
     assert "structure_factors.nc" in again.stderr and "structure_factors.png" in again.stderr
+
+
+def test_force_beyond_the_fluid_range_is_flagged():
+    from drivengas.geometry import MAX_GAS_PHI
+
+    runner = CliRunner()
+    inside = runner.invoke(app, ["theory", "force", "--phi", "0.5", "--json"])
+    beyond = runner.invoke(app, ["theory", "force", "--phi", f"{MAX_GAS_PHI + 0.02:g}", "--json"])
+    assert inside.exit_code == 0 and beyond.exit_code == 0
+    assert json.loads(inside.stdout)["beyond_fluid_range"] is False
+    assert json.loads(beyond.stdout)["beyond_fluid_range"] is True
+    assert "Warning: --phi" in beyond.stderr and "Warning" not in inside.stderr

@@ -103,6 +103,17 @@ def theory_force(
             phi, alpha, box, distance, intruder_radius, shape, a, b, theta_a, theta_b,
             structure, noise, collisional_noise,
         )  # fmt: skip
+    from drivengas.geometry import MAX_GAS_PHI
+    from drivengas.theory.transition import beyond_fluid_range
+
+    result["beyond_fluid_range"] = beyond_fluid_range(phi)
+    if result["beyond_fluid_range"]:
+        typer.echo(
+            f"Warning: --phi = {phi:g} lies beyond the hard-disk fluid (phi > "
+            f"{MAX_GAS_PHI:.2f}): the force is the formulas' value, not a prediction for a "
+            "granular fluid",
+            err=True,
+        )
     if as_json:
         typer.echo(dump_json(result))
         return
