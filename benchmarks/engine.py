@@ -1,7 +1,9 @@
 """Throughput of the event-driven engine: one JSON line per case.
 
     PYTHONPATH=src python benchmarks/engine.py [--cases elastic_n3000,reference_driven]
-        [--seconds 3] [--large]
+        [--seconds 3] [--dt DT] [--large]
+    PYTHONPATH=src python benchmarks/engine.py --size-ratio [elastic_n1e6]
+        [--slices 12] [--slice-seconds 1.5] [--processes 1]
 
 Each case is built, warmed up (compilation and the first rebuild excluded),
 then run for about ``--seconds`` of CPU time; ``collisions_per_cpu_second``
@@ -11,6 +13,19 @@ a minute of set-up).  Any ``elastic_n<N>`` is a case (N an integer or
 ``--cases elastic_n3000,elastic_n30000,elastic_n100000,elastic_n300000 --large``;
 an elastic case measured after elastic_n3000 in the same run also prints
 ``ratio_to_n3000``.
+
+The cases are measured one after the other, and a shared machine's speed
+can move by 20 % between them, so ``ratio_to_n3000`` moves with it.
+``--size-ratio CASE`` (default elastic_n1e6) measures that ratio side by
+side instead: elastic_n3000 and CASE are built, warmed up, and run in
+``--slices`` alternating slices of about ``--slice-seconds`` CPU-seconds
+each, the order swapped every slice, so that the machine's load falls on
+both alike.  It prints one line (``case`` = ``size_ratio``): the median
+rate of each [collisions / CPU-s] and the median and quartiles of the
+per-slice ratios CASE / elastic_n3000.  ``--processes K`` runs that in K
+fresh processes, one after the other, and ends with a line
+(``size_ratio_summary``) with the median of their ratios: processes
+differ by more than the slices within one, so quote that line.
 """
 
 from __future__ import annotations
@@ -61,7 +76,7 @@ DEFAULT_DT = float(KEY_BY_PATH["bath.dt"].default)  # the default bath step [t_m
 def reference_driven(dt: float = DEFAULT_DT, package: str = "drivengas") -> Simulation:
     """The paper's reference: N = 3000, L = 200R, alpha = 0.8, R_I = 10R at 30R.
 
-    ``package``: the name the package is imported under (``benchmarks/ab.py``
+    ``package``: the name the package is imported under (``tools/perf/ab.py``
     imports an older version as ``drivengas_old``).
     """
     geometry = importlib.import_module(f"{package}.geometry")
@@ -90,7 +105,7 @@ def alternate(
     """Run the simulations in turn for ``slices`` slices, the order reversed every slice.
 
     So that the shared machine's load falls on all alike
-    (``benchmarks/ab.py``, ``benchmarks/size_ratio.py``).  Returns each
+    (``tools/perf/ab.py``, ``--size-ratio``).  Returns each
     one's rate per slice [collisions / CPU-s of the kernel].
     """
     rates: dict[str, list[float]] = {name: [] for name in sims}
@@ -112,8 +127,8 @@ def in_fresh_processes(script: str, argv: list[str], processes: int, ratio_key: 
 
     Prints each process's JSON line as it comes and returns their
     ``ratio_key`` values.  Fresh processes differ by more than the slices
-    within one (``benchmarks/README.md``, eighth round): a ratio is quoted as
-    the median over processes.  Exits with the child's error if one fails.
+    within one (``docs/developer/engine.md``, "Measuring a change"): a ratio
+    is quoted as the median over processes.  Exits with the child's error if one fails.
     """
     command = [sys.executable, script, *argv, "--processes", "1"]
     ratios = []
@@ -132,7 +147,7 @@ def warm_up(sim: Simulation) -> float:
 
     The same warm-up for every script here, so that their rates compare.
     The compilation (``Simulation.compile``, 20-25 s on a fresh numba cache)
-    is kept out of the rate, which ``size_ratio.py`` sizes its slices from.
+    is kept out of the rate, which ``--size-ratio`` sizes its slices from.
     """
     sim.compile()
     collisions = min(20 * sim.n_particles, 2_000_000)
@@ -188,6 +203,74 @@ def measure(case: str, sim: Simulation, seconds: float) -> dict:
     return out
 
 
+SMALL = "elastic_n3000"  # the case --size-ratio compares a large one with
+
+
+def size_ratio(large_case: str, slices: int, slice_seconds: float) -> dict:
+    """elastic_n3000 and ``large_case`` side by side in alternating slices: their rates and ratio.
+
+    Each slice runs about ``slice_seconds`` CPU-seconds of each, sized from
+    its warm-up rate.  Returns the JSON line of ``--size-ratio``: the
+    median rates [collisions / CPU-s] and the median and quartiles of the
+    per-slice ratios large / small.
+    """
+    sims = {name: build(name) for name in (SMALL, large_case)}
+    chunk = {name: max(int(slice_seconds * warm_up(sim)), 1000) for name, sim in sims.items()}
+    rates = alternate(sims, chunk, slices)
+    ratios = [b / a for a, b in zip(rates[SMALL], rates[large_case], strict=True)]
+    median, q1, q3 = ratio_quartiles(ratios)
+    return {
+        "case": "size_ratio",
+        "small_case": SMALL,
+        "large_case": large_case,
+        "collisions_per_cpu_second_small": round(statistics.median(rates[SMALL])),
+        "collisions_per_cpu_second_large": round(statistics.median(rates[large_case])),
+        "ratio_large_over_small": median,
+        "ratio_q1": q1,
+        "ratio_q3": q3,
+        "slices": slices,
+        "slice_cpu_seconds": slice_seconds,
+    }
+
+
+def _error(message: str) -> None:
+    """Bad input: one line on stderr, exit code 2, nothing measured."""
+    print(f"Error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def _main_size_ratio(args: argparse.Namespace, default_cases: str) -> None:
+    """``--size-ratio``: check its options, then one process or K fresh ones."""
+    slices = 12 if args.slices is None else args.slices
+    slice_seconds = 1.5 if args.slice_seconds is None else args.slice_seconds
+    processes = 1 if args.processes is None else args.processes
+    if not re.fullmatch(r"elastic_n(\d+|\de\d+)", args.size_ratio):
+        _error(f"--size-ratio {args.size_ratio!r}: the large case must be elastic_n<N>")
+    if args.cases != default_cases or args.large:
+        _error("--size-ratio measures elastic_n3000 against its own case: drop --cases and --large")
+    if slices < 2:
+        _error(f"--slices {slices}: must be at least 2")
+    if not slice_seconds > 0:
+        _error(f"--slice-seconds {slice_seconds:g}: must be positive")
+    if processes < 1:
+        _error(f"--processes {processes}: must be at least 1")
+    if processes == 1:
+        print(json.dumps(size_ratio(args.size_ratio, slices, slice_seconds)), flush=True)
+        return
+    child = ["--size-ratio", args.size_ratio, "--slices", str(slices)]
+    child += ["--slice-seconds", repr(slice_seconds)]
+    ratios = in_fresh_processes(__file__, child, processes, "ratio_large_over_small")
+    summary = {
+        "case": "size_ratio_summary",
+        "small_case": SMALL,
+        "large_case": args.size_ratio,
+        "processes": processes,
+        "ratios_large_over_small": ratios,
+        "ratio_median_over_processes": round(statistics.median(ratios), 3),
+    }
+    print(json.dumps(summary), flush=True)
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cases", default="elastic_n3000,reference_driven")
@@ -199,7 +282,28 @@ def main(argv: list[str] | None = None) -> None:
         help=f"bath step of reference_driven [t_mf] (default: bath.dt's, {DEFAULT_DT:g})",
     )
     p.add_argument("--large", action="store_true", help="also elastic_n1e6")
+    p.add_argument(
+        "--size-ratio",
+        nargs="?",
+        const="elastic_n1e6",
+        default=None,
+        metavar="CASE",
+        help="instead: CASE's rate over elastic_n3000's, side by side (default CASE elastic_n1e6)",
+    )
+    p.add_argument("--slices", type=int, default=None, help="--size-ratio: slices of each (12)")
+    p.add_argument(
+        "--slice-seconds", type=float, default=None, help="--size-ratio: CPU-s per slice (1.5)"
+    )
+    p.add_argument(
+        "--processes", type=int, default=None, help="--size-ratio: fresh processes in turn (1)"
+    )
     args = p.parse_args(argv)
+    if args.size_ratio is not None:
+        _main_size_ratio(args, p.get_default("cases"))
+        return
+    for name in ("slices", "slice_seconds", "processes"):
+        if getattr(args, name) is not None:
+            _error(f"--{name.replace('_', '-')} belongs to --size-ratio")
     cases = args.cases.split(",") + (["elastic_n1e6"] if args.large else [])
     rate_n3000 = None
     for case in cases:

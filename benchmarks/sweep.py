@@ -9,7 +9,8 @@ Dask: what the cores give when other jobs share them), ``sweep``
 --seconds long, in two chunks, on a LocalCluster of --workers processes), with
 
 - ``ratio``: sweep collisions per wall second over (workers x the single
-  rate): the issue's figure of merit (goal >= 0.9).  Wall time from the first
+  rate): the figure of merit, 1 for a sweep that loses nothing to Dask or
+  the chunks.  Wall time from the first
   submission to the last result; cluster start-up and the workers' first
   import and numba load excluded (a warm-up task on every worker).  On a
   machine whose cores other jobs also use, workers x the single rate is more

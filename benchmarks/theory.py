@@ -3,11 +3,10 @@
     python benchmarks/theory.py [--repeats N]
 
 Each case prints ``case``, ``median_seconds`` (wall clock, median over the
-repeats, after one warm-up call), ``min_seconds``, ``repeats``, the goal of
-issue 2 and ``goal_ratio`` = median / goal (< 1: goal met).  The force cases
-start from a new state point each call (Enskog coefficients, pressure
+repeats, after one warm-up call), ``min_seconds`` and ``repeats``.  The force
+cases start from a new state point each call (Enskog coefficients, pressure
 table, surface integrals) and report their ``relative_error`` against a run
-at far higher resolution.  The machine is shared: compare ratios within one
+at far higher resolution.  On a shared machine, compare cases within one
 run, and rerun before trusting a single number.
 """
 
@@ -51,33 +50,28 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=None, help="repeats per case")
     args = parser.parse_args()
-    cases: list[tuple[str, Callable[[], object], float, int, dict[str, float]]] = []
-    for structure, goal in (("full", 1e-3), ("leading", 50e-6)):
+    cases: list[tuple[str, Callable[[], object], int, dict[str, float]]] = []
+    for structure in ("full", "leading"):
         value = two_disk_force(structure)
         reference = two_disk_force(structure, FINE)
         extra = {"force_x": value, "relative_error": abs(value / reference - 1.0)}
-        cases.append(
-            (f"force_{structure}", lambda s=structure: two_disk_force(s), goal, 200, extra)
-        )
-    cases.append(("map_fig7", lambda: orientation_map(91), 5.0, 3, {}))
+        cases.append((f"force_{structure}", lambda s=structure: two_disk_force(s), 200, extra))
+    cases.append(("map_fig7", lambda: orientation_map(91), 3, {}))
     cases.append(
         (
             "phi_c",
             lambda: transition_density(F.REFERENCE_ALPHA, F.REFERENCE_DISTANCE, "nonequilibrium"),
-            50e-3,
             20,
             {"phi_c": float(transition_density())},
         )
     )
-    for name, fn, goal, default_repeats, extra in cases:
+    for name, fn, default_repeats, extra in cases:
         median, best = measure(fn, args.repeats or default_repeats)
         line = {
             "case": name,
             "median_seconds": median,
             "min_seconds": best,
             "repeats": args.repeats or default_repeats,
-            "goal_seconds": goal,
-            "goal_ratio": median / goal,
             **extra,
         }
         print(json.dumps(line), flush=True)

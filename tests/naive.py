@@ -1,12 +1,13 @@
 """Slow, obviously-correct references for the theory tests.
 
-Everything here is written from the paper (``/work/shared/paper``, equations
-by ``\\label``) and from ``/work/shared/physics/REFERENCE.md``, not from
-``src/``: plain loops, SciPy's general-purpose solvers and quadratures, no
-tables, no vectorisation tricks.  The only things taken from the package are
-the Enskog coefficients of a state (:class:`HydroCoefficients`, itself tested
-against the formulas in ``test_enskog.py``) and, where a test says so, the
-integrand G(k) of ``force.pressure_integrand`` (itself tested against
+Everything here is written from the paper (equations by their ``\\label``,
+numbered in ``docs/physics/equations.md``) and from the corrections of
+``docs/physics/corrections.md``, not from ``src/``: plain loops, SciPy's
+general-purpose solvers and quadratures, no tables, no vectorisation tricks.
+The only things taken from the package are the Enskog coefficients of a state
+(:class:`HydroCoefficients`, itself tested against the formulas in
+``test_enskog.py``) and, where a test says so, the integrand G(k) of
+``force.pressure_integrand`` (itself tested against
 :func:`pressure_integrand_lyapunov` below).
 """
 
@@ -25,7 +26,7 @@ D = 2  # spatial dimension
 def hydro_matrices(k: float, c, m22: str = "corrected") -> tuple[np.ndarray, np.ndarray]:
     """M(k) and C(k) of ``Eq:Mmatrix`` and ``Eq:C22C33C44``, built element by element.
 
-    ``c`` is a HydroCoefficients.  Corrections of REFERENCE.md 1: viscosities
+    ``c`` is a HydroCoefficients.  Corrections of docs/physics/corrections.md (1, 3): viscosities
     are kinematic (nu, nu_l), "c" is kappa, and M22 carries (1 - alpha^2)
     unless ``m22="misprint"``, which uses the paper's printed (1 - alpha)^2.
     Fields ordered (n, T, v_l, v_t).
@@ -82,9 +83,9 @@ def pressure_dblquad(
 ) -> float:
     """p(l) = (1/pi^2) Int_{2pi/l}^{k_max} dk_x Int_{k_perp}^{k_max} dk_y G(|k|).
 
-    The d^2k / (2 pi)^2 measure over both signs of k_x and k_y (REFERENCE.md
-    1.5).  A free length shorter than 2 pi / k_max holds no mode: p = 0.
-    ``G`` takes a scalar |k|.
+    The d^2k / (2 pi)^2 measure over both signs of k_x and k_y
+    (docs/physics/corrections.md, section 5).  A free length shorter than
+    2 pi / k_max holds no mode: p = 0.  ``G`` takes a scalar |k|.
     """
     q = 2.0 * math.pi / length
     if q >= k_max:
@@ -106,7 +107,7 @@ def disk_pair_force(G, distance: float, radius: float, L: float, k_max: float) -
 
     D_in(y) = D_AB - 2 sqrt(R_I^2 - y^2), D_out(y) = L - D_AB - 2 sqrt(R_I^2 - y^2),
     F = Int_{-R_I}^{R_I} dy Delta p(y) with Delta p(y) = p(D_in) - p(D_out)
-    (the paper's Delta p over pi^2, the k-space measure of REFERENCE.md 1.5).
+    (the paper's Delta p over pi^2, the k-space measure of docs/physics/corrections.md, 5).
     The integrand is even in y; y = R_I sin(t) removes the square root at the
     rim, and the kink where D_in(y) = 2 pi / k_max is passed to quad.
     """

@@ -1,4 +1,4 @@
-"""The drivengas command: the contract of issue 2 (names, JSON keys, exit codes)."""
+"""The drivengas command: its contract (names, JSON keys, exit codes)."""
 
 import json
 import math

@@ -1,4 +1,4 @@
-"""Enskog quantities and mean-field cooling (REFERENCE.md sections 2-5)."""
+"""Enskog quantities and mean-field cooling (docs/physics/hydrodynamics.md, sections 1-3)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def test_contact_value_and_compressibility(phi):
     assert enskog.contact_value(phi) == pytest.approx(chi, rel=EXACT)
     Z = (1 + phi**2 / 8) / (1 - phi) ** 2
     assert enskog.compressibility_factor(phi) == pytest.approx(Z, rel=EXACT)
-    # Z = 1 + 2 phi chi exactly (Henderson; REFERENCE.md 2)
+    # Z = 1 + 2 phi chi exactly (Henderson; docs/physics/hydrodynamics.md, section 1)
     assert Z == pytest.approx(1 + 2 * phi * chi, rel=EXACT)
 
 
@@ -86,7 +86,8 @@ def test_collision_frequency_and_mean_free_path(phi, T, R, m):
         np.sqrt(np.pi * T / (2 * m)) / omega, rel=EXACT
     )
     assert enskog.mean_free_time(phi, T, R, m) == pytest.approx(1 / omega, rel=EXACT)
-    # exact hard-disk identity omega sigma sqrt(m/T) = 4 (Z - 1) / sqrt(pi) (REFERENCE.md 3)
+    # exact hard-disk identity omega sigma sqrt(m/T) = 4 (Z - 1) / sqrt(pi)
+    # (docs/physics/hydrodynamics.md, section 2)
     Z = enskog.compressibility_factor(phi)
     assert omega * sigma * np.sqrt(m / T) == pytest.approx(4 * (Z - 1) / np.sqrt(np.pi), rel=EXACT)
 
@@ -120,7 +121,7 @@ def test_transport_coefficients(phi):
 def test_t_mf_and_noise_are_inverse(phi, alpha, noise, R, m):
     T = enskog.t_mf(phi, alpha, noise, R, m)
     assert enskog.noise_for_temperature(phi, alpha, T, R, m) == pytest.approx(noise, rel=1e-10)
-    # steady state: kicks 2 Gamma / m = collisions zeta T (REFERENCE.md 1.4)
+    # steady state: kicks 2 Gamma / m = collisions zeta T (docs/physics/corrections.md, 4)
     zeta = enskog.cooling_rate(phi, alpha, T, R, m)
     assert noise == pytest.approx(m * zeta * T / 2, rel=1e-10)
     # Eq:EnergyLoss with gamma = 2 sqrt(pi) R / sqrt(m) is zeta T
@@ -198,7 +199,7 @@ def test_sonine_a2_exact_zeros(driving):
 
 
 def test_sonine_a2_by_hand_at_alpha_four_fifths():
-    """REFERENCE.md 5 (van Noije & Ernst, Granular Matter 1, 57 (1998)), d = 2, alpha = 4/5.
+    """Van Noije & Ernst's a2 (Granular Matter 1, 57 (1998)), d = 2, alpha = 4/5.
 
     numerator 16 (1 - a)(1 - 2 a^2) = 16 (1/5)(-7/25) = -112/125;
     white noise: 73 + 112 - 48 a - 105 a + 30 (1 - a) a^2 = 1661/25, a2 = -112/8305;

@@ -144,7 +144,7 @@ def test_small_k_limit_is_the_leading_term(phi, alpha):
     k = np.array([0.5, 2.0])
     np.testing.assert_allclose(hydro.snn_leading(k, c), a_nn / k**2, rtol=1e-14)
     np.testing.assert_allclose(hydro.snt_leading(k, c), a_nt / k**2, rtol=1e-14)
-    # S_nT / S_nn -> -(2T/3) d ln f / dn (REFERENCE.md 6)
+    # S_nT / S_nn -> -(2T/3) d ln f / dn (docs/physics/hydrodynamics.md, section 5)
     ratio = -2 * c.temperature / 3 * enskog.dlnf_dn(phi)
     assert lim[0, 1].real / lim[0, 0].real == pytest.approx(ratio, rel=LEADING)
     assert a_nt / a_nn == pytest.approx(ratio, rel=1e-12)
@@ -170,7 +170,10 @@ def test_leading_terms_scale_with_noise_as_paper_says(phi, alpha):
 
 
 def test_paper_misprint_of_m22_breaks_the_leading_limit():
-    """With the printed (1 - alpha)^2 in M22, lim k^2 S_nn is not Eq:SnnApp (REFERENCE.md 1.1)."""
+    """With the printed (1 - alpha)^2 in M22, lim k^2 S_nn is not Eq:SnnApp.
+
+    docs/physics/corrections.md, section 1.
+    """
     c = coeffs(0.3, 0.8)
     a_nn = hydro.snn_leading_coefficient(c)
     good = k2_limit(c)

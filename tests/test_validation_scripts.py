@@ -1,16 +1,24 @@
-"""The analysis helpers of the scripts under validation/ (the runs themselves are long)."""
+"""The analysis of the scripts under validation/, from tests/validation_analysis.py."""
 
 import math
 
 import numpy as np
 import pytest
-from validation.dt_force import linear_in_dt, mean_spectrum, spectrum_difference
-from validation.force_fluctuations import spread_by_interval, tau_of_sd
-from validation.local_frame import local_frame_velocities
-from validation.pressure_integrand import flow_term, ratio_fit
-from validation.temperature_balance import balance_row, figure, flow_energy
 
 from drivengas.theory import hydro
+from tests.validation_analysis import (
+    balance_row,
+    figure,
+    flow_energy,
+    flow_term,
+    linear_in_dt,
+    local_frame_velocities,
+    mean_spectrum,
+    ratio_fit,
+    spectrum_difference,
+    spread_by_interval,
+    tau_of_sd,
+)
 
 
 def test_force_spread_by_interval():
@@ -76,11 +84,11 @@ def test_ratio_fit_recovers_a_scale_factor():
 
 def test_field_ratios_are_one_for_the_theorys_own_structure_and_see_a_scaled_field():
     import xarray as xr
-    from validation.pressure_integrand import BANDS, FIELDS, field_ratios
 
     from drivengas.config import load_config
     from drivengas.reproduce.analysis import gas_phi
     from drivengas.theory import hydro
+    from tests.validation_analysis import BANDS, FIELDS, field_ratios
 
     config = load_config()  # the reference state, two intruders
     coeffs = hydro.HydroCoefficients.from_state(gas_phi(config), config.alpha)
@@ -211,3 +219,25 @@ def test_local_frame_removes_each_cells_flow_and_keeps_its_temperature():
     alone = local_frame_velocities(np.array([[1.0, 1.0], [15.0, 15.0], [16.0, 16.0]]),
                                    np.ones((3, 2)), box, cell)  # fmt: skip
     assert np.all(alone[0] == 0.0)
+
+
+def test_the_suite_imports_nothing_from_validation_or_benchmarks():
+    import ast
+    from pathlib import Path
+
+    tests = Path(__file__).resolve().parent
+    imports = []
+    for path in sorted(tests.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            else:
+                continue
+            imports += [
+                f"{path.relative_to(tests)}: {name}"
+                for name in names
+                if name.split(".")[0] in ("validation", "benchmarks")
+            ]
+    assert imports == []

@@ -26,73 +26,25 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
-from scipy import stats
 
 from drivengas import io
 from drivengas.md.runner import RESULT_NAME
 from drivengas.reproduce.analysis import combine_replicas
 from drivengas.sweep import Sweep, load_sweep, merge_sweep, replica_dir
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: tests/
+from tests.validation_analysis import linear_in_dt, mean_spectrum, spectrum_difference  # noqa: E402
+
 OBSERVABLES = ("temperature", "a2", "z", "force_antisymmetric", "force_x")
 STRUCTURE_FACTORS = ("S_nn", "S_nT", "S_TT", "S_ll", "S_tt")
 K_MAX = 0.3  # 1/R: the hydrodynamic range (k l_mf < 1 at the reference state)
 HERE = Path(__file__).parent
 DEFAULT_SWEEPS = (HERE / "dt_force.toml", HERE / "dt_force_long.toml")
-
-
-def mean_spectrum(spectra: np.ndarray, errors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Mean over replicas (axis 0) of S(k) and its error sqrt(sum sigma_r^2) / R."""
-    n = spectra.shape[0]
-    return spectra.mean(axis=0), np.sqrt((errors**2).sum(axis=0)) / n
-
-
-def spectrum_difference(
-    a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
-) -> dict[str, float]:
-    """chi^2 of S_b - S_a over the k bins, (mean, error) pairs as from :func:`mean_spectrum`.
-
-    The bins are taken as independent (distinct wave vectors of a
-    translation-invariant gas are uncorrelated at second order).  Returns
-    chi2, dof, p (the chance of a chi^2 at least this large when the two
-    agree) and the largest |S_b - S_a| / S_a.
-    """
-    (mean_a, err_a), (mean_b, err_b) = a, b
-    chi2 = float((((mean_b - mean_a) / np.hypot(err_a, err_b)) ** 2).sum())
-    dof = int(mean_a.size)
-    return {
-        "chi2": chi2,
-        "dof": dof,
-        "p": float(stats.chi2.sf(chi2, dof)),
-        "max_relative": float(np.max(np.abs(mean_b - mean_a) / np.abs(mean_a))),
-    }
-
-
-def linear_in_dt(dt: np.ndarray, values: np.ndarray, errors: np.ndarray) -> dict[str, float]:
-    """Weighted least-squares fit values = v0 + slope x dt, and the constant model's chi^2.
-
-    The kicks are a first-order splitting of the white noise, so a bath-step
-    bias grows in proportion to dt: ``slope`` (per mean free time) is that
-    bias per unit dt, ``slope_err`` its standard error.  ``chi2_constant``,
-    ``p_constant``: the values' scatter about their weighted mean (no dt
-    dependence at all), with len(dt) - 1 degrees of freedom.
-    """
-    w = 1.0 / errors**2
-    design = np.vstack([np.ones_like(dt), dt]).T
-    cov = np.linalg.inv(design.T @ (w[:, None] * design))
-    v0, slope = cov @ (design.T @ (w * values))
-    mean = (w * values).sum() / w.sum()
-    chi2 = float((w * (values - mean) ** 2).sum())
-    return {
-        "v0": float(v0),
-        "slope": float(slope),
-        "slope_err": float(math.sqrt(cov[1, 1])),
-        "chi2_constant": chi2,
-        "p_constant": float(stats.chi2.sf(chi2, dt.size - 1)),
-    }
 
 
 def point_spectra(

@@ -26,49 +26,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
-
-import numpy as np
 
 from drivengas.config import load_config
 from drivengas.md.runner import run_simulation
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: tests/
+from tests.validation_analysis import spread_by_interval, tau_of_sd  # noqa: E402
+
 PAPER_SD = 0.612
 """The paper's standard deviation of F_B,x per interval, T_MF/R (Sec. V B)."""
-
-
-def spread_by_interval(force: np.ndarray, joins: list[int], interval: float) -> list[dict]:
-    """sd of F_B,x and of its common and antisymmetric parts for intervals joined m at a time.
-
-    ``force`` is (interval, intruder, component) in the lab frame with A at
-    the left of B on the x axis.
-    """
-    rows = []
-    for m in joins:
-        usable = force.shape[0] // m * m
-        joined = force[:usable].reshape(usable // m, m, *force.shape[1:]).mean(axis=1)
-        a, b = joined[:, 0, 0], joined[:, 1, 0]
-        rows.append(
-            {
-                "tau": m * interval,
-                "intervals": int(joined.shape[0]),
-                "sd_force_x": float(np.std(b, ddof=1)),
-                "sd_common": float(np.std(0.5 * (a + b), ddof=1)),
-                "sd_antisymmetric": float(np.std(0.5 * (b - a), ddof=1)),
-                "correlation_ab": float(np.corrcoef(a, b)[0, 1]),
-            }
-        )
-    return rows
-
-
-def tau_of_sd(rows: list[dict], target: float) -> float:
-    """tau at which sd_force_x = target, interpolated in log-log; NaN outside the rows."""
-    tau = np.log([r["tau"] for r in rows])
-    sd = np.log([r["sd_force_x"] for r in rows])
-    order = np.argsort(sd)
-    if not sd.min() <= np.log(target) <= sd.max():
-        return float("nan")
-    return float(np.exp(np.interp(np.log(target), sd[order], tau[order])))
 
 
 def main() -> None:

@@ -43,32 +43,9 @@ from drivengas.theory.force import REFERENCE_PHI
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling script, run as a file
 from homogeneous import driven_gas_config  # noqa: E402
-from pressure_integrand import FIELDS, band_fits  # noqa: E402
 
-
-def local_frame_velocities(
-    positions: np.ndarray, velocities: np.ndarray, box: float, cell: float
-) -> np.ndarray:
-    """Each velocity about its cell's mean, times sqrt(N_c / (N_c - 1)) (0 if alone).
-
-    Cells of side ~``cell`` tile the square box of side ``box`` [R]; the
-    factor makes the cell's mean m |c|^2 / 2 an unbiased estimate of its T.
-    """
-    per_side = max(1, round(box / cell))
-    index = np.floor(np.mod(positions, box) / (box / per_side)).astype(int)
-    index = np.minimum(index, per_side - 1)
-    cells = index[:, 0] * per_side + index[:, 1]
-    count = np.bincount(cells, minlength=per_side**2)
-    mean = (
-        np.stack(
-            [np.bincount(cells, weights=velocities[:, a], minlength=per_side**2) for a in (0, 1)],
-            -1,
-        )
-        / np.maximum(count, 1)[:, None]
-    )
-    n_c = count[cells]
-    scale = np.where(n_c > 1, np.sqrt(n_c / np.maximum(n_c - 1, 1)), 0.0)
-    return (velocities - mean[cells]) * scale[:, None]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: tests/
+from tests.validation_analysis import FIELDS, band_fits, local_frame_velocities  # noqa: E402
 
 
 def main() -> None:

@@ -8,7 +8,7 @@ Reads simulation results at one driven state point with two intruders (each
 sweep store's point directory or ``validation/dt_convergence.py``'s
 output; the runs must share N, the box, phi_gas and alpha, and may differ
 in seed and bath step, which the S(k) and the force do not resolve at the
-default step and below: README, the dt-force table; ``--dt`` keeps the runs
+default step and below: ``docs/validation/bath-step.md``; ``--dt`` keeps the runs
 at one bath step, e.g. one point of a dt-force store) and
 compares the pressure integrand of the force recipe (``Eq:PressureExp3``)
 
@@ -43,13 +43,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from collections.abc import Callable
+import sys
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-from drivengas.analysis.structure import box_wave_vectors
 from drivengas.config import Config, config_of_result
 from drivengas.reproduce.analysis import (
     MEASURED_K_CUT,
@@ -58,9 +57,10 @@ from drivengas.reproduce.analysis import (
     gas_phi,
     measured_structure_force,
 )
-from drivengas.theory import hydro
 
-BANDS = (0.03, 0.06, 0.12, 0.25, 0.5, 1.0)  # edges of the k bands of the table [1/R]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: tests/
+from tests.validation_analysis import band_fits, field_ratios, ratio_fit  # noqa: E402
+
 STATE_KEYS = ("phi_gas", "alpha", "n_particles", "box_area")
 
 
@@ -99,126 +99,6 @@ def load_runs(files: list[Path], dt: float | None = None) -> tuple[list[xr.Datas
     return runs, config
 
 
-FIELDS = {"nn": (0, 0), "nT": (0, 1), "TT": (1, 1), "ll": (2, 2), "tt": (3, 3)}
-"""Measured S_ab and their element of the theory's S(k) matrix (fields n, T, v_l, v_t)."""
-
-
-def flow_term(
-    k_vectors: np.ndarray,
-    longitudinal: Callable[[np.ndarray], np.ndarray],
-    transverse: Callable[[np.ndarray], np.ndarray],
-    lx: float,
-    ly: float,
-    q_max: float = 1.0,
-) -> np.ndarray:
-    """What the flow adds to the measured S_TT at second order: S_ww(k) [T_MF^2 R^2].
-
-    The simulation's delta T(k) (:mod:`drivengas.analysis.structure`) is the
-    kinetic energy density about the whole gas's mean velocity, divided by
-    n, so besides the temperature it holds w(r) = m |u(r)|^2 / 2 of the
-    flow u.  For a Gaussian flow with the box's modes q (0 < |q| < q_max),
-    spectra S_u(q) = S_l(q) qhat qhat + S_t(q) (1 - qhat qhat) (the excess
-    of S_par, S_perp over the thermal T / rho), Wick's theorem gives
-
-        S_ww(k) = <|w(k)|^2> / V = (m^2 / 2 V) sum_q tr[S_u(q) S_u(k - q)],
-
-    a 1/k^2-like rise at small k that the linear theory's S_TT does not
-    have.  (The cross term of flow and thermal velocities is white, the
-    T_s^2 / n that the theory at T_s has at large k.)  m = 1.
-    ``k_vectors``: (n, 2) box modes [1/R]; off the box's lattice, k - q
-    would come arbitrarily close to 0 and S_u(k - q) diverge.
-    """
-    i, j = box_wave_vectors(lx, ly, q_max)  # one of each +-q: add the other
-    qx = np.concatenate([i, -i]) * 2 * math.pi / lx
-    qy = np.concatenate([j, -j]) * 2 * math.pi / ly
-
-    def tensor(px: np.ndarray, py: np.ndarray) -> np.ndarray:
-        p = np.hypot(px, py)
-        out = np.zeros(p.shape + (2, 2))
-        ok = (p > 0) & (p < q_max)
-        ux, uy = px[ok] / p[ok], py[ok] / p[ok]
-        s_l, s_t = longitudinal(p[ok]), transverse(p[ok])
-        proj = np.stack([np.stack([ux * ux, ux * uy], -1), np.stack([uy * ux, uy * uy], -1)], -2)
-        out[ok] = s_l[:, None, None] * proj + s_t[:, None, None] * (np.eye(2) - proj)
-        return out
-
-    s_q = tensor(qx, qy)
-    keep = np.abs(s_q).sum(axis=(1, 2)) > 0
-    qx, qy, s_q = qx[keep], qy[keep], s_q[keep]
-    k_vectors = np.atleast_2d(k_vectors)
-    out = np.empty(len(k_vectors))
-    for n, (kx, ky) in enumerate(k_vectors):
-        out[n] = 0.5 * np.einsum("nab,nba->", s_q, tensor(kx - qx, ky - qy)) / (lx * ly)
-    return out
-
-
-def theory_flow_term(k: np.ndarray, coeffs: hydro.HydroCoefficients, lx: float, ly: float):
-    """:func:`flow_term` with the theory's S_par, S_perp minus T / rho.
-
-    For each |k| of ``k`` (the results' shells), the box mode of the nearest
-    magnitude.
-    """
-    thermal = coeffs.temperature / coeffs.rho
-    i, j = box_wave_vectors(lx, ly, 1.05 * float(np.max(k)))
-    kx, ky = 2 * math.pi * i / lx, 2 * math.pi * j / ly
-    nearest = np.abs(np.hypot(kx, ky)[None, :] - np.asarray(k)[:, None]).argmin(axis=1)
-
-    def part(index: int) -> Callable[[np.ndarray], np.ndarray]:
-        return lambda q: hydro.structure_factors(q, coeffs).real[:, index, index] - thermal
-
-    return flow_term(np.stack([kx[nearest], ky[nearest]], -1), part(2), part(3), lx, ly)
-
-
-def field_ratios(
-    runs: list[xr.Dataset],
-    config: Config,
-    temperature: float = 1.0,
-    collisional_noise: bool = False,
-    flow: bool = False,
-) -> dict[str, list[dict[str, float]]]:
-    """Each measured S_ab over the theory's, by k band (:data:`BANDS`), :func:`ratio_fit`.
-
-    The theory is the full linear one (:func:`drivengas.theory.hydro.structure_factors`,
-    the Lyapunov solution with Enskog's coefficients) at the gas's phi_gas
-    and alpha, at ``temperature`` [T_MF, the units of the results] (the
-    paper's T_MF by default; the runs' T_s / T_MF puts the theory at the
-    gas's own temperature, with the noise that makes it steady), with the
-    paper's noise or with :func:`drivengas.theory.hydro.collisional_loss_noise`
-    added (``collisional_noise``).  Which fields
-    depart from it tells where the force's integrand G does: the velocity
-    fields test the viscosities and the momentum noise, S_TT the
-    temperature equation.  With ``flow``, the theory's S_TT gets
-    :func:`theory_flow_term`, what the estimator picks up from the flow.
-    """
-    coeffs = hydro.HydroCoefficients.from_state(
-        gas_phi(config), config.alpha, temperature, collisional_noise=collisional_noise
-    )
-    k = runs[0]["k"].values
-    theory = hydro.structure_factors(k, coeffs).real
-    if flow:
-        theory[:, 1, 1] += theory_flow_term(k, coeffs, *config.box)
-    out: dict[str, list[dict[str, float]]] = {}
-    for name, (a, b) in FIELDS.items():
-        if f"S_{name}" not in runs[0]:
-            continue
-        mean, err = combine_runs(runs, f"S_{name}")
-        out[name] = band_fits(k, mean, err, theory[:, a, b])
-    return out
-
-
-def band_fits(
-    k: np.ndarray, measured: np.ndarray, error: np.ndarray, theory: np.ndarray
-) -> list[dict[str, float]]:
-    """:func:`ratio_fit` in each k band of :data:`BANDS` that holds a shell."""
-    rows = []
-    for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
-        band = (k >= lo) & (k < hi)
-        if band.any():
-            fit = ratio_fit(measured[band], error[band], theory[band])
-            rows.append({"k_lo": lo, "k_hi": hi, "bins": int(band.sum()), **fit})
-    return rows
-
-
 def steady_temperature(runs: list[xr.Dataset]) -> list[float]:
     """[T_s / T_MF, its error] over the runs (the attributes, not the time series)."""
     t_mf = np.array([float(run.attrs["t_mf"]) for run in runs])
@@ -226,17 +106,6 @@ def steady_temperature(runs: list[xr.Dataset]) -> list[float]:
     errors = np.array([float(run.attrs["temperature_err"]) for run in runs]) / t_mf
     mean, err, _, _ = combine_replicas(values, errors)
     return [float(mean), float(err)]
-
-
-def ratio_fit(measured: np.ndarray, error: np.ndarray, theory: np.ndarray) -> dict[str, float]:
-    """Least squares of measured = r theory: r, its error (scaled by sqrt(chi^2/dof) > 1), chi^2."""
-    w = 1.0 / error**2
-    norm = float(np.sum(w * theory**2))
-    r = float(np.sum(w * measured * theory)) / norm
-    chi2 = float(np.sum(w * (measured - r * theory) ** 2))
-    dof = measured.size - 1
-    scale = max(1.0, math.sqrt(chi2 / dof)) if dof > 0 else 1.0
-    return {"r": r, "r_err": scale / math.sqrt(norm), "chi2": chi2, "dof": dof}
 
 
 def main() -> None:

@@ -43,107 +43,16 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from drivengas.analysis.structure import box_wave_vectors
 from drivengas.md.runner import run_simulation
-from drivengas.theory import hydro
 from drivengas.theory.force import REFERENCE_PHI
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling script, run as a file
 from homogeneous import driven_gas_config  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: tests/
+from tests.validation_analysis import balance_row, figure, flow_energy  # noqa: E402
+
 ALPHA = 0.8
-
-
-def balance_row(summary: dict) -> dict[str, float]:
-    """r_omega, r_T with errors, (r_omega r_T)^{-2/3} / (T_s / T_MF), from a run's summary.
-
-    Also (Z - 1) / (Z_E - 1), the virial pressure against Enskog's at
-    phi_gas, and r_omega sqrt(r_T), what that ratio is for pairs that
-    collide at the rate measured with the approach speeds of T_coll (the
-    virial per collision goes as |v_n|).
-    """
-    t_s, t_s_err = summary["temperature"], summary["temperature_err"]
-    r_omega = summary["collision_frequency"] / summary["collision_frequency_enskog"]
-    r_omega_err = summary["collision_frequency_err"] / summary["collision_frequency_enskog"]
-    t_coll, t_coll_err = summary["collision_temperature"], summary["collision_temperature_err"]
-    r_t = t_coll / t_s
-    r_t_err = r_t * math.hypot(t_coll_err / t_coll, t_s_err / t_s)
-    return {
-        "temperature": t_s,
-        "temperature_err": t_s_err,
-        "r_omega": r_omega,
-        "r_omega_err": r_omega_err,
-        "r_t": r_t,
-        "r_t_err": r_t_err,
-        "balance": (r_omega * r_t) ** (-2.0 / 3.0) / t_s,
-        "z_ratio": (summary["z"] - 1.0) / (summary["z_enskog"] - 1.0),
-        "z_ratio_err": summary["z_err"] / (summary["z_enskog"] - 1.0),
-        "z_ratio_at_t_coll": r_omega * math.sqrt(r_t),
-    }
-
-
-def flow_energy(phi: float, alpha: float, box: float, k_max: float = 1.0) -> float:
-    """The linear theory's m <u^2> / 2 of the flow, box modes 0 < |k| < k_max [T_MF].
-
-    (1 / 2 L^2) sum_k [S_ll(k) + S_tt(k) - 2 T / rho] over the modes
-    k = 2 pi (i, j) / L of a square box of side ``box`` [R], with the paper's
-    theory (:func:`drivengas.theory.hydro.structure_factors`) at T_MF; the
-    subtracted T / rho per component is the thermal part, which the
-    colliding pairs do see.  Diverges as ln(k_max L): compare differences.
-    """
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha)
-    i, j = box_wave_vectors(box, box, k_max)  # one of each +-k: the sum counts both
-    k = 2 * math.pi * np.hypot(i, j) / box
-    s = hydro.structure_factors(k[k < k_max], coeffs).real
-    thermal = coeffs.temperature / coeffs.rho
-    return float(2 * np.sum(s[:, 2, 2] + s[:, 3, 3] - 2 * thermal) / (2 * box**2))
-
-
-def figure(rows: list[dict]):
-    """T_s, T_coll [T_MF] and omega / omega_E against L, and T_s - T_coll with the flow energy.
-
-    One line per phi.  The right panel draws the theory's
-    :func:`flow_energy` shifted by the weighted mean of (measured - theory):
-    its ln L slope is the prediction, its offset depends on the cut.
-    """
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(10.0, 3.8), layout="constrained")
-    left, right = fig.subplots(1, 2)
-    for n, phi in enumerate(sorted({r["phi"] for r in rows})):
-        at = sorted((r for r in rows if r["phi"] == phi), key=lambda r: r["box"])
-        box = np.array([r["box"] for r in at])
-        t_s = np.array([r["temperature"] for r in at])
-        r_t = np.array([r["r_t"] for r in at])
-        label = f"phi = {phi:.4g}"
-        names = ("T_s", "T_coll", "omega / omega_E(T_s)") if n == 0 else (None,) * 3
-        (line,) = left.plot(box, t_s, "o-", label=names[0])
-        left.plot(box, t_s * r_t, "s--", color=line.get_color(), label=names[1])
-        left.plot(box, [r["r_omega"] for r in at], "^:", color=line.get_color(), label=names[2])
-        excess = t_s * (1.0 - r_t)
-        err = t_s * np.array([r["r_t_err"] for r in at])
-        right.errorbar(box, excess, err, fmt="o", color=line.get_color(), label=label)
-        if box.size >= 2:
-            fine = np.geomspace(box[0], box[-1], 12)
-            theory = np.array([flow_energy(phi, ALPHA, b) for b in fine])
-            at_runs = np.array([flow_energy(phi, ALPHA, b) for b in box])
-            w = 1.0 / err**2
-            shift = float(np.sum(w * (excess - at_runs)) / np.sum(w))
-            right.plot(fine, theory + shift, "-", color=line.get_color(),
-                       label="flow energy, linear theory (offset fitted)")  # fmt: skip
-    for ax in (left, right):
-        ax.set_xscale("log")
-        ax.set_xlabel("box side L [R]")
-    left.axhline(1.0, color="0.5", lw=0.8)
-    left.set_ylabel("[T_MF]; ratio")
-    left.set_title("steady, collision and mean-field temperatures")
-    right.set_ylabel("T_s - T_coll [T_MF]")
-    right.set_title("the gas's excess over what its collisions see")
-    left.legend(fontsize=7, title="colours: phi, right", title_fontsize=7)
-    right.legend(fontsize=7)
-    return fig
 
 
 def main() -> None:
@@ -200,7 +109,7 @@ def main() -> None:
             f"{excess[1] - excess[0]:+.4f} +- {err:.4f} | {theory:+.4f} |"
         )
     if args.plot:
-        figure(rows).savefig(args.plot, dpi=150)
+        figure(rows, ALPHA).savefig(args.plot, dpi=150)
         print(f"wrote {args.plot}")
 
 

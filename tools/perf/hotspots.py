@@ -1,6 +1,6 @@
 """Where the compiled event loop spends its time: perf samples mapped onto its disassembly.
 
-    PYTHONPATH=src python benchmarks/hotspots.py [--case elastic_n1e6] [--seconds 8]
+    PYTHONPATH=src python tools/perf/hotspots.py [--case elastic_n1e6] [--seconds 8]
         [--top 12] [--context 6] [--out DIR]
 
 numba's compiled code has no symbols, so ``perf report`` shows bare
@@ -36,12 +36,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 
 
 def _run_case(case: str, seconds: float, out: Path) -> None:
     """The profiled process: the case as engine.py measures it, then its JIT code dumped."""
-    sys.path.insert(0, str(HERE))
+    sys.path.insert(0, str(BENCHMARKS))
     from engine import build, measure  # benchmarks/engine.py: the same case, warm-up and loop
 
     rate = measure(case, build(case), seconds)["collisions_per_cpu_second"]
@@ -76,6 +76,7 @@ def _disassemble(out: Path, regions: list[dict]) -> dict[int, str]:
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Profile the case under perf, then print where its samples fall."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--case", default="elastic_n1e6", help="elastic_n<N> or reference_driven")
     p.add_argument("--seconds", type=float, default=8.0, help="CPU seconds profiled")

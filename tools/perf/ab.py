@@ -1,27 +1,27 @@
 """Two versions of the engine in one process, in alternating slices: the ratio of their rates.
 
-    PYTHONPATH=src python benchmarks/ab.py --old REV [--case elastic_n3000] [--slices 20]
+    PYTHONPATH=src python tools/perf/ab.py --old REV [--case elastic_n3000] [--slices 20]
         [--collisions 200000] [--dt DT] [--processes 1]
 
-The machine is shared and its speed drifts by ~10 % within an hour, so
-two separate runs of ``benchmarks/engine.py`` tell versions apart only
-beyond that.  Here the version at git revision ``REV`` (exported with
-``git archive`` into a temporary directory and imported as
-``drivengas_old``) and the version on ``PYTHONPATH`` run the same case of
-``benchmarks/engine.py`` side by side in one process: alternating slices of
-``--collisions`` collisions, the order of the two swapped every slice, so
-that the machine's load falls on both alike.  Prints one JSON line: the
-median rate of each (collisions per CPU-second) and the median and
-quartiles of the per-slice ratios new / old.  Compilation of both versions
-and a warm-up slice each are excluded.
+A shared machine's speed drifts by ~10 % within an hour, so two separate
+runs of ``benchmarks/engine.py`` tell versions apart only beyond that.
+Here the version at git revision ``REV`` (exported with ``git archive``
+into a temporary directory and imported as ``drivengas_old``) and the
+version on ``PYTHONPATH`` run the same case of ``benchmarks/engine.py``
+side by side in one process: alternating slices of ``--collisions``
+collisions, the order of the two swapped every slice, so that the
+machine's load falls on both alike.  Prints one JSON line: the median rate
+of each (collisions per CPU-second) and the median and quartiles of the
+per-slice ratios new / old.  Compilation of both versions and a warm-up
+slice each are excluded.
 
 The per-slice quartiles say how steady the ratio was within one process,
 not how it varies between processes, which differ by more than their
 quartiles: the same two versions gave 0.869 in one process and 0.99-1.01
-in three others (``benchmarks/README.md``, eighth round).  ``--processes
-K`` runs the comparison in K fresh processes, one after the other, prints
-each one's line and then a summary line with the median of their ratios:
-quote that one.
+in three others (``docs/developer/engine.md``, "Measuring a change").
+``--processes K`` runs the comparison in K fresh processes, one after the
+other, prints each one's line and then a summary line with the median of
+their ratios: quote that one.
 """
 
 from __future__ import annotations
@@ -38,16 +38,17 @@ import tarfile
 import tempfile
 from pathlib import Path
 
-from engine import DEFAULT_DT, alternate, build, in_fresh_processes, ratio_quartiles
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "benchmarks"))  # the cases and slices of benchmarks/engine.py
+from engine import DEFAULT_DT, alternate, build, in_fresh_processes, ratio_quartiles  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
 OLD = "drivengas_old"
 
 
 def export(rev: str, where: Path) -> None:
     """Write ``src/drivengas`` at ``rev`` to ``where/drivengas_old``, its imports renamed."""
     tar = subprocess.run(
-        ["git", "-C", str(HERE.parent), "archive", rev, "src/drivengas"],
+        ["git", "-C", str(REPO), "archive", rev, "src/drivengas"],
         capture_output=True,
         check=False,
     )
@@ -63,6 +64,7 @@ def export(rev: str, where: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Compare the two versions, in one process or in --processes fresh ones."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--old", required=True, help="git revision to compare against")
     p.add_argument("--case", default="elastic_n3000", help="a case of benchmarks/engine.py")

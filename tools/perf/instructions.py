@@ -1,9 +1,9 @@
 """Instructions, branches and mispredicted branches per collision, counted by valgrind.
 
-    PYTHONPATH=src python benchmarks/instructions.py [--case elastic_n3000]
+    PYTHONPATH=src python tools/perf/instructions.py [--case elastic_n3000]
         [--collisions 50000] [--warm W] [--dt DT]
 
-A rate on this shared machine swings by 1.5x between its phases; counts of
+A rate on a shared machine can swing by 1.5x between its phases; counts of
 executed instructions do not.  The case of ``benchmarks/engine.py`` runs
 under valgrind's callgrind (``--branch-sim=yes``: instructions, conditional
 branches and their mispredictions by a simulated two-level predictor, not
@@ -25,7 +25,7 @@ the code the other benchmarks time.  Needs valgrind (Debian: ``apt-get
 install valgrind``); valgrind runs the engine at 5000-7000 collisions per
 second, so the default case takes ~1.5 minutes (``reference_driven`` ~2);
 ``elastic_n1e6``, whose children relax by 2 x 10^6 collisions each, would
-take an hour or more (not tried).
+take an hour or more by that rate.
 Instructions per collision divided by the core's clock and a rate give
 its instructions per cycle (IPC): the core's, not valgrind's.
 """
@@ -41,9 +41,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from engine import DEFAULT_DT, build, warm_up
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "benchmarks"))  # the cases and warm-up of benchmarks/engine.py
+from engine import DEFAULT_DT, build, warm_up  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
 COUNTS = ("collisions", "crossings", "wall_collisions", "invalid_events", "kicks", "bath_steps")
 EVENTS = ("Ir", "Bc", "Bcm")  # instructions, conditional branches, their mispredictions
 
@@ -120,7 +121,7 @@ def under_valgrind(args: argparse.Namespace, collisions: int, where: Path) -> tu
         "--smc-check=all-non-file",  # numba's code is written to anonymous memory
         f"--callgrind-out-file={out}",
         sys.executable,
-        str(HERE / "instructions.py"),
+        str(Path(__file__).resolve()),
         "--case",
         args.case,
         "--dt",
@@ -138,6 +139,7 @@ def under_valgrind(args: argparse.Namespace, collisions: int, where: Path) -> tu
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Count the case's instructions per collision under callgrind."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--case", default="elastic_n3000")
     p.add_argument("--collisions", type=int, default=50_000)
