@@ -1,7 +1,6 @@
 """The life of a run: extending, shortening and resuming it, finished runs, checkpoint times."""
 
 import math
-import pickle
 import shutil
 
 import numpy as np
@@ -13,6 +12,7 @@ from drivengas import io
 from drivengas.cli import app
 from drivengas.config import load_config, template_toml
 from drivengas.md import runner as md_runner
+from drivengas.md.checkpoint import read_checkpoint, write_checkpoint
 from drivengas.md.runner import Unfinished, run_simulation
 
 BASE = [
@@ -142,11 +142,11 @@ def test_a_checkpoint_whose_toml_is_written_differently_resumes(short_run, tmp_p
     """The config is compared by value: an older drivengas may write the same TOML otherwise."""
     config = load_config(assignments=SHORT)
     run_simulation(config, tmp_path, until_step=12)
-    path = tmp_path / "checkpoint.pkl"
-    payload = pickle.loads(path.read_bytes())
-    payload["config_toml"] = template_toml(config)  # comments, tables, alpha_wall left out
-    assert payload["config_toml"] != config.to_toml()
-    path.write_bytes(pickle.dumps(payload))
+    path = tmp_path / "checkpoint.npz"
+    payload = read_checkpoint(path)
+    payload.config_toml = template_toml(config)  # comments, tables, alpha_wall left out
+    assert payload.config_toml != config.to_toml()
+    write_checkpoint(path, payload)
     resumed = run_simulation(config, tmp_path, resume=True)
     assert_same_run(resumed, short_run[1])
 
@@ -194,7 +194,7 @@ def test_cli_finished_run_extends_or_says_nothing_to_add(tmp_path):
     out = tmp_path / "o"
     first = runner.invoke(app, [*_cli_args(out, SHORT), "--json"])
     assert first.exit_code == 0, first.output
-    files = ("result.nc", "result.png", "checkpoint.pkl")
+    files = ("result.nc", "result.png", "checkpoint.npz")
     stats = {name: ((out / name).stat().st_mtime_ns, (out / name).read_bytes()) for name in files}
     again = runner.invoke(app, [*_cli_args(out, SHORT), "--resume", "--json"])
     assert again.exit_code == 0, again.output
@@ -256,7 +256,7 @@ def test_checkpoint_times(tmp_path, monkeypatch, kwargs, first, every, first_sav
     original = md_runner._save_checkpoint
 
     def record(path, config, sim, acc):
-        if path.name == "checkpoint.pkl":
+        if path.name == "checkpoint.npz":
             saves.append(acc.step)
         original(path, config, sim, acc)
 

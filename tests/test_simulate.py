@@ -86,7 +86,7 @@ def test_interrupt_and_resume_bit_identical(small_run, tmp_path):
 
     with pytest.raises(RunInterrupted):
         run_simulation(config, tmp_path, progress=interrupt_at_step_17)
-    assert (tmp_path / "checkpoint.pkl").exists()
+    assert (tmp_path / "checkpoint.npz").exists()
     assert not (tmp_path / "result.nc").exists()
     resumed = run_simulation(config, tmp_path, resume=True)
     xr.testing.assert_identical(uninterrupted.dataset.drop_attrs(), resumed.dataset.drop_attrs())
@@ -97,17 +97,21 @@ def test_interrupt_and_resume_bit_identical(small_run, tmp_path):
 def test_resume_checkpoint_without_newer_measurements(small_run, tmp_path):
     """A checkpoint of an older version (no local a2, no approach sum) resumes bit for bit."""
     import pickle
+    from pathlib import Path
+
+    from drivengas.md.checkpoint import read_legacy_checkpoint
 
     _, uninterrupted = small_run
     config = load_config(assignments=SMALL)
-    run_simulation(config, tmp_path, until_step=40)
+    # the pickled checkpoint of an older drivengas at step 40 (tests/data)
+    legacy = Path(__file__).parent / "data" / "legacy-checkpoint.pkl"
     path = tmp_path / "checkpoint.pkl"
-    payload = pickle.loads(path.read_bytes())
+    payload = read_legacy_checkpoint(legacy)
     for name in ("local_m4", "local_m2sq", "step_approach", "step_approach_collisions"):
         del payload["accumulators"].__dict__[name]
     payload["state"]["accum"] = payload["state"]["accum"][:4]  # before the approach sum
     path.write_bytes(pickle.dumps(payload))
-    resumed = run_simulation(config, tmp_path, resume=True)
+    resumed = run_simulation(config, tmp_path, resume=True, trust_legacy_checkpoint=True)
     xr.testing.assert_identical(
         uninterrupted.dataset.drop_vars(["a2_local", "a2_local_err"]).drop_attrs(),
         resumed.dataset.drop_vars(["a2_local", "a2_local_err"]).drop_attrs(),
@@ -183,7 +187,7 @@ def test_chunked_run_bit_identical(small_run, tmp_path):
     for target in (7, 7, 30, 59, 200):
         outputs.append(
             run_simulation(
-                config, tmp_path, resume=(tmp_path / "checkpoint.pkl").exists(), until_step=target
+                config, tmp_path, resume=(tmp_path / "checkpoint.npz").exists(), until_step=target
             )
         )
         if target < total:

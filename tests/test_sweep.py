@@ -139,7 +139,7 @@ def test_clean_run_merged(clean_run):
         for r in range(2):
             directory = replica_dir(out, point, r)
             assert (directory / "result.nc").exists()
-            assert not (directory / "checkpoint.pkl").exists()
+            assert not (directory / "checkpoint.npz").exists()
 
 
 def test_lost_worker_and_killed_sweep_give_the_clean_result(clean_run, client, tmp_path):
@@ -164,7 +164,7 @@ def test_lost_worker_and_killed_sweep_give_the_clean_result(clean_run, client, t
         run_sweep(sweep, out, client, progress=chaos)
     # some replicas are half done: checkpoints, no result
     assert any(
-        (replica_dir(out, p, r) / "checkpoint.pkl").exists() for p in sweep.points for r in range(2)
+        (replica_dir(out, p, r) / "checkpoint.npz").exists() for p in sweep.points for r in range(2)
     )
     client.wait_for_workers(2, timeout=60)
     time.sleep(1.0)  # let the tasks orphaned by the dead driver finish their chunk
@@ -194,14 +194,14 @@ def test_failed_task_reported_while_the_rest_go_on(clean_run, client, tmp_path):
     sweep, clean_out, _, _ = clean_run
     out = tmp_path / "out"
     # a corrupt checkpoint of replica 1 of point 0: that task fails (after retries)
-    bad = replica_dir(out, sweep.points[0], 1) / "checkpoint.pkl"
+    bad = replica_dir(out, sweep.points[0], 1) / "checkpoint.npz"
     bad.parent.mkdir(parents=True)
-    bad.write_bytes(b"not a pickle")
+    bad.write_bytes(b"not a checkpoint")
     report = run_sweep(sweep, out, client, retries=1)
     assert report.finished == 3 and len(report.failures) == 1
     failure = report.failures[0]
     assert failure["replica"] == 1 and failure["point"]["system.alpha"] == "0.8"
-    assert "pickle" in failure["error"].lower() or "Unpickling" in failure["error"]
+    assert "CheckpointError" in failure["error"] and "not an .npz archive" in failure["error"]
     merged = merge_sweep(sweep, out)
     assert merged["n_replicas"].values.tolist() == [[1, 2]]
     assert np.isnan(merged["temperature_replica"].values[0, 0, 1])

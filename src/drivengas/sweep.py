@@ -31,7 +31,7 @@ is a pure function of (config, seed).
 The output store, content-addressed by the same hash::
 
     OUT/points/<hash>/config.toml            the state point (base seed)
-    OUT/points/<hash>/replica-<r>/           checkpoint.pkl while running, then
+    OUT/points/<hash>/replica-<r>/           checkpoint.npz while running, then
                                              result.nc (atomic: the replica is done)
     OUT/sweep.nc                             the merged grid (atomic)
 
@@ -60,7 +60,9 @@ import numpy as np
 import xarray as xr
 
 from drivengas import io
+from drivengas.analysis.statistics import combine_replicas
 from drivengas.config import KEY_BY_PATH, Config, ConfigError, config_from_mapping, set_key
+from drivengas.md.observables import describe
 
 DEFAULT_CHUNK = 10000.0
 """Default length of one task [collisions per particle]."""
@@ -83,32 +85,28 @@ page-faulted afresh (unset: glibc's default, adaptive thresholds)."""
 SWEEP_KEYS = ("base", "grid", "replicas", "chunk_collisions_per_particle")
 MERGED_NAME = "sweep.nc"
 
-OBSERVABLES: dict[str, tuple[str, str]] = {
-    "temperature": ("T_MF", "steady kinetic temperature T_s / T_MF"),
-    "force_x": ("T_MF/R", "force on intruder B along A->B (+: repulsive)"),
-    "force_y": ("T_MF/R", "force on intruder B across A->B"),
-    "force_antisymmetric": ("T_MF/R", "(F_B - F_A) / 2 along A->B (cancels the drift drag)"),
-    "z": ("1", "compressibility factor Z = p / (n T)"),
-    "collision_temperature": (
-        "T_MF",
-        "mean m v_n^2 / 4 per disk-disk collision (T_s under molecular chaos)",
-    ),
-    "a2": ("1", "Sonine coefficient a2 of the velocity distribution"),
-    "a2_local": ("1", "a2 about each cell's own mean velocity and temperature (a2_local_cell)"),
-}
-"""Summary quantities merged with errors: name -> (units, long_name); errors are ``name_err``."""
-REPLICA_SCALARS: dict[str, tuple[str, str]] = {
-    "collision_frequency": ("1/(R sqrt(m/T_MF))", "collision frequency per particle"),
-    "measured_collisions_per_particle": ("1", "measured run length"),
-    "intervals": ("1", "force intervals measured"),
-}
-POINT_SCALARS: dict[str, tuple[str, str]] = {
-    "n_particles": ("1", "number of gas disks N"),
-    "phi_gas": ("1", "area fraction of the gas in the free area"),
-    "t_mf": ("E", "mean-field temperature T_MF"),
-    "noise": ("m^(1/2) E^(3/2) / R", "noise strength Gamma"),
-    "z_enskog": ("1", "Enskog Z at phi_gas"),
-}
+OBSERVABLES = describe(
+    "temperature",
+    "force_x",
+    "force_y",
+    "force_antisymmetric",
+    "z",
+    "collision_temperature",
+    "a2",
+    "a2_local",
+)
+"""Summary quantities merged with errors: name -> (units, long_name); errors are ``name_err``.
+
+Units and meanings are the observables' own declarations
+(:func:`drivengas.md.observables.describe`)."""
+REPLICA_SCALARS = describe("collision_frequency", "measured_collisions_per_particle", "intervals")
+"""Summary quantities kept per replica, not merged."""
+POINT_SCALARS = describe("n_particles", "phi_gas", "t_mf", "noise", "z_enskog")
+"""Summary quantities of the state point (the same in every replica)."""
+REPLICA_ERROR = "scatter"
+"""The error of a merged observable (:func:`drivengas.analysis.statistics.combine_replicas`):
+the replicas' scatter, since a sweep's replicas may be short chunks of a grid whose
+block errors are lower bounds."""
 
 
 class SweepError(ValueError):
@@ -327,7 +325,7 @@ def point_dir(out: Path, point: StatePoint) -> Path:
 
 
 def replica_dir(out: Path, point: StatePoint, replica: int) -> Path:
-    """Directory of one replica (checkpoint.pkl, then result.nc)."""
+    """Directory of one replica (checkpoint.npz, then result.nc)."""
     return point_dir(out, point) / f"replica-{replica}"
 
 
@@ -428,19 +426,23 @@ def run_chunk(
     Idempotent: a replica already past ``until_step`` returns at once, a
     finished one (``result.nc``) is not touched.  The checkpoint of a
     finished replica is removed (its ``result.nc`` is all that is needed).
+    A replica with only the pickled checkpoint of an earlier drivengas
+    starts afresh (the pickle is not loaded) and reaches the same bits.
     """
     from drivengas.md.runner import (
         CHECKPOINT_NAME,
+        LEGACY_CHECKPOINT_NAME,
         RESULT_NAME,
         Unfinished,
-        _steps,
         run_simulation,
+        run_steps,
     )
 
     out = Path(directory)
-    per_step, n_equil, _, n_measure = _steps(config)
+    per_step, n_equil, _, n_measure = run_steps(config)
     if (out / RESULT_NAME).exists():
         (out / CHECKPOINT_NAME).unlink(missing_ok=True)
+        (out / LEGACY_CHECKPOINT_NAME).unlink(missing_ok=True)
         total = n_equil + n_measure
         return ChunkResult(True, total, total, 0, 0.0, 0.0)
     steps: list[int] = []
@@ -540,7 +542,7 @@ class _Job:
 
 def _jobs(sweeps: Sequence[Sweep], out: Path) -> list[_Job]:
     """Every replica of every sweep once (sweeps sharing a store may share state points)."""
-    from drivengas.md.runner import _steps
+    from drivengas.md.runner import run_steps
 
     jobs: dict[Path, _Job] = {}
     for sweep in sweeps:
@@ -550,7 +552,7 @@ def _jobs(sweeps: Sequence[Sweep], out: Path) -> list[_Job]:
                 if directory in jobs:
                     continue
                 config = point.replica_config(r)
-                per_step, n_equil, _, n_measure = _steps(config)
+                per_step, n_equil, _, n_measure = run_steps(config)
                 chunk = max(1, round(sweep.chunk_collisions_per_particle / config.sample_every))
                 jobs[directory] = _Job(
                     point, r, config, directory, per_step, n_equil + n_measure, chunk,
@@ -730,15 +732,8 @@ def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset
     data: dict[str, Any] = {}
     for name, (units, long_name) in OBSERVABLES.items():
         values, errors = per_replica[name], per_replica_err[name]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ok = np.isfinite(values)
-            count = ok.sum(axis=-1)
-            total = np.where(ok, values, 0.0).sum(axis=-1)
-            mean = np.where(count > 0, total / np.maximum(count, 1), np.nan)
-            dev = np.where(ok, values - mean[..., None], 0.0)
-            scatter = np.sqrt((dev**2).sum(axis=-1) / np.maximum(count - 1, 1) / count)
-            single = np.where(ok, errors, 0.0).sum(axis=-1)
-            err = np.where(count >= 2, scatter, np.where(count == 1, single, np.nan))
+        merged = combine_replicas(values, errors, error=REPLICA_ERROR)
+        mean, err = merged.mean, merged.error
         data[name] = (dims, mean, {"units": units, "long_name": long_name + ", replicas merged"})
         data[f"{name}_err"] = (
             dims,

@@ -9,7 +9,8 @@ correlation time, then stays flat.  The error quoted is that of the first
 block size at which the estimate stops growing beyond its own uncertainty
 (a plateau), or of the largest block size with at least ``min_blocks``
 blocks when no plateau is reached (then ``converged`` is False and the error
-is a lower bound).
+is a lower bound).  :func:`combine_replicas` is the one rule for the mean of
+independent replicas and its error, used by ``sweep`` and ``reproduce``.
 """
 
 from __future__ import annotations
@@ -177,3 +178,99 @@ def few_intervals_note(n_intervals: int) -> str:
     if n_intervals >= MIN_INTERVALS_FOR_ERRORS:
         return ""
     return f"(only {n_intervals} intervals: error unreliable below {MIN_INTERVALS_FOR_ERRORS})"
+
+
+REPLICA_ERRORS = ("propagated", "scatter")
+"""The two errors :func:`combine_replicas` can quote for a mean over replicas."""
+
+
+@dataclass(frozen=True)
+class ReplicaCombination:
+    """Result of :func:`combine_replicas`, arrays over the leading axes of its input.
+
+    Attributes
+    ----------
+    mean : numpy.ndarray
+        Plain mean of the replicas' means (NaN where no replica enters), in
+        the replicas' units.
+    error : numpy.ndarray
+        Its standard error by the rule asked for, same units.
+    chi2 : numpy.ndarray
+        sum_r ((x_r - mean) / sigma_r)^2 over the replicas with a finite
+        value and error (R - 1 degrees of freedom; NaN below two replicas):
+        a check of the per-replica errors.
+    n_replicas : numpy.ndarray
+        Replicas that entered ``mean`` and ``error``.
+    """
+
+    mean: np.ndarray
+    error: np.ndarray
+    chi2: np.ndarray
+    n_replicas: np.ndarray
+
+
+def combine_replicas(
+    values: ArrayLike, errors: ArrayLike, error: str = "propagated"
+) -> ReplicaCombination:
+    """Mean over independent replicas (the last axis) and its standard error.
+
+    The mean is the plain mean of the replica means x_r: replicas of one
+    state point run equally long, so none deserves more weight.  Its error
+    is one of two estimates, and which one applies depends on what is known
+    about the replicas:
+
+    ``"propagated"``: sqrt(sum_r sigma_r^2) / R, from each replica's own
+    block-averaged error sigma_r (:func:`block_average`).  For independent
+    replicas whose errors are trustworthy (each rests on enough intervals,
+    :data:`MIN_INTERVALS_FOR_ERRORS`, for the blocking analysis to reach its
+    plateau) and few replicas: the scatter of R = 2 or 3 means is itself
+    uncertain by 1 / sqrt(2 (R - 1)), 71 % at R = 2, so it would make a poor
+    error bar.  ``chi2`` then checks the sigma_r against the observed
+    scatter.  Replicas enter when both their value and their error are finite.
+
+    ``"scatter"``: s / sqrt(R), s the sample standard deviation of the x_r
+    (R >= 2; a single replica quotes its own sigma_r).  It needs the values
+    alone, so it is the one to use when the per-replica errors are not to
+    be trusted (short replicas whose blocking has no plateau, correlations
+    the block errors miss, replicas that are not equally long), and it
+    becomes the better estimate as R grows (R of about 10 or more).
+    Replicas enter when their value is finite.
+
+    Parameters
+    ----------
+    values : array_like
+        Replica means, replicas along the last axis; NaN: no value (a
+        replica not finished, or without that observable).
+    errors : array_like
+        Their standard errors, same shape and units.
+    error : {"propagated", "scatter"}
+        Which error to quote (see above).
+
+    Returns
+    -------
+    ReplicaCombination
+    """
+    if error not in REPLICA_ERRORS:
+        raise ValueError(f"error = {error!r} must be one of {', '.join(REPLICA_ERRORS)}")
+    x = np.asarray(values, dtype=float)
+    sigma = np.asarray(errors, dtype=float)
+    if x.shape != sigma.shape:
+        raise ValueError(f"values {x.shape} and errors {sigma.shape} differ in shape")
+    with_error = np.isfinite(x) & np.isfinite(sigma)
+    ok = with_error if error == "propagated" else np.isfinite(x)
+    n = ok.sum(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(n > 0, np.where(ok, x, 0.0).sum(axis=-1) / np.maximum(n, 1), np.nan)
+        if error == "propagated":
+            err = np.sqrt(np.where(ok, sigma**2, 0.0).sum(axis=-1)) / n
+            err = np.where(n > 0, err, np.nan)
+        else:
+            dev = np.where(ok, x - mean[..., None], 0.0)
+            scatter = np.sqrt((dev**2).sum(axis=-1) / np.maximum(n - 1, 1) / n)
+            single = np.where(ok, sigma, 0.0).sum(axis=-1)
+            err = np.where(n >= 2, scatter, np.where(n == 1, single, np.nan))
+        checked = with_error.sum(axis=-1)
+        checked_mean = np.where(with_error, x, 0.0).sum(axis=-1) / checked
+        pulls = np.where(with_error, (x - checked_mean[..., None]) / sigma, 0.0)
+        chi2 = np.where(checked >= 2, (pulls**2).sum(axis=-1), np.nan)
+    return ReplicaCombination(mean, err, chi2, n)

@@ -190,6 +190,34 @@ class StructureFactorAccumulator:
         """Number of configurations added."""
         return len(self._samples)
 
+    def state(self) -> dict[str, np.ndarray]:
+        """What the samples added so far leave, as arrays (a checkpoint's part).
+
+        ``samples``: (samples, fields, shells) shell means of :data:`FIELDS`;
+        ``mode_sums``: (4, wave vectors) complex sums of the modes n, T, l, t.
+        The wave vectors follow from the constructor's arguments.
+        """
+        return {
+            "samples": np.array(self._samples, dtype=float).reshape(
+                len(self._samples), len(FIELDS), self.shells.size
+            ),
+            "mode_sums": np.stack([self._mode_sums[name] for name in "nTlt"]),
+        }
+
+    def from_state(self, state: dict[str, np.ndarray]) -> StructureFactorAccumulator:
+        """Continue from :meth:`state` of an accumulator built the same way; returns self."""
+        samples = np.asarray(state["samples"], dtype=float)
+        sums = np.asarray(state["mode_sums"])
+        if samples.ndim != 3 or samples.shape[1:] != (len(FIELDS), self.shells.size):
+            expected = f"(n, {len(FIELDS)}, {self.shells.size})"
+            raise ValueError(f"samples has shape {samples.shape}, expected {expected}")
+        if sums.shape != (4, self.k.size) or not np.iscomplexobj(sums):
+            expected = f"complex (4, {self.k.size})"
+            raise ValueError(f"mode_sums has shape {sums.shape}, expected {expected}")
+        self._samples = list(samples)
+        self._mode_sums = {name: sums[i].copy() for i, name in enumerate("nTlt")}
+        return self
+
     def to_dataset(self) -> xr.Dataset:
         """Shell-averaged S_ab(k) with standard errors from block averaging over samples."""
         if not self._samples:

@@ -46,7 +46,7 @@ def simulate(
         list[str] | None,
         typer.Option("--set", help="section.key=value (a TOML value); repeatable."),
     ] = None,
-    out: Annotated[Path, typer.Option(help="Directory for result.nc and checkpoint.pkl.")] = Path(
+    out: Annotated[Path, typer.Option(help="Directory for result.nc and checkpoint.npz.")] = Path(
         "drivengas-run"
     ),
     resume: Annotated[
@@ -61,6 +61,15 @@ def simulate(
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Start afresh even if --out holds a run.")
     ] = False,
+    trust_legacy_checkpoint: Annotated[
+        bool,
+        typer.Option(
+            "--trust-legacy-checkpoint",
+            help="With --resume: continue from the checkpoint.pkl of an earlier drivengas, "
+            "converting it to checkpoint.npz.  It is a pickle, and loading a pickle can "
+            "execute code: only for a file you made yourself.",
+        ),
+    ] = False,
     as_json: JsonOption = False,
 ) -> None:
     """Event-driven simulation of the driven gas around fixed intruders.
@@ -74,6 +83,7 @@ def simulate(
     from drivengas.md.memory import GB, available_memory_bytes, check_memory
     from drivengas.md.runner import (
         CHECKPOINT_NAME,
+        LEGACY_CHECKPOINT_NAME,
         RESULT_NAME,
         RunInterrupted,
         checkpoint_status,
@@ -86,30 +96,38 @@ def simulate(
                 "--resume and --overwrite contradict each other: --resume continues the "
                 "run in --out, --overwrite replaces it; pass one"
             )
+        if trust_legacy_checkpoint and not resume:
+            raise UsageError(
+                "--trust-legacy-checkpoint applies to --resume only: it lets --resume "
+                f"continue from a {LEGACY_CHECKPOINT_NAME}"
+            )
         try:
             config = load_config(config_file, set_values or [])
         except ConfigError as err:
             raise UsageError(str(err)) from None
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out = {str(out)!r} exists and is not a directory")
-        existing = [n for n in (CHECKPOINT_NAME, RESULT_NAME) if (out / n).exists()]
+        names = (CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME, RESULT_NAME)
+        existing = [n for n in names if (out / n).exists()]
         if existing and not (resume or overwrite):
             raise UsageError(
                 f"--out = {str(out)!r} already holds {', '.join(existing)}: "
                 "pass --resume to continue that run, --overwrite to replace it, "
                 "or choose another --out"
             )
-        if resume and not (out / CHECKPOINT_NAME).exists():
+        if resume and not any((out / n).exists() for n in names[:2]):
             raise UsageError(f"--resume: there is no {CHECKPOINT_NAME} in {str(out)!r}")
         if resume:
-            done, total = checkpoint_status(config, out)
+            # an unreadable, foreign or untrusted legacy checkpoint: exit 2, nothing touched
+            done, total = checkpoint_status(config, out, trust_legacy_checkpoint)
             if done == total and (out / RESULT_NAME).exists():
+                kept = next(n for n in names if (out / n).exists())
                 intervals = int(config.collisions_per_particle // config.interval)
                 typer.echo(
                     f"Nothing to add: {str(out)!r} holds a finished run with all {intervals} "
                     f"intervals of run.interval = {config.interval:g} that "
                     f"run.collisions_per_particle = {config.collisions_per_particle:g} asks "
-                    f"for; {RESULT_NAME}, result.png and {CHECKPOINT_NAME} are unchanged "
+                    f"for; {RESULT_NAME}, result.png and {kept} are unchanged "
                     "(a larger run.collisions_per_particle extends it)",
                     err=True,
                 )
@@ -123,11 +141,17 @@ def simulate(
     )
     try:
         with simulation_progress(start) as progress:
-            output = run_simulation(config, out, resume=resume, progress=progress)
+            output = run_simulation(
+                config,
+                out,
+                resume=resume,
+                progress=progress,
+                trust_legacy_checkpoint=trust_legacy_checkpoint,
+            )
     except RunInterrupted as err:
         typer.echo(f"Interrupted: {err}. Continue with --resume.", err=True)
         raise typer.Exit(130) from None
-    except ValueError as err:  # a checkpoint of another configuration, say
+    except ValueError as err:  # a checkpoint of another configuration or unreadable, say
         typer.echo(f"Error: {err}", err=True)
         raise typer.Exit(2) from None
     except RuntimeError as err:  # inelastic collapse and other engine failures
@@ -185,6 +209,10 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
     """
     from drivengas.analysis.statistics import few_intervals_note
     from drivengas.geometry import label
+    from drivengas.md.observables import describe
+
+    def units(key: str) -> str:
+        return describe(key)[key][0]  # the observables' declaration
 
     energy = "E (unit of system.temperature)"
     step_note = _error_note(int(summary.get("measured_steps", 0)))
@@ -218,7 +246,7 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
             "",
         ),
         ("force intervals measured", summary["intervals"], ""),
-        ("steady temperature T_s", per_step("temperature"), "T_MF"),
+        ("steady temperature T_s", per_step("temperature"), units("temperature")),
         ("mean-field temperature T_MF", summary["t_mf"], energy),
         ("Z = p / (n T) (Enskog)", f"{per_step('z')} ({summary['z_enskog']:.4f})", ""),
         (
@@ -226,7 +254,11 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
             f"{per_step('collision_frequency')} ({summary['collision_frequency_enskog']:.4f})",
             summary["collision_frequency_units"],
         ),
-        ("collision temperature T_coll", per_step("collision_temperature"), "T_MF"),
+        (
+            "collision temperature T_coll",
+            per_step("collision_temperature"),
+            units("collision_temperature"),
+        ),
         ("a2 (van Noije & Ernst)", f"{per_step('a2')} ({summary['a2_theory']:.4f})", ""),
         (
             f"a2 local, cells of {summary['a2_local_cell']:g} R",
@@ -245,7 +277,7 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
             ("force on B across A->B (y-axis of the pair)", "force_y"),
             ("(F_B - F_A)/2 along A->B: the force to quote", "force_antisymmetric"),
         ):
-            rows.append((name, _with_note(pm_text(summary, key), force_note), "T_MF/R"))
+            rows.append((name, _with_note(pm_text(summary, key), force_note), units(key)))
     else:
         for entry in forces:
             name = (
@@ -253,7 +285,7 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
                 f"({entry['x']:g}, {entry['y']:g})), box frame"
             )
             value = f"F_x = {pm_text(entry, 'fx')}, F_y = {pm_text(entry, 'fy')}"
-            rows.append((name, _with_note(value, force_note), "T_MF/R"))
+            rows.append((name, _with_note(value, force_note), summary["force_units"]))
     return rows
 
 

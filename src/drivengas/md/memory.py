@@ -23,14 +23,17 @@ C ~ Lx Ly / 4 cells) and n_k ~ k_max^2 Lx Ly / (8 pi) wave vectors of S(k):
   it grows as N L;
 - the density and temperature maps: two float64 arrays of bins 2R x 2R,
   4 Lx Ly bytes;
-- a checkpoint: a copy of the state's arrays and the pickled bytes of it
-  and of the observables, twice the state on top of the state itself.
+- a checkpoint: a copy of the state's arrays, the observables' states as
+  arrays, and numpy's buffers while it writes them into the archive (up to
+  two copies of the largest array, at most 32 MiB).
 
 The counts follow :class:`~drivengas.md.state.State`,
 :class:`~drivengas.md.simulation.Simulation`,
 :class:`~drivengas.analysis.structure.StructureFactorAccumulator`,
-:class:`~drivengas.analysis.maps.FieldMaps` and the run loop of
-:mod:`drivengas.md.runner`; ``tests/test_memory.py`` compares them with the
+:class:`~drivengas.analysis.maps.FieldMaps`, the built-in observables of
+:mod:`drivengas.md.observables` (observables of the user's own are not
+counted), the checkpoint writer of :mod:`drivengas.md.checkpoint` and the
+run loop of :mod:`drivengas.md.runner`; ``tests/test_memory.py`` compares them with the
 arrays of real runs (the traced peak of a run, within a few per cent from
 N = 3000 on).  The interpreter and its libraries (about 240 MB of resident
 memory after a small run) are not counted.
@@ -43,7 +46,7 @@ from pathlib import Path
 
 from drivengas.analysis.structure import MODE_BLOCK
 from drivengas.config import Config
-from drivengas.md._kernels import engine as k
+from drivengas.md._kernels import layout as k
 from drivengas.md.simulation import SIGMA, SORT_MIN_PARTICLES
 
 GB = 1e9
@@ -53,6 +56,7 @@ _FLOAT, _INT32, _INT64, _COMPLEX = 8, 4, 8, 16
 _LIST_ENTRY = 8 + 24  # a pointer and a float object per entry of a Python list
 _ARRAY_HEADER = 112  # an ndarray object without its data
 _UFUNC_BUFFERS = 2 * 8192 * 16  # numpy's buffers of a strided complex accumulate (8192 items)
+_NPZ_BUFFER = 16 * 2**20  # numpy.lib.format's write buffer into a zip member
 
 
 class MemoryLimitError(ValueError):
@@ -132,8 +136,11 @@ def memory_breakdown(config: Config) -> dict[str, int]:
 
     n_equil, n_measure, n_intervals = _steps(config)
     total_steps = n_equil + n_measure
-    # runner._Accumulators: two series over all steps, six over the measured ones
-    series = _LIST_ENTRY * (2 * total_steps + 6 * n_measure)
+    # the observables' lists: two series over all steps (time, temperature), five
+    # over the measured ones (virial, duration, approach sum and count, a2), a force
+    # array per interval
+    series_entries = 2 * total_steps + 5 * n_measure
+    series = _LIST_ENTRY * series_entries
     series += n_intervals * (_ARRAY_HEADER + n_intruders * 2 * _FLOAT + _LIST_ENTRY)
     structure = maps = sample = 0
     if config.structure_every > 0:
@@ -161,10 +168,13 @@ def memory_breakdown(config: Config) -> dict[str, int]:
         binned = n * 5 * _INT64 + 3 * nx_map * ny_map * _FLOAT  # the maps' indices and bincounts
         sample = 6 * n * 2 * _FLOAT + max(fourier, binned)
     step = 8 * n * 2 * _FLOAT  # velocities, peculiar velocities, |c|^2, the histogram's input
-    # a checkpoint copies the state's arrays (State.to_arrays), then pickles the
-    # copy and the accumulators
+    # a checkpoint copies the state's arrays (State.to_arrays) and the observables'
+    # states (series as arrays, S(k)'s samples stacked, the maps), then writes each
+    # through numpy's buffered iterator (a buffer and its bytes, 16 MiB at most each)
     state_arrays = rows + queue + cells
-    checkpoint = 2 * state_arrays + series + structure + maps
+    series_arrays = _FLOAT * series_entries + n_intervals * n_intruders * 2 * _FLOAT
+    largest = n * max(k.PF_COLS * _FLOAT, k.PINT_COLS * _INT32)
+    checkpoint = state_arrays + series_arrays + structure + maps + 2 * min(largest, _NPZ_BUFFER)
     # building: the initial positions and their wrapped copy, the aligned copy of
     # the rows, the intruder lists' cumulative sum
     setup = n * (4 + k.PF_COLS) * _FLOAT + n_cells * (_INT64 + _INT32)
@@ -286,7 +296,7 @@ def check_memory(config: Config, available: int | None = None) -> int:
             "structure": "the S(k) modes (run.structure_k_max, system.box)",
             "maps": "the density and temperature maps (system.box)",
             "series": "the per-step series (run.sample_every)",
-            "checkpoint": "writing a checkpoint (a copy of the state)",
+            "checkpoint": "writing a checkpoint (a copy of the state and the observables)",
         }
         largest = max(hints, key=part.__getitem__)
         hint = hints[largest]

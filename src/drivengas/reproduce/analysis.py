@@ -12,7 +12,9 @@ Combining replicas.  Each replica's mean has a block-averaged standard error
 sigma_r (correlation in time, :func:`drivengas.analysis.statistics.block_average`).
 Replicas are independent and, within a state point, equally long, so the
 point's value is the plain mean of the R replica means and its error
-sqrt(sum sigma_r^2) / R.  The replicas' scatter about that mean, chi^2 =
+sqrt(sum sigma_r^2) / R (the ``"propagated"`` rule of
+:func:`drivengas.analysis.statistics.combine_replicas`, which says when
+each rule applies).  The replicas' scatter about that mean, chi^2 =
 sum ((x_r - mean) / sigma_r)^2 with R - 1 degrees of freedom, is kept as a
 check of the block errors (``*_chi2``); with two replicas it alone would be
 too noisy an error estimate, which is why it is not used as the error.
@@ -51,6 +53,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from drivengas.analysis import statistics
 from drivengas.analysis.statistics import MIN_INTERVALS_FOR_ERRORS
 from drivengas.config import Config, config_of_result
 from drivengas.geometry import Box
@@ -70,9 +73,9 @@ PHI_C_SIGMAS = 2.0
 
 def gas_phi(config: Config) -> float:
     """phi_gas = N pi R^2 / (box area - intruder area) of a configuration."""
-    from drivengas.md.runner import _gas_phi
+    from drivengas.md.runner import phi_gas
 
-    return float(_gas_phi(config))
+    return float(phi_gas(config))
 
 
 def combine_replicas(
@@ -80,20 +83,11 @@ def combine_replicas(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(mean, error, chi^2, finished replicas) along the last axis (module docstring).
 
+    The ``"propagated"`` rule of :func:`drivengas.analysis.statistics.combine_replicas`.
     NaN entries (replicas not finished, or without that observable) are left out.
     """
-    values = np.asarray(values, dtype=float)
-    errors = np.asarray(errors, dtype=float)
-    ok = np.isfinite(values) & np.isfinite(errors)
-    n = ok.sum(axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.where(ok, values, 0.0).sum(axis=-1) / n
-        err = np.sqrt(np.where(ok, errors**2, 0.0).sum(axis=-1)) / n
-        dev = np.where(ok, (values - mean[..., None]) / errors, 0.0)
-        chi2 = np.where(n >= 2, (dev**2).sum(axis=-1), np.nan)
-    mean = np.where(n > 0, mean, np.nan)
-    err = np.where(n > 0, err, np.nan)
-    return mean, err, chi2, n
+    combined = statistics.combine_replicas(values, errors, error="propagated")
+    return combined.mean, combined.error, combined.chi2, combined.n_replicas
 
 
 def combine_runs(runs: Sequence[xr.Dataset], name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -145,14 +139,14 @@ def theory_force(config: Config, structure: str, collisional_noise: bool = False
     ``collisional_noise``: with :func:`drivengas.theory.hydro.collisional_loss_noise`
     in C22 (not in the paper).
     """
-    from drivengas.md.runner import _pair_axes
+    from drivengas.md.observables import pair_axes
 
     box, shapes = config.geometry()
     calc = _calculator(
         gas_phi(config), config.alpha, box.lx, box.ly, structure, bool(collisional_noise)
     )
     forces = calc.forces(shapes, indices=[1], axes=["x", "y"])
-    axes = _pair_axes(config)
+    axes = pair_axes(config)
     assert axes is not None  # two intruders
     return float(forces[1] @ axes[0])
 
@@ -252,7 +246,7 @@ def measured_structure_force(
         and ``theory_g``, G there [T_MF]; ``k_cut`` and ``nodes``, the shells
         that enter the force.
     """
-    from drivengas.md.runner import _pair_axes
+    from drivengas.md.observables import pair_axes
 
     if not runs or any("S_nn" not in run for run in runs):
         raise ValueError("every run needs structure factors (run.structure_every > 0)")
@@ -268,7 +262,7 @@ def measured_structure_force(
     cut = (k <= k_cut) & np.isfinite(g["measured"])
     nodes = k[cut]
     box, shapes = config.geometry()
-    axis = _pair_axes(config)
+    axis = pair_axes(config)
     if axis is None:
         raise ValueError("the force recipe needs two intruders")
     # the basis's kinks and the step at the last node need more inner nodes than the

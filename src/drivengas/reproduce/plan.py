@@ -471,11 +471,11 @@ def _calibration_run(data: Mapping[str, Any], tasks: int) -> tuple[int, float, f
     a replica; task seconds are those of the tasks outside the event loop.
     """
     from drivengas import io
-    from drivengas.md.runner import RESULT_NAME, _steps
+    from drivengas.md.runner import RESULT_NAME, run_steps
     from drivengas.sweep import run_chunk
 
     config = config_from_mapping(data)
-    _, n_equil, _, n_measure = _steps(config)
+    _, n_equil, _, n_measure = run_steps(config)
     total = n_equil + n_measure
     walls = 0.0  # of the tasks, loop included
     with tempfile.TemporaryDirectory(prefix="drivengas-calibrate-") as tmp:

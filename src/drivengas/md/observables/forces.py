@@ -1,0 +1,244 @@
+"""The force on every intruder per interval, in the box frame and projected on the pair.
+
+Two frames, two sets of names: the result variable ``force`` and the summary's
+``intruder_forces`` are in the box frame (``component`` x and y along the box's
+axes); the pair keys ``force_x`` and ``force_y`` are the force on B along A -> B
+and across it (the pair frame, whose x-axis is :func:`pair_axes`' first vector),
+and ``force_antisymmetric`` is (F_B - F_A) / 2 along A -> B.  In code the pair
+projections are called ``along`` and ``across``, the box components ``box``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+import xarray as xr
+
+from drivengas.analysis.statistics import block_average, gaussian_fit
+from drivengas.config import Config
+from drivengas.geometry import label
+from drivengas.md.observables.base import Observable, Quantity, RunContext, Step, as_array, as_list
+from drivengas.md.observables.temperature import TIME_UNITS
+
+FORCE_UNITS = "T_MF/R"
+FORCE_MIN_BLOCKS = 4
+"""Fewest blocks a force error rests on: a run has tens of intervals, not thousands."""
+PAIR_KEYS = (
+    "force_x",
+    "force_x_err",
+    "force_y",
+    "force_y_err",
+    "force_x_gaussian_sd",
+    "force_antisymmetric",
+    "force_antisymmetric_err",
+)
+"""The summary keys of the pair frame (None unless there are exactly two intruders)."""
+
+
+def pair_axes(config: Config) -> tuple[np.ndarray, np.ndarray] | None:
+    """Unit vectors along A -> B (minimum image) and across it; None for < 2 intruders."""
+    if len(config.intruders) < 2:
+        return None
+    a, b = config.intruders[0], config.intruders[1]
+    d = np.array([b.x - a.x, b.y - a.y])
+    d -= np.round(d / np.array(config.box)) * np.array(config.box)
+    e = d / np.linalg.norm(d)
+    return e, np.array([-e[1], e[0]])
+
+
+def mean_and_error(series: np.ndarray) -> tuple[float | None, float | None]:
+    """Mean and block-averaged error of a force series; None where there are too few intervals."""
+    if series.size == 0:
+        return None, None
+    if series.size < 2:
+        return float(series[0]), None
+    stats = block_average(series, min_blocks=FORCE_MIN_BLOCKS)
+    return stats.mean, stats.error
+
+
+def force_convention(n_intruders: int) -> str:
+    """The ``force_convention`` attribute of a result with ``n_intruders`` intruders."""
+    frame = (
+        "variable force and summary intruder_forces: the force on each intruder, "
+        "components along the box's x and y axes, in T_MF/R"
+    )
+    if n_intruders == 0:
+        return "no intruders: no forces"
+    if n_intruders == 2:
+        return (
+            "force_x, force_y: force on B along A->B (minimum image; the x-axis of the "
+            "pair) and across it (the y-axis of the pair), positive force_x: repulsive; "
+            "force_antisymmetric: (F_B - F_A)/2 along A->B; " + frame
+        )
+    return f"{frame} (force_x, force_y, force_antisymmetric need exactly two intruders)"
+
+
+class IntruderForces(Observable):
+    """Mean force on each intruder over every interval of ``run.interval`` collisions per particle.
+
+    The impulse the intruders receive in the measured steps is summed per
+    interval and divided by the interval's duration; forces in T_MF / R.
+    Means and errors (block averages over the intervals) in the box frame
+    for every intruder, and for a pair in the pair frame (module docstring).
+    """
+
+    name: ClassVar[str] = "forces"
+    quantities: ClassVar[tuple[Quantity, ...]] = (
+        Quantity("force_x", FORCE_UNITS, "force on intruder B along A->B (+: repulsive)", True),
+        Quantity("force_y", FORCE_UNITS, "force on intruder B across A->B", True),
+        Quantity(
+            "force_antisymmetric",
+            FORCE_UNITS,
+            "(F_B - F_A) / 2 along A->B (cancels the drift drag)",
+            True,
+        ),
+        Quantity("force_x_gaussian_sd", FORCE_UNITS, "standard deviation of the force_x series"),
+        Quantity("intervals", "1", "force intervals measured"),
+    )
+
+    def prepare(self, context: RunContext) -> None:
+        """An empty first interval."""
+        self.context = context
+        self.n_intruders = len(context.config.intruders)
+        self.steps_per_interval = context.steps_per_interval
+        self.interval_impulse = np.zeros((self.n_intruders, 2))
+        self.interval_duration = 0.0
+        self.interval_steps = 0
+        self.forces: list[np.ndarray] = []  # per interval, (intruders, 2) in the box frame
+        self.interval_end_time: list[float] = []
+
+    def sample(self, sim: Any, step: Step) -> None:
+        """Add the step's impulse; close the interval when it is complete."""
+        result = step.result
+        self.interval_impulse += result.impulse
+        self.interval_duration += result.duration
+        self.interval_steps += 1
+        if self.interval_steps == self.steps_per_interval:
+            self.forces.append(self.interval_impulse / self.interval_duration)
+            self.interval_end_time.append(step.time)
+            self.interval_impulse = np.zeros_like(self.interval_impulse)
+            self.interval_duration, self.interval_steps = 0.0, 0
+
+    def state(self) -> dict[str, Any]:
+        """The open interval and the closed ones' forces [m R / time^2] and end times."""
+        return {
+            "interval_impulse": self.interval_impulse.copy(),
+            "interval_duration": self.interval_duration,
+            "interval_steps": self.interval_steps,
+            "forces": np.array(self.forces, dtype=float).reshape(
+                len(self.forces), self.n_intruders, 2
+            ),
+            "interval_end_time": np.array(self.interval_end_time, dtype=float),
+        }
+
+    def from_state(self, state: Mapping[str, Any]) -> IntruderForces:
+        """Continue from :meth:`state`."""
+        k = self.n_intruders
+        self.interval_impulse = as_array(
+            state["interval_impulse"], "interval_impulse", self.name, (k, 2)
+        )
+        self.interval_duration = float(state["interval_duration"])
+        self.interval_steps = int(state["interval_steps"])
+        forces = as_array(state["forces"], "forces", self.name, (None, k, 2))
+        self.forces = list(forces)
+        self.interval_end_time = as_list(state["interval_end_time"], "interval_end_time", self.name)
+        if len(self.interval_end_time) != len(self.forces):
+            raise ValueError(
+                f"{self.name}: {len(self.forces)} intervals but "
+                f"{len(self.interval_end_time)} end times"
+            )
+        return self
+
+    def box_forces(self) -> np.ndarray:
+        """(intervals, intruders, 2) forces in the box frame [T_MF/R]."""
+        forces = np.array(self.forces, dtype=float).reshape(len(self.forces), self.n_intruders, 2)
+        return forces / self.context.t_mf  # T_MF / R with R = 1
+
+    def to_dataset(self) -> xr.Dataset:
+        """``force`` over (interval, intruder, component), the intruders' coordinates."""
+        config = self.context.config
+        interval_end = np.array(self.interval_end_time, dtype=float)
+        interval_attrs = {
+            "units": TIME_UNITS,
+            "long_name": "end time of the interval; " + self.context.energy_note(),
+        }
+        coords: dict[str, Any] = {
+            # as for sample and sample_time: interval_end for readers of older results
+            "interval": ("interval", interval_end, interval_attrs),
+            "interval_end": ("interval", interval_end, interval_attrs),
+            "intruder": ("intruder", [label(i) for i in range(self.n_intruders)]),
+            "intruder_shape": ("intruder", [spec.shape for spec in config.intruders]),
+            "intruder_x": (
+                "intruder",
+                np.array([spec.x for spec in config.intruders], dtype=float),
+                {"units": "R", "long_name": "x of the intruder's centre"},
+            ),
+            "intruder_y": (
+                "intruder",
+                np.array([spec.y for spec in config.intruders], dtype=float),
+                {"units": "R", "long_name": "y of the intruder's centre"},
+            ),
+            "component": (
+                "component",
+                ["x", "y"],
+                {"long_name": "Cartesian component along the box's axes"},
+            ),
+        }
+        force = (
+            ("interval", "intruder", "component"),
+            self.box_forces(),
+            {
+                "units": FORCE_UNITS,
+                "long_name": "mean force on each intruder over one interval, "
+                "components along the box's x and y axes",
+                "frame": "box",
+            },
+        )
+        attrs: dict[str, Any] = {"force_convention": force_convention(self.n_intruders)}
+        axes = pair_axes(config) if self.n_intruders == 2 else None
+        if axes is not None:
+            attrs["pair_axis"] = axes[0]  # the unit vector A -> B that force_x is along
+        return xr.Dataset({"force": force}, coords=coords, attrs=attrs)
+
+    def _intruder_forces(self, forces: np.ndarray) -> list[dict[str, Any]]:
+        """The summary's ``intruder_forces``: per intruder, its mean force in the box frame."""
+        entries = []
+        for i, spec in enumerate(self.context.config.intruders):
+            fx, fx_err = mean_and_error(forces[:, i, 0])
+            fy, fy_err = mean_and_error(forces[:, i, 1])
+            entries.append(
+                {"index": i, "shape": spec.shape, "x": spec.x, "y": spec.y,
+                 "fx": fx, "fx_err": fx_err, "fy": fy, "fy_err": fy_err}
+            )  # fmt: skip
+        return entries
+
+    def _pair_forces(self, forces: np.ndarray) -> dict[str, Any]:
+        """The pair frame's keys; None unless two intruders and two or more intervals."""
+        out: dict[str, Any] = dict.fromkeys(PAIR_KEYS)
+        axes = pair_axes(self.context.config)
+        if self.n_intruders != 2 or forces.shape[0] < 2 or axes is None:
+            return out
+        along, across = axes
+        force_b_along = forces[:, 1, :] @ along
+        out["force_x"], out["force_x_err"] = mean_and_error(force_b_along)
+        out["force_y"], out["force_y_err"] = mean_and_error(forces[:, 1, :] @ across)
+        out["force_x_gaussian_sd"] = gaussian_fit(forces[:, 1, :] @ along)[1]
+        antisymmetric_along = 0.5 * (forces[:, 1, :] - forces[:, 0, :]) @ along
+        out["force_antisymmetric"], out["force_antisymmetric_err"] = mean_and_error(
+            antisymmetric_along
+        )
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """``intervals``, ``force_units``, the pair frame's keys, ``pair_axis``, per intruder."""
+        forces = self.box_forces()
+        axes = pair_axes(self.context.config) if self.n_intruders == 2 else None
+        return {
+            "intervals": int(forces.shape[0]),
+            "force_units": FORCE_UNITS,
+            **self._pair_forces(forces),
+            "pair_axis": None if axes is None else [float(v) for v in axes[0]],
+            "intruder_forces": self._intruder_forces(forces),
+        }

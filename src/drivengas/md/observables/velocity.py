@@ -1,0 +1,98 @@
+"""The velocity distribution of the measured steps and its Sonine coefficient a2."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+import xarray as xr
+
+from drivengas.analysis.statistics import block_average
+from drivengas.analysis.velocity import peculiar
+from drivengas.md.observables.base import Observable, Quantity, RunContext, Step, as_array, as_list
+from drivengas.theory import enskog
+
+VELOCITY_BINS = np.linspace(-5.0, 5.0, 101)
+"""Bin edges of the velocity-component histogram, in units of sqrt(T/m)."""
+
+
+class VelocityDistribution(Observable):
+    """Histogram of the peculiar velocity components and a2 of every measured step.
+
+    Each step's components c_x, c_y (relative to the mean velocity) are
+    scaled by that step's thermal speed sqrt(T/m) and binned in
+    :data:`VELOCITY_BINS`; a2 = <c^4> / (2 <c^2>^2) - 1 per step, averaged
+    over the steps, with a block-averaged error, against van Noije & Ernst's
+    :func:`~drivengas.theory.enskog.sonine_a2` for a driven gas.
+    """
+
+    name: ClassVar[str] = "velocity"
+    quantities: ClassVar[tuple[Quantity, ...]] = (
+        Quantity("a2", "1", "Sonine coefficient a2 of the velocity distribution", error=True),
+        Quantity("a2_theory", "1", "a2 of van Noije & Ernst at alpha (NaN: undriven)"),
+    )
+
+    def prepare(self, context: RunContext) -> None:
+        """An empty histogram."""
+        self.context = context
+        self.velocity_counts = np.zeros(VELOCITY_BINS.size - 1)
+        self.sample_a2: list[float] = []
+
+    def sample(self, sim: Any, step: Step) -> None:
+        """Bin the step's scaled components; add its a2."""
+        c = peculiar(step.velocities)
+        c2 = np.sum(c * c, axis=1)
+        scale = math.sqrt(0.5 * float(c2.mean()))  # sqrt(T/m) with m = 1
+        self.velocity_counts += np.histogram(c.ravel() / scale, VELOCITY_BINS)[0]
+        self.sample_a2.append(float(np.mean(c2 * c2) / (2.0 * np.mean(c2) ** 2) - 1.0))
+
+    def state(self) -> dict[str, Any]:
+        """The counts and the per-step a2."""
+        return {
+            "velocity_counts": self.velocity_counts.copy(),
+            "sample_a2": np.array(self.sample_a2, dtype=float),
+        }
+
+    def from_state(self, state: Mapping[str, Any]) -> VelocityDistribution:
+        """Continue from :meth:`state`."""
+        counts = state["velocity_counts"]
+        self.velocity_counts = as_array(
+            counts, "velocity_counts", self.name, (VELOCITY_BINS.size - 1,)
+        )
+        self.sample_a2 = as_list(state["sample_a2"], "sample_a2", self.name)
+        return self
+
+    def to_dataset(self) -> xr.Dataset:
+        """``velocity_pdf`` over ``velocity`` (bin centres in sqrt(T/m))."""
+        counts = self.velocity_counts
+        widths = np.diff(VELOCITY_BINS)
+        density = counts / (counts.sum() * widths) if counts.sum() else counts
+        return xr.Dataset(
+            {
+                "velocity_pdf": (
+                    "velocity",
+                    density,
+                    {"units": "1", "long_name": "distribution of c_x, c_y in units of sqrt(T/m)"},
+                )
+            },
+            coords={
+                "velocity": (
+                    "velocity",
+                    0.5 * (VELOCITY_BINS[:-1] + VELOCITY_BINS[1:]),
+                    {"units": "sqrt(T/m)"},
+                )
+            },
+        )
+
+    def summary(self) -> dict[str, Any]:
+        """a2 with its error, and the theory's."""
+        a2 = float(np.mean(self.sample_a2)) if self.sample_a2 else math.nan
+        a2_err = block_average(self.sample_a2).error if len(self.sample_a2) >= 2 else math.nan
+        driven = self.context.noise > 0
+        return {
+            "a2": a2,
+            "a2_err": a2_err,
+            "a2_theory": float(enskog.sonine_a2(self.context.config.alpha)) if driven else math.nan,
+        }
