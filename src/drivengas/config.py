@@ -233,6 +233,17 @@ KEYS: tuple[Key, ...] = (
         closed_low=False,
     ),
     Key(
+        "run.snapshot_every",
+        "float",
+        0.0,
+        "collisions per particle",
+        "write a frame of the gas and the intruders to trajectory.gsd (GSD, HOOMD schema) "
+        "every this many, rounded to whole steps of run.sample_every, in the measured run "
+        "(0: no trajectory); at least run.sample_every, at most run.collisions_per_particle",
+        0.0,
+        None,
+    ),
+    Key(
         "run.checkpoint_minutes",
         "float",
         5.0,
@@ -307,6 +318,7 @@ class Config:
     structure_k_max: float
     checkpoint_minutes: float
     phi_requested: float | None = field(default=None)
+    snapshot_every: float = 0.0
 
     @property
     def phi(self) -> float:
@@ -341,6 +353,9 @@ class Config:
                 "structure_every": self.structure_every,
                 "structure_k_max": self.structure_k_max,
                 "checkpoint_minutes": self.checkpoint_minutes,
+                # only when set: a run without frames keeps the TOML (and so the sweep
+                # hashes and seeds derived from it) of a configuration without the key
+                **({"snapshot_every": self.snapshot_every} if self.snapshot_every else {}),
             },
             "intruders": [spec.to_dict() for spec in self.intruders],
         }
@@ -349,8 +364,9 @@ class Config:
         """TOML text that :func:`load_config` reads back to an equal Config.
 
         Complete: every key is written with its value (result files and
-        checkpoints store this); :func:`template_toml` writes the keys that
-        follow another one as comments instead.
+        checkpoints store this), ``run.snapshot_every`` only when it is not 0;
+        :func:`template_toml` writes the keys that follow another one as
+        comments instead.
         """
         return tomli_w.dumps(self.to_dict())
 
@@ -502,6 +518,7 @@ def config_from_mapping(data: Mapping[str, Any]) -> Config:
         structure_k_max=values["run.structure_k_max"],
         checkpoint_minutes=values["run.checkpoint_minutes"],
         phi_requested=phi,
+        snapshot_every=values["run.snapshot_every"],
     )
     return _check_geometry(config)
 
@@ -561,6 +578,17 @@ def _check_geometry(config: Config) -> Config:
         raise ConfigError(
             f"run.interval = {config.interval:g} is longer than run.collisions_per_particle = "
             f"{config.collisions_per_particle:g}: no force sample would be complete"
+        )
+    if config.snapshot_every > config.collisions_per_particle:
+        raise ConfigError(
+            f"run.snapshot_every = {config.snapshot_every:g} is longer than "
+            f"run.collisions_per_particle = {config.collisions_per_particle:g}: the run "
+            "would write no frame (0 writes none)"
+        )
+    if 0 < config.snapshot_every < config.sample_every:
+        raise ConfigError(
+            f"run.snapshot_every = {config.snapshot_every:g} is shorter than run.sample_every = "
+            f"{config.sample_every:g}: frames are written at the end of a step (0 writes none)"
         )
     return config
 

@@ -4,7 +4,8 @@ Contract: :func:`write_dataset` stores a Dataset atomically (a temporary file
 in the target directory, then a rename), stamped with the drivengas version,
 the time and any configuration; :func:`read_dataset` loads it back in memory.
 Numbers for people and scripts (``--json``, ``report.json``) go out as
-strict JSON through :func:`dump_json`.
+strict JSON through :func:`dump_json`.  Trajectories are GSD files
+(:mod:`drivengas.trajectory`); :func:`read_trajectory` reads one.
 """
 
 from __future__ import annotations
@@ -106,3 +107,17 @@ def read_dataset(path: str | os.PathLike[str]) -> xr.Dataset:
     """Load a Dataset written by :func:`write_dataset` fully into memory (the file is closed)."""
     with xr.open_dataset(path, engine=ENGINE) as ds:
         return ds.load()
+
+
+def read_trajectory(
+    path: str | os.PathLike[str], frames: int | slice | list[int] | None = None
+) -> xr.Dataset:
+    """The complete frames of a GSD trajectory as a Dataset.
+
+    See :func:`drivengas.trajectory.read_trajectory`: ``path`` is
+    ``DIR/trajectory.gsd`` or ``DIR``; ``frames`` selects frames (an int, a
+    slice or a list; default all).
+    """
+    from drivengas.trajectory import read_trajectory as read
+
+    return read(path, frames)

@@ -8,6 +8,7 @@ calls ``plt.show()``; axis labels carry units.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -595,4 +596,237 @@ def figure_transition_diagram(ds: xr.Dataset) -> Figure:
     """phi_c(alpha, D_AB)."""
     fig = Figure(figsize=(5.6, 4.2), layout="constrained")
     plot_transition_diagram(ds, ax=fig.add_subplot())
+    return fig
+
+
+# -- snapshots of a trajectory (drivengas.trajectory) ------------------------------------
+
+SNAPSHOT_COLORS: tuple[str, ...] = ("speed", "temperature", "none")
+"""What a snapshot's disks are coloured by (:func:`plot_snapshot`)."""
+
+LOCAL_TEMPERATURE_RADIUS = 5.0
+"""Radius [R] of the neighbourhood whose kinetic temperature colours a disk.
+
+At the reference density (phi = 0.24) a disk of 5 R around a gas disk holds
+about six centres: local enough to show the cooling near the intruders,
+enough disks for a temperature."""
+
+
+def _frame_box(frame: xr.Dataset) -> Box:
+    lx, ly = (float(s) for s in frame.attrs["box"][:2])
+    return Box(lx, ly)
+
+
+def _gas(frame: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
+    """Gas positions in drivengas's frame [0, L) [R] and velocities [sqrt(E/m)], (N, 2) each."""
+    from drivengas.trajectory import from_gsd_frame
+
+    box = _frame_box(frame)
+    gas = frame["typeid"].values == 0
+    xy = from_gsd_frame(frame["position"].values[gas], (box.lx, box.ly))
+    return xy, frame["velocity"].values[gas, :2].astype(float)
+
+
+def local_temperature(
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    box: Box,
+    radius: float = LOCAL_TEMPERATURE_RADIUS,
+) -> np.ndarray:
+    """Kinetic temperature of each disk's neighbourhood, m <|v - V|^2> / 2 [E] (2D).
+
+    The mean is over the disks whose centres lie within ``radius`` [R] of the
+    disk's centre (periodic box; the disk itself included); V is the gas's
+    mean velocity, so that a drift of the whole gas does not count as heat.
+    """
+    from scipy.spatial import cKDTree
+
+    sides = np.array([box.lx, box.ly])
+    xy = np.mod(positions, sides)
+    xy[xy >= sides] = 0.0  # mod can round up to the side itself
+    c = velocities - velocities.mean(axis=0)
+    energy = 0.5 * np.sum(c * c, axis=1)
+    pairs = cKDTree(xy, boxsize=sides).query_pairs(radius, output_type="ndarray")
+    n = len(xy)
+    i, j = pairs[:, 0], pairs[:, 1]
+    total = energy + np.bincount(i, energy[j], n) + np.bincount(j, energy[i], n)
+    count = 1.0 + np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+    return total / count
+
+
+def snapshot_values(frame: xr.Dataset, color: str) -> tuple[np.ndarray | None, str]:
+    """The gas disks' colour values of ``color`` (:data:`SNAPSHOT_COLORS`) and their label.
+
+    Speeds are in sqrt(T_MF/m) and temperatures in T_MF when the frame knows
+    ``t_mf`` (the run's state point), else in sqrt(E/m) and E.
+    """
+    if color not in SNAPSHOT_COLORS:
+        raise ValueError(f"color = {color!r} is not one of {', '.join(SNAPSHOT_COLORS)}")
+    if color == "none":
+        return None, ""
+    xy, v = _gas(frame)
+    t_mf = frame.attrs.get("t_mf")
+    unit = 1.0 if t_mf is None else float(t_mf)
+    energy = "E" if t_mf is None else r"T_{\rm MF}"
+    if color == "speed":
+        return np.hypot(v[:, 0], v[:, 1]) / np.sqrt(unit), rf"speed $|v|$ [$\sqrt{{{energy}/m}}$]"
+    label = rf"local $T$ (disks within {LOCAL_TEMPERATURE_RADIUS:g} $R$) [${energy}$]"
+    return local_temperature(xy, v, _frame_box(frame)) / unit, label
+
+
+SNAPSHOT_COLOR_QUANTILE = 0.995
+"""The colour scale ends at this quantile of the values: a few fast disks do not wash it out."""
+
+
+def snapshot_norm(samples: Sequence[np.ndarray]) -> mpl.colors.Normalize:
+    """Colour scale from 0 to the largest :data:`SNAPSHOT_COLOR_QUANTILE` of ``samples``."""
+    tops = [float(np.quantile(v, SNAPSHOT_COLOR_QUANTILE)) for v in samples if len(v)]
+    top = max(tops, default=1.0)
+    return mpl.colors.Normalize(0.0, top if top > 0 else 1.0)
+
+
+def _periodic_images(xy: np.ndarray, box: Box, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centres plus the images of those within ``margin`` of a side; index of each's original."""
+    parts, index = [xy], [np.arange(len(xy))]
+    x, y = xy[:, 0], xy[:, 1]
+    near = {
+        (1, 0): x < margin, (-1, 0): x > box.lx - margin,
+        (0, 1): y < margin, (0, -1): y > box.ly - margin,
+    }  # fmt: skip
+    for sx in (-1, 0, 1):
+        for sy in (-1, 0, 1):
+            if sx == sy == 0:
+                continue
+            mask = np.ones(len(xy), dtype=bool)
+            if sx:
+                mask &= near[(sx, 0)]
+            if sy:
+                mask &= near[(0, sy)]
+            rows = np.flatnonzero(mask)
+            parts.append(xy[rows] + [sx * box.lx, sy * box.ly])
+            index.append(rows)
+    return np.concatenate(parts), np.concatenate(index)
+
+
+def _scale_length(side: float) -> float:
+    """A round length (1, 2 or 5 x 10^k) of at most a fifth of ``side``."""
+    top = side / 5.0
+    k = 10.0 ** math.floor(math.log10(top))
+    return max(m * k for m in (1.0, 2.0, 5.0) if m * k <= top)
+
+
+def snapshot_title(frame: xr.Dataset) -> str:
+    """N, phi_gas, alpha and the time of a trajectory frame, on one line.
+
+    From the frame's attributes (the state point the trajectory or the run's
+    ``result.nc`` holds); phi_gas, if absent, from the file's own box and
+    intruders.
+    """
+    from drivengas.trajectory import intruders_of
+
+    attrs = frame.attrs
+    n_gas = int(attrs.get("n_gas", int(np.sum(frame["typeid"].values == 0))))
+    phi = attrs.get("phi_gas")
+    if phi is None:
+        box = _frame_box(frame)
+        free = box.area - sum(body.area for body in intruders_of(frame))
+        phi = n_gas * math.pi / free
+    t = float(frame["time"])
+    t_mf = attrs.get("t_mf")
+    if t_mf is None:
+        time_text = rf"$t$ = {t:.4g} $R\sqrt{{m/E}}$"
+    else:
+        time_text = rf"$t$ = {t * math.sqrt(float(t_mf)):.4g} $R\sqrt{{m/T_{{\rm MF}}}}$"
+    parts = [
+        f"$N$ = {n_gas}",
+        rf"$\phi_{{\rm gas}}$ = {float(phi):.4f}",
+        rf"$\alpha$ = {float(attrs['alpha']):g}" if "alpha" in attrs else None,
+        time_text,
+        f"frame {int(frame['frame'])}" if "frame" in frame.coords else None,
+    ]
+    return ", ".join(p for p in parts if p is not None)
+
+
+def plot_snapshot(
+    frame: xr.Dataset,
+    ax: Axes | None = None,
+    color: str = "speed",
+    norm: Any = None,
+    cmap: str = "viridis",
+) -> Axes:
+    """The gas disks and the intruders of one trajectory frame, to scale, in the periodic box.
+
+    Disks are circles of radius R coloured by ``color`` (:func:`snapshot_values`;
+    ``"none"``: one colour), drawn with their periodic images where they
+    cross a side; intruders are their shapes in grey, labelled A, B, ...; a
+    colour bar and a scale bar go with them.  Coordinates are drivengas's,
+    [0, Lx) x [0, Ly) [R] (the GSD file's centred frame shifted by L/2).
+
+    Parameters
+    ----------
+    frame : xarray.Dataset
+        One frame of :func:`drivengas.trajectory.read_trajectory` (``frames=k``).
+    ax : Axes, optional
+        Where to draw (default a new figure's).
+    color : {"speed", "temperature", "none"}
+        What colours the disks.
+    norm : matplotlib.colors.Normalize, optional
+        Colour scale (default :func:`snapshot_norm` of this frame); a movie
+        fixes one for all its frames.
+    cmap : str
+        Colour map.
+
+    Returns
+    -------
+    Axes
+        With the gas collection's gid ``"gas"``, for updating it in place.
+    """
+    from matplotlib.collections import EllipseCollection
+    from matplotlib.patches import Rectangle
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    from drivengas.trajectory import GAS_DIAMETER, intruders_of
+
+    ax = _axes(ax)
+    box = _frame_box(frame)
+    xy, _ = _gas(frame)
+    values, label = snapshot_values(frame, color)
+    offsets, index = _periodic_images(xy, box, 0.5 * GAS_DIAMETER)
+    disks = EllipseCollection(
+        GAS_DIAMETER, GAS_DIAMETER, 0.0, units="xy", offsets=offsets,
+        offset_transform=ax.transData, linewidths=0.0, gid="gas",
+    )  # fmt: skip
+    if values is None:
+        disks.set_facecolor("tab:blue")
+    else:
+        if norm is None:
+            norm = snapshot_norm([values])
+        disks.set_array(values[index])
+        disks.set_cmap(cmap)
+        disks.set_norm(norm)
+    ax.add_collection(disks)
+    _draw_intruders(ax, box, intruders_of(frame))
+    ax.add_patch(Rectangle((0, 0), box.lx, box.ly, fill=False, edgecolor="k", linewidth=1.0))
+    if values is not None:
+        ax.figure.colorbar(disks, ax=ax, label=label, shrink=0.85, extend="max")
+    length = _scale_length(min(box.lx, box.ly))
+    ax.add_artist(
+        AnchoredSizeBar(
+            ax.transData, length, f"{length:g} $R$", "lower left", pad=0.4, borderpad=0.6,
+            sep=3, size_vertical=0.01 * box.ly, frameon=True,
+        )
+    )  # fmt: skip
+    ax.set_aspect("equal")
+    ax.set_xlabel(r"$x$ [$R$]")
+    ax.set_ylabel(r"$y$ [$R$]")
+    return ax
+
+
+def figure_snapshot(
+    frame: xr.Dataset, color: str = "speed", norm: Any = None, title: str | None = None
+) -> Figure:
+    """One trajectory frame (:func:`plot_snapshot`) titled with its state point and time."""
+    fig = Figure(figsize=(6.4, 5.6), layout="constrained")
+    ax = plot_snapshot(frame, ax=fig.add_subplot(), color=color, norm=norm)
+    ax.set_title(snapshot_title(frame) if title is None else title, fontsize="medium")
     return fig

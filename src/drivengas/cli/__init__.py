@@ -10,6 +10,7 @@ from typing import Annotated
 
 import typer
 
+from drivengas.cli.render import render_command
 from drivengas.cli.reproduce import reproduce_command
 from drivengas.cli.simulate import config_command, simulate
 from drivengas.cli.sweep import sweep_command
@@ -56,6 +57,7 @@ app.command("config")(config_command)
 app.command("simulate")(simulate)
 app.command("sweep")(sweep_command)
 app.command("reproduce")(reproduce_command)
+app.command("render")(render_command)
 app.add_typer(theory_app, name="theory", context_settings=HELP_OPTIONS)
 
 
