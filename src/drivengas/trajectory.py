@@ -967,3 +967,14 @@ def intruders_of(frame: xr.Dataset) -> list[Intruder]:
         else:
             out.append(Disk(float(x), float(y), 0.5 * float(shape["diameter"])))
     return out
+
+
+def _register_as_observable() -> None:
+    # The writer has the observables' protocol without their base class (it is
+    # usable on its own, from any loop); the run loop accepts it as one.
+    from drivengas.md.observables.base import Observable
+
+    Observable.register(TrajectoryWriter)
+
+
+_register_as_observable()

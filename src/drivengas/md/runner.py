@@ -589,6 +589,14 @@ def run_simulation(
     if until_step is not None and checkpoint is None:
         raise ValueError("until_step needs out_dir: the checkpoint is where the run goes on")
     extra = list(observables)
+    if config.snapshot_every > 0:
+        if out_dir is None:
+            raise ValueError(
+                "run.snapshot_every > 0 needs out_dir: the frames go to OUT/trajectory.gsd"
+            )
+        from drivengas.trajectory import TrajectoryWriter
+
+        extra.append(TrajectoryWriter.for_config(config, Path(out_dir)))
     per_step, n_equil, _, n_measure = run_steps(config)
     total = n_equil + n_measure
     if resume:
@@ -670,6 +678,10 @@ def run_simulation(
     if checkpoint is not None:
         # before the results: a run whose results cannot be built resumes from its end
         _save_checkpoint(checkpoint, config, sim, run)
+    for obs in run.observables:  # a writer's file (the trajectory) is complete from here
+        close = getattr(obs, "close", None)
+        if callable(close):
+            close()
     if run.step < total:
         return Unfinished(run.step, total, run.collisions, run.wall_seconds, run.cpu_seconds)
     output = _results(config, run)
