@@ -488,6 +488,136 @@ def _simulation_title(ds: xr.Dataset) -> str:
     return ", ".join(p for p in parts if p is not None)
 
 
+def plot_surface_profiles(
+    ds: xr.Dataset, name: str = "density_profile", ax: Axes | None = None
+) -> Axes:
+    """``density_profile`` or ``temperature_profile`` against the surface distance, per intruder.
+
+    The density is drawn relative to the gas's mean density N / free area
+    (``ds.attrs["phi_gas"] / pi``) when the result has it.
+    """
+    ax = _axes(ax)
+    d = ds["surface_distance"].values
+    scale, unit = 1.0, ds[name].attrs.get("units", "")
+    if name == "density_profile" and "phi_gas" in ds.attrs:
+        scale, unit = float(ds.attrs["phi_gas"]) / math.pi, "n_gas"
+    for i, intruder in enumerate(ds["intruder"].values):
+        value = ds[name].isel(intruder=i).values / scale
+        error = ds[f"{name}_err"].isel(intruder=i).values / scale
+        ax.errorbar(d, value, yerr=error, fmt="o-", ms=2.5, lw=0.8, capsize=0,
+                    label=f"{intruder}")  # fmt: skip
+    steady = float(ds.attrs.get("temperature", 1.0)) if unit != "n_gas" else 1.0
+    ax.axhline(steady, color="0.6", lw=0.7, ls=":")  # n_gas, or the steady T_s
+    ax.set_xscale("log")
+    ax.set_xlabel(r"distance of the centre from the surface $d$ [$R$] (contact: 1)")
+    label = r"$n(d)\,/\,n_{\rm gas}$" if unit == "n_gas" else rf"$T(d)$ [{unit}]"
+    ax.set_ylabel(label)
+    ax.legend(title="intruder", fontsize="small")
+    return ax
+
+
+def plot_axis_profile(
+    ds: xr.Dataset, name: str = "axis_density", ax: Axes | None = None, merge: int = 4
+) -> Axes:
+    """``axis_density`` or ``axis_temperature`` along A -> B, the intruders' extents shaded.
+
+    ``merge`` neighbouring bins are drawn as one (by their free areas, and for
+    the temperature by their disks), so that a short run reads; the view is
+    the pair and 25 R either side of it.
+    """
+    ax = _axes(ax)
+    x = ds["axis_position"].values
+    area = np.nan_to_num(ds["axis_bin_area"].values)
+    n = ds["axis_density"].values
+    weight = area * np.nan_to_num(n) if name == "axis_temperature" else area
+    value = np.nan_to_num(ds[name].values)
+    error = np.nan_to_num(ds[f"{name}_err"].values)
+    k = max(1, int(merge))
+    cut = (x.size // k) * k
+    groups = weight[:cut].reshape(-1, k)
+    total = groups.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        merged = np.where(total > 0, (groups * value[:cut].reshape(-1, k)).sum(axis=1) / total,
+                          np.nan)  # fmt: skip
+        merged_err = np.sqrt(((groups * error[:cut].reshape(-1, k)) ** 2).sum(axis=1)) / total
+    centres = x[:cut].reshape(-1, k).mean(axis=1)
+    scale, unit = 1.0, ds[name].attrs.get("units", "")
+    if name == "axis_density" and "phi_gas" in ds.attrs:
+        scale, unit = float(ds.attrs["phi_gas"]) / math.pi, "n_gas"
+    ax.errorbar(centres, merged / scale, yerr=merged_err / scale, fmt="o-", ms=2.5, lw=0.8)
+    box, intruders = _run_geometry(ds)
+    view = float(np.abs(x).max())
+    if box is not None and len(intruders) == 2:
+        a, b = intruders
+        d = np.array([b.x - a.x, b.y - a.y])
+        d -= np.round(d / (box.lx, box.ly)) * (box.lx, box.ly)
+        e = d / np.linalg.norm(d)
+        half = 0.5 * float(np.linalg.norm(d))
+        reaches = []
+        for name_of, centre, shape in (("A", -half, a), ("B", half, b)):
+            c1, c2, c3 = shape.quadratic_form  # the shape's half-chord along e
+            reach = 1.0 / math.sqrt(c1 * e[0] ** 2 + 2 * c3 * e[0] * e[1] + c2 * e[1] ** 2)
+            reaches.append(reach)
+            ax.axvspan(centre - reach, centre + reach, color="0.85", zorder=0)
+            ax.text(centre, 0.97, name_of, transform=ax.get_xaxis_transform(), ha="center",
+                    va="top", fontsize="small")  # fmt: skip
+        view = min(view, half + max(reaches) + 25.0)
+    ax.set_xlim(-view, view)
+    steady = float(ds.attrs.get("temperature", 1.0)) if unit != "n_gas" else 1.0
+    ax.axhline(steady, color="0.6", lw=0.7, ls=":")
+    width = k * float(np.diff(x[:2])[0]) if x.size > 1 else 0.0
+    ax.set_xlabel(rf"position along A$\to$B from the midpoint [$R$] (bins of {width:g} $R$)")
+    ylabel = r"$n\,/\,n_{\rm gas}$ on the axis" if unit == "n_gas" else f"T on the axis [{unit}]"
+    ax.set_ylabel(ylabel)
+    return ax
+
+
+def plot_pair_correlation(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
+    """g(r) of the gas with its extrapolated contact value and the Enskog chi(phi_gas) marked."""
+    ax = _axes(ax)
+    r = ds["r"].values
+    keep = r >= 1.9
+    ax.plot(r[keep], ds["pair_correlation"].values[keep], lw=0.9, label="measured g(r)")
+    value = ds.attrs.get("contact_value")
+    if value is not None and np.isfinite(float(value)):
+        error = float(ds.attrs.get("contact_value_err", float("nan")))
+        ax.errorbar([2.0], [float(value)], yerr=[error], fmt="o", color="C0", ms=4,
+                    label=f"contact value {float(value):.3f}")  # fmt: skip
+    if "phi_gas" in ds.attrs:
+        from drivengas.theory import enskog
+
+        chi = float(enskog.contact_value(float(ds.attrs["phi_gas"])))
+        ax.plot([2.0], [chi], marker="*", ms=9, color="C3", ls="none",
+                label=rf"Enskog $\chi(\phi_{{\rm gas}})$ = {chi:.3f}")  # fmt: skip
+    ax.axhline(1.0, color="0.6", lw=0.7, ls=":")
+    ax.set_xlabel(r"$r$ [$R$] (contact: 2)")
+    ax.set_ylabel(r"$g(r)$")
+    ax.legend(fontsize="small")
+    return ax
+
+
+def figure_profiles(ds: xr.Dataset) -> Figure:
+    """The gas at the intruders: n(d) and T(d) from each surface, the axis of a pair, g(r)."""
+    fig = Figure(figsize=(13.0, 7.8), layout="constrained")
+    fig.suptitle(_simulation_title(ds), fontsize="medium")
+    axes = fig.subplots(2, 3)
+    plot_surface_profiles(ds, "density_profile", ax=axes[0, 0])
+    plot_surface_profiles(ds, "temperature_profile", ax=axes[1, 0])
+    if "axis_density" in ds:
+        plot_axis_profile(ds, "axis_density", ax=axes[0, 1])
+        plot_axis_profile(ds, "axis_temperature", ax=axes[1, 1])
+    else:
+        for ax in axes[:, 1]:
+            ax.text(0.5, 0.5, "axis profiles: two intruders only", ha="center", va="center")
+            ax.set_axis_off()
+    if "pair_correlation" in ds:
+        plot_pair_correlation(ds, ax=axes[0, 2])
+    else:
+        axes[0, 2].set_axis_off()
+    axes[1, 2].set_axis_off()
+    return fig
+
+
 def figure_simulation(ds: xr.Dataset, predicted: xr.Dataset | None = None) -> Figure:
     """Overview of one run: T(t), force series and distribution (Fig. 2), S(k), maps.
 

@@ -169,6 +169,8 @@ def simulate(
         raise typer.Exit(1) from None
     summary = output.summary
     _write_simulation_figure(output.dataset, out / "result.png")
+    if "density_profile" in output.dataset:
+        _write_profiles_figure(output.dataset, out / "profiles.png")
     if as_json:
         typer.echo(dump_json(summary))
         return
@@ -287,6 +289,18 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
             value = f"F_x = {pm_text(entry, 'fx')}, F_y = {pm_text(entry, 'fy')}"
             rows.append((name, _with_note(value, force_note), summary["force_units"]))
     return rows
+
+
+def _write_profiles_figure(ds: Any, path: Path) -> None:
+    """profiles.png (runs with intruders): n and T at each surface and on the axis, g(r)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from drivengas import io, plot
+
+    fig = plot.figure_profiles(ds)
+    with io.atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
 
 
 def _write_simulation_figure(ds: Any, path: Path) -> None:

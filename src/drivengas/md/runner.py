@@ -33,10 +33,12 @@ disk-disk collisions / N)::
 The observables of every run, in their order (:mod:`drivengas.md.observables`):
 the peculiar temperature (every step, both phases), the intruder forces (the
 impulse of each measured step, closed into a force every run.interval cpp),
-the velocity histogram and a2, S(k), the local a2 and the density and
-temperature maps (every run.structure_every measured steps), and the
+the velocity histogram and a2, S(k), the local a2, the density and
+temperature maps, and, with intruders, the profiles around them and the
+gas's pair correlation (every run.structure_every measured steps), the
 collision statistics (virial Z, collision frequency, T_coll, counts, energy
-balance).  Why this order: nothing a sample does changes the simulation, so
+balance), and, with run.snapshot_every > 0, the trajectory writer (frames
+to OUT/trajectory.gsd).  Why this order: nothing a sample does changes the simulation, so
 the order is that of the result's variables; positions and velocities are
 read once per step and shared.
 
@@ -414,6 +416,8 @@ def _restore(
     run = _prepared(config, extra)
     for obs in run.observables:
         saved = checkpoint.observables.get(obs.name)
+        if saved is None and getattr(obs, "history_optional", False):
+            continue  # prepared and empty: it measures the resumed part of the run
         if saved is None:
             raise CheckpointError(
                 f"{path} holds no state of the observable {obs.name!r} "

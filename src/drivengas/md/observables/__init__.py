@@ -32,6 +32,10 @@ The observables of every run, in the order they sample (:func:`default_observabl
 - :class:`StructureFactors` (``structure``): S(k);
 - :class:`LocalSonine` (``local_a2``): a2 about each cell's own mean;
 - :class:`DensityTemperatureMaps` (``maps``): n(r) and T(r);
+- :class:`IntruderProfiles` (``profiles``): n and T against the distance from
+  each intruder's surface and along a pair's axis (runs with intruders);
+- :class:`PairCorrelation` (``pair_correlation``): g(r) and its contact value
+  (runs with intruders);
 - :class:`CollisionStatistics` (``collisions``): Z, the collision frequency,
   T_coll, the counts and the energy balance.
 
@@ -54,6 +58,8 @@ from drivengas.md.observables.base import (
 from drivengas.md.observables.collisions import CollisionStatistics
 from drivengas.md.observables.forces import IntruderForces, pair_axes
 from drivengas.md.observables.local_a2 import LocalSonine
+from drivengas.md.observables.pair_correlation import PairCorrelation
+from drivengas.md.observables.profiles import IntruderProfiles
 from drivengas.md.observables.state_point import STATE_POINT_QUANTITIES, state_point_summary
 from drivengas.md.observables.structure import DensityTemperatureMaps, StructureFactors
 from drivengas.md.observables.temperature import PeculiarTemperature
@@ -66,8 +72,10 @@ __all__ = [
     "CollisionStatistics",
     "DensityTemperatureMaps",
     "IntruderForces",
+    "IntruderProfiles",
     "LocalSonine",
     "Observable",
+    "PairCorrelation",
     "PeculiarTemperature",
     "Quantity",
     "RunContext",
@@ -87,6 +95,8 @@ BUILTIN: tuple[type[Observable], ...] = (
     StructureFactors,
     LocalSonine,
     DensityTemperatureMaps,
+    IntruderProfiles,
+    PairCorrelation,
     CollisionStatistics,
 )
 """The classes of :func:`default_observables`."""
@@ -102,6 +112,8 @@ def default_observables() -> list[Observable]:
         StructureFactors(),
         LocalSonine(),
         DensityTemperatureMaps(),
+        IntruderProfiles(),
+        PairCorrelation(),
         CollisionStatistics(temperature),
     ]
 

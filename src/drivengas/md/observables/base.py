@@ -171,6 +171,14 @@ class Observable(ABC):
     """Sampling period [steps]: samples after steps whose index is a multiple (0: never)."""
     phase: str = "measurement"
     """``"measurement"``: after measured steps only; ``"all"``: equilibration too."""
+    history_optional: ClassVar[bool] = False
+    """Whether a run may resume from a checkpoint that lacks this observable's state.
+
+    True for observables added to every run after checkpoints were first
+    written (a checkpoint of an earlier drivengas has no state of them): the
+    resumed run starts them empty, so they cover the resumed part only.  False
+    (the default): such a checkpoint is refused.
+    """
 
     def prepare(self, context: RunContext) -> None:
         """Allocate for the run of ``context`` (the default keeps it as ``self.context``)."""

@@ -1,0 +1,492 @@
+"""The gas at the intruders: n and T against the distance from each surface and on a pair's axis.
+
+Contract: :class:`IntruderProfiles` bins the gas disks' centres, every
+``run.structure_every`` measured steps, by their distance from each
+intruder's surface (``density_profile``, ``temperature_profile`` over
+``(intruder, surface_distance)``) and, with exactly two intruders, by their
+position along the line through the two centres (``axis_density``,
+``axis_temperature`` over ``axis_position``); each with its ``_err`` twin.
+
+Conventions (lengths in R, the gas-disk radius):
+
+- ``surface_distance`` is the distance of a disk's centre from the
+  intruder's surface (for a disk |r - c| - R_I, for an ellipse the distance
+  to its boundary, :func:`ellipse_distance`), minimum image; contact is at
+  1 R, where the first bin starts.  Bins are R/2 wide up to 11 R (10 R from
+  contact), then 2 R wide up to ``min(Lx, Ly)/2 - r_I`` (r_I the largest
+  centre-to-boundary distance of any intruder, the semi-major axis of an
+  ellipse), the farthest distance at which the shell around an intruder
+  does not reach round the periodic box to itself.
+- n(d) = counts / (area x samples), with the area of each bin the part of
+  the shell outside every intruder and its periodic images (the free
+  area, the same in which phi_gas is defined), computed once per run by a
+  quadrature in the shell's own coordinates (:func:`shell_areas`).  Near
+  another intruder the density therefore falls to zero within R of its
+  surface, where no centre can be.
+- ``axis_position`` is the coordinate along A -> B (minimum image) of the
+  disks whose centres lie within :data:`AXIS_HALF_WIDTH` = 1 R of the axis,
+  origin at the midpoint of A and B, in bins of R/2 over the whole periodic
+  length of the box along the axis when it is a box axis, else over
+  ``+-min(Lx, Ly)/2``; the bin areas are the strip's area outside the
+  intruders (NaN density where a bin lies wholly inside one).
+- Temperatures are kinetic temperatures of the peculiar velocities (about
+  the gas's mean velocity in each sample, as :class:`PeculiarTemperature`),
+  in T_MF: T(bin) = sum of m |c|^2 / 2 over the samples / the disks counted.
+- Errors: block averages over the samples
+  (:func:`~drivengas.analysis.statistics.block_average`), of the
+  per-sample densities, and of the linearised ratio
+  (e_s - T c_s) / <c> for the temperatures.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+import xarray as xr
+
+from drivengas.analysis.statistics import block_average
+from drivengas.geometry import Box, Disk, Ellipse, Intruder, label
+from drivengas.md.observables.base import Observable, RunContext, Step, as_array
+
+CONTACT = 1.0
+"""Closest distance [R] of a gas disk's centre from an intruder's surface."""
+FINE_BIN = 0.5
+"""Width [R] of the surface-distance bins near contact."""
+FINE_RANGE = 10.0
+"""Distance [R] from contact over which the bins are FINE_BIN wide."""
+WIDE_BIN = 2.0
+"""Width [R] of the surface-distance bins beyond FINE_RANGE."""
+AXIS_HALF_WIDTH = 1.0
+"""Half-width [R] of the strip around the axis of a pair whose disks the axis profiles count."""
+AXIS_BIN = 0.5
+"""Width [R] of the axis-position bins."""
+
+_ANGLES = 4096  # points along the boundary in the shell-area quadrature
+_SUBSHELLS = 8  # points across each bin in the shell-area quadrature
+_BISECTIONS = 64  # halvings of Eberly's bracket: double precision is reached before
+
+
+# -- geometry
+
+
+def ellipse_distance(u: np.ndarray, v: np.ndarray, a: float, b: float) -> np.ndarray:
+    """Signed distance [R] of points from an axis-aligned ellipse's boundary (negative inside).
+
+    The closest boundary point of (u, v) (in the ellipse's own frame, centre
+    at the origin, semi-axes a >= b along u and v) is x_k = e_k^2 y_k /
+    (t + e_k^2), with t the one root of the strictly decreasing
+    F(t) = (a |u| / (t + a^2))^2 + (b |v| / (t + b^2))^2 - 1 on t > -b^2
+    (Eberly, *Distance from a point to an ellipse*, 2013); the root is found by
+    bisection in the bracket [-b^2 + b |v|, -b^2 + sqrt(a^2 u^2 + b^2 v^2)],
+    vectorised over the points and exact to round-off.
+
+    Parameters
+    ----------
+    u, v : numpy.ndarray
+        Coordinates along the major and the minor axis [R].
+    a, b : float
+        Semi-major and semi-minor axes [R], a >= b > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        The distance, of the broadcast shape of u and v [R].
+    """
+    y0 = np.abs(np.asarray(u, dtype=float))
+    # on the major axis the formula's limit holds; a tiny |v| keeps F finite at the bracket
+    y1 = np.maximum(np.abs(np.asarray(v, dtype=float)), 1e-300)
+    y0, y1 = np.broadcast_arrays(y0, y1)
+    a2, b2 = a * a, b * b
+    lo = -b2 + b * y1
+    hi = -b2 + np.sqrt(a2 * y0 * y0 + b2 * y1 * y1)
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        f = (a * y0 / (mid + a2)) ** 2 + (b * y1 / (mid + b2)) ** 2 - 1.0
+        lo = np.where(f > 0, mid, lo)
+        hi = np.where(f > 0, hi, mid)
+    t = 0.5 * (lo + hi)
+    x0, x1 = a2 * y0 / (t + a2), b2 * y1 / (t + b2)
+    distance = np.hypot(y0 - x0, y1 - x1)
+    inside = (y0 / a) ** 2 + (y1 / b) ** 2 < 1.0
+    return np.where(inside, -distance, distance)
+
+
+def _semi_axes(shape: Intruder) -> tuple[float, float, float]:
+    """(a, b, theta) of a shape: a disk is an ellipse with a = b = its radius."""
+    if isinstance(shape, Disk):
+        return shape.radius, shape.radius, 0.0
+    assert isinstance(shape, Ellipse)
+    return shape.a, shape.b, shape.theta
+
+
+def _minimum_image(offsets: np.ndarray, box: Box) -> np.ndarray:
+    sides = np.array([box.lx, box.ly])
+    return offsets - np.round(offsets / sides) * sides
+
+
+def surface_distance(points: np.ndarray, shape: Intruder, box: Box) -> np.ndarray:
+    """Distance [R] of points from a shape's surface, minimum image (negative inside).
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        (n, 2) positions [R].
+    shape : Disk or Ellipse
+        The intruder.
+    box : Box
+        The periodic box.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) distances [R]: |r - c| - R_I for a disk, :func:`ellipse_distance`
+        for an ellipse.
+    """
+    d = _minimum_image(np.asarray(points, dtype=float) - np.array(shape.center), box)
+    if isinstance(shape, Disk):
+        return np.hypot(d[:, 0], d[:, 1]) - shape.radius
+    a, b, theta = _semi_axes(shape)
+    c, s = math.cos(theta), math.sin(theta)
+    return ellipse_distance(c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], a, b)
+
+
+def inside_any(points: np.ndarray, shapes: Sequence[Intruder], box: Box) -> np.ndarray:
+    """Whether points (n, 2) [R] lie inside any shape or a periodic image of one."""
+    inside = np.zeros(len(points), dtype=bool)
+    for shape in shapes:
+        d = _minimum_image(points - np.array(shape.center), box)
+        c1, c2, c3 = shape.quadratic_form
+        inside |= c1 * d[:, 0] ** 2 + 2 * c3 * d[:, 0] * d[:, 1] + c2 * d[:, 1] ** 2 < 1.0
+    return inside
+
+
+def shell_points(
+    shape: Intruder, s: np.ndarray, angles: int = _ANGLES
+) -> tuple[np.ndarray, np.ndarray]:
+    """Points at distances ``s`` [R] outside a shape's surface and their area weights [R^2 / R].
+
+    The region outside a convex boundary B(t) = c + (a cos t, b sin t)
+    (rotated by theta) is parametrised without overlap by x = B(t) + s n(t),
+    s >= 0, n the outward normal, with dA = |B'(t)| (1 + kappa(t) s) dt ds
+    and curvature kappa = a b / |B'|^3.  Returns the points on a
+    uniform grid of ``angles`` values of t (the periodic trapezoidal rule)
+    at each ``s``, shape (len(s), angles, 2), and |B'| (1 + kappa s) dt per
+    point, to be multiplied by the step in s.
+    """
+    a, b, theta = _semi_axes(shape)
+    t = (np.arange(angles) + 0.5) * (2.0 * math.pi / angles)
+    ct, st = np.cos(t), np.sin(t)
+    speed = np.sqrt(a * a * st * st + b * b * ct * ct)  # |B'(t)|
+    kappa = a * b / speed**3
+    normal = np.stack([b * ct, a * st], axis=-1) / speed[:, None]
+    boundary = np.stack([a * ct, b * st], axis=-1)
+    local = boundary[None, :, :] + np.asarray(s, dtype=float)[:, None, None] * normal[None]
+    c, sn = math.cos(theta), math.sin(theta)
+    rotation = np.array([[c, -sn], [sn, c]])
+    points = local @ rotation.T + np.array(shape.center)
+    weight = speed[None, :] * (1.0 + kappa[None, :] * np.asarray(s, dtype=float)[:, None])
+    return points, weight * (2.0 * math.pi / angles)
+
+
+def shell_areas(shapes: Sequence[Intruder], box: Box, index: int, edges: np.ndarray) -> np.ndarray:
+    """Free area [R^2] of each surface-distance bin around ``shapes[index]``.
+
+    The area of {x : edges[k] <= d(x) < edges[k+1]} (d the distance from the
+    surface of ``shapes[index]``) outside every other shape and its periodic
+    images, by the quadrature of :func:`shell_points`: exact (to round-off)
+    for the shape alone, since the integrand is linear in s and periodic
+    and smooth in t; where another shape cuts the shell, to the grid's
+    resolution (4096 points along the boundary, 8 across each bin).
+    The edges must stay below ``min(Lx, Ly)/2 - r_I`` (module docstring),
+    where the shell does not meet its own periodic images.
+    """
+    others = [shape for j, shape in enumerate(shapes) if j != index]
+    areas = np.zeros(len(edges) - 1)
+    for k in range(len(edges) - 1):
+        ds = (edges[k + 1] - edges[k]) / _SUBSHELLS
+        s = edges[k] + (np.arange(_SUBSHELLS) + 0.5) * ds
+        points, weight = shell_points(shapes[index], s)
+        free = ~inside_any(points.reshape(-1, 2), others, box).reshape(weight.shape)
+        areas[k] = float(np.sum(weight * free)) * ds
+    return areas
+
+
+def surface_edges(shapes: Sequence[Intruder], box: Box) -> np.ndarray:
+    """Bin edges of ``surface_distance`` [R] (module docstring); empty when none fit."""
+    reach = max(_semi_axes(shape)[0] for shape in shapes)
+    far = 0.5 * min(box.lx, box.ly) - reach
+    fine_end = min(CONTACT + FINE_RANGE, far)
+    n_fine = int(math.floor((fine_end - CONTACT) / FINE_BIN + 1e-9))
+    edges = list(CONTACT + FINE_BIN * np.arange(n_fine + 1))
+    if n_fine == round(FINE_RANGE / FINE_BIN):
+        n_wide = int(math.floor((far - edges[-1]) / WIDE_BIN + 1e-9))
+        edges += list(edges[-1] + WIDE_BIN * np.arange(1, n_wide + 1))
+    return np.array(edges if len(edges) >= 2 else [], dtype=float)
+
+
+def axis_frame(shapes: Sequence[Intruder], box: Box) -> tuple[np.ndarray, np.ndarray, float]:
+    """(origin, unit vector A -> B, half-length [R]) of the axis profiles of a pair."""
+    a, b = shapes[0], shapes[1]
+    d = _minimum_image(np.array(b.center) - np.array(a.center), box)
+    e = d / np.linalg.norm(d)
+    origin = np.array(a.center) + 0.5 * d
+    if abs(e[1]) < 1e-12:
+        half = 0.5 * box.lx
+    elif abs(e[0]) < 1e-12:
+        half = 0.5 * box.ly
+    else:
+        half = 0.5 * min(box.lx, box.ly)
+    return origin, e, half
+
+
+def axis_coordinates(
+    points: np.ndarray, origin: np.ndarray, e: np.ndarray, box: Box
+) -> tuple[np.ndarray, np.ndarray]:
+    """Position along the axis and distance across it [R] of points, minimum image from origin."""
+    d = _minimum_image(np.asarray(points, dtype=float) - origin, box)
+    return d @ e, d @ np.array([-e[1], e[0]])
+
+
+def axis_areas(
+    shapes: Sequence[Intruder], box: Box, origin: np.ndarray, e: np.ndarray, edges: np.ndarray
+) -> np.ndarray:
+    """Free area [R^2] of each axis bin: the strip's part outside the intruders, on a fine grid.
+
+    The grid (40 points along each bin, 40 across the strip) is mapped back
+    through the same minimum image as the disks, so that a bin counts only
+    the points that a disk there would be counted in.
+    """
+    n_along, n_across = 40, 40
+    width = np.diff(edges)
+    along = edges[:-1, None] + (np.arange(n_along) + 0.5)[None, :] * (width[:, None] / n_along)
+    across = -AXIS_HALF_WIDTH + (np.arange(n_across) + 0.5) * (2 * AXIS_HALF_WIDTH / n_across)
+    perp = np.array([-e[1], e[0]])
+    x = along[:, :, None, None] * e + across[None, None, :, None] * perp  # (bins, n, m, 2)
+    points = (x + origin).reshape(-1, 2)
+    px, py = axis_coordinates(points, origin, e, box)
+    same = np.isclose(px, x[..., 0].ravel() * e[0] + x[..., 1].ravel() * e[1], atol=1e-9)
+    same &= np.abs(py) <= AXIS_HALF_WIDTH
+    free = same & ~inside_any(points, shapes, box)
+    cell = width[:, None] / n_along * (2 * AXIS_HALF_WIDTH / n_across)
+    return (free.reshape(len(width), -1).sum(axis=1)) * cell[:, 0]
+
+
+# -- statistics shared with the pair correlation
+
+
+def mean_and_block_error(series: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per column of a (samples, bins) series: the mean and its block-averaged error (NaN: < 2)."""
+    mean = series.mean(axis=0) if series.shape[0] else np.full(series.shape[1:], math.nan)
+    error = np.full(series.shape[1:], math.nan)
+    if series.shape[0] >= 2:
+        flat = series.reshape(series.shape[0], -1)
+        out = error.reshape(-1)
+        for j in range(flat.shape[1]):
+            if np.all(np.isfinite(flat[:, j])):
+                out[j] = block_average(flat[:, j]).error
+    return mean, error
+
+
+def ratio_and_block_error(energy: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """sum(energy) / sum(counts) per bin over (samples, ...) arrays, and its block error.
+
+    The error is that of the mean of the linearised series
+    (e_s - T c_s) / <c>, which the ratio of the means follows to first order.
+    """
+    total = counts.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(total > 0, energy.sum(axis=0) / total, math.nan)
+        mean_count = total / max(counts.shape[0], 1)
+        linear = (energy - np.nan_to_num(ratio) * counts) / np.where(mean_count > 0, mean_count, 1)
+    _, error = mean_and_block_error(linear)
+    return ratio, np.where(total > 0, error, math.nan)
+
+
+# -- the observable
+
+
+class IntruderProfiles(Observable):
+    """n and T against the distance from each intruder's surface, and along a pair's axis.
+
+    Samples every ``run.structure_every`` measured steps, in runs with
+    intruders only (a run without any measures and writes nothing of it).
+    Per sample it keeps the counts and the peculiar kinetic energies per
+    bin, from which ``density_profile`` [1/R^2], ``temperature_profile``
+    [T_MF] and, for two intruders, ``axis_density`` and
+    ``axis_temperature`` follow, with block errors (module docstring for
+    the bins, areas and conventions).  The distances cost about 1 ms per
+    sample per disk intruder at N = 3000 (an ellipse's bisection about 10
+    times that), against about 30 ms of the engine's time between two
+    samples at the default run.structure_every.
+    """
+
+    name: ClassVar[str] = "profiles"
+    history_optional: ClassVar[bool] = True  # checkpoints written before it lack its state
+
+    def prepare(self, context: RunContext) -> None:
+        """Bins and their free areas (nothing without intruders or run.structure_every = 0)."""
+        self.context = context
+        config = context.config
+        self.box, self.shapes = config.geometry()
+        self.every = config.structure_every if self.shapes else 0
+        self.edges = surface_edges(self.shapes, self.box) if self.every else np.empty(0)
+        if self.every and self.edges.size < 2:
+            self.every = 0  # no bin fits between the intruders and the box's half-side
+        self.active = self.every > 0
+        n_shapes = len(self.shapes)
+        self.n_bins = max(self.edges.size - 1, 0)
+        self.areas = np.zeros((n_shapes, self.n_bins))
+        self.counts: list[np.ndarray] = []  # per sample (intruders, bins)
+        self.energy: list[np.ndarray] = []
+        self.has_axis = self.active and n_shapes == 2
+        self.axis_edges = np.empty(0)
+        self.axis_counts: list[np.ndarray] = []
+        self.axis_energy: list[np.ndarray] = []
+        if not self.active:
+            return
+        for i in range(n_shapes):
+            self.areas[i] = shell_areas(self.shapes, self.box, i, self.edges)
+        if self.has_axis:
+            self.origin, self.axis, half = axis_frame(self.shapes, self.box)
+            n_axis = int(math.floor(2 * half / AXIS_BIN + 1e-9))
+            self.axis_edges = -0.5 * n_axis * AXIS_BIN + AXIS_BIN * np.arange(n_axis + 1)
+            self.axis_area = axis_areas(self.shapes, self.box, self.origin, self.axis,
+                                        self.axis_edges)  # fmt: skip
+
+    def sample(self, sim: Any, step: Step) -> None:
+        """Bin the step's disks by surface distance (and axis position)."""
+        self.add(step.positions, step.velocities)
+
+    def add(self, positions: np.ndarray, velocities: np.ndarray, m: float = 1.0) -> None:
+        """Add one configuration: positions [R], velocities [sqrt(E/m)], mass [m]."""
+        r = np.asarray(positions, dtype=float)
+        v = np.asarray(velocities, dtype=float)
+        c = v - v.mean(axis=0)
+        e = 0.5 * m * np.sum(c * c, axis=1)
+        counts = np.zeros((len(self.shapes), self.n_bins))
+        energy = np.zeros_like(counts)
+        for i, shape in enumerate(self.shapes):
+            index = np.searchsorted(self.edges, surface_distance(r, shape, self.box), "right") - 1
+            keep = (index >= 0) & (index < self.n_bins)
+            counts[i] = np.bincount(index[keep], minlength=self.n_bins)
+            energy[i] = np.bincount(index[keep], weights=e[keep], minlength=self.n_bins)
+        self.counts.append(counts)
+        self.energy.append(energy)
+        if self.has_axis:
+            along, across = axis_coordinates(r, self.origin, self.axis, self.box)
+            n_axis = self.axis_edges.size - 1
+            index = np.searchsorted(self.axis_edges, along, "right") - 1
+            keep = (np.abs(across) <= AXIS_HALF_WIDTH) & (index >= 0) & (index < n_axis)
+            self.axis_counts.append(np.bincount(index[keep], minlength=n_axis).astype(float))
+            self.axis_energy.append(np.bincount(index[keep], weights=e[keep], minlength=n_axis))
+
+    @property
+    def n_samples(self) -> int:
+        """Configurations added."""
+        return len(self.counts)
+
+    def state(self) -> dict[str, Any]:
+        """(samples, intruders, bins) counts and energies [E]; (samples, bins) on the axis."""
+        if not self.active:
+            return {}
+        shape = (self.n_samples, len(self.shapes), self.n_bins)
+        state: dict[str, Any] = {
+            "counts": np.array(self.counts, dtype=float).reshape(shape),
+            "energy": np.array(self.energy, dtype=float).reshape(shape),
+        }
+        if self.has_axis:
+            axis_shape = (len(self.axis_counts), self.axis_edges.size - 1)
+            state["axis_counts"] = np.array(self.axis_counts, dtype=float).reshape(axis_shape)
+            state["axis_energy"] = np.array(self.axis_energy, dtype=float).reshape(axis_shape)
+        return state
+
+    def from_state(self, state: Mapping[str, Any]) -> IntruderProfiles:
+        """Continue from :meth:`state`."""
+        if not self.active:
+            return self
+        shape = (None, len(self.shapes), self.n_bins)
+        counts = as_array(state["counts"], "counts", self.name, shape)
+        energy = as_array(state["energy"], "energy", self.name, shape)
+        if counts.shape != energy.shape:
+            raise ValueError(f"{self.name}: counts {counts.shape} and energy {energy.shape}")
+        self.counts, self.energy = list(counts), list(energy)
+        if self.has_axis:
+            axis_shape = (counts.shape[0], self.axis_edges.size - 1)
+            self.axis_counts = list(
+                as_array(state["axis_counts"], "axis_counts", self.name, axis_shape)
+            )
+            self.axis_energy = list(
+                as_array(state["axis_energy"], "axis_energy", self.name, axis_shape)
+            )
+        return self
+
+    def to_dataset(self) -> xr.Dataset:
+        """The profiles with errors (module docstring); empty before the first sample."""
+        if not self.active or not self.n_samples:
+            return xr.Dataset()
+        t_mf = self.context.t_mf
+        counts, energy = np.array(self.counts), np.array(self.energy)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            per_area = np.where(self.areas > 0, counts / self.areas, math.nan)
+        density, density_err = mean_and_block_error(per_area)
+        temperature, temperature_err = ratio_and_block_error(energy, counts)
+        dims = ("intruder", "surface_distance")
+        centre = 0.5 * (self.edges[:-1] + self.edges[1:])
+        note = f"; {self.n_samples} samples"
+        data: dict[str, Any] = {
+            "density_profile": (dims, density, {"units": "1/R^2", "long_name":
+                "number density of gas-disk centres against the distance from each "
+                "intruder's surface (counts / free bin area / samples)" + note}),
+            "density_profile_err": (dims, density_err, {"units": "1/R^2", "long_name":
+                "standard error of density_profile (block averages over the samples)"}),
+            "temperature_profile": (dims, temperature / t_mf, {"units": "T_MF", "long_name":
+                "kinetic temperature of the peculiar velocities of the disks at each "
+                "distance from each intruder's surface" + note}),
+            "temperature_profile_err": (dims, temperature_err / t_mf, {"units": "T_MF",
+                "long_name": "standard error of temperature_profile (block averages)"}),
+            "surface_bin_area": (dims, self.areas, {"units": "R^2", "long_name":
+                "free area of each surface-distance bin: its shell outside every intruder "
+                "and periodic image"}),
+        }  # fmt: skip
+        coords: dict[str, Any] = {
+            "intruder": ("intruder", [label(i) for i in range(len(self.shapes))]),
+            "surface_distance": ("surface_distance", centre, {"units": "R", "long_name":
+                "distance of a gas disk's centre from the intruder's surface (bin centre; "
+                "contact at 1 R)"}),
+            "surface_distance_lower": ("surface_distance", self.edges[:-1], {"units": "R",
+                "long_name": "lower edge of the surface-distance bin"}),
+            "surface_distance_upper": ("surface_distance", self.edges[1:], {"units": "R",
+                "long_name": "upper edge of the surface-distance bin"}),
+        }  # fmt: skip
+        if self.has_axis:
+            data.update(self._axis_variables(t_mf, note))
+            axis_centre = 0.5 * (self.axis_edges[:-1] + self.axis_edges[1:])
+            coords["axis_position"] = ("axis_position", axis_centre, {"units": "R",
+                "long_name": "position along the axis A -> B (minimum image) from the "
+                f"midpoint of A and B, of disks within {AXIS_HALF_WIDTH:g} R of the axis "
+                "(bin centre)"})  # fmt: skip
+        return xr.Dataset(data, coords=coords)
+
+    def _axis_variables(self, t_mf: float, note: str) -> dict[str, Any]:
+        counts, energy = np.array(self.axis_counts), np.array(self.axis_energy)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            per_area = np.where(self.axis_area > 0, counts / self.axis_area, math.nan)
+        density, density_err = mean_and_block_error(per_area)
+        temperature, temperature_err = ratio_and_block_error(energy, counts)
+        dims = ("axis_position",)
+        strip = f"within {AXIS_HALF_WIDTH:g} R of the axis through the centres of A and B"
+        return {
+            "axis_density": (dims, density, {"units": "1/R^2", "long_name":
+                f"number density of gas-disk centres {strip}" + note}),
+            "axis_density_err": (dims, density_err, {"units": "1/R^2", "long_name":
+                "standard error of axis_density (block averages over the samples)"}),
+            "axis_temperature": (dims, temperature / t_mf, {"units": "T_MF", "long_name":
+                f"kinetic temperature of the peculiar velocities of the disks {strip}" + note}),
+            "axis_temperature_err": (dims, temperature_err / t_mf, {"units": "T_MF",
+                "long_name": "standard error of axis_temperature (block averages)"}),
+            "axis_bin_area": (dims, self.axis_area, {"units": "R^2", "long_name":
+                "free area of each axis bin: its part of the strip outside the intruders"}),
+        }  # fmt: skip
