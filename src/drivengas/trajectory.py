@@ -714,7 +714,7 @@ class TrajectoryWriter:
 
 def _collisions_of(sim: Any) -> int:
     """Disk-disk collisions of ``sim`` since its start (the engine's counter)."""
-    from drivengas.md._kernels import engine as k
+    from drivengas.md._kernels import layout as k
 
     return int(sim.state.counters[k.C_PP])
 

@@ -11,7 +11,8 @@ import pytest
 
 from drivengas.geometry import Disk, Ellipse
 from drivengas.md import InelasticCollapseError, Simulation, State
-from drivengas.md._kernels import engine as k
+from drivengas.md._kernels import engine, hints
+from drivengas.md._kernels import layout as k
 from drivengas.theory import enskog
 from tests.md import naive
 
@@ -61,9 +62,9 @@ def test_compile_changes_nothing_and_types_the_arguments_as_run_does():
     assert after.pop("rng_state") == before.pop("rng_state")
     for name, array in before.items():
         np.testing.assert_array_equal(after[name], array, err_msg=name)
-    compiled = len(k.run_events.signatures)
+    compiled = len(engine.run_events.signatures)
     sim.run(collisions=1_000)
-    assert len(k.run_events.signatures) == compiled  # run found what compile made
+    assert len(engine.run_events.signatures) == compiled  # run found what compile made
 
 
 def test_state_round_trip_continues_bit_for_bit():
@@ -388,7 +389,7 @@ def test_the_look_ahead_changes_no_bit(driven):
         sim.state.la[k.LA_ON] = on
         sim.run(collisions=30_000)
         if on:  # the cursor did walk the calendar (driven: within the last bath step)
-            assert sim.state.la[k.LA_BIN] > (k.LA_START if driven else 100)
+            assert sim.state.la[k.LA_BIN] > (hints.LA_START if driven else 100)
         runs.append(sim)
     a, b = runs
     assert a.time == b.time
@@ -489,11 +490,13 @@ _COUNT_SIGNATURES = """
 import json, numba
 from drivengas.geometry import Disk, Ellipse
 from drivengas.md import Simulation
-from drivengas.md._kernels import calendar, collision, engine, heap, links, pcg64
+from drivengas.md._kernels import (
+    bath, calendar, cells, collision, engine, heap, hints, links, pcg64, predict
+)
 intruders = (Disk(15.0, 30.0, 4.0), Ellipse(45.0, 30.0, 5.0, 3.0, 0.3))
 Simulation(60.0, 100, alpha=0.8, noise=0.1, intruders=intruders, seed=1).compile()
 counts = {}
-for module in (calendar, collision, engine, heap, links, pcg64):
+for module in (bath, calendar, cells, collision, engine, heap, hints, links, pcg64, predict):
     for name, f in vars(module).items():
         if isinstance(f, numba.core.registry.CPUDispatcher) and f.__module__ == module.__name__:
             counts[module.__name__.rsplit(".", 1)[1] + "." + name] = len(f.signatures)
@@ -514,7 +517,7 @@ def test_every_helper_of_the_event_loop_is_compiled_once(tmp_path):
     assert proc.returncode == 0, proc.stderr
     counts = json.loads(proc.stdout)
     assert counts["engine.run_events"] == 1
-    assert counts["engine._predict"] == 1  # compiled, not loaded: the check means something
+    assert counts["predict.predict"] == 1  # compiled, not loaded: the check means something
     # the list links once per list (cells, calendar buckets): their columns are literals
     expected = {"links.link": 2, "links.unlink": 2, "links.unlink_cold": 2}
     assert {name: n for name, n in counts.items() if n > 1} == expected

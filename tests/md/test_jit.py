@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from drivengas.md._kernels._jit import CACHE_LINE, both_negative, fixed_rows, jit, prefetch
-from drivengas.md._kernels.engine import PF_COLS, PINT_COLS
+from drivengas.md._kernels.layout import PF_COLS, PINT_COLS
 
 
 @jit

@@ -90,7 +90,7 @@ def initial_positions(
     n : int
         Number of disks.
     intr : numpy.ndarray
-        Intruder table (:mod:`drivengas.md._kernels.engine` layout).
+        Intruder table (:mod:`drivengas.md._kernels.layout`).
     rng : numpy.random.Generator
         Source of randomness (advanced).
     phi : float

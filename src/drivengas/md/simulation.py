@@ -29,8 +29,8 @@ from drivengas.geometry import (
     max_gas_disks,
     validate_intruders,
 )
-from drivengas.md._kernels import engine as k
-from drivengas.md._kernels import pcg64
+from drivengas.md._kernels import cells, engine, pcg64
+from drivengas.md._kernels import layout as k
 from drivengas.md.initial import MELT_COLLISIONS, initial_positions
 from drivengas.md.state import State
 from drivengas.theory import enskog
@@ -180,15 +180,15 @@ class RunResult:
 
 
 def _intruder_table(intruders) -> np.ndarray:
-    table = np.zeros((max(len(intruders), 0), 7))
+    table = np.zeros((max(len(intruders), 0), k.N_INTR))
     for n, body in enumerate(intruders):
         if isinstance(body, Disk):
-            table[n] = (body.x, body.y, 0.0, body.radius, body.radius, 1.0, 0.0)
+            table[n] = (body.x, body.y, k.DISK, body.radius, body.radius, 1.0, 0.0)
         elif isinstance(body, Ellipse):
             table[n] = (
                 body.x,
                 body.y,
-                1.0,
+                k.ELLIPSE,
                 body.a,
                 body.b,
                 math.cos(body.theta),
@@ -213,7 +213,7 @@ def _intruder_cells(intruders, table, lx, ly, ncx, ncy) -> tuple[np.ndarray, np.
         x0, y0 = table[n, 0], table[n, 1]
         for cy in range(math.floor((y0 - hy) / wy), math.floor((y0 + hy) / wy) + 1):
             for cx in range(math.floor((x0 - hx) / wx), math.floor((x0 + hx) / wx) + 1):
-                if table[n, 2] == 0.0:
+                if table[n, k.IKIND] == k.DISK:
                     # nearest point of the (unwrapped) cell rectangle to the centre
                     px = min(max(x0, cx * wx), (cx + 1) * wx)
                     py = min(max(y0, cy * wy), (cy + 1) * wy)
@@ -410,25 +410,26 @@ class Simulation:
         rng_init = np.random.default_rng(init_seq)
 
         params = np.zeros(k.N_PARAMS)
+        iparams = np.zeros(k.N_IPARAMS, dtype=np.int64)
         params[k.ALPHA] = alpha
         params[k.ALPHA_W] = alpha_wall
         params[k.V_THR] = elastic_threshold * math.sqrt(self.t_ref)
         params[k.DT] = self.dt
         params[k.KICK_SIGMA] = math.sqrt(2.0 * noise * self.dt) if driven else 0.0
-        params[k.REMOVE_MEAN] = float(bool(remove_mean_kick))
+        iparams[k.REMOVE_MEAN] = int(bool(remove_mean_kick))
         params[k.COLLAPSE_FACTOR] = collapse_factor
         params[k.OMEGA_COEF] = float(enskog.collision_frequency(self.phi, 1.0))
-        params[k.CHECK_EVERY] = max(4 * n_particles, 1000)
+        iparams[k.CHECK_EVERY] = max(4 * n_particles, 1000)
         if queue not in ("calendar", "heap"):
             raise ValueError(f"queue = {queue!r} must be 'calendar' or 'heap'")
-        params[k.QUEUE] = 1.0 if queue == "calendar" else 0.0
+        iparams[k.QUEUE] = k.QUEUE_CALENDAR if queue == "calendar" else k.QUEUE_HEAP
         params[k.Q_INV_W] = n_particles / (calendar_width * self.mean_free_time)
         n_buckets = 1 << max(int(n_particles - 1).bit_length(), 4)
         if sort_particles is None:
             sort_particles = n_particles >= SORT_MIN_PARTICLES
         if sort_particles:
             # every ~SORT_INTERVAL mean free times, at a resynchronisation
-            params[k.SORT_EVERY] = max(1, round(SORT_INTERVAL * self.mean_free_time / self.dt))
+            iparams[k.SORT_EVERY] = max(1, round(SORT_INTERVAL * self.mean_free_time / self.dt))
 
         melt = False
         user_positions = positions is not None
@@ -441,30 +442,23 @@ class Simulation:
 
         n = n_particles
         geo = np.array([lx, ly, lx / ncx, ly / ncy, R, SIGMA * SIGMA])
-        self._state = State(
-            pf=np.zeros((n, k.PF_COLS)),
-            pint=np.zeros((n, k.PINT_COLS), dtype=np.int32),
-            heap=np.zeros(n, dtype=np.int32),
-            hkey=np.zeros(n),
-            hpos=np.zeros(n, dtype=np.int32),
-            qhead=np.full(n_buckets, -1, dtype=np.int32),
-            qmeta=np.zeros(1, dtype=np.int64),
-            cell_head=np.zeros(ncx * ncy, dtype=np.int32),
+        # the state's arrays as layout.FIELDS declares them: zeros, then the given ones
+        sizes = dict(n=n, buckets=n_buckets, cells=ncx * ncy, k=len(table), listed=len(clist))
+        arrays = k.zeros(k.SAVED, sizes)
+        arrays.update(
             geo=geo,
             gi=np.array([ncx, ncy], dtype=np.int64),
             params=params,
+            iparams=iparams,
             intr=table,
             cstart=cstart,
             clist=clist,
-            impulse=np.zeros((len(table), 2)),
-            counters=np.zeros(k.N_COUNTERS, dtype=np.int64),
-            accum=np.zeros(k.N_ACCUM),
-            clock=np.zeros(k.N_CLOCK),
             pid=np.arange(n, dtype=np.int64),
-            rng=np.random.default_rng(dyn_seq),
         )
+        arrays["qhead"][:] = -1  # empty buckets
+        self._state = State(**arrays, rng=np.random.default_rng(dyn_seq))
         self._state.pf[:, :2] = positions
-        k.build_cells(self._state.pf, self._state.pint, self._state.cell_head, geo, self._state.gi)
+        cells.build_cells(self._state.engine_arrays())
         self._sort()
         if user_positions and self.overlaps(tol=0.0):
             raise ValueError(
@@ -525,8 +519,8 @@ class Simulation:
     def _sort(self) -> None:
         # renumber rows in cell order when the spatial sort is on (large N)
         s = self._state
-        if s.params[k.SORT_EVERY] > 0:
-            k.sort_by_cell(s.pf, s.pint, s.pid, s.cell_head, s.gi, s.work_f, s.work_i, s.work_pid)
+        if s.iparams[k.SORT_EVERY] > 0:
+            cells.sort_by_cell(s.engine_arrays())
 
     def _synchronise(self) -> None:
         # bring every particle to the current time (only when the state is edited)
@@ -552,7 +546,7 @@ class Simulation:
         self.run(collisions=MELT_COLLISIONS * s.n_particles // 2)
         self._synchronise()
         s.pf[:, :2] = s.row_positions()  # wrapped
-        k.build_cells(s.pf, s.pint, s.cell_head, s.geo, s.gi)
+        cells.build_cells(s.engine_arrays())
         self._sort()
         s.pf[:, k.T] = 0.0
         s.params[:] = saved
@@ -563,38 +557,9 @@ class Simulation:
 
     # -- running ------------------------------------------------------------
     def _kernel_args(self, rng_words: np.ndarray, target: int, t_end: float) -> tuple:
-        # the arguments of the event loop (engine.run_events), in its order
-        s = self._state
-        return (
-            s.pf,
-            s.pint,
-            s.heap,
-            s.hkey,
-            s.hpos,
-            s.qhead,
-            s.qmeta,
-            s.cell_head,
-            s.geo,
-            s.gi,
-            s.params,
-            s.intr,
-            s.cstart,
-            s.clist,
-            s.impulse,
-            s.counters,
-            s.accum,
-            s.clock,
-            s.scratch,
-            s.heads,
-            s.la,
-            s.pid,
-            s.work_f,
-            s.work_i,
-            s.work_pid,
-            rng_words,
-            target,
-            t_end,
-        )
+        # the arguments of the event loop (engine.run_events): the state's
+        # arrays as layout.FIELDS declares them, then the call's own
+        return (self._state.engine_arrays(), rng_words, np.int64(target), float(t_end))
 
     def compile(self) -> float:
         """Compile the event loop for this state's arrays, or load it from numba's cache.
@@ -613,7 +578,7 @@ class Simulation:
         wall0 = _time.perf_counter()
         words = pcg64.words_of(self._state.rng.bit_generator)  # a copy: the state is untouched
         args = self._kernel_args(words, 0, math.inf)
-        k.run_events.compile(tuple(numba.typeof(a) for a in args))
+        engine.run_events.compile(tuple(numba.typeof(a) for a in args))
         return _time.perf_counter() - wall0
 
     def run(self, collisions: int | None = None, time: float | None = None) -> RunResult:
@@ -637,7 +602,7 @@ class Simulation:
         # numba Generator calls in its loop) and the words go back after
         rng_words = pcg64.words_of(s.rng.bit_generator)
         try:
-            status = k.run_events(*self._kernel_args(rng_words, target, t_end))
+            status = engine.run_events(*self._kernel_args(rng_words, target, t_end))
         finally:
             pcg64.set_words(s.rng.bit_generator, rng_words)
         cpu = _time.process_time() - cpu0

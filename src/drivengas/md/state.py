@@ -14,34 +14,36 @@ unit the temperatures use.
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from drivengas.md._kernels import engine as k
+from drivengas.md._kernels import layout
 from drivengas.md._kernels._jit import CACHE_LINE
 
-ARRAY_FIELDS = (
-    "pf",
-    "pint",
-    "heap",
-    "hkey",
-    "hpos",
-    "qhead",
-    "qmeta",
-    "cell_head",
-    "geo",
-    "gi",
-    "params",
-    "intr",
-    "cstart",
-    "clist",
-    "impulse",
-    "counters",
-    "accum",
-    "clock",
-    "pid",
+ARRAY_FIELDS = layout.SAVED
+"""The state's arrays by name (:data:`drivengas.md._kernels.layout.FIELDS`), as
+:meth:`State.to_arrays` returns them (with ``rng_state``)."""
+
+LEGACY_PARAMS = (
+    "ALPHA",
+    "ALPHA_W",
+    "V_THR",
+    "DT",
+    "KICK_SIGMA",
+    "REMOVE_MEAN",
+    "COLLAPSE_FACTOR",
+    "OMEGA_COEF",
+    "CHECK_EVERY",
+    "QUEUE",
+    "Q_INV_W",
+    "SORT_EVERY",
 )
+"""What the entries of ``params`` were when it also carried the flags and counts
+as floats (12 entries, no ``iparams``): :meth:`State.from_arrays` converts."""
+
+_ENGINE_FIELDS = operator.attrgetter(*(f.name for f in layout.FIELDS))  # one C call per run
 
 LOOK_AHEAD_MIN_PARTICLES = 20_000
 """From this N on, the event loop's look-ahead cursor hints the caches.
@@ -72,7 +74,7 @@ def _cache_aligned(a: np.ndarray, align: int = CACHE_LINE) -> np.ndarray:
 
 @dataclass
 class State:
-    """Arrays of the event-driven engine (layout: :mod:`drivengas.md._kernels.engine`).
+    """Arrays of the event-driven engine (declared in :mod:`drivengas.md._kernels.layout`).
 
     Attributes
     ----------
@@ -80,8 +82,7 @@ class State:
         (N, 8) float64, one 64-byte row per particle: x, y [R], vx, vy
         [R / time], the particle's own update time (local to the bath step)
         [time], then its event: candidate collision time, crossing time and
-        the queue key (columns ``engine.X`` ... ``engine.XT``,
-        ``calendar.QKEY``).
+        the queue key (columns ``layout.X`` ... ``layout.QKEY``).
     pint : numpy.ndarray
         (N, 12) int32: cell index, own collision counter, cell-list links,
         cell column and row, then its event: candidate kind, partner,
@@ -99,8 +100,13 @@ class State:
     geo, gi : numpy.ndarray
         Box sides, cell widths, R, sigma^2; cells along x and y.
     params : numpy.ndarray
-        alpha, alpha_w, elastic threshold, bath step dt, kick sigma, remove
-        mean kick, collapse factor, Enskog omega / sqrt(T), check interval.
+        float64: alpha, alpha_w, elastic threshold [R / time], bath step dt
+        [time], kick sigma [R / time], collapse factor, Enskog's omega /
+        sqrt(T) [1 / time], 1 / calendar bin width [1 / time].
+    iparams : numpy.ndarray
+        int64: the event queue, the mean kick removed (1) or not (0), the
+        collisions between collapse checks, the resynchronisations between
+        spatial sorts (0: none).
     intr, cstart, clist : numpy.ndarray
         Intruder table (x, y, kind, a, b, cos theta, sin theta) and the
         intruders listed in each cell (CSR).
@@ -112,10 +118,10 @@ class State:
         int32 work space of the event loop (not part of the state): the
         cell-list heads one scan walks.
     la : numpy.ndarray
-        int64 (``k.N_LA``): the event loop's look-ahead cursor, which hints
+        int64 (``layout.N_LA``): the event loop's look-ahead cursor, which hints
         the caches (not part of the state: it changes no result).  On for
         the calendar queue from :data:`LOOK_AHEAD_MIN_PARTICLES` particles
-        on; ``la[k.LA_ON]`` switches it.
+        on; ``la[layout.LA_ON]`` switches it.
     pid : numpy.ndarray
         Original number of the particle in each row (rows are re-sorted by
         cell at large N); readers return particles in original order.
@@ -135,6 +141,7 @@ class State:
     geo: np.ndarray
     gi: np.ndarray
     params: np.ndarray
+    iparams: np.ndarray
     intr: np.ndarray
     cstart: np.ndarray
     clist: np.ndarray
@@ -152,30 +159,30 @@ class State:
     work_pid: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        # the kernels address the arrays without bounds checks, the rows with
+        # compile-time widths (_jit.fixed_rows): a wrong shape or dtype would
+        # corrupt memory
+        errors = layout.shape_errors({name: getattr(self, name) for name in ARRAY_FIELDS})
+        if errors:
+            raise ValueError("State: " + "; ".join(errors))
         n = self.pf.shape[0]
-        # the kernels address the rows with compile-time widths and no bounds
-        # checks (engine.fixed_rows): a wrong shape would corrupt memory
-        for name, cols in (("pf", k.PF_COLS), ("pint", k.PINT_COLS)):
-            rows = getattr(self, name)
-            if rows.shape != (n, cols) or not rows.flags.c_contiguous:
-                raise ValueError(f"{name} must be C-contiguous of shape ({n}, {cols})")
         self.pf = _cache_aligned(self.pf)  # one cache line per row
         self.pint = _cache_aligned(self.pint)
         if not isinstance(self.rng.bit_generator, np.random.PCG64):
             # the kernels draw numpy's PCG64 stream from its state (_kernels/pcg64.py)
             name = type(self.rng.bit_generator).__name__
             raise ValueError(f"the bath's generator must be PCG64, not {name}")
-        self.scratch = np.zeros((n, 2))
-        self.heads = np.zeros(k.N_HEADS, dtype=np.int32)  # list heads of a scan or a rebuild block
-        self.la = np.zeros(k.N_LA, dtype=np.int64)
-        self.la[k.LA_CUR] = self.la[k.LA_PREV] = self.la[k.LA_PREV2] = -1
-        calendar = self.params[k.QUEUE] == 1.0
-        self.la[k.LA_ON] = int(calendar and n >= LOOK_AHEAD_MIN_PARTICLES)
-        # work space of the spatial sort, only when it is on
-        m = n if self.params[k.SORT_EVERY] > 0 else 0
-        self.work_f = np.zeros((m, 5))
-        self.work_i = np.zeros((m, k.N_PINT_OWN), dtype=np.int32)
-        self.work_pid = np.zeros(m, dtype=np.int64)
+        # the work space; the spatial sort's only when it is on
+        sorted_rows = n if self.iparams[layout.SORT_EVERY] > 0 else 0
+        for name, array in layout.zeros(layout.WORK, {"n": n, "sorted": sorted_rows}).items():
+            setattr(self, name, array)
+        self.la[layout.LA_CUR] = self.la[layout.LA_PREV] = self.la[layout.LA_PREV2] = -1
+        calendar = self.iparams[layout.QUEUE] == layout.QUEUE_CALENDAR
+        self.la[layout.LA_ON] = int(calendar and n >= LOOK_AHEAD_MIN_PARTICLES)
+
+    def engine_arrays(self) -> layout.EngineArrays:
+        """The arrays the kernels take (views, not copies), in their declared order."""
+        return layout.EngineArrays._make(_ENGINE_FIELDS(self))
 
     @property
     def n_particles(self) -> int:
@@ -185,26 +192,26 @@ class State:
     @property
     def box(self) -> tuple[float, float]:
         """Box sides (Lx, Ly) [R]."""
-        return float(self.geo[k.LX]), float(self.geo[k.LY])
+        return float(self.geo[layout.LX]), float(self.geo[layout.LY])
 
     @property
     def local_time(self) -> float:
         """Time since the start of the current bath step [time]."""
-        return float(self.clock[k.K_TIME])
+        return float(self.clock[layout.K_TIME])
 
     @property
     def time(self) -> float:
         """Simulated time since the start [time]."""
-        dt = float(self.params[k.DT])
-        offset = int(self.counters[k.C_STEP_INDEX]) * dt if np.isfinite(dt) else 0.0
+        dt = float(self.params[layout.DT])
+        offset = int(self.counters[layout.C_STEP_INDEX]) * dt if np.isfinite(dt) else 0.0
         return offset + self.local_time
 
     def row_positions(self, wrap: bool = True) -> np.ndarray:
         """Positions at the current time in row (storage) order, (N, 2) [R]."""
-        s = self.local_time - self.pf[:, k.T]
-        r = self.pf[:, k.X : k.Y + 1] + self.pf[:, k.VX : k.VY + 1] * s[:, None]
+        s = self.local_time - self.pf[:, layout.T]
+        r = self.pf[:, layout.X : layout.Y + 1] + self.pf[:, layout.VX : layout.VY + 1] * s[:, None]
         if wrap:
-            r = np.mod(r, self.geo[[k.LX, k.LY]])
+            r = np.mod(r, self.geo[[layout.LX, layout.LY]])
         return r
 
     def positions(self, wrap: bool = True) -> np.ndarray:
@@ -221,12 +228,12 @@ class State:
     def velocities(self) -> np.ndarray:
         """Velocities (constant between events), (N, 2) [R / time], original order."""
         out = np.empty((self.n_particles, 2))
-        out[self.pid] = self.pf[:, k.VX : k.VY + 1]
+        out[self.pid] = self.pf[:, layout.VX : layout.VY + 1]
         return out
 
     def kinetic_energy(self) -> float:
         """Total kinetic energy sum m v^2 / 2 [m R^2 / time^2]."""
-        v = self.pf[:, k.VX : k.VY + 1]
+        v = self.pf[:, layout.VX : layout.VY + 1]
         return 0.5 * float(np.sum(v * v))
 
     def temperature(self) -> float:
@@ -235,7 +242,7 @@ class State:
 
     def momentum(self) -> np.ndarray:
         """Total momentum [m R / time]."""
-        return self.pf[:, k.VX : k.VY + 1].sum(axis=0)
+        return self.pf[:, layout.VX : layout.VY + 1].sum(axis=0)
 
     def to_arrays(self) -> dict:
         """Everything needed to continue bit for bit: array copies, RNG state."""
@@ -245,14 +252,33 @@ class State:
 
     @classmethod
     def from_arrays(cls, arrays: dict) -> State:
-        """Inverse of :meth:`to_arrays` (the bit generator rebuilt from its state)."""
+        """Inverse of :meth:`to_arrays` (the bit generator rebuilt from its state).
+
+        Also reads the arrays of an older drivengas: a ``params`` of
+        :data:`LEGACY_PARAMS` without ``iparams`` is split into the two, and
+        ``accum`` without the later sums gets them as zeros.  Raises
+        ValueError if an array is missing or of the wrong shape or dtype.
+        """
         rng_state = arrays["rng_state"]
         bitgen = getattr(np.random, rng_state["bit_generator"])()
         bitgen.state = rng_state
+        if "iparams" not in arrays and np.size(arrays.get("params", ())) == len(LEGACY_PARAMS):
+            arrays = {**arrays, **_split_legacy_params(np.asarray(arrays["params"]))}
+        missing = [name for name in ARRAY_FIELDS if name not in arrays]
+        if missing:
+            raise ValueError(f"State: no {', '.join(missing)} among the arrays")
         fields = {n: np.array(arrays[n]) for n in ARRAY_FIELDS}
-        # A checkpoint of an older drivengas has fewer sums: the kernels index
-        # accum without bounds checks, so the newer ones start at zero here.
-        missing = k.N_ACCUM - fields["accum"].size
-        if missing > 0:
-            fields["accum"] = np.concatenate([fields["accum"], np.zeros(missing)])
+        # the kernels index accum without bounds checks: the newer sums start at zero
+        short = layout.N_ACCUM - fields["accum"].size
+        if short > 0:
+            fields["accum"] = np.concatenate([fields["accum"], np.zeros(short)])
         return cls(**fields, rng=np.random.Generator(bitgen))
+
+
+def _split_legacy_params(old: np.ndarray) -> dict[str, np.ndarray]:
+    # LEGACY_PARAMS's entries to the float params and the integer iparams, by name
+    out = layout.zeros(("params", "iparams"), {})
+    for position, name in enumerate(LEGACY_PARAMS):
+        target = "params" if name in layout.INDEX_GROUPS["params"][0] else "iparams"
+        out[target][getattr(layout, name)] = old[position]
+    return out

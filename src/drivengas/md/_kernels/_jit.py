@@ -2,7 +2,8 @@
 
 Options (the same for every kernel, so that they can call each other):
 
-- ``cache=True``: compile once per machine (the cache lives beside the sources);
+- cached: compile once per machine (the cache lives beside the sources;
+  see "Caching" below);
 - ``error_model="numpy"``: division by zero gives inf/nan, never a Python
   exception (event times use 1/0 = inf on purpose, and an exception would
   need the GIL);
@@ -18,22 +19,81 @@ Options (the same for every kernel, so that they can call each other):
 
 Numba treats globals as compile-time constants: pass options as arguments.
 
-Caching caveat: numba keys its cache on each kernel's own source file, so a
-change to this wrapper (or to a module a kernel inlines) is not always seen;
-after editing options here delete ``src/drivengas/md/_kernels/__pycache__``.
+Caching: numba keys a kernel's cache on its own source file alone (its
+modification time and size, and the function's bytecode), so a change to a
+helper it inlines from another module, or to a constant of :mod:`.layout`,
+would go unseen and the stale machine code would run (numba's documentation,
+"Cache invalidation"; numba issue #1833).  Every kernel made here
+therefore carries :class:`KernelCache`, which adds a digest of all the
+sources of this package (:func:`sources_digest`) to that stamp: an edit to
+any of them recompiles every kernel once (about 20 s for the event loop).
+Kernels defined elsewhere with this wrapper (tests, benchmarks) get the same
+guard.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
+from pathlib import Path
 from typing import Any
 
 import numba
 from llvmlite import ir
 from numba.core import cgutils, types
+from numba.core.caching import FunctionCache, IndexDataCacheFile
 from numba.core.extending import intrinsic
 from numba.np.arrayobj import populate_array
 
 CACHE_LINE = 64  # bytes: the rows' alignment (md/state.py) and the hints' unit (prefetch)
+
+KERNEL_SOURCES = Path(__file__).resolve().parent
+"""The folder whose Python sources every kernel's cache depends on."""
+
+
+@functools.cache
+def sources_digest(folder: Path = KERNEL_SOURCES) -> str:
+    """SHA-256 of the names and contents of the ``*.py`` files in ``folder`` (hex).
+
+    Read once per process and folder (~2 ms for this package).
+    """
+    h = hashlib.sha256()
+    for path in sorted(folder.glob("*.py")):
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+class KernelCache(FunctionCache):
+    """numba's on-disk cache of one kernel, fresh only while the kernel sources are unchanged.
+
+    The index's stamp, (mtime, size) of the kernel's own file, becomes that
+    and :func:`sources_digest` of :attr:`sources`: when any source changes,
+    the index is discarded on load and the kernel compiled afresh, and its
+    data files are overwritten in turn (as numba does for an edit of the
+    kernel's own file), so stale entries do not pile up.
+    """
+
+    sources: Path = KERNEL_SOURCES
+
+    def __init__(self, py_func) -> None:
+        super().__init__(py_func)
+        stamp = (self._impl.locator.get_source_stamp(), sources_digest(self.sources))
+        self._cache_file = IndexDataCacheFile(
+            cache_path=self._cache_path,
+            filename_base=self._impl.filename_base,
+            source_stamp=stamp,
+        )
+
+
+def cached(dispatcher, cache_class: type[FunctionCache] = KernelCache):
+    """Give a numba dispatcher ``cache_class`` as its on-disk cache; returns it.
+
+    What ``cache=True`` does (``Dispatcher.enable_caching``), with another
+    class.  A plain function (``NUMBA_DISABLE_JIT=1``) is returned as it is.
+    """
+    if isinstance(dispatcher, numba.core.dispatcher.Dispatcher):
+        dispatcher._cache = cache_class(dispatcher.py_func)  # type: ignore[attr-defined]
+    return dispatcher
 
 
 def jit(func=None, *, allocates: bool = False, inline: str = "never"):
@@ -54,14 +114,15 @@ def jit(func=None, *, allocates: bool = False, inline: str = "never"):
         (``benchmarks/ab.py``, five processes: 0.978-0.990;
         ``benchmarks/README.md``, eleventh round).
     """
-    options: dict[str, Any] = dict(cache=True, error_model="numpy", fastmath=False, nogil=True)
+    # cache=True's work done by cached(): numba's cache with the sources' digest
+    options: dict[str, Any] = dict(error_model="numpy", fastmath=False, nogil=True)
     if inline == "always":
         options["forceinline"] = True
     if not allocates:
         options["_nrt"] = False
     if func is None:
-        return lambda f: numba.njit(**options)(f)  # type: ignore[call-overload]
-    return numba.njit(**options)(func)  # type: ignore[call-overload]
+        return lambda f: cached(numba.njit(**options)(f))  # type: ignore[call-overload]
+    return cached(numba.njit(**options)(func))  # type: ignore[call-overload]
 
 
 @intrinsic(prefer_literal=True)

@@ -4,7 +4,7 @@ Contract: particle i's event time ``pf[i, QKEY]`` falls in the absolute bin
 B = floor(key / w) and the particle sits in the doubly linked list of bucket
 B mod nb (``qhead`` and the links ``pint[i, QNEXT]``, ``pint[i, QPREV]``);
 key = inf means no event (not in any list).  ``pf`` and ``pint`` are the
-engine's particle rows (:mod:`.engine`): the queue keeps its data there.
+engine's particle rows (:mod:`.layout`): the queue keeps its data there.
 The bin is recomputed from the key when needed rather than stored.
 :func:`cq_top` returns the particle with the earliest event without removing
 it; :func:`cq_update` moves a particle to its new key; :func:`cq_fill`
@@ -29,13 +29,10 @@ import math
 from numba import int64, uint64
 
 from drivengas.md._kernels._jit import jit, prefetch
+from drivengas.md._kernels.layout import QKEY, QNEXT, QPREV
 from drivengas.md._kernels.links import link, unlink, unlink_cold
 
 INF = math.inf
-
-# where the queue keeps its data in the particle rows (engine.py)
-QKEY = 7  # column of the float64 rows pf: the event time
-QNEXT, QPREV = 10, 11  # columns of the int32 rows pint: the bucket-list links
 
 
 @jit(inline="always")
@@ -48,7 +45,7 @@ def _bucket(key, qhead, inv_w):
 def cq_prefetch(key, qhead, inv_w):
     """Hint the caches to fetch the list head of the bucket a key will be linked into.
 
-    For a link that follows later (:mod:`.engine` issues it before the
+    For a link that follows later (:mod:`.predict` issues it before the
     neighbour scan); ``inf`` hints bucket 0, harmlessly.
     """
     prefetch(qhead, _bucket(key if key < INF else 0.0, qhead, inv_w))

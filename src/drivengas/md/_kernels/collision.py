@@ -75,7 +75,7 @@ def may_meet(b, c, window):
     difference, and 0 only for equal operands), then ``c == -2 b window``.
     Written as ``(b < 0) & (c <= -2 b window)``, LLVM split it into two
     branches, the first on the sign of b: a coin flip the predictor cannot
-    learn, for every pair of the rebuild's search (:mod:`.engine`; 1.07x on
+    learn, for every pair of the rebuild's search (:mod:`.bath`; 1.07x on
     the driven reference, ``benchmarks/README.md``, fifteenth round).  It
     also lets by pairs with b = -0.0, and with b >= 0 if c = -2 b window
     exactly; for those :func:`pair_time` is inf.  Exact unless -2 b window

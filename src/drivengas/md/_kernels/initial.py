@@ -10,17 +10,18 @@ from __future__ import annotations
 import numpy as np
 
 from drivengas.md._kernels._jit import jit
+from drivengas.md._kernels.cells import wrap
 from drivengas.md._kernels.collision import ellipse_distance
-from drivengas.md._kernels.engine import IA, IB, ICOS, IKIND, ISIN, IX, IY, _wrap
+from drivengas.md._kernels.layout import DISK, IA, IB, ICOS, IKIND, ISIN, IX, IY
 
 
 @jit(allocates=True)
 def _clear(x, y, intr, Lx, Ly, clearance):
     """Check that a point is at least ``clearance`` from every intruder's surface."""
     for k in range(intr.shape[0]):
-        dx = _wrap(x - intr[k, IX], Lx)
-        dy = _wrap(y - intr[k, IY], Ly)
-        if intr[k, IKIND] == 0.0:
+        dx = wrap(x - intr[k, IX], Lx)
+        dy = wrap(y - intr[k, IY], Ly)
+        if intr[k, IKIND] == DISK:
             reach = intr[k, IA] + clearance
             if dx * dx + dy * dy < reach * reach:
                 return False
@@ -57,7 +58,7 @@ def rsa(n, Lx, Ly, R, intr, rng, max_attempts, out):
     Lx, Ly, R : float
         Box sides and disk radius [R].
     intr : numpy.ndarray
-        Intruder table (see :mod:`.engine`); disks keep clear of them.
+        Intruder table (see :mod:`.layout`); disks keep clear of them.
     rng : numpy.random.Generator
         Source of the trial points (x then y, uniform).
     max_attempts : int
@@ -100,8 +101,8 @@ def rsa(n, Lx, Ly, R, intr, rng, max_attempts, out):
                 xx = (cx + ddx) % ncx
                 j = heads[yy * ncx + xx]
                 while j >= 0:
-                    dx = _wrap(out[j, 0] - x, Lx)
-                    dy = _wrap(out[j, 1] - y, Ly)
+                    dx = wrap(out[j, 0] - x, Lx)
+                    dy = wrap(out[j, 1] - y, Ly)
                     if dx * dx + dy * dy < sigma * sigma:
                         ok = False
                         break

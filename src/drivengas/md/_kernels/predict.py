@@ -1,0 +1,304 @@
+"""Prediction: a disk's next collision candidate and cell crossing, after an event.
+
+Contract: :func:`predict` finds afresh the earliest collision of particle i
+with the disks of its 3 x 3 cells and the intruders listed in its own cell,
+and its next crossing, before the horizon (the end of the bath step);
+:func:`cross` moves i into the cell it crosses into and scans only the
+three newly entered cells, keeping the candidate it had.  Both store the
+candidate (kind, partner, partner's counter, time) and the crossing in i's
+rows and return its queue key, the earlier of the two.
+
+Intruders are listed in every cell their R-offset shape overlaps (CSR
+arrays ``cstart``, ``clist``); a particle checks only the intruders of its
+own cell (at contact its centre lies in a cell that lists the intruder).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drivengas.md._kernels._jit import jit
+from drivengas.md._kernels.calendar import cq_prefetch
+from drivengas.md._kernels.cells import (
+    crossing_time,
+    gather,
+    list_head,
+    neighbourhood,
+    step_cell,
+    step_of,
+    wrap,
+)
+from drivengas.md._kernels.collision import (
+    ELLIPSE_MAXITER,
+    ellipse_time,
+    pair_time,
+    pair_time_before,
+)
+from drivengas.md._kernels.layout import (
+    C_ELLIPSE,
+    CELL,
+    CT,
+    CX,
+    CY,
+    DISK,
+    IA,
+    IB,
+    ICOS,
+    IKIND,
+    INTRUDER,
+    ISIN,
+    IX,
+    IY,
+    KIND,
+    LX,
+    LY,
+    NCOLL,
+    NCX,
+    NCY,
+    NEXT,
+    NONE,
+    PARTICLE,
+    PARTNER,
+    PCOUNT,
+    PREV,
+    RAD,
+    SIG2,
+    VX,
+    VY,
+    XDIR,
+    XT,
+    T,
+    X,
+    Y,
+)
+from drivengas.md._kernels.links import link, unlink, unlink_cold
+
+INF = np.inf
+# "no partner to exclude", an int64 and not the literal -1, which would make
+# a signature of its own (engine.py, "Compilation")
+NO_PARTNER = np.int64(-1)
+
+
+@jit(inline="always")
+def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo):
+    """Earliest collision before ``best`` of a particle i with the lists at ``heads[:m]``.
+
+    i is at (xi, yi) with velocity (vxi, vyi) at time t.  Returns (time,
+    partner), (``best``, -1) if none.  The lists are walked
+    in that order, each from its head, so that ties resolve as a walk cell
+    by cell would.
+
+    No test skips i itself (it sits in one of the lists, at a place the
+    branch predictor cannot learn; measured 1.01-1.03x): its separation
+    and relative velocity are exactly zero, so its pair time is inf.  The
+    partner to exclude (``excl``) is masked at the comparison instead.
+    """
+    partner = -1
+    Lx = geo[LX]
+    Ly = geo[LY]
+    sigma2 = geo[SIG2]
+    for q in range(m):
+        j = heads[q]
+        while j >= 0:
+            s = t - pf[j, T]
+            dx = wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
+            dy = wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
+            dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
+            tc = t + dt
+            if (tc < best) & (j != excl):
+                best = tc
+                partner = j
+            j = pint[j, NEXT]
+    return best, partner
+
+
+@jit(inline="always")
+def scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo, counters):
+    """Earliest collision with the intruders listed in cell cc before ``best``."""
+    Lx = geo[LX]
+    Ly = geo[LY]
+    R = geo[RAD]
+    found = -1
+    for m in range(cstart[cc], cstart[cc + 1]):
+        k = clist[m]
+        if k == excl:
+            continue
+        dx = wrap(xi - intr[k, IX], Lx)
+        dy = wrap(yi - intr[k, IY], Ly)
+        if intr[k, IKIND] == DISK:
+            reach = intr[k, IA] + R
+            dt = pair_time(dx, dy, vxi, vyi, reach * reach)
+        else:
+            dt, _, _, it = ellipse_time(
+                dx,
+                dy,
+                vxi,
+                vyi,
+                intr[k, IA],
+                intr[k, IB],
+                intr[k, ICOS],
+                intr[k, ISIN],
+                R,
+                best - t,
+            )
+            if it > ELLIPSE_MAXITER:
+                counters[C_ELLIPSE] += 1
+        tc = t + dt
+        if tc < best:
+            best = tc
+            found = k
+    return best, found
+
+
+@jit(inline="always")
+def predict(
+    i,
+    t,
+    excl_p,
+    excl_w,
+    horizon,
+    pf,
+    pint,
+    cell_head,
+    geo,
+    gi,
+    intr,
+    cstart,
+    clist,
+    counters,
+    heads,
+    qhead,
+    inv_w,
+    hint,
+):
+    """Predict particle i afresh at time t: 3x3 cells, own cell's intruders, crossing.
+
+    ``excl_p`` / ``excl_w``: the partner / intruder i has just collided with
+    (a pair that just collided cannot meet again before another event).
+    ``qhead``, ``inv_w``, ``hint``: the calendar, for the prefetch of the
+    bucket of the crossing time (``hint`` True).
+    Returns the new heap key.
+    """
+    s = t - pf[i, T]
+    vxi = pf[i, VX]
+    vyi = pf[i, VY]
+    xi = pf[i, X] + vxi * s
+    yi = pf[i, Y] + vyi * s
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    c = np.int64(pint[i, CELL])
+    cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
+    cy = pint[i, CY]
+    # the crossing first: with ``hint`` (large N, calendar) the bucket its
+    # time falls in is prefetched while the cells are scanned, for the link
+    # into the queue that follows (right for the ~2 in 3 events that are
+    # crossings; measured 1.07x at N = 10^6)
+    xt = crossing_time(i, t, horizon, pf, pint, geo)
+    if hint:
+        cq_prefetch(xt, qhead, inv_w)
+    xw, xe, rs, rc, rn = neighbourhood(cx, cy, ncx, ncy)
+    m = np.int64(0)  # typed, as every later m: one copy of gather
+    m = gather(list_head(cell_head, rs + xw), heads, m)
+    m = gather(list_head(cell_head, rs + cx), heads, m)
+    m = gather(list_head(cell_head, rs + xe), heads, m)
+    m = gather(list_head(cell_head, rc + xw), heads, m)
+    m = gather(list_head(cell_head, rc + cx), heads, m)
+    m = gather(list_head(cell_head, rc + xe), heads, m)
+    m = gather(list_head(cell_head, rn + xw), heads, m)
+    m = gather(list_head(cell_head, rn + cx), heads, m)
+    m = gather(list_head(cell_head, rn + xe), heads, m)
+    best, partner = scan_lists(heads, m, t, xi, yi, vxi, vyi, excl_p, horizon, pf, pint, geo)
+    kind = NONE
+    if partner >= 0:
+        kind = PARTICLE
+    # without intruders cstart is not read at all: at N = 10^6 it is 13 MB,
+    # and its lookup was a cache miss on every prediction (9 % of the samples)
+    if (intr.shape[0] > 0) and (cstart[c + 1] > cstart[c]):
+        best, k = scan_intruders(
+            c, t, xi, yi, vxi, vyi, excl_w, best, intr, cstart, clist, geo, counters
+        )
+        if k >= 0:
+            kind = INTRUDER
+            partner = k
+    pint[i, KIND] = kind
+    if kind == NONE:
+        pf[i, CT] = INF
+    else:
+        pf[i, CT] = best
+        pint[i, PARTNER] = partner
+        if kind == PARTICLE:
+            pint[i, PCOUNT] = pint[partner, NCOLL]
+    pf[i, XT] = xt
+    return min(pf[i, CT], xt)
+
+
+@jit(inline="always")
+def cross(
+    i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, counters, heads, qhead, inv_w,
+    hint,
+):  # fmt: skip
+    """Move i into the next cell, scan only the newly entered cells; return the key."""
+    s = t - pf[i, T]
+    pf[i, X] += pf[i, VX] * s
+    pf[i, Y] += pf[i, VY] * s
+    pf[i, T] = t
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    c = np.int64(pint[i, CELL])
+    cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
+    cy = pint[i, CY]
+    if hint:  # large N: the old cell's head is likely not cached
+        unlink_cold(i, cell_head, c, pint, NEXT, PREV)
+    else:
+        unlink(i, cell_head, c, pint, NEXT, PREV)
+    # only the rare wrap at the box edge branches
+    sx, sy = step_of(pint[i, XDIR])
+    cx, x = step_cell(cx + sx, ncx, pf[i, X], geo[LX])
+    cy, y = step_cell(cy + sy, ncy, pf[i, Y], geo[LY])
+    pf[i, X] = x
+    pf[i, Y] = y
+    c = cy * ncx + cx
+    pint[i, CELL] = c
+    pint[i, CX] = cx
+    pint[i, CY] = cy
+    link(i, cell_head, c, pint, NEXT, PREV)
+    xt = crossing_time(i, t, horizon, pf, pint, geo)
+    if hint:  # as in predict
+        cq_prefetch(xt, qhead, inv_w)
+    # the three newly entered cells: one step further in the direction of motion
+    best = min(pf[i, CT], horizon)
+    xi = pf[i, X]
+    yi = pf[i, Y]
+    vxi = pf[i, VX]
+    vyi = pf[i, VY]
+    ax = sx * sx
+    ay = sy * sy
+    m = np.int64(0)
+    for q in range(-1, 2):
+        xx = cx + sx + q * ay
+        yy = cy + sy + q * ax
+        if xx < 0:
+            xx += ncx
+        elif xx >= ncx:
+            xx -= ncx
+        if yy < 0:
+            yy += ncy
+        elif yy >= ncy:
+            yy -= ncy
+        m = gather(list_head(cell_head, yy * ncx + xx), heads, m)
+    best, partner = scan_lists(heads, m, t, xi, yi, vxi, vyi, NO_PARTNER, best, pf, pint, geo)
+    if partner >= 0:
+        pint[i, KIND] = PARTICLE
+        pint[i, PARTNER] = partner
+        pint[i, PCOUNT] = pint[partner, NCOLL]
+        pf[i, CT] = best
+    if (intr.shape[0] > 0) and (cstart[c + 1] > cstart[c]):
+        best, k = scan_intruders(
+            c, t, xi, yi, vxi, vyi, NO_PARTNER, best, intr, cstart, clist, geo, counters
+        )
+        if k >= 0:
+            pint[i, KIND] = INTRUDER
+            pint[i, PARTNER] = k
+            pf[i, CT] = best
+    pf[i, XT] = xt
+    return min(pf[i, CT], xt)
