@@ -152,7 +152,7 @@ class RunResult:
         threshold), and if the colliding pairs are Maxwellian at T (molecular
         chaos), v_n over collisions is distributed as |v_n| exp(-m v_n^2 / 4T),
         so T_coll = T: the mean loss per collision (1 - alpha^2) T of
-        REFERENCE.md section 4.  T_coll / T below 1 means the pairs that
+        ``docs/physics/hydrodynamics.md``, section 3.  T_coll / T below 1 means the pairs that
         collide approach more slowly than uncorrelated ones at the mean
         temperature would.
         """

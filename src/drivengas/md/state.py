@@ -48,7 +48,7 @@ _ENGINE_FIELDS = operator.attrgetter(*(f.name for f in layout.FIELDS))  # one C 
 LOOK_AHEAD_MIN_PARTICLES = 20_000
 """From this N on, the event loop's look-ahead cursor hints the caches.
 
-Measured (``benchmarks/engine.py``, ``benchmarks/README.md`` sixth round):
+Measured (``benchmarks/engine.py``; ``docs/developer/engine.md``):
 1.8x at N = 10^6, 1.06-1.12x at 3 x 10^4, and a loss of 6-13 % at N <=
 10^4, where the data sits in the caches anyway.
 """
@@ -60,8 +60,8 @@ def _cache_aligned(a: np.ndarray, align: int = CACHE_LINE) -> np.ndarray:
     numpy aligns to 16 bytes, so every 64-byte row of ``pf`` spanned two
     cache lines; aligned, each is one line (``pint``'s 48-byte rows span
     1.5 on average either way).  1.03-1.09x at N = 10^6 (three processes of
-    ``benchmarks/ab.py``), no change at N = 3000, where the rows stay in L2
-    (``benchmarks/README.md``, eighth round).
+    ``tools/perf/ab.py``), no change at N = 3000, where the rows stay in L2
+    (``docs/developer/engine.md``).
     """
     if a.ctypes.data % align == 0:
         return a

@@ -111,8 +111,8 @@ def jit(func=None, *, allocates: bool = False, inline: str = "never"):
         ~350 nested call sites its first compilation took 75 s (median of
         three; SSA reconstruction, typing and IR copies of one huge
         function), with LLVM's inlining 34 s, for a loop 1.3 % slower
-        (``benchmarks/ab.py``, five processes: 0.978-0.990;
-        ``benchmarks/README.md``, eleventh round).
+        (``tools/perf/ab.py``, five processes: 0.978-0.990;
+        ``docs/developer/engine.md``).
     """
     # cache=True's work done by cached(): numba's cache with the sources' digest
     options: dict[str, Any] = dict(error_model="numpy", fastmath=False, nogil=True)
@@ -218,8 +218,7 @@ def prefetch(typingctx, a, i):
     last: a 48-byte row of ``pint`` spans two lines every other row, while
     the 64-byte rows of ``pf`` are aligned to lines (``md/state.py``), and
     the second hint to the same line was a wasted slot in the core's full
-    miss buffers (1.02x at N = 10^6, ``benchmarks/README.md``, thirteenth
-    round).
+    miss buffers (1.02x at N = 10^6, ``docs/developer/engine.md``).
     """
     if not (
         isinstance(a, types.Array)

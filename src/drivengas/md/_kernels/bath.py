@@ -99,7 +99,7 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
     Every particle is first advanced to the local time ``t_adv`` and its
     clock set to ``t`` (``t_adv - t``: the shift of the local time origin at
     a bath step); with ``kick`` it then gets its bath kick, Gaussian with
-    variance ``KICK_SIGMA^2`` per component (REFERENCE.md 1.6), drawn x then
+    variance ``KICK_SIGMA^2`` per component (``docs/physics/model.md``, the heat bath), drawn x then
     y for particles 0, 1, ..., N-1 from the PCG64 state ``rng_words``
     (:mod:`.pcg64`), the exact kinetic-energy change added to the injected
     energy.  One pass over the particles instead of two (a

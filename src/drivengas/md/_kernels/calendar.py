@@ -19,7 +19,7 @@ Why links through the particle rows (:mod:`.links`): an unlink or a link is a fe
 which the core does not wait on, and the re-walks of the current bucket hit
 the cache.  Buckets of compact (key, particle) blocks were 1.2-1.9x slower,
 and moving the current bin into a small array gained nothing beyond noise
-(``benchmarks/event_queue.py``).
+(``docs/developer/engine.md``, the queue measured on its own).
 """
 
 from __future__ import annotations
@@ -112,8 +112,7 @@ def cq_top(qhead, pint, pf, qmeta, inv_w, b_last):
         # each difference has the sign of the exact one; a tie is not
         # taken, so ties still go by list order): on the two compares
         # ANDed, x86's float select became a branch, mispredicted on the
-        # entries that win (1.07x at N = 3000, benchmarks/README.md,
-        # fifteenth round).
+        # entries that win (1.07x at N = 3000, docs/developer/engine.md).
         while j >= 0:
             key = pf[j, QKEY]
             d_best = key - best
@@ -145,8 +144,7 @@ def cq_fill(t, keys, qhead, pint, pf, qmeta, inv_w, work):
     least N entries), then linked in the same order: whether a key is
     finite is a coin flip in driven runs (~70 % of the particles have no
     event within a short bath step), and a branch on it was mispredicted
-    on ~0.4 of the particles of each rebuild (``benchmarks/README.md``,
-    seventeenth round).
+    on ~0.4 of the particles of each rebuild (``docs/developer/engine.md``).
     """
     qhead[:] = -1
     m = 0

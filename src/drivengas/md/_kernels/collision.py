@@ -76,7 +76,7 @@ def may_meet(b, c, window):
     Written as ``(b < 0) & (c <= -2 b window)``, LLVM split it into two
     branches, the first on the sign of b: a coin flip the predictor cannot
     learn, for every pair of the rebuild's search (:mod:`.bath`; 1.07x on
-    the driven reference, ``benchmarks/README.md``, fifteenth round).  It
+    the driven reference, ``docs/developer/engine.md``).  It
     also lets by pairs with b = -0.0, and with b >= 0 if c = -2 b window
     exactly; for those :func:`pair_time` is inf.  Exact unless -2 b window
     is a NaN for some b < 0 (-2 b overflowing, |b| >= 2^1023, with a window
@@ -102,7 +102,7 @@ def pair_time_before(dx, dy, dvx, dvy, sigma2, window):
     discriminant in the same compare; 0.985x on the driven reference):
     until a first candidate is found the window is infinite, the combined
     test is the same coin flip, and it is resolved later, after c and the
-    product are known (``benchmarks/README.md``, fifteenth round).
+    product are known (``docs/developer/engine.md``).
     """
     b = dx * dvx + dy * dvy
     c = dx * dx + dy * dy - sigma2

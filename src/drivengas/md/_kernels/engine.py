@@ -39,7 +39,7 @@ the collapse check) first view the rows through
 :func:`~drivengas.md._kernels._jit.fixed_rows`, so that the row widths are
 compile-time constants, and the popped particle is tested for >= 0 once,
 so that numba's negative-index fix-up drops out of its every use
-(``benchmarks/README.md``, fifth round).  The arrays arrive as one tuple,
+(``docs/developer/engine.md``).  The arrays arrive as one tuple,
 read by name once at the top; the helpers called per event take the
 arrays they use, as before (no tuple is passed per event).
 
@@ -53,7 +53,7 @@ typed values (``np.bool_(True)``, ``np.int64(0)``,
 helper, except the list links, one per kind of list (their columns are
 literals).  LLVM still specialises every inlined copy for its constants.
 That took ``Simulation.compile()`` from an empty cache from 36.6 to 20.3 s
-(medians of three; ``benchmarks/README.md``, twelfth round), and a test
+(medians of three; ``docs/developer/engine.md``), and a test
 checks the counts.
 """
 
@@ -355,8 +355,7 @@ def run_events(arrays, rng_words, target_pp, t_end):
                 )
                 # at large N (cursor on) i's calendar link waits until j is
                 # predicted, its bucket hinted now: 1.08x at N = 10^6, while
-                # queue work moved earlier lost (benchmarks/README.md, tenth
-                # round).  The queue sees the same operations in the same order.
+                # queue work moved earlier lost (docs/developer/engine.md).  The queue sees the same operations in the same order.
                 key_i = key
                 if hinting:
                     cq_prefetch(key, qhead, inv_w)

@@ -8,7 +8,7 @@ result (a test runs with it on and off and compares the bits).
 Events popped in time order land at random places in memory, and each
 one's reads are chains of cache misses.  With the cursor on, a collision
 links i into its new calendar bucket only after j has been predicted
-(``benchmarks/README.md``, sixth and tenth rounds).
+(``docs/developer/engine.md``).
 """
 
 from __future__ import annotations
@@ -148,9 +148,9 @@ def look_ahead(la, b_now, qhead, pint, pf, cell_head, cstart, has_intruders, gi)
     Hints only (:func:`~drivengas.md._kernels._jit.prefetch`): every read
     the cursor makes is of a valid index, nothing it does changes a result,
     and an entry that has moved since is merely a wasted hint.  Measured
-    (``benchmarks/README.md``, sixth round): 1.8x at N = 10^6, a loss below
+    (``docs/developer/engine.md``): 1.8x at N = 10^6, a loss below
     N ~ 2 x 10^4, where the data sits in the caches anyway.  Stages 3-4's
-    partner cells: 1.02-1.03x at N = 10^6 (eighth round).
+    partner cells: 1.02-1.03x at N = 10^6.
     """
     q = la[LA_PREV2]
     if q >= 0:

@@ -12,7 +12,7 @@ entry (0.31 disks per cell, 0.73 entries per bucket), so whether i heads
 its list, ends it, or joins an empty one is a coin flip the branch
 predictor cannot learn.  A store that is not needed goes to i's own link,
 which holds that value already (1.031x at N = 3000,
-``benchmarks/README.md``, seventh round).  :func:`unlink_cold` branches
+``docs/developer/engine.md``).  :func:`unlink_cold` branches
 on purpose, for lists whose head is likely not cached.
 """
 
@@ -31,8 +31,7 @@ def unlink(i, heads, slot, pint, next_col, prev_col):
     conditional expressions: LLVM made ``heads[slot] = nx if pv < 0 else
     heads[slot]`` a store under a branch (storing back the value just read
     is a no-op to it), and the index choice below with it, mispredicted on
-    ~0.4 of the calendar's unlinks at N = 3000 (``benchmarks/README.md``,
-    seventeenth round).
+    ~0.4 of the calendar's unlinks at N = 3000 (``docs/developer/engine.md``).
     """
     nx = int64(pint[i, next_col])
     pv = int64(pint[i, prev_col])

@@ -14,7 +14,7 @@ generator through a function pointer for every draw, which cannot be
 inlined.  The 6000 normals of a bath step of 3000 particles took 56 us
 that way, 24 us here (the sign of a draw applied as a factor, not a
 branch, is half of that); the driven reference runs 1.10x faster
-(``benchmarks/README.md``, seventh round).
+(``docs/developer/engine.md``).
 
 The algorithms are numpy's (``numpy/random/src/pcg64/pcg64.h``,
 ``distributions.c``): the 128-bit LCG step ``s <- s M + inc`` with
