@@ -199,7 +199,7 @@ def measure(case: str, sim: Simulation, seconds: float) -> dict:
     }
     if sim.noise > 0:
         out["dt_mean_free_times"] = sim.dt / sim.mean_free_time
-        out["temperature_over_t_ref"] = sim.temperature() / sim.t_ref
+        out["temperature_over_t_ref"] = sim.temperature_with_drift() / sim.t_ref
     return out
 
 

@@ -14,7 +14,7 @@ from drivengas.analysis import (
     velocity_histogram,
 )
 from drivengas.analysis.statistics import gaussian_fit
-from drivengas.analysis.velocity import kinetic_temperature
+from drivengas.analysis.velocity import peculiar_temperature
 from naive import local_sonine_loop
 
 # Error-of-the-error of a blocked estimate with >= 16 blocks is ~ 1/sqrt(2*16) = 18 %.
@@ -164,7 +164,7 @@ def test_ideal_gas_limits():
 def test_sonine_a2_and_histogram():
     rng = np.random.default_rng(6)
     v = rng.normal(0.0, 1.3, (200000, 2)) + [0.5, -0.2]  # drift must not matter
-    assert kinetic_temperature(v) == pytest.approx(1.3**2, rel=0.01)
+    assert peculiar_temperature(v) == pytest.approx(1.3**2, rel=0.01)
     assert abs(sonine_a2_estimate(v)) < 0.01
     # A 50/50 mixture of 2D Maxwellians at T = 1 and 3: <c^2> = 4, <c^4> = 40, so a2 = 1/4.
     mix = np.concatenate((rng.normal(0, 1, (200000, 2)), rng.normal(0, np.sqrt(3), (200000, 2))))

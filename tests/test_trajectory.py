@@ -172,10 +172,10 @@ def test_read_trajectory_dataset_and_selection(written):
     d = xy - record["positions"][2]
     d -= L * np.round(d / L)
     assert np.abs(d).max() < 2e-5
-    from drivengas.analysis.velocity import kinetic_temperature
+    from drivengas.analysis.velocity import peculiar_temperature
 
     assert ds["temperature"].values[3] == pytest.approx(
-        kinetic_temperature(record["velocities"][3]), rel=1e-12
+        peculiar_temperature(record["velocities"][3]), rel=1e-12
     )
     one = read_trajectory(path, frames=-1)
     assert "frame" not in one.dims and int(one["frame"]) == FRAMES - 1

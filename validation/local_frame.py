@@ -36,7 +36,7 @@ import numpy as np
 
 from drivengas.analysis.structure import StructureFactorAccumulator
 from drivengas.config import load_config
-from drivengas.md.runner import build_simulation, kinetic_temperature, t_mf_of
+from drivengas.md.runner import build_simulation, peculiar_temperature, t_mf_of
 from drivengas.reproduce.analysis import measured_structure_force
 from drivengas.theory import hydro
 from drivengas.theory.force import REFERENCE_PHI
@@ -71,7 +71,7 @@ def main() -> None:
     for _ in range(round(args.cpp / args.sample_every)):
         sim.run(collisions=per_sample)
         r, v = sim.positions(), sim.velocities()
-        temperatures.append(kinetic_temperature(v))
+        temperatures.append(peculiar_temperature(v))
         frames["global"].add(r, v)
         for cell in args.cell:
             frames[f"cell {cell:g} R"].add(r, local_frame_velocities(r, v, args.box, cell))

@@ -72,7 +72,7 @@ from typing import Any, Final
 import numpy as np
 import xarray as xr
 
-from drivengas.analysis.velocity import kinetic_temperature
+from drivengas.analysis.velocity import peculiar_temperature
 from drivengas.geometry import Box, Disk, Ellipse, Intruder
 
 TRAJECTORY_NAME: Final = "trajectory.gsd"
@@ -617,7 +617,7 @@ class TrajectoryWriter:
         chunks["particles/velocity"] = v
         chunks[LOG_TIME] = np.array([float(time)], dtype=np.float64)
         chunks[LOG_COLLISIONS] = np.array([int(collisions)], dtype=np.int64)
-        chunks[LOG_TEMPERATURE] = np.array([kinetic_temperature(velocities)])
+        chunks[LOG_TEMPERATURE] = np.array([peculiar_temperature(velocities)])
         if self._frames == 0:
             for key, value in (self.metadata or {}).items():
                 chunks[LOG_PREFIX + key] = np.array([float(value)], dtype=np.float64)

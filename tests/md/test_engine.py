@@ -32,7 +32,7 @@ def test_elastic_undriven_conserves_energy_momentum_and_never_overlaps():
     c = sim.state.counters
     assert c[k.C_PP] == total and c[k.C_WALL] == 0 and c[k.C_ELLIPSE] == 0
     assert c[k.C_EVENTS] == c[k.C_PP] + c[k.C_CROSS] + c[k.C_INVALID] + c[k.C_NULL]
-    assert sim.temperature() == pytest.approx(1.3, rel=1e-12)
+    assert sim.temperature_with_drift() == pytest.approx(1.3, rel=1e-12)
 
 
 def test_same_seed_same_bits_and_chunking_is_invisible():
@@ -195,7 +195,7 @@ def test_pressure_and_collision_frequency_identity_phi_03():
     phi = 0.3
     sim = Simulation(60.0, phi=phi, seed=21)
     sim.run(collisions=100_000)  # forget the RSA start
-    T = sim.temperature()
+    T = sim.temperature_with_drift()
     zs, ws, approach = [], [], []
     for _ in range(8):
         r = sim.run(collisions=100_000)
@@ -227,7 +227,7 @@ def test_driven_steady_temperature_near_t_mf():
     balance = []
     for _ in range(40):
         r = sim.run(collisions=5 * n)
-        temps.append(sim.temperature())
+        temps.append(sim.temperature_with_drift())
         balance.append(abs(r.energy_balance) / (r.energy_injected + r.energy_start))
     ratio = np.mean(temps) / t_mf
     assert 0.98 < ratio < 1.10, ratio
@@ -259,13 +259,13 @@ def test_free_cooling_follows_haffs_law():
             160.0, elastic.n_particles, alpha=alpha, positions=elastic.positions(), seed=seed
         )
         sim.set_velocities(elastic.velocities())
-        T0 = sim.temperature()
+        T0 = sim.temperature_with_drift()
         t0 = 2.0 / float(enskog.cooling_rate(sim.phi, alpha, T0))
         times, temps = [0.0], [T0]
         for _ in range(20):
             sim.run(time=t0 / 40)
             times.append(sim.time)
-            temps.append(sim.temperature())
+            temps.append(sim.temperature_with_drift())
         t, y = np.array(times), np.sqrt(T0 / np.array(temps)) - 1.0
         slope = (t @ y) / (t @ t)
         assert np.max(np.abs(y - slope * t)) < 0.01  # Haff's form (y reaches 0.5)

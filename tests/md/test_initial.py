@@ -11,7 +11,7 @@ def test_initial_states_do_not_overlap_up_to_070(phi):
     sim = Simulation(30.0, phi=phi, intruders=intruders, seed=4, temperature=2.0)
     sim.check_no_overlap()
     assert sim.phi == pytest.approx(phi, abs=np.pi / 800)  # one particle
-    assert sim.temperature() == pytest.approx(2.0)
+    assert sim.temperature_with_drift() == pytest.approx(2.0)
     np.testing.assert_allclose(sim.state.momentum(), 0, atol=1e-10)
     again = Simulation(30.0, phi=phi, intruders=intruders, seed=4, temperature=2.0)
     np.testing.assert_array_equal(sim.positions(), again.positions())
@@ -23,3 +23,18 @@ def test_impossible_state_is_a_clear_error():
         Simulation(30.0, phi=0.71)
     with pytest.raises(ValueError, match="intruder"):
         Simulation(30.0, phi=0.3, intruders=[Disk(15.0, 15.0, 14.0)])
+
+
+def test_temperature_names_say_their_reference_frame():
+    from drivengas.md.simulation import Simulation
+
+    sim = Simulation(40.0, 200, alpha=0.8, noise=1.0, seed=3)
+    v = sim.velocities()
+    drift = 0.5 * float(np.mean(np.sum(v * v, axis=1)))
+    c = v - v.mean(axis=0)
+    assert sim.temperature_with_drift() == pytest.approx(drift, rel=1e-12)
+    assert sim.peculiar_temperature() == pytest.approx(
+        0.5 * float(np.mean(np.sum(c * c, axis=1))), rel=1e-12
+    )
+    with pytest.warns(DeprecationWarning, match="temperature_with_drift"):
+        assert sim.temperature() == sim.temperature_with_drift()

@@ -23,8 +23,14 @@ def peculiar(velocities: ArrayLike) -> np.ndarray:
     return v - v.mean(axis=0)
 
 
-def kinetic_temperature(velocities: ArrayLike, m: float = 1.0) -> float:
-    """T = m <|v - <v>|^2> / 2 [energy] in 2D (k_B = 1)."""
+def peculiar_temperature(velocities: ArrayLike, m: float = 1.0) -> float:
+    """T = m <|v - <v>|^2> / 2 [energy] in 2D (k_B = 1), about the mean velocity.
+
+    The temperature every result of a run reports: the kicks make the gas's
+    mean velocity random-walk, and a drifting gas is not hotter.  The
+    engine's own :meth:`~drivengas.md.simulation.Simulation.temperature_with_drift`
+    includes the drift.
+    """
     c = peculiar(velocities)
     return 0.5 * m * float(np.mean(np.sum(c * c, axis=1)))
 
@@ -45,7 +51,7 @@ def velocity_histogram(
     exp(-c^2/2) / sqrt(2 pi).
     """
     c = peculiar(velocities)
-    scale = np.sqrt(kinetic_temperature(velocities, m) / m)
+    scale = np.sqrt(peculiar_temperature(velocities, m) / m)
     values = (c / scale).ravel()
     density, edges = np.histogram(values, bins=bins, range=(-extent, extent), density=True)
     return 0.5 * (edges[:-1] + edges[1:]), density

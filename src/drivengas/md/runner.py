@@ -78,7 +78,7 @@ from typing import Any, overload
 import xarray as xr
 
 from drivengas import io
-from drivengas.analysis.velocity import kinetic_temperature
+from drivengas.analysis.velocity import peculiar_temperature
 from drivengas.config import Config
 from drivengas.md import checkpoint as ckpt
 from drivengas.md.checkpoint import CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME, CheckpointError
@@ -106,7 +106,7 @@ __all__ = [
     "Unfinished",
     "build_simulation",
     "checkpoint_status",
-    "kinetic_temperature",
+    "peculiar_temperature",
     "noise_of",
     "phi_gas",
     "run_context",

@@ -103,6 +103,12 @@ class RunResult:
         Total kinetic energy at the start and end of the call [energy].
     impulse : numpy.ndarray
         (K, 2) impulse received by each intruder [m R / time].
+    angular_impulse : numpy.ndarray
+        (K,) its moment about each intruder's centre, sum of (r - c) x J
+        (z component, positive counter-clockwise) [m R^2 / time].
+    surface_impulse : numpy.ndarray
+        (K, N_SURFACE_BINS) its normal part, sum of |J| binned by the polar
+        angle of the contact point (``_kernels.layout``) [m R / time].
     cpu_seconds : float
         Process CPU time of the call (time.process_time) [s].
     n_particles : int
@@ -126,6 +132,8 @@ class RunResult:
     energy_start: float
     energy_end: float
     impulse: np.ndarray
+    angular_impulse: np.ndarray
+    surface_impulse: np.ndarray
     cpu_seconds: float
     n_particles: int
     box_area: float
@@ -502,9 +510,36 @@ class Simulation:
         """Velocities, (N, 2) [R / time]."""
         return self._state.velocities()
 
+    def temperature_with_drift(self) -> float:
+        """Kinetic energy per particle [energy], the gas's mean velocity included (2D).
+
+        Equal to the temperature of a gas at rest; the temperature a run
+        reports is :meth:`peculiar_temperature`, about the mean velocity.
+        """
+        return self._state.temperature_with_drift()
+
+    def peculiar_temperature(self) -> float:
+        """Kinetic temperature about the gas's mean velocity [energy] (2D, m = 1).
+
+        :func:`drivengas.analysis.velocity.peculiar_temperature` of the
+        current velocities: what ``temperature`` in a run's results means.
+        """
+        from drivengas.analysis.velocity import peculiar_temperature
+
+        return peculiar_temperature(self.velocities())
+
     def temperature(self) -> float:
-        """Kinetic temperature (kinetic energy per particle, 2D) [energy]."""
-        return self._state.temperature()
+        """Deprecated name of :meth:`temperature_with_drift`."""
+        import warnings
+
+        warnings.warn(
+            "Simulation.temperature() includes the gas's drift; call "
+            "temperature_with_drift() for that, or peculiar_temperature() for the "
+            "temperature a run reports",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.temperature_with_drift()
 
     def set_velocities(self, velocities) -> None:
         """Replace all velocities [R / time]; predictions are redone at the next run."""
@@ -554,6 +589,8 @@ class Simulation:
         s.accum[:] = 0.0
         s.clock[:] = 0.0
         s.impulse[:] = 0.0
+        s.angular_impulse[:] = 0.0
+        s.surface_impulse[:] = 0.0
 
     # -- running ------------------------------------------------------------
     def _kernel_args(self, rng_words: np.ndarray, target: int, t_end: float) -> tuple:
@@ -593,6 +630,8 @@ class Simulation:
         c0 = s.counters.copy()
         a0 = s.accum.copy()
         imp0 = s.impulse.copy()
+        ang0 = s.angular_impulse.copy()
+        surf0 = s.surface_impulse.copy()
         t0 = s.time
         e0 = s.kinetic_energy()
         target = int(c0[k.C_PP] + collisions) if collisions is not None else np.iinfo(np.int64).max
@@ -624,6 +663,8 @@ class Simulation:
             energy_start=e0,
             energy_end=s.kinetic_energy(),
             impulse=s.impulse - imp0,
+            angular_impulse=s.angular_impulse - ang0,
+            surface_impulse=s.surface_impulse - surf0,
             cpu_seconds=cpu,
             n_particles=s.n_particles,
             box_area=float(s.geo[k.LX] * s.geo[k.LY]),

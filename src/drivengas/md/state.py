@@ -43,6 +43,9 @@ LEGACY_PARAMS = (
 """What the entries of ``params`` were when it also carried the flags and counts
 as floats (12 entries, no ``iparams``): :meth:`State.from_arrays` converts."""
 
+LATER_FIELDS = ("angular_impulse", "surface_impulse")
+"""Saved arrays that older states lack: :meth:`State.from_arrays` starts them at zero."""
+
 _ENGINE_FIELDS = operator.attrgetter(*(f.name for f in layout.FIELDS))  # one C call per run
 
 LOOK_AHEAD_MIN_PARTICLES = 20_000
@@ -112,6 +115,13 @@ class State:
         intruders listed in each cell (CSR).
     impulse : numpy.ndarray
         (K, 2) impulse received by each intruder since the start [m R / time].
+    angular_impulse : numpy.ndarray
+        (K,) its moment about each intruder's centre, positive counter-clockwise
+        [m R^2 / time].
+    surface_impulse : numpy.ndarray
+        (K, ``layout.N_SURFACE_BINS``) its normal part, binned by the polar
+        angle of the contact point (from an ellipse's major axis, a disk's
+        from x) [m R / time].
     counters, accum, clock : numpy.ndarray
         Event counts, energy and virial sums, local time.
     heads : numpy.ndarray
@@ -146,6 +156,8 @@ class State:
     cstart: np.ndarray
     clist: np.ndarray
     impulse: np.ndarray
+    angular_impulse: np.ndarray
+    surface_impulse: np.ndarray
     counters: np.ndarray
     accum: np.ndarray
     clock: np.ndarray
@@ -236,8 +248,8 @@ class State:
         v = self.pf[:, layout.VX : layout.VY + 1]
         return 0.5 * float(np.sum(v * v))
 
-    def temperature(self) -> float:
-        """Granular temperature T = kinetic energy per particle (2D) [energy]."""
+    def temperature_with_drift(self) -> float:
+        """Kinetic energy per particle [energy], the mean velocity's included (2D)."""
         return self.kinetic_energy() / self.n_particles
 
     def momentum(self) -> np.ndarray:
@@ -256,7 +268,9 @@ class State:
 
         Also reads the arrays of an older drivengas: a ``params`` of
         :data:`LEGACY_PARAMS` without ``iparams`` is split into the two, and
-        ``accum`` without the later sums gets them as zeros.  Raises
+        ``accum`` without the later sums gets them as zeros, and so do the
+        arrays of :data:`LATER_FIELDS` that it lacks (their sums then cover
+        the resumed part only).  Raises
         ValueError if an array is missing or of the wrong shape or dtype.
         """
         rng_state = arrays["rng_state"]
@@ -264,6 +278,10 @@ class State:
         bitgen.state = rng_state
         if "iparams" not in arrays and np.size(arrays.get("params", ())) == len(LEGACY_PARAMS):
             arrays = {**arrays, **_split_legacy_params(np.asarray(arrays["params"]))}
+        intr = np.asarray(arrays.get("intr", np.zeros((0, layout.N_INTR))))
+        k = intr.shape[0] if intr.ndim == 2 else 0
+        later = [name for name in LATER_FIELDS if name not in arrays]
+        arrays = {**arrays, **layout.zeros(later, {"k": k})}
         missing = [name for name in ARRAY_FIELDS if name not in arrays]
         if missing:
             raise ValueError(f"State: no {', '.join(missing)} among the arrays")

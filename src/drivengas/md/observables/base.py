@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 import xarray as xr
 
-from drivengas.analysis.velocity import kinetic_temperature
+from drivengas.analysis.velocity import peculiar_temperature
 from drivengas.config import Config
 
 if TYPE_CHECKING:
@@ -149,7 +149,7 @@ class Step:
         intruders absorb it only in part), and a drifting gas is not hotter;
         :meth:`Simulation.temperature` includes the drift.
         """
-        return kinetic_temperature(self.velocities)
+        return peculiar_temperature(self.velocities)
 
 
 class Observable(ABC):
