@@ -67,7 +67,7 @@ from drivengas.md._kernels._jit import fixed_rows, jit
 from drivengas.md._kernels.bath import bath_step, rebuild
 from drivengas.md._kernels.calendar import cq_prefetch, cq_top, cq_update
 from drivengas.md._kernels.cells import sort_by_cell, wrap
-from drivengas.md._kernels.collision import ellipse_distance, pair_rule, wall_rule
+from drivengas.md._kernels.collision import ellipse_distance, pair_rule, surface_bin, wall_rule
 from drivengas.md._kernels.heap import heap_update
 from drivengas.md._kernels.hints import look_ahead
 from drivengas.md._kernels.layout import (
@@ -184,7 +184,9 @@ def run_events(arrays, rng_words, target_pp, t_end):
         particle's state and pending event), the cell lists, the event
         queue (binary heap, :mod:`.heap`, or calendar queue,
         :mod:`.calendar`, as ``iparams[QUEUE]`` says), the impulse given to
-        each intruder [m R / time], the counters, sums and clock, the
+        each intruder [m R / time], its moment about the intruder's centre
+        [m R^2 / time] and its normal part by contact angle [m R / time]
+        (``surface_impulse``, :func:`.collision.surface_bin`), the counters, sums and clock, the
         look-ahead cursor ``la`` (:mod:`.hints`; on when ``la[LA_ON]`` is 1,
         calendar queue only; its hints change no result), and the work
         space.  Read only: the box and cells, the parameters, the intruders
@@ -211,6 +213,7 @@ def run_events(arrays, rng_words, target_pp, t_end):
     qhead, qmeta, cell_head = arrays.qhead, arrays.qmeta, arrays.cell_head
     geo, gi, params, iparams = arrays.geo, arrays.gi, arrays.params, arrays.iparams
     intr, cstart, clist, impulse = arrays.intr, arrays.cstart, arrays.clist, arrays.impulse
+    angular_impulse, surface_impulse = arrays.angular_impulse, arrays.surface_impulse
     counters, accum, clock = arrays.counters, arrays.accum, arrays.clock
     heads, la = arrays.heads, arrays.la
     dt = params[DT]
@@ -355,7 +358,8 @@ def run_events(arrays, rng_words, target_pp, t_end):
                 )
                 # at large N (cursor on) i's calendar link waits until j is
                 # predicted, its bucket hinted now: 1.08x at N = 10^6, while
-                # queue work moved earlier lost (docs/developer/engine.md).  The queue sees the same operations in the same order.
+                # queue work moved earlier lost (docs/developer/engine.md).  The
+                # queue sees the same operations in the same order.
                 key_i = key
                 if hinting:
                     cq_prefetch(key, qhead, inv_w)
@@ -400,20 +404,28 @@ def run_events(arrays, rng_words, target_pp, t_end):
                 if intr[k, IKIND] == DISK:
                     nx = dx  # unnormalised: wall_rule divides by n . n
                     ny = dy
+                    cu = dx  # the contact point's direction from the centre
+                    cw = dy
                 else:
                     ct = intr[k, ICOS]
                     st = intr[k, ISIN]
-                    _, nu, nw = ellipse_distance(
-                        ct * dx + st * dy, -st * dx + ct * dy, intr[k, IA], intr[k, IB]
-                    )
+                    u = ct * dx + st * dy
+                    w = -st * dx + ct * dy
+                    d, nu, nw = ellipse_distance(u, w, intr[k, IA], intr[k, IB])
                     nx = ct * nu - st * nw
                     ny = st * nu + ct * nw
+                    cu = u - d * nu  # the contact point, in the ellipse's frame
+                    cw = w - d * nw
                 dvx, dvy, loss, ok = wall_rule(pf[i, VX], pf[i, VY], nx, ny, alpha_w, v_thr)
                 if ok:
                     pf[i, VX] += dvx
                     pf[i, VY] += dvy
                     impulse[k, 0] -= dvx
                     impulse[k, 1] -= dvy
+                    # the impulse acts along the normal through the disk's centre:
+                    # about the intruder's centre its moment is (dx, dy) x (-dv)
+                    angular_impulse[k] += dy * dvx - dx * dvy
+                    surface_impulse[k, surface_bin(cu, cw)] += math.sqrt(dvx * dvx + dvy * dvy)
                     accum[A_LOST_WALL] += loss
                     counters[C_WALL] += 1
                 else:
