@@ -69,8 +69,9 @@ def test_plan_cost_matches_a_replica_by_replica_count():
     p = plan_reproduction(SMALL, budget_minutes=3.0, rate=2e5, workers=2)
     assert p.collisions == pytest.approx(_naive_collisions(SMALL, p.collisions_per_particle))
     assert p.collisions_per_particle % SMALL.interval == 0
-    # 6 driven points x 2 replicas, one more reference replica, 3 equilibrium points x 2
-    assert p.runs == 2 * 6 + 1 + 3 * 2
+    # 6 driven points x 2 replicas, one more reference replica, 3 equilibrium points x 2,
+    # 3 alpha_wall points (the fourth is the reference) x 2
+    assert p.runs == 2 * 6 + 1 + 3 * 2 + 3 * 2
     assert not p.short
     # the plan fits the budget (less the reserve) at the assumed efficiency
     assert p.minutes * 60 <= 3.0 * 60 - plan.RESERVE_SECONDS
@@ -253,7 +254,8 @@ def test_small_reproduction_writes_report_figures_and_data(small_reproduction):
     assert set(numbers["figures"]) == {
         "fig2_reference", "fig3a_force_vs_distance", "fig3b_force_vs_phi",
         "fig5_force_vs_eccentricity", "fig6_force_vs_orientation", "fig7_orientation_map",
-        "structure_factors", "pressure_integrand", "bath_step",
+        "structure_factors", "pressure_integrand", "bath_step", "profiles_reference",
+        "boundary_alpha_wall",
     }  # fmt: skip
 
     def refuse(constant):

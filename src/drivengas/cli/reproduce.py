@@ -51,13 +51,14 @@ def reproduce_command(
     """Reproduce the paper: simulations and theory side by side, figures, OUT/report.md.
 
     Runs the paper's Fig. 2 and Fig. 3 simulations, two ellipses at several
-    orientations and the bath-step check, sized to the budget, on Dask; writes
+    orientations, the bath-step check and the force against the gas-intruder
+    restitution alpha_wall (0.6, 0.8, 0.9, 1), sized to the budget, on Dask; writes
     every figure with simulation points on the theory's lines and a report
     with the table paper vs. ours.
     """
     from drivengas.analysis.statistics import few_intervals_note
     from drivengas.reproduce import ReproduceError, reproduce
-    from drivengas.reproduce.report import phi_c_text
+    from drivengas.reproduce.report import boundary_text, phi_c_text
     from drivengas.sweep import dask_client
 
     with user_errors():
@@ -107,6 +108,24 @@ def reproduce_command(
                 "",
             ),  # fmt: skip
             ("T_s / T_MF", pm("temperature"), ""),
+        ]
+        if ref.get("contact_value_enskog") is not None:
+            rows.append(
+                (
+                    f"g(2R) at the reference (Enskog chi {ref['contact_value_enskog']:.4f})",
+                    pm("contact_value"),
+                    "",
+                )
+            )
+        for row in numbers.get("alpha_wall", {}).get("rows", []):
+            rows.append(
+                (
+                    f"(F_B - F_A)/2 at alpha_wall = {row['alpha_wall']:g}",
+                    f"{pm_text(row, 'force')} {few}".rstrip(),
+                    "T_MF/R",
+                )
+            )
+        rows += [
             ("wall time, this invocation", numbers["wall_minutes"], "min"),
             (
                 f"wall time, all {numbers['invocations']} invocation(s)",
@@ -120,4 +139,6 @@ def reproduce_command(
         rows.append(("phi_c simulation", phi_c_text(sim, prefix=""), ""))
         print_table(f"drivengas reproduce -> {out / 'report.md'}", rows)
         typer.echo(numbers["verdict"])
+        if numbers.get("alpha_wall", {}).get("rows"):
+            typer.echo(boundary_text(numbers["alpha_wall"]))
     report_failures(numbers["failures"])

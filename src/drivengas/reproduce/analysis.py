@@ -6,7 +6,9 @@ force in every reading at the same state; :func:`sign_change`,
 :func:`reading_support`, :func:`reading_separation`, :func:`decide_reading`
 and :func:`orientation_ratios` derive the report's comparisons from such
 tables; :func:`measured_structure_force` puts the simulation's own structure
-factors through the theory's force recipe.
+factors through the theory's force recipe; :func:`pool_profiles`,
+:func:`add_contact_profiles` and :func:`boundary_dependence` give the gas at
+the intruders and the force's dependence on the gas-intruder restitution.
 
 Combining replicas.  Each replica's mean has a block-averaged standard error
 sigma_r (correlation in time, :func:`drivengas.analysis.statistics.block_average`).
@@ -35,6 +37,14 @@ apart from every other reading, and its chi^2 is smaller than each other's by
 the statistics needed are estimated from the present errors, which shrink
 as 1 / sqrt(intervals).  A sign change of the force along the phi study
 gives phi_c only when it is significant (:func:`sign_change`).
+
+The intruders' boundary.  The theory has no gas-intruder restitution
+alpha_wall; the simulated force at each alpha_wall is compared with the one
+at the elastic wall, alpha_wall = 1 (:func:`boundary_dependence`).  The
+points are independent simulations, so the difference F - F_1 has the error
+sqrt(e^2 + e_1^2), and the force depends on alpha_wall only where that
+difference exceeds :data:`VERDICT_SIGMAS` = 3 of its standard errors with
+reliable errors, the rule that tells two theory readings apart.
 
 Theory at a simulated state.  The theory is evaluated at the gas's own area
 fraction phi_gas = N pi R^2 / (box area - intruder area) (the one T_MF is
@@ -308,7 +318,7 @@ def study_table(
     the combined mean (``name``), its error (``name_err``), the replicas'
     chi^2 (``name_chi2``) and the finished replicas (``n_replicas``);
     ``theory_force`` (reading, point).  Coordinates: the grid's, plus
-    ``phi_gas``, ``n_particles``, ``dt``, ``distance`` and the orientations
+    ``phi_gas``, ``n_particles``, ``dt``, ``alpha_wall``, ``distance`` and the orientations
     ``theta_a``, ``theta_b`` [degrees; NaN for disks].
     """
     flat = _flat(sweep, merged)
@@ -364,6 +374,7 @@ def study_table(
         "phi_gas": ("point", [gas_phi(c) for c in configs], {"units": "1"}),
         "n_particles": ("point", [c.n_particles for c in configs]),
         "dt": ("point", [c.dt for c in configs], {"units": "mean free times"}),
+        "alpha_wall": ("point", [c.alpha_wall for c in configs], {"units": "1"}),
     }
     for coord_name, units in (("distance", "R"), ("theta_a", "degree"), ("theta_b", "degree")):
         coords[coord_name] = (
@@ -820,3 +831,230 @@ def orientation_ratios(
             row["theory_ratio"] = {}
         rows.append(row)
     return rows
+
+
+# --------------------------------------------------------------------------- the intruders' gas
+
+PROFILE_VARIABLES = ("density_profile", "temperature_profile", "axis_density",
+                     "axis_temperature", "pair_correlation")  # fmt: skip
+"""Result variables (each with its ``_err`` twin) that :func:`pool_profiles` combines."""
+PROFILE_ATTRS = ("temperature", "contact_value")
+"""Summary attributes (each with its ``_err`` twin) that :func:`pool_profiles` combines."""
+
+
+def pool_profiles(runs: Sequence[xr.Dataset]) -> xr.Dataset | None:
+    """The gas at the intruders of one state point, its replicas combined.
+
+    Every variable of :data:`PROFILE_VARIABLES` that all ``runs`` (replica
+    results of one state point, ``result.nc``) hold, combined bin by bin
+    (:func:`combine_replicas`: the plain mean, error sqrt(sum sigma_r^2) / R),
+    with the bin areas and coordinates of the first run; the attributes
+    ``phi_gas``, ``config_toml``, ``t_mf`` of the first run and the combined
+    :data:`PROFILE_ATTRS` (T_s [T_MF], the contact value g(2R)), with
+    ``contact_value_enskog`` and ``n_replicas``.  The result reads as a
+    single run's to :func:`drivengas.plot.figure_profiles`.  None when no
+    run has ``density_profile``.
+    """
+    runs = [run for run in runs if "density_profile" in run]
+    if not runs:
+        return None
+    first = runs[0]
+    data: dict[str, Any] = {}
+    for name in PROFILE_VARIABLES:
+        if not all(name in run and f"{name}_err" in run for run in runs):
+            continue
+        mean, err = combine_runs(runs, name)
+        var = first[name]
+        data[name] = (var.dims, mean, dict(var.attrs))
+        data[f"{name}_err"] = (var.dims, err, dict(first[f"{name}_err"].attrs))
+    for name in ("surface_bin_area", "axis_bin_area"):
+        if name in first:
+            data[name] = first[name].variable.copy()
+    pooled = xr.Dataset(data)
+    dims = set(pooled.dims)
+    pooled = pooled.assign_coords(
+        {k: c.variable for k, c in first.coords.items() if set(c.dims) <= dims}
+    )
+    attrs: dict[str, Any] = {
+        k: first.attrs[k]
+        for k in ("phi_gas", "config_toml", "t_mf", "contact_value_enskog")
+        if k in first.attrs
+    }
+    for name in PROFILE_ATTRS:  # summary attributes (a run may hold a series of that name)
+        if all(name in run.attrs and f"{name}_err" in run.attrs for run in runs):
+            mean, err, _, _ = combine_replicas(
+                np.array([float(run.attrs[name]) for run in runs]),
+                np.array([float(run.attrs[f"{name}_err"]) for run in runs]),
+            )
+            attrs[name], attrs[f"{name}_err"] = float(mean), float(err)
+    attrs["n_replicas"] = len(runs)
+    return pooled.assign_attrs(attrs)
+
+
+def contact_profiles(runs: Sequence[xr.Dataset]) -> dict[str, np.ndarray] | None:
+    """Density [1/R^2] and temperature [T_MF] of the gas at each intruder's surface.
+
+    The first surface-distance bin of ``density_profile`` and
+    ``temperature_profile`` (centres from 1 R, contact, to 1.5 R from the
+    surface), replicas combined (:func:`pool_profiles`).  Returns
+    ``density``, ``density_err``, ``temperature``, ``temperature_err`` over
+    the intruders, and ``range`` [lower, upper] of the bin [R]; None
+    without profiles.
+    """
+    pooled = pool_profiles(runs)
+    if pooled is None or "temperature_profile" not in pooled:
+        return None
+    first = pooled.isel(surface_distance=0)
+    lower, upper = (
+        float(first[f"surface_distance_{edge}"]) if f"surface_distance_{edge}" in first.coords
+        else math.nan
+        for edge in ("lower", "upper")
+    )  # fmt: skip
+    return {
+        "density": first["density_profile"].values,
+        "density_err": first["density_profile_err"].values,
+        "temperature": first["temperature_profile"].values,
+        "temperature_err": first["temperature_profile_err"].values,
+        "range": np.array([lower, upper]),
+    }
+
+
+def add_contact_profiles(
+    table: xr.Dataset, runs_by_point: Sequence[Sequence[xr.Dataset]], intruders: int = 2
+) -> xr.Dataset:
+    """A study table with the gas at each intruder's surface at every point.
+
+    The first bin of each point's profiles (:func:`contact_profiles`).
+
+    ``runs_by_point[j]``: the replica results of point j.  Adds
+    ``contact_density`` [1/R^2] and ``contact_temperature`` [T_MF] with
+    ``_err`` over (point, intruder), NaN where a point has no profiles, and
+    ``contact_density_gas`` = phi_gas / pi, the gas's mean density N / free
+    area [1/R^2], to compare them with.
+    """
+    n = table.sizes["point"]
+    values = {k: np.full((n, intruders), np.nan) for k in
+              ("density", "density_err", "temperature", "temperature_err")}  # fmt: skip
+    ranges = np.full(2, np.nan)
+    for j, runs in enumerate(runs_by_point):
+        contact = contact_profiles(runs)
+        if contact is None:
+            continue
+        for key, array in values.items():
+            array[j, : contact[key].size] = contact[key][:intruders]
+        ranges = contact["range"]
+    dims = ("point", "intruder")
+    bin_note = f" (centres {ranges[0]:g} to {ranges[1]:g} R from the surface)"
+    n_units, t_units = {"units": "1/R^2"}, {"units": "T_MF"}
+    return table.assign(
+        contact_density=(dims, values["density"], {**n_units, "long_name":
+                         "gas density at each intruder's surface" + bin_note}),
+        contact_density_err=(dims, values["density_err"], n_units),
+        contact_temperature=(dims, values["temperature"], {**t_units, "long_name":
+                             "gas temperature at each intruder's surface" + bin_note}),
+        contact_temperature_err=(dims, values["temperature_err"], t_units),
+        contact_density_gas=("point", table["phi_gas"].values / math.pi, {**n_units,
+                             "long_name": "the gas's mean density N / free area"}),
+    ).assign_coords(intruder=("intruder", ["A", "B"][:intruders]))  # fmt: skip
+
+
+ELASTIC_WALL = 1.0
+"""alpha_wall of the elastic wall, the point the boundary study compares with."""
+
+
+def boundary_dependence(
+    table: xr.Dataset,
+    observable: str = "force_antisymmetric",
+    error_scale: float = 1.0,
+    sigmas: float = VERDICT_SIGMAS,
+) -> dict[str, Any]:
+    """The force at each alpha_wall against that at the elastic wall (module docstring).
+
+    ``table``: the boundary study (coordinate ``alpha_wall`` over ``point``,
+    :func:`study_table`).  The comparisons (``difference_err``, ``sigmas``,
+    ``ratio_err``, ``elastic_sigmas``) take the errors multiplied by
+    ``error_scale`` (:func:`replica_scatter`); ``force_err`` is the plain one.
+    The ratio F / F_1 has the first-order error |F / F_1| sqrt((e / F)^2 +
+    (e_1 / F_1)^2), meaningful when F_1 is itself clear of zero
+    (``elastic_sigmas`` > ``sigmas``).
+
+    Returns
+    -------
+    dict
+        ``rows`` (ascending alpha_wall): ``alpha_wall``, ``force``,
+        ``force_err``, ``intervals_per_replica``, ``difference`` F - F_1 and
+        ``difference_err``, ``sigmas`` |F - F_1| / its error, ``differs``
+        (beyond ``sigmas`` with at least
+        :data:`~drivengas.analysis.statistics.MIN_INTERVALS_FOR_ERRORS`
+        intervals per replica at both points), ``ratio``, ``ratio_err``;
+        ``elastic`` (the row of alpha_wall = 1, or None), ``elastic_sigmas``
+        (|F_1| / e_1), ``depends`` (some row differs), ``reliable`` (every
+        row has reliable errors), ``sigmas``, ``error_scale`` and
+        ``criterion`` in words.
+    """
+    aw = np.asarray(table["alpha_wall"].values, dtype=float)
+    force = np.asarray(table[observable].values, dtype=float)
+    plain = np.asarray(table[f"{observable}_err"].values, dtype=float)
+    err = plain * error_scale
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per_replica = table["intervals"].values / table["n_replicas"].values
+    elastic = np.flatnonzero(np.isclose(aw, ELASTIC_WALL))
+    i1 = int(elastic[0]) if elastic.size else None
+    rows = []
+    for j in np.argsort(aw):
+        f, e = float(force[j]), float(err[j])
+        n = float(per_replica[j])
+        row: dict[str, Any] = {
+            "alpha_wall": float(aw[j]),
+            "force": f,
+            "force_err": float(plain[j]),
+            "intervals_per_replica": int(n) if math.isfinite(n) else None,
+            "difference": math.nan,
+            "difference_err": math.nan,
+            "sigmas": math.nan,
+            "differs": False,
+            "ratio": math.nan,
+            "ratio_err": math.nan,
+        }
+        if i1 is not None and j != i1:
+            f1, e1, n1 = float(force[i1]), float(err[i1]), float(per_replica[i1])
+            diff, diff_err = f - f1, math.hypot(e, e1)
+            row.update(difference=diff, difference_err=diff_err)
+            if diff_err > 0:
+                row["sigmas"] = abs(diff) / diff_err
+                row["differs"] = bool(
+                    row["sigmas"] > sigmas and min(n, n1) >= MIN_INTERVALS_FOR_ERRORS
+                )
+            if f1 != 0.0:
+                ratio = f / f1
+                row["ratio"] = ratio
+                row["ratio_err"] = (
+                    abs(ratio) * math.hypot(e / f, e1 / f1) if f != 0.0 else abs(e / f1)
+                )
+        elif i1 is not None:
+            row.update(difference=0.0, difference_err=0.0, ratio=1.0, ratio_err=0.0)
+        rows.append(row)
+    elastic_row = next((r for r in rows if math.isclose(r["alpha_wall"], ELASTIC_WALL)), None)
+    elastic_sigmas = (
+        abs(float(force[i1])) / float(err[i1]) if i1 is not None and err[i1] > 0 else math.nan
+    )
+    reliable = all(
+        r["intervals_per_replica"] is not None
+        and r["intervals_per_replica"] >= MIN_INTERVALS_FOR_ERRORS
+        for r in rows
+    )
+    return {
+        "observable": observable,
+        "rows": rows,
+        "elastic": elastic_row,
+        "elastic_sigmas": float(elastic_sigmas),
+        "depends": any(r["differs"] for r in rows),
+        "reliable": reliable,
+        "sigmas": float(sigmas),
+        "error_scale": float(error_scale),
+        "criterion": (
+            f"the force depends on alpha_wall where it differs from the elastic wall's "
+            f"(alpha_wall = {ELASTIC_WALL:g}) by more than {sigmas:g} standard errors of the "
+            f"difference, with at least {MIN_INTERVALS_FOR_ERRORS} intervals per replica"
+        ),
+    }

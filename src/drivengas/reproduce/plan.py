@@ -10,8 +10,9 @@ Run length.  Every replica of every state point measures the same number of
 collisions per particle (cpp), ``Plan.collisions_per_particle``, after
 ``Setup.equilibration`` cpp from a random start, so that a state point
 shared by two studies (the reference state is the D_AB = 30 R point of Fig. 3a,
-a point of Fig. 3b and the default-dt point of the bath-step study) is the
-same configuration, hence the same replicas, in all of them.  The reference
+a point of Fig. 3b, the default-dt point of the bath-step study and the
+alpha_wall = alpha point of the boundary study) is the same configuration,
+hence the same replicas, in all of them.  The reference
 state runs ``Setup.reference_replicas`` replicas, the others
 ``Setup.replicas``.  The cost of the plan is
 
@@ -77,7 +78,8 @@ CHUNKS_PER_REPLICA = 4
 """Tasks per replica: a lost worker costs at most a quarter of a replica."""
 
 STUDIES = (
-    "reference", "distance", "phi", "ellipse", "dt", "equilibrium_distance", "equilibrium_phi",
+    "reference", "distance", "phi", "ellipse", "dt", "alpha_wall", "equilibrium_distance",
+    "equilibrium_phi",
 )  # fmt: skip
 EQUILIBRIUM: dict[str, Any] = {"system.alpha": 1.0, "bath.noise": 0.0, "system.temperature": 1.0}
 """Keys that turn a state point into its equilibrium partner: elastic, undriven, at T = 1."""
@@ -102,6 +104,11 @@ class Setup:
     that relaxation.  At the other densities of the phi study the same Gamma
     gives another T_MF, in whose units their results are.
 
+    ``alpha_walls`` are ``system.alpha_wall`` values, the restitution of
+    gas-intruder collisions, of the boundary study at the reference state
+    (the theory has no such parameter; the reference's own value, alpha
+    unless ``extra`` sets it, is added).
+
     With ``equilibrium`` (default), every point of the distance and phi
     studies also runs as its equilibrium partner (:data:`EQUILIBRIUM`:
     elastic, undriven, T = 1): the force a gas of that density exerts
@@ -121,6 +128,7 @@ class Setup:
     orientations: tuple[tuple[float, float], ...] = ((0.0, 0.0), (45.0, 45.0), (90.0, 90.0),
                                                      (45.0, 135.0))  # fmt: skip
     dts: tuple[float, ...] = (0.05, 0.2, 0.4)
+    alpha_walls: tuple[float, ...] = (0.6, 0.8, 0.9, 1.0)
     replicas: int = 2
     reference_replicas: int = 8
     initial_temperature: float = 4.0
@@ -160,12 +168,22 @@ class Setup:
         """Bath steps of the dt study, the default included, ascending."""
         return sorted({self.dt, *self.dts})
 
+    @property
+    def alpha_wall(self) -> float:
+        """system.alpha_wall of the reference state (``alpha`` unless ``extra`` sets it)."""
+        value = self.extra.get("system.alpha_wall")
+        return float(self.alpha if value is None else value)
+
+    def alpha_wall_values(self) -> list[float]:
+        """system.alpha_wall of the boundary study, the reference's included, ascending."""
+        return sorted({self.alpha_wall, *(float(a) for a in self.alpha_walls)})
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (stored in ``plan.json``)."""
         data = asdict(self)
         data["extra"] = dict(self.extra)
         data["orientations"] = [list(o) for o in self.orientations]
-        for key in ("distances", "phis", "dts"):
+        for key in ("distances", "phis", "dts", "alpha_walls"):
             data[key] = list(data[key])
         return data
 
@@ -174,8 +192,9 @@ class Setup:
         """Inverse of :meth:`to_dict`."""
         values = dict(data)
         values["orientations"] = tuple(tuple(o) for o in values["orientations"])
-        for key in ("distances", "phis", "dts"):
-            values[key] = tuple(values[key])
+        for key in ("distances", "phis", "dts", "alpha_walls"):
+            if key in values:  # a setup stored before a study existed takes its default
+                values[key] = tuple(values[key])
         return cls(**values)
 
 
@@ -244,6 +263,7 @@ def _grids(setup: Setup) -> dict[str, tuple[dict[str, list[Any]], int, dict[str,
         "phi": (phi, setup.replicas, {}),
         "ellipse": ({"intruders": ellipses}, setup.replicas, {}),
         "dt": ({"bath.dt": setup.dt_values()}, setup.replicas, {}),
+        "alpha_wall": ({"system.alpha_wall": setup.alpha_wall_values()}, setup.replicas, {}),
     }
     if setup.equilibrium:
         grids["equilibrium_distance"] = (distance, setup.replicas, EQUILIBRIUM)

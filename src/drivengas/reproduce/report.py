@@ -18,10 +18,18 @@ import numpy as np
 import xarray as xr
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from drivengas.analysis.statistics import MIN_INTERVALS_FOR_ERRORS, few_intervals_note, gaussian_fit
-from drivengas.plot import STRUCTURE_STYLE, plot_orientation_map, plot_temperature_series
-from drivengas.reproduce.analysis import PHI_C_SIGMAS, combine_runs
+from drivengas.plot import (
+    STRUCTURE_STYLE,
+    plot_axis_profile,
+    plot_orientation_map,
+    plot_pair_correlation,
+    plot_surface_profiles,
+    plot_temperature_series,
+)
+from drivengas.reproduce.analysis import ELASTIC_WALL, PHI_C_SIGMAS, combine_runs
 
 PAPER_F0 = 0.015
 """The paper's F_0 [T_MF/R] (Sec. V B, Fig. 2c)."""
@@ -337,6 +345,107 @@ def figure_dt(table: xr.Dataset, note: str) -> Figure:
     return fig
 
 
+def figure_profiles(pooled: xr.Dataset, note: str) -> Figure:
+    """The gas at the intruders of one state point, its replicas combined.
+
+    ``pooled`` as :func:`drivengas.reproduce.analysis.pool_profiles` returns
+    it: n(d) / n_gas and T(d) against the distance d from each intruder's
+    surface, n and T along the axis A -> B, g(r) with its contact value
+    against Enskog's chi, and the numbers at contact.
+    """
+    fig = Figure(figsize=(13.0, 7.8), layout="constrained")
+    axes = fig.subplots(2, 3)
+    for ax, name in ((axes[0, 0], "density_profile"), (axes[1, 0], "temperature_profile")):
+        plot_surface_profiles(pooled, name, ax=ax)
+        d = pooled["surface_distance"].values
+        ticks = [t for t in (1, 2, 5, 10, 20, 50, 100) if d.min() / 1.5 <= t <= d.max() * 1.5]
+        ax.set_xticks(ticks, [f"{t:g}" for t in ticks])  # log axis: no crowded minor labels
+        ax.xaxis.set_minor_formatter(NullFormatter())
+    if "axis_density" in pooled:
+        plot_axis_profile(pooled, "axis_density", ax=axes[0, 1])
+        plot_axis_profile(pooled, "axis_temperature", ax=axes[1, 1])
+    else:
+        for ax in axes[:, 1]:
+            ax.set_axis_off()
+    if "pair_correlation" in pooled:
+        plot_pair_correlation(pooled, ax=axes[0, 2])
+    else:
+        axes[0, 2].set_axis_off()
+    text = axes[1, 2]
+    text.set_axis_off()
+    replicas = int(pooled.attrs.get("n_replicas", 1))
+    lines = [f"{replicas} replica(s) combined"]
+    if "contact_value" in pooled.attrs:
+        lines.append(
+            f"g(2R): {_pm(pooled.attrs['contact_value'], pooled.attrs.get('contact_value_err'), 3)}"
+        )
+    if "contact_value_enskog" in pooled.attrs:
+        lines.append(f"Enskog chi(phi_gas): {float(pooled.attrs['contact_value_enskog']):.3f}")
+    first = pooled.isel(surface_distance=0)
+    n_gas = float(pooled.attrs.get("phi_gas", math.nan)) / math.pi
+    for i, intruder in enumerate(pooled["intruder"].values):
+        n = first["density_profile"].values[i] / n_gas
+        n_err = first["density_profile_err"].values[i] / n_gas
+        t = first["temperature_profile"].values[i]
+        t_err = first["temperature_profile_err"].values[i]
+        lines.append(f"at {intruder}'s surface: n / n_gas {_pm(n, n_err, 3)}, "
+                     f"T / T_MF {_pm(t, t_err, 3)}")  # fmt: skip
+    if "temperature" in pooled.attrs:
+        t_s = _pm(pooled.attrs["temperature"], pooled.attrs.get("temperature_err"), 3)
+        lines.append(f"T_s / T_MF: {t_s}")
+    text.text(0.0, 1.0, "\n".join(lines), va="top", fontsize="small", transform=text.transAxes)
+    _note(fig, note)
+    return fig
+
+
+def figure_boundary(table: xr.Dataset, note: str) -> Figure:
+    """The intruders' boundary: the force, and the gas at the surfaces, against alpha_wall.
+
+    ``table``: the boundary study with its contact profiles
+    (:func:`drivengas.reproduce.analysis.add_contact_profiles`).  (a) the
+    simulated forces, with the theory's ``leading`` and ``nonequilibrium``
+    values as horizontal lines (the theory has no alpha_wall); (b) the
+    density and (c) the temperature of the gas at each intruder's surface,
+    with T_s.
+    """
+    fig = Figure(figsize=(13.0, 4.0), layout="constrained")
+    ax_f, ax_n, ax_t = fig.subplots(1, 3)
+    aw = table["alpha_wall"].values
+    _sim_points(ax_f, aw, table)
+    readings = [str(r) for r in table["reading"].values]
+    for reading in ("leading", "nonequilibrium"):
+        if reading in readings:
+            value = float(table["theory_force"].values[readings.index(reading), 0])
+            ax_f.axhline(value, label=f"theory: {reading} = {value:.4f}", **_style(reading))
+    ax_f.axhline(0.0, color="k", linewidth=0.5)
+    ax_f.set_ylabel(r"$F$ [$T_{\rm MF}/R$]")
+    ax_f.set_title("(a) force on B", fontsize="medium")
+    ax_f.legend(fontsize="x-small")
+    n_gas = table["contact_density_gas"].values
+    for i, intruder in enumerate(table["intruder"].values):
+        shift = (i - 0.5) * 0.004  # keep the two intruders' error bars apart
+        ax_n.errorbar(aw + shift, table["contact_density"].values[:, i] / n_gas,
+                      yerr=table["contact_density_err"].values[:, i] / n_gas, fmt="o-",
+                      markersize=4, capsize=2, label=f"at {intruder}")  # fmt: skip
+        ax_t.errorbar(aw + shift, table["contact_temperature"].values[:, i],
+                      yerr=table["contact_temperature_err"].values[:, i], fmt="o-",
+                      markersize=4, capsize=2, label=f"at {intruder}")  # fmt: skip
+    ax_t.errorbar(aw, table["temperature"].values, yerr=table["temperature_err"].values,
+                  fmt="s--", mfc="none", color="0.4", markersize=4, capsize=2,
+                  label=r"$T_s$, the whole gas")  # fmt: skip
+    ax_n.axhline(1.0, color="0.6", linewidth=0.7, linestyle=":")
+    ax_n.set_ylabel(r"$n\,/\,n_{\rm gas}$ at the surface")
+    ax_n.set_title("(b) gas density at contact", fontsize="medium")
+    ax_t.set_ylabel(r"$T\,/\,T_{\rm MF}$ at the surface")
+    ax_t.set_title("(c) gas temperature at contact", fontsize="medium")
+    for ax in (ax_f, ax_n, ax_t):
+        ax.set_xlabel(r"gas-intruder restitution $\alpha_{\rm wall}$")
+    ax_n.legend(fontsize="x-small")
+    ax_t.legend(fontsize="x-small")
+    _note(fig, note)
+    return fig
+
+
 # --------------------------------------------------------------------------- Markdown
 
 
@@ -361,6 +470,149 @@ def _num(value: Any, digits: int = 4) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "none"
     return f"{value:.{digits}f}"
+
+
+def ratio_meaningful(boundary: Mapping[str, Any]) -> bool:
+    """Whether the elastic-wall force is clear of zero, so that fractions of it mean something."""
+    e_sig = boundary["elastic_sigmas"]
+    return e_sig is not None and math.isfinite(e_sig) and e_sig > boundary["sigmas"]
+
+
+def boundary_text(boundary: Mapping[str, Any]) -> str:
+    """How much of the force each gas-intruder restitution carries, in words.
+
+    ``boundary`` as :func:`drivengas.reproduce.analysis.boundary_dependence`
+    returns it: a dependence on alpha_wall is claimed only where the force
+    differs from the elastic wall's by more than its ``sigmas``.
+    """
+    elastic = boundary.get("elastic")
+    if elastic is None:
+        return (
+            f"The boundary study has no elastic-wall point (alpha_wall = {ELASTIC_WALL:g}): "
+            "nothing to compare the forces with."
+        )
+    sigmas = boundary["sigmas"]
+    scale = boundary["error_scale"]
+    counts = [r["intervals_per_replica"] for r in boundary["rows"]
+              if r["intervals_per_replica"] is not None]  # fmt: skip
+    n = min(counts) if counts else None
+    few = few_intervals_note(n) if n is not None else ""
+    scaled = (
+        f"; the comparisons take the errors times the Birge ratio {scale:.2f}" if scale != 1.0
+        else ""
+    )  # fmt: skip
+    e_sig = boundary["elastic_sigmas"]
+    text = (
+        f"With the elastic wall (alpha_wall = {ELASTIC_WALL:g}) the simulated (F_B - F_A)/2 is "
+        f"{_pm(elastic['force'], elastic['force_err'], note=few)} T_MF/R, {e_sig:.2g} "
+        f"standard errors from zero{scaled}. "
+    )
+    others = [r for r in boundary["rows"] if r["alpha_wall"] != ELASTIC_WALL]
+    parts = []
+    for r in others:
+        part = (
+            f"alpha_wall = {r['alpha_wall']:g}: {_pm(r['force'], r['force_err'], note=few)}, "
+            f"{r['sigmas']:.2g} standard errors from it"
+        )
+        if ratio_meaningful(boundary):
+            part += f", {_pm(r['ratio'], r['ratio_err'], 2, note=few)} times the elastic-wall force"
+        parts.append(part)
+    if parts:
+        text += "Against it: " + "; ".join(parts) + ". "
+    if not ratio_meaningful(boundary):
+        text += (
+            f"The elastic-wall force is within {sigmas:g} standard errors of zero, so no "
+            "fraction of it is quoted. "
+        )
+    differs = [r for r in others if r["differs"]]
+    if differs:
+        text += (
+            "The force depends on the gas-intruder boundary: at alpha_wall = "
+            + ", ".join(f"{r['alpha_wall']:g}" for r in differs)
+            + f" it differs from the elastic wall's by more than {sigmas:g} standard errors "
+            "of the difference. The theory, which knows nothing of this boundary, predicts "
+            "one force for all of them."
+        )
+        return text
+    widest = max((r for r in others if math.isfinite(r["sigmas"])),
+                 key=lambda r: r["sigmas"], default=None)  # fmt: skip
+    text += (
+        f"No dependence on alpha_wall is resolved: no force differs from the elastic "
+        f"wall's by more than {sigmas:g} standard errors of the difference"
+    )
+    if not boundary["reliable"] and n is not None:
+        text += (
+            f", and the replicas have {n} intervals each, too few for reliable errors "
+            f"(at least {MIN_INTERVALS_FOR_ERRORS})"
+        )
+    text += "."
+    if widest is not None and widest["sigmas"] > 0 and n:
+        factor = max((sigmas / widest["sigmas"]) ** 2, MIN_INTERVALS_FOR_ERRORS / n)
+        text += (
+            f" Errors shrink as 1/sqrt(intervals): the largest difference (alpha_wall = "
+            f"{widest['alpha_wall']:g}, {widest['sigmas']:.2g} standard errors) would be "
+            f"resolved with about {math.ceil(round(n * factor, 6))} intervals per replica, "
+            "were it real."
+        )
+    return text
+
+
+def boundary_lines(boundary: Mapping[str, Any], few: str = "") -> list[str]:
+    """The report's section on the intruders' boundary: its table and :func:`boundary_text`."""
+    n_gas = boundary["gas_density"]
+    theory = boundary.get("theory", {})
+    shown = [r for r in ("leading", "nonequilibrium") if r in theory]
+    lines = [
+        "## The intruders' boundary: the force against alpha_wall",
+        "",
+        "The theory has no gas-intruder restitution alpha_wall (its force is "
+        + ", ".join(f"`{r}` {theory[r]:.4f}" for r in shown)
+        + " T_MF/R at every alpha_wall here); the simulation at the reference state with "
+        "alpha_wall varied measures how much of the force the boundary carries. The gas at "
+        "each intruder's surface is the first bin of the profiles (disk centres 1 to 1.5 R "
+        f"from the surface), its density relative to the gas's mean n_gas = {n_gas:.4f} / R^2.",
+        "",
+        "| alpha_wall | (F_B - F_A)/2 | F / F(alpha_wall = 1) | (F - F_1) / error | "
+        "intervals | n/n_gas at A | n/n_gas at B | T/T_MF at A | T/T_MF at B | T_s / T_MF |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+
+    def density(r: Mapping[str, Any], at: str) -> str:
+        value, err = r.get(f"contact_density_{at}"), r.get(f"contact_density_{at}_err")
+        if value is None:
+            return "n/a"
+        return _pm(value / n_gas, None if err is None else err / n_gas, 3, note=few)
+
+    for r in boundary["rows"]:
+        elastic = r["alpha_wall"] == ELASTIC_WALL
+        ratio = (
+            "1" if elastic
+            else _pm(r["ratio"], r["ratio_err"], 2, note=few) if ratio_meaningful(boundary)
+            else "n/a (F_1 within the criterion of zero)"
+        )  # fmt: skip
+        gap = "-" if elastic or not math.isfinite(r["sigmas"]) else f"{r['sigmas']:.2g}"
+        per = r["intervals_per_replica"]
+        cells = [
+            f"{r['alpha_wall']:g}",
+            _pm(r["force"], r["force_err"], note=few),
+            ratio,
+            gap + (" (differs)" if r["differs"] else ""),
+            f"{r['intervals']} ({r['n_replicas']} x {per})",
+            density(r, "a"),
+            density(r, "b"),
+            _pm(r.get("contact_temperature_a"), r.get("contact_temperature_a_err"), 3, note=few),
+            _pm(r.get("contact_temperature_b"), r.get("contact_temperature_b_err"), 3, note=few),
+            _pm(r.get("temperature"), r.get("temperature_err"), 3, note=few),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        f"Criterion: {boundary['criterion']}.",
+        "",
+        boundary_text(boundary),
+        "",
+    ]
+    return lines
 
 
 def markdown(report: Mapping[str, Any]) -> str:
@@ -449,6 +701,11 @@ def markdown(report: Mapping[str, Any]) -> str:
             [theory_a2] + [""] * (len(readings) - 1))  # fmt: skip
     row("Z = p / (n T)", "", _pm(ref["z"], ref["z_err"], note=few),
         [f"{ref['z_enskog']:.4f} (Enskog)"] + [""] * (len(readings) - 1))  # fmt: skip
+    if ref.get("contact_value_enskog") is not None:
+        row("g(2R), the gas's pair correlation at contact", "",
+            _pm(ref.get("contact_value"), ref.get("contact_value_err"), note=few),
+            [f"{ref['contact_value_enskog']:.4f} (Enskog chi, all readings)"]
+            + [""] * (len(readings) - 1))  # fmt: skip
     for e in report["ellipse"]:
         if e["theta_a"] == 0.0 and e["theta_b"] == 0.0:
             continue  # the ratio's denominator
@@ -527,6 +784,9 @@ def markdown(report: Mapping[str, Any]) -> str:
         "the driven inelastic gas's own short-range structure differs slightly from it.",
         "",
     ]
+    boundary = report.get("alpha_wall")
+    if boundary is not None and boundary["rows"]:
+        lines += boundary_lines(boundary, few)
     figures = report["figures"]
     captions = {
         "fig2_reference": "Fig. 2: the reference state.",
@@ -541,6 +801,11 @@ def markdown(report: Mapping[str, Any]) -> str:
         "pressure_integrand": "The force recipe's integrand G(k) = g' S_nT + T g'' S_nn / 2 "
         "- G_inf from the measured S(k) against the theory's, and the force each gives.",
         "bath_step": "The white-noise limit: results against the bath step.",
+        "profiles_reference": "The gas at the intruders, reference state, replicas combined: "
+        "density and temperature against the distance from each surface and along the axis "
+        "A -> B, and g(r) with its contact value against the Enskog chi.",
+        "boundary_alpha_wall": "The intruders' boundary: the force and the gas at the "
+        "surfaces against the gas-intruder restitution alpha_wall.",
     }
     lines += ["## Figures", ""]
     for name, path in figures.items():

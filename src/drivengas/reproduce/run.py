@@ -12,6 +12,7 @@ redoes theory, figures and report.
     OUT/data/sim_*.nc      each study merged (drivengas.sweep.merge_sweep)
     OUT/data/table_*.nc    each study's combined values and theory (analysis.study_table)
     OUT/data/theory_*.nc   the theory curves
+    OUT/data/profiles_reference.nc  the gas at the intruders, reference replicas combined
     OUT/figures/*.png      the figures
     OUT/report.md          the report, figures embedded
     OUT/report.json        its numbers
@@ -70,16 +71,27 @@ def _load_plan(path: Path, setup: Setup, budget_minutes: float) -> Plan | None:
     return plan
 
 
-def _replica_runs(sweep: Sweep, store: Path) -> list[xr.Dataset]:
+def _replica_runs(sweep: Sweep, store: Path, index: int = 0) -> list[xr.Dataset]:
+    """The finished replicas' results (``result.nc``) of point ``index`` of a study."""
     from drivengas.md.runner import RESULT_NAME
 
-    point = sweep.points[0]
+    point = sweep.points[index]
     runs = []
     for r in range(sweep.replicas):
         path = replica_dir(store, point, r) / RESULT_NAME
         if path.exists():
             runs.append(io.read_dataset(path))
     return runs
+
+
+def _boundary_runs(sweep: Sweep, store: Path, reference: Sweep) -> list[list[xr.Dataset]]:
+    """The replicas of each point of the boundary study; the reference point with all its own."""
+    ref_digest = reference.points[0].digest
+    return [
+        _replica_runs(reference, store) if point.digest == ref_digest
+        else _replica_runs(sweep, store, j)
+        for j, point in enumerate(sweep.points)
+    ]  # fmt: skip
 
 
 def _theory(setup: Setup, phi_gas: float, collisional_noise: bool) -> dict[str, xr.Dataset]:
@@ -307,13 +319,17 @@ def reproduce(
         merged = merge_sweep(sweep, store, write=False)
         io.write_dataset(merged, data_dir / f"sim_{name}.nc", config={"study": name})
         tables[name] = analysis.study_table(sweep, merged, collisional_noise=collisional_noise)
-    for name in ("distance", "phi", "dt"):  # the reference point with all its replicas
+    for name in ("distance", "phi", "dt", "alpha_wall"):  # the reference with all its replicas
         tables[name] = analysis.share_reference(tables[name], tables["reference"])
     if setup.equilibrium:  # each driven force beside that of its equilibrium partner
         for name, key, partner in (("reference", "distance", "equilibrium_distance"),
                                    ("distance", "distance", "equilibrium_distance"),
                                    ("phi", "n_particles", "equilibrium_phi")):  # fmt: skip
             tables[name] = analysis.subtract_equilibrium(tables[name], tables[partner], key)
+    # the gas at each intruder's surface, from the profiles of every replica
+    tables["alpha_wall"] = analysis.add_contact_profiles(
+        tables["alpha_wall"], _boundary_runs(sweeps["alpha_wall"], store, sweeps["reference"])
+    )
     for name, table in tables.items():
         io.write_dataset(
             table,
@@ -334,7 +350,11 @@ def reproduce(
         if runs and all("S_nn" in run for run in runs)
         else None
     )
-    material = _Material(setup, plan, tables, theory, runs, phi_gas, recipe)
+    profiles = analysis.pool_profiles(runs)
+    if profiles is not None:
+        name = "reference"
+        io.write_dataset(profiles, data_dir / f"profiles_{name}.nc", config={"study": name})
+    material = _Material(setup, plan, tables, theory, runs, phi_gas, recipe, profiles)
     numbers = _numbers(material)
     numbers["figures"] = _figures(material, numbers["phi_c"], out / "figures")
     numbers["failures"] = failures
@@ -372,6 +392,7 @@ class _Material:
     runs: list[xr.Dataset]  # the finished replicas of the reference state (result.nc)
     phi_gas: float
     recipe: dict[str, Any] | None  # analysis.measured_structure_force at the reference state
+    profiles: xr.Dataset | None  # analysis.pool_profiles of the reference state's replicas
 
 
 def _numbers(m: _Material) -> dict[str, Any]:
@@ -422,6 +443,12 @@ def _numbers(m: _Material) -> dict[str, Any]:
     for name in _eq_keys(setup):
         if name in ref_table:
             reference[name] = _finite(ref_table[name].values[0])
+    if m.profiles is not None and "contact_value" in m.profiles.attrs:
+        reference.update(
+            contact_value=_finite(m.profiles.attrs["contact_value"]),
+            contact_value_err=_finite(m.profiles.attrs["contact_value_err"]),
+            contact_value_enskog=float(enskog.contact_value(m.phi_gas)),
+        )
     if m.recipe is not None:
         reference.update(
             force_measured_structure=m.recipe["force"],
@@ -468,12 +495,37 @@ def _numbers(m: _Material) -> dict[str, Any]:
             tables["dt"],
             ("dt", "temperature", "temperature_err", "a2", "a2_err", "z", "z_err", *FORCE_KEYS),
         ),
+        "alpha_wall": _boundary_numbers(tables["alpha_wall"], scatter["scale"]),
         "support": support,
         "separation": separation,
         "decision": decision,
         "error_check": scatter,
         "verdict": _verdict(support[kind], separation[kind], decision),
     }
+
+
+def _boundary_numbers(table: xr.Dataset, error_scale: float) -> dict[str, Any]:
+    """The boundary study in numbers: the force against alpha_wall, the gas at the surfaces."""
+    out = analysis.boundary_dependence(table, error_scale=error_scale)
+    order = np.argsort(table["alpha_wall"].values)
+    readings = [str(r) for r in table["reading"].values]
+    for row, j in zip(out["rows"], order, strict=True):
+        row.update(
+            temperature=_finite(table["temperature"].values[j]),
+            temperature_err=_finite(table["temperature_err"].values[j]),
+            n_replicas=int(table["n_replicas"].values[j]),
+            intervals=int(table["intervals"].values[j]),
+        )
+        for name in ("contact_density", "contact_temperature"):
+            for i, intruder in enumerate(table["intruder"].values):
+                row[f"{name}_{str(intruder).lower()}"] = _finite(table[name].values[j, i])
+                row[f"{name}_{str(intruder).lower()}_err"] = _finite(
+                    table[f"{name}_err"].values[j, i]
+                )
+    out["gas_density"] = float(table["contact_density_gas"].values[0])
+    # the theory has no alpha_wall: one value per reading, that of the reference state
+    out["theory"] = {r: float(table["theory_force"].values[i, 0]) for i, r in enumerate(readings)}
+    return out
 
 
 def _figures(m: _Material, phi_c: dict[str, Any], directory: Path) -> dict[str, str]:
@@ -517,9 +569,14 @@ def _figures(m: _Material, phi_c: dict[str, Any], directory: Path) -> dict[str, 
             float(ref["force_antisymmetric_err"].values[0]),
         )
         made["pressure_integrand"] = report.figure_pressure_integrand(m.recipe, simulated, note)
+    if m.profiles is not None:
+        made["profiles_reference"] = report.figure_profiles(m.profiles, note)
+    if "contact_density" in tables["alpha_wall"]:
+        made["boundary_alpha_wall"] = report.figure_boundary(tables["alpha_wall"], note)
     order = ("fig2_reference", "fig3a_force_vs_distance", "fig3b_force_vs_phi",
              "fig5_force_vs_eccentricity", "fig6_force_vs_orientation", "fig7_orientation_map",
-             "structure_factors", "pressure_integrand", "bath_step")  # fmt: skip
+             "structure_factors", "pressure_integrand", "profiles_reference", "bath_step",
+             "boundary_alpha_wall")  # fmt: skip
     paths = {}
     for name in order:
         if name not in made:
