@@ -294,7 +294,8 @@ def ratio_and_block_error(energy: np.ndarray, counts: np.ndarray) -> tuple[np.nd
     """sum(energy) / sum(counts) per bin over (samples, ...) arrays, and its block error.
 
     The error is that of the mean of the linearised series
-    (e_s - T c_s) / <c>, which the ratio of the means follows to first order.
+    (e_s - T c_s) / <c>, which the ratio of the means follows to first order;
+    NaN where fewer than two samples put a disk in the bin.
     """
     total = counts.sum(axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -302,7 +303,9 @@ def ratio_and_block_error(energy: np.ndarray, counts: np.ndarray) -> tuple[np.nd
         mean_count = total / max(counts.shape[0], 1)
         linear = (energy - np.nan_to_num(ratio) * counts) / np.where(mean_count > 0, mean_count, 1)
     _, error = mean_and_block_error(linear)
-    return ratio, np.where(total > 0, error, math.nan)
+    # one sample with disks in a bin gives a linearised series of zeros: no error
+    occupied = (counts > 0).sum(axis=0)
+    return ratio, np.where(occupied >= 2, error, math.nan)
 
 
 # -- the observable
