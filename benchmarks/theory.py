@@ -37,7 +37,7 @@ def two_disk_force(structure: F.Structure, options: F.QuadratureOptions | None =
 
 
 def measure(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
-    fn()  # warm-up: imports, caches of quadrature nodes
+    fn()  # warm-up: imports, the compiled kernels from the cache, quadrature nodes
     times = []
     for _ in range(repeats):
         start = time.perf_counter()

@@ -310,18 +310,23 @@ def contact_distance(first: Intruder, second: Intruder, direction: ArrayLike) ->
 
 def periodic_separation(first: Intruder, second: Intruder, box: Box) -> np.ndarray:
     """Separations from ``first`` to all nine nearest images of ``second``, shape (9, 2) [R]."""
+    return np.array(_image_separations(first, second, box))
+
+
+def _image_separations(first: Intruder, second: Intruder, box: Box) -> list[tuple[float, float]]:
+    # the rows of periodic_separation as floats: a few intruders are checked
+    # in microseconds, without arrays
     dx = (second.x - first.x) % box.lx
     dy = (second.y - first.y) % box.ly
-    shifts = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=float)
-    return np.column_stack((dx + shifts[:, 0] * box.lx, dy + shifts[:, 1] * box.ly))
+    return [(dx + i * box.lx, dy + j * box.ly) for i in (-1, 0, 1) for j in (-1, 0, 1)]
 
 
 def overlap(first: Intruder, second: Intruder, box: Box | None = None) -> bool:
     """Whether two intruders overlap or touch (periodic images too when ``box`` is given)."""
     if box is None:
-        seps = np.array([[second.x - first.x, second.y - first.y]])
+        seps = [(second.x - first.x, second.y - first.y)]
     else:
-        seps = periodic_separation(first, second, box)
+        seps = _image_separations(first, second, box)
     reach = (
         first.half_extent("x") + second.half_extent("x"),
         first.half_extent("y") + second.half_extent("y"),

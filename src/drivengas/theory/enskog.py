@@ -2,9 +2,12 @@
 
 Contract: every function takes the area fraction ``phi`` (dimensionless) and,
 where needed, the temperature ``T`` [energy], disk radius ``R`` [length] and
-mass ``m`` [mass], and returns a NumPy value broadcast over its inputs.  In
-drivengas's reduced units R = m = 1 and temperatures are in T_MF (see
-:mod:`drivengas.units`), but no function here assumes that.
+mass ``m`` [mass], and returns a float for single numbers, a NumPy array
+broadcast over its inputs otherwise.  In drivengas's reduced units R = m = 1
+and temperatures are in T_MF (see :mod:`drivengas.units`), but no function
+here assumes that.  ``phi`` is the area fraction of a homogeneous gas, the
+state's ``phi_gas`` in the rest of :mod:`drivengas.theory` (for a simulation,
+the gas's share of the area outside the intruders, not the box's).
 
 Conventions (``../shared/physics/REFERENCE.md`` sections 2-4): k_B = 1,
 dimension D = 2, diameter sigma = 2R, number density n = phi / (pi R^2), mass
@@ -38,8 +41,28 @@ MAX_PHI = 0.75
 near 0.70; the paper's phase diagrams stop below 0.75)."""
 
 
-def _phi(phi: ArrayLike) -> np.ndarray:
-    return np.asarray(phi, dtype=float)
+def _value(x: ArrayLike) -> np.ndarray:
+    # A single number goes on as a Python float: the same IEEE operations, and
+    # bits, as a NumPy array's, at a tenth of the cost of NumPy scalars.
+    # Squares of an input are written x * x below, as NumPy squares an array
+    # (x**2 of a scalar calls pow(), which can differ from x * x in the last bit).
+    if type(x) is float:
+        return x  # type: ignore[return-value]
+    if isinstance(x, (float, int)):
+        return float(x)  # type: ignore[return-value]
+    return np.asarray(x, dtype=float)
+
+
+def _sqrt(x: ArrayLike) -> np.ndarray:
+    # math.sqrt of a float, np.sqrt otherwise: both the correctly rounded root.
+    if type(x) is float and x >= 0.0:
+        return math.sqrt(x)  # type: ignore[return-value]
+    return np.sqrt(x)
+
+
+_phi = _value
+_SQRT_PI = math.sqrt(math.pi)
+_SQRT_2 = math.sqrt(2.0)
 
 
 def number_density(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
@@ -77,7 +100,7 @@ def dlnf_dn(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
 def compressibility_factor(phi: ArrayLike) -> np.ndarray:
     """Z = p / (n T) = (1 + phi^2 / 8) / (1 - phi)^2 (Henderson)."""
     phi = _phi(phi)
-    return (1.0 + phi**2 / 8.0) / (1.0 - phi) ** 2
+    return (1.0 + phi * phi / 8.0) / (1.0 - phi) ** 2
 
 
 VIRIAL_COEFFICIENTS_2D: tuple[tuple[float, float], ...] = (
@@ -139,7 +162,7 @@ def collisional_compressibility_factor(phi: ArrayLike, alpha: ArrayLike = 1.0) -
     T, the velocity distribution taken as Maxwellian.
     """
     phi = _phi(phi)
-    return 1.0 + (1.0 + np.asarray(alpha, dtype=float)) * phi * contact_value(phi)
+    return 1.0 + (1.0 + _value(alpha)) * phi * contact_value(phi)
 
 
 def g_n(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
@@ -150,7 +173,7 @@ def g_n(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
 def dg_dn(phi: ArrayLike) -> np.ndarray:
     """g'(n) = (1 + phi + 3 phi^2/8 - phi^3/8) / (1 - phi)^3 = (dp/dn)_T / T."""
     phi = _phi(phi)
-    return (1.0 + phi + 3.0 * phi**2 / 8.0 - phi**3 / 8.0) / (1.0 - phi) ** 3
+    return (1.0 + phi + 3.0 * (phi * phi) / 8.0 - phi**3 / 8.0) / (1.0 - phi) ** 3
 
 
 def d2g_dn2(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
@@ -161,12 +184,12 @@ def d2g_dn2(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
 
 def pressure(phi: ArrayLike, T: ArrayLike, R: float = 1.0) -> np.ndarray:
     """Pressure p = g(n) T [energy/length^2] (``Eq:Verlet-Levesque``)."""
-    return g_n(phi, R) * np.asarray(T, dtype=float)
+    return g_n(phi, R) * _value(T)
 
 
 def dp_drho(phi: ArrayLike, T: ArrayLike, m: float = 1.0) -> np.ndarray:
     """Isothermal (dp/drho)_T = T g'(n) / m [velocity^2]."""
-    return np.asarray(T, dtype=float) * dg_dn(phi) / m
+    return _value(T) * dg_dn(phi) / m
 
 
 def collision_frequency(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
@@ -177,12 +200,7 @@ def collision_frequency(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float =
     """
     sigma = 2.0 * R
     return (
-        2.0
-        * np.sqrt(np.pi)
-        * number_density(phi, R)
-        * sigma
-        * contact_value(phi)
-        * np.sqrt(np.asarray(T, dtype=float) / m)
+        2.0 * _SQRT_PI * number_density(phi, R) * sigma * contact_value(phi) * _sqrt(_value(T) / m)
     )
 
 
@@ -192,7 +210,7 @@ def mean_free_path(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
     Equal to the mean speed sqrt(pi T / (2 m)) over ``collision_frequency``;
     independent of temperature.
     """
-    return 1.0 / (2.0 * np.sqrt(2.0) * number_density(phi, R) * 2.0 * R * contact_value(phi))
+    return 1.0 / (2.0 * _SQRT_2 * number_density(phi, R) * 2.0 * R * contact_value(phi))
 
 
 def mean_free_time(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
@@ -202,7 +220,7 @@ def mean_free_time(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0)
 
 def _eta0(T: ArrayLike, R: float, m: float) -> np.ndarray:
     # Dilute 2D hard-disk shear viscosity (Gass 1971).
-    return np.sqrt(m * np.asarray(T, dtype=float) / np.pi) / (2.0 * 2.0 * R)
+    return _sqrt(m * _value(T) / np.pi) / (2.0 * 2.0 * R)
 
 
 def shear_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
@@ -213,13 +231,13 @@ def shear_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
     """
     phi = _phi(phi)
     chi = contact_value(phi)
-    return _eta0(T, R, m) * (1.0 / chi + 2.0 * phi + (1.0 + 8.0 / np.pi) * phi**2 * chi)
+    return _eta0(T, R, m) * (1.0 / chi + 2.0 * phi + (1.0 + 8.0 / np.pi) * (phi * phi) * chi)
 
 
 def bulk_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
     """Enskog bulk viscosity eta_b = eta_0 (16 / pi) phi^2 chi [mass/time]."""
     phi = _phi(phi)
-    return _eta0(T, R, m) * (16.0 / np.pi) * phi**2 * contact_value(phi)
+    return _eta0(T, R, m) * (16.0 / np.pi) * (phi * phi) * contact_value(phi)
 
 
 def thermal_conductivity(
@@ -234,7 +252,7 @@ def thermal_conductivity(
     phi = _phi(phi)
     chi = contact_value(phi)
     kappa0 = 4.0 * _eta0(T, R, m) / m
-    return kappa0 * (1.0 / chi + 3.0 * phi + (9.0 / 4.0 + 4.0 / np.pi) * phi**2 * chi)
+    return kappa0 * (1.0 / chi + 3.0 * phi + (9.0 / 4.0 + 4.0 / np.pi) * (phi * phi) * chi)
 
 
 def kinematic_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
@@ -266,15 +284,15 @@ def gamma_loss(R: float = 1.0, m: float = 1.0) -> float:
     loss per particle is zeta T with zeta = (1 - alpha^2) omega / D; with
     ``collision_frequency`` this is gamma (1 - alpha^2) f(n) T^{3/2}.
     """
-    return 2.0 * np.sqrt(np.pi) * R / np.sqrt(m)
+    return 2.0 * _SQRT_PI * R / _sqrt(_value(m))
 
 
 def cooling_rate(
     phi: ArrayLike, alpha: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
 ) -> np.ndarray:
     """Homogeneous cooling rate zeta = (1 - alpha^2) omega / D [1/time] (dT/dt = -zeta T)."""
-    alpha = np.asarray(alpha, dtype=float)
-    return (1.0 - alpha**2) * collision_frequency(phi, T, R, m) / DIMENSION
+    alpha = _value(alpha)
+    return (1.0 - alpha * alpha) * collision_frequency(phi, T, R, m) / DIMENSION
 
 
 def t_mf(
@@ -286,9 +304,9 @@ def t_mf(
     this is the balance of 2 Gamma / m (kicks) against zeta T (collisions),
     REFERENCE.md 1.4.
     """
-    alpha = np.asarray(alpha, dtype=float)
-    noise = np.asarray(noise, dtype=float)
-    loss = m * gamma_loss(R, m) * (1.0 - alpha**2) * f_n(phi, R)
+    alpha = _value(alpha)
+    noise = _value(noise)
+    loss = m * gamma_loss(R, m) * (1.0 - alpha * alpha) * f_n(phi, R)
     return (DIMENSION * noise / loss) ** (2.0 / 3.0)
 
 
@@ -300,9 +318,9 @@ def noise_for_temperature(
     Gamma = m zeta(T) T / 2 = m gamma (1 - alpha^2) f(n) T^{3/2} / D, the
     inverse of :func:`t_mf`.
     """
-    alpha = np.asarray(alpha, dtype=float)
-    T = np.asarray(T, dtype=float)
-    return m * gamma_loss(R, m) * (1.0 - alpha**2) * f_n(phi, R) * T**1.5 / DIMENSION
+    alpha = _value(alpha)
+    T = _value(T)
+    return m * gamma_loss(R, m) * (1.0 - alpha * alpha) * f_n(phi, R) * T**1.5 / DIMENSION
 
 
 def _scaled_time_function(s: np.ndarray) -> np.ndarray:

@@ -13,7 +13,9 @@ alpha = 0.8 unless given.
 
 Every function takes ``collisional_noise`` (default False: the paper's
 theory), passed to :meth:`drivengas.theory.hydro.HydroCoefficients.from_state`
-and recorded as the attribute ``collisional_noise`` (0 or 1).
+and recorded as the attribute ``collisional_noise`` (0 or 1).  The gas's
+area fraction is ``phi_gas`` (also accepted as ``phi=``; default the
+paper's), recorded as the attribute ``phi``.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ def _structure_coord(structures: Sequence[Structure]) -> xr.DataArray:
 
 
 def _state_attrs(
-    phi: float | None,
+    phi_gas: float | None,
     alpha: float | None,
     box: Box,
     collisional_noise: bool,
@@ -68,17 +70,20 @@ def _state_attrs(
         # netCDF attributes hold no booleans
         "collisional_noise": int(collisional_noise),
     }
-    extra.update(phi=phi, alpha=alpha)
+    # the attribute keeps its name: phi, the gas's area fraction
+    extra.update(phi=phi_gas, alpha=alpha)
     attrs.update({k: v for k, v in extra.items() if v is not None})
     return attrs
 
 
 def structure_factor_curves(
     k: ArrayLike | None = None,
-    phi: float = REFERENCE_PHI,
+    phi_gas: float | None = None,
     alpha: float = REFERENCE_ALPHA,
     box_side: float = REFERENCE_BOX,
     collisional_noise: bool = False,
+    *,
+    phi: float | None = None,
 ) -> xr.Dataset:
     """S_nn, S_nT, S_TT, S_ll (longitudinal) and S_tt (transverse velocity) against k.
 
@@ -86,7 +91,8 @@ def structure_factor_curves(
     ``Eq:SnnApp``/``Eq:SnTApp`` (NaN for the other components), and
     ``equilibrium`` the k -> infinity limit.  Default k: from 2 pi / L to 2 pi / R.
     """
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
+    phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
+    coeffs = hydro.HydroCoefficients.from_state(phi_gas, alpha, collisional_noise=collisional_noise)
     if k is None:
         k = np.geomspace(2.0 * np.pi / box_side, 2.0 * np.pi, 200)
     k = np.asarray(k, dtype=float)
@@ -132,31 +138,34 @@ def structure_factor_curves(
             "k": ("k", k, {"units": "1/R", "long_name": "wave number |k|"}),
         },
         attrs=_state_attrs(
-            phi, alpha, Box.square(box_side), collisional_noise, figure="S(k)", t_mf=1.0
+            phi_gas, alpha, Box.square(box_side), collisional_noise, figure="S(k)", t_mf=1.0
         ),
     )
 
 
 def force_vs_distance(
     distances: ArrayLike | None = None,
-    phi: float = REFERENCE_PHI,
+    phi_gas: float | None = None,
     alpha: float = REFERENCE_ALPHA,
     structures: Sequence[Structure] = STRUCTURES,
     box_side: float = REFERENCE_BOX,
     radius: float = REFERENCE_INTRUDER_RADIUS,
     options: QuadratureOptions | None = None,
     collisional_noise: bool = False,
+    *,
+    phi: float | None = None,
 ) -> xr.Dataset:
     """Force between two disks against their distance D_AB (paper Fig. 3a, and its log-log inset).
 
     Default distances: 80 values from just over contact (2 R_I + 0.5 R) to
     L/2, where the force vanishes by symmetry.
     """
+    phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
     box = Box.square(box_side)
     if distances is None:
         distances = np.linspace(2 * radius + 0.5, 0.5 * box_side, 80)
     distances = np.asarray(distances, dtype=float)
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
+    coeffs = hydro.HydroCoefficients.from_state(phi_gas, alpha, collisional_noise=collisional_noise)
     force = np.empty((len(structures), distances.size))
     for i, structure in enumerate(structures):
         calc = ForceCalculator(coeffs, box, structure, options)
@@ -169,7 +178,9 @@ def force_vs_distance(
             "structure": _structure_coord(structures),
             "distance": ("distance", distances, {"units": "R", "long_name": "D_AB"}),
         },
-        attrs=_state_attrs(phi, alpha, box, collisional_noise, figure="3a", intruder_radius=radius),
+        attrs=_state_attrs(
+            phi_gas, alpha, box, collisional_noise, figure="3a", intruder_radius=radius
+        ),
     )
 
 
@@ -192,9 +203,9 @@ def force_vs_phi(
     force = np.empty((len(structures), phis.size))
     phi_c = np.full(len(structures), np.nan)
     for i, structure in enumerate(structures):
-        for j, phi in enumerate(phis):
+        for j, phi_gas in enumerate(phis):
             coeffs = hydro.HydroCoefficients.from_state(
-                float(phi), alpha, collisional_noise=collisional_noise
+                float(phi_gas), alpha, collisional_noise=collisional_noise
             )
             calc = ForceCalculator(coeffs, box, structure, options)
             force[i, j] = calc.forces(layout, validate=j == 0, indices=[1], axes=["x"])[1, 0]
@@ -231,13 +242,15 @@ def force_vs_eccentricity(
     b_values: ArrayLike | None = None,
     area_radius: float = REFERENCE_INTRUDER_RADIUS,
     theta: float = 0.5 * np.pi,
-    phi: float = REFERENCE_PHI,
+    phi_gas: float | None = None,
     alpha: float = REFERENCE_ALPHA,
     distance: float = REFERENCE_DISTANCE,
     structures: Sequence[Structure] = STRUCTURES,
     box_side: float = REFERENCE_BOX,
     options: QuadratureOptions | None = None,
     collisional_noise: bool = False,
+    *,
+    phi: float | None = None,
 ) -> xr.Dataset:
     """Force between two ellipses of constant area pi a b = pi R_I^2 (paper Fig. 5).
 
@@ -245,12 +258,13 @@ def force_vs_eccentricity(
     along y); ``force_ratio`` is the force over that between the two disks of
     radius R_I.  Plot it against ``eccentricity`` (Fig. 5a) or ``b`` (5b).
     """
+    phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
     box = Box.square(box_side)
     if b_values is None:
         b_values = np.linspace(2.0, area_radius, 41)
     b = np.asarray(b_values, dtype=float)
     a = area_radius**2 / b
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
+    coeffs = hydro.HydroCoefficients.from_state(phi_gas, alpha, collisional_noise=collisional_noise)
     force = np.empty((len(structures), b.size))
     circle = np.empty(len(structures))
     for i, structure in enumerate(structures):
@@ -282,7 +296,7 @@ def force_vs_eccentricity(
             ),
         },
         attrs=_state_attrs(
-            phi, alpha, box, collisional_noise, figure="5", distance=distance, theta=theta
+            phi_gas, alpha, box, collisional_noise, figure="5", distance=distance, theta=theta
         ),
     )
 
@@ -291,13 +305,15 @@ def force_vs_orientation(
     thetas: ArrayLike | None = None,
     a: float = 10.0,
     b: float = 5.0,
-    phi: float = REFERENCE_PHI,
+    phi_gas: float | None = None,
     alpha: float = REFERENCE_ALPHA,
     distance: float = REFERENCE_DISTANCE,
     structures: Sequence[Structure] = STRUCTURES,
     box_side: float = REFERENCE_BOX,
     options: QuadratureOptions | None = None,
     collisional_noise: bool = False,
+    *,
+    phi: float | None = None,
 ) -> xr.Dataset:
     """Force between two ellipses against theta_A (paper Fig. 6).
 
@@ -305,12 +321,13 @@ def force_vs_orientation(
     theta_A; ``force_ratio`` is over the force at theta_A = theta_B = 0.
     Angles in radians.
     """
+    phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
     box = Box.square(box_side)
     if thetas is None:
         thetas = np.linspace(0.0, np.pi, 91)
     thetas = np.asarray(thetas, dtype=float)
     modes = ("parallel", "mirror")
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
+    coeffs = hydro.HydroCoefficients.from_state(phi_gas, alpha, collisional_noise=collisional_noise)
     force = np.empty((len(structures), len(modes), thetas.size))
     at_zero = np.empty(len(structures))
     for i, structure in enumerate(structures):
@@ -337,7 +354,7 @@ def force_vs_orientation(
             "theta_a": ("theta_a", thetas, {"units": "rad", "long_name": "theta_A"}),
         },
         attrs=_state_attrs(
-            phi, alpha, box, collisional_noise, figure="6", distance=distance, a=a, b=b
+            phi_gas, alpha, box, collisional_noise, figure="6", distance=distance, a=a, b=b
         ),
     )
 
@@ -346,22 +363,25 @@ def orientation_map(
     n_angles: int = 91,
     a: float = 10.0,
     b: float = 5.0,
-    phi: float = REFERENCE_PHI,
+    phi_gas: float | None = None,
     alpha: float = REFERENCE_ALPHA,
     distance: float = REFERENCE_DISTANCE,
     structure: Structure = "nonequilibrium",
     box_side: float = REFERENCE_BOX,
     options: QuadratureOptions | None = None,
     collisional_noise: bool = False,
+    *,
+    phi: float | None = None,
 ) -> xr.Dataset:
     """Force between two ellipses over theta_A x theta_B in [0, pi]^2 (paper Fig. 7).
 
     ``n_angles`` = 91 samples each angle every 2 degrees.  Only the x force
     on B is computed (the paper's F).
     """
+    phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
     box = Box.square(box_side)
     thetas = np.linspace(0.0, np.pi, n_angles)
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
+    coeffs = hydro.HydroCoefficients.from_state(phi_gas, alpha, collisional_noise=collisional_noise)
     calc = ForceCalculator(coeffs, box, structure, options)
     force = np.empty((n_angles, n_angles))
     for i, ta in enumerate(thetas):
@@ -375,7 +395,7 @@ def orientation_map(
             "theta_b": ("theta_b", thetas, {"units": "rad", "long_name": "theta_B"}),
         },
         attrs=_state_attrs(
-            phi,
+            phi_gas,
             alpha,
             box,
             collisional_noise,

@@ -66,20 +66,33 @@ All lengths are in units of R, the force in units of T/R per unit length of
 the (2D) intruder: with the state's temperature T = T_MF (the default of
 :meth:`HydroCoefficients.from_state`) the force is in T_MF/R, the unit of
 the paper's figures.
+
+Computation: compiled kernels (:mod:`drivengas.theory._kernels`) do the
+arithmetic, this module checks, allocates and holds the tables.  The
+state's constants (g', g'', A, G_inf, k_max) are computed once per state
+(:class:`IntegrandState`); a table of p(l) is one compiled call that
+evaluates G(k) on its grid, a closed form for the three readings; the
+surface integrals of every requested intruder and axis are one compiled
+call on rows [x, y, c1, c2, c3] of the intruders' quadratic forms, so that
+disks, ellipses and any other centred conic share them.  A custom
+``integrand=`` is the one step in Python: it is called once per table, on
+the whole grid of wave numbers, and the rest of the path is the same.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Literal
 
 import numpy as np
-from numpy.polynomial import chebyshev as cheb
 
 from drivengas.geometry import Axis, Box, Disk, Ellipse, Intruder, validate_intruders
 from drivengas.theory import enskog, hydro
+from drivengas.theory._kernels import pressure as _pressure
+from drivengas.theory._kernels import surface as _surface
 
 Structure = Literal["leading", "full", "nonequilibrium"]
 Integrand = Callable[[np.ndarray], np.ndarray]  # G(k) [energy] at wave numbers k [1/R]
@@ -88,8 +101,8 @@ STRUCTURES: tuple[Structure, ...] = ("leading", "full", "nonequilibrium")
 
 def integrand_weights(coeffs: hydro.HydroCoefficients) -> tuple[float, float]:
     """(g', T g'' / 2) of Enskog's g(n): G = g' S_nT + (T g'' / 2) S_nn (``Eq:PressureExp2``)."""
-    gp = float(enskog.dg_dn(coeffs.phi))
-    gpp = float(enskog.d2g_dn2(coeffs.phi, coeffs.R))
+    gp = float(enskog.dg_dn(coeffs.phi_gas))
+    gpp = float(enskog.d2g_dn2(coeffs.phi_gas, coeffs.R))
     return gp, 0.5 * coeffs.temperature * gpp
 
 
@@ -126,7 +139,10 @@ def leading_amplitude(coeffs: hydro.HydroCoefficients) -> float:
     A_nT / A_nn = -(2T/3) d ln f / dn, the sign of A depends on phi alone:
     A < 0 (repulsion) below phi = 0.5707, A > 0 above, for every alpha.
     """
-    gp, half_t_gpp = integrand_weights(coeffs)
+    return _leading_amplitude(coeffs, *integrand_weights(coeffs))
+
+
+def _leading_amplitude(coeffs: hydro.HydroCoefficients, gp: float, half_t_gpp: float) -> float:
     return gp * hydro.snt_leading_coefficient(coeffs) + half_t_gpp * (
         hydro.snn_leading_coefficient(coeffs)
     )
@@ -153,7 +169,11 @@ def leading_q_integral(q: np.ndarray, k_perp: float, k_max: float) -> np.ndarray
 
 def large_k_integrand(coeffs: hydro.HydroCoefficients) -> float:
     """G_inf = lim_{k->inf} G(k) = T g''(n) n / (2 g'(n)) [energy] (equilibrium S_nn, S_nT = 0)."""
-    return integrand_weights(coeffs)[1] * hydro.equilibrium_structure_factors(coeffs)["nn"]
+    return _large_k_integrand(coeffs, integrand_weights(coeffs)[1])
+
+
+def _large_k_integrand(coeffs: hydro.HydroCoefficients, half_t_gpp: float) -> float:
+    return half_t_gpp * hydro.equilibrium_structure_factors(coeffs)["nn"]
 
 
 def check_structure(structure: str) -> None:
@@ -162,9 +182,12 @@ def check_structure(structure: str) -> None:
         raise ValueError(f"structure = {structure!r} is not one of {', '.join(STRUCTURES)}")
 
 
-def k_max(phi: float, R: float = 1.0) -> float:
-    """Hydrodynamic cut-off k_max = 2 pi / max(l*, 2R) [1/R] (paper, after ``Eq:PressureExp3``)."""
-    return 2.0 * np.pi / max(float(enskog.mean_free_path(phi, R)), 2.0 * R)
+def k_max(phi_gas: float, R: float = 1.0) -> float:
+    """Hydrodynamic cut-off k_max = 2 pi / max(l*, 2R) [1/R] (paper, after ``Eq:PressureExp3``).
+
+    l* is the Enskog mean free path of the gas at area fraction ``phi_gas``.
+    """
+    return 2.0 * np.pi / max(float(enskog.mean_free_path(phi_gas, R)), 2.0 * R)
 
 
 @lru_cache(maxsize=8)
@@ -198,12 +221,78 @@ class QuadratureOptions:
     max_depth: int = 12
 
 
+_DEFAULT_OPTIONS = QuadratureOptions()
+
+
+class IntegrandState:
+    """What the pressure tables take from the state point, computed once per state.
+
+    A :class:`ForceCalculator` builds one and shares it between its tables
+    (one per box direction); each quantity is computed when first needed.
+
+    Parameters
+    ----------
+    coeffs : HydroCoefficients
+        The state point.
+
+    Attributes
+    ----------
+    g_prime : float
+        g'(n) = (dp/dn)_T / T (dimensionless).
+    half_t_g_second : float
+        T g''(n) / 2 [energy R^2].
+    k_max : float
+        The hydrodynamic cut-off [1/R] (:func:`k_max`).
+    """
+
+    def __init__(self, coeffs: hydro.HydroCoefficients) -> None:
+        self.coeffs = coeffs
+        self.g_prime, self.half_t_g_second = integrand_weights(coeffs)
+        self.k_max = k_max(coeffs.phi_gas, coeffs.R)
+        self._amplitude: float | None = None
+        self._g_inf: float | None = None
+        self._state: np.ndarray | None = None
+
+    @property
+    def amplitude(self) -> float:
+        """A of the ``leading`` reading, G ~ A / k^2 [energy / R^2] (:func:`leading_amplitude`)."""
+        if self._amplitude is None:
+            self._amplitude = _leading_amplitude(self.coeffs, self.g_prime, self.half_t_g_second)
+        return self._amplitude
+
+    @property
+    def g_inf(self) -> float:
+        """G_inf = lim_{k->inf} G(k) [energy] (:func:`large_k_integrand`)."""
+        if self._g_inf is None:
+            self._g_inf = _large_k_integrand(self.coeffs, self.half_t_g_second)
+        return self._g_inf
+
+    @property
+    def state(self) -> np.ndarray:
+        """The coefficients of M(k) and C(k) (:func:`drivengas.theory.hydro.state_vector`)."""
+        if self._state is None:
+            self._state = hydro.state_vector(self.coeffs)
+        return self._state
+
+    def constants(self, structure: Structure) -> np.ndarray:
+        """The integrand's constants for ``structure``, as the table kernel reads them."""
+        # the order of _pressure.AMPLITUDE, G_PRIME, HALF_T_G_SECOND, G_SUBTRACTED
+        if structure == "leading":
+            return np.array([self.amplitude, 0.0, 0.0, 0.0])
+        subtracted = self.g_inf if structure == "nonequilibrium" else 0.0
+        return np.array([0.0, self.g_prime, self.half_t_g_second, subtracted])
+
+
 class FluctuationPressure:
     """Mean fluctuation pressure p(l) on a surface point with free length ``l``.
 
     p(l) = Q(2 pi / l) / pi^2 (module docstring), with Q tabulated once per
     state point as the integral of a Chebyshev interpolant of q H(q) in ln q,
-    exact to the interpolant's accuracy for every l.
+    exact to the interpolant's accuracy for every l.  The table is one
+    float64 array (:attr:`table`; layout in
+    :mod:`drivengas.theory._kernels.pressure`) built by compiled code; a
+    custom ``integrand`` is called once, from Python, on the whole grid of
+    wave numbers the table needs, and the rest of the path is the same.
 
     Parameters
     ----------
@@ -220,13 +309,20 @@ class FluctuationPressure:
     integrand : callable, optional
         G(k) [energy] for an array of wave numbers [1/R], used instead of
         the reading's :func:`pressure_integrand` (by quadrature, also for
-        ``"leading"``).  It must be smooth in ln k on [k_perp, k_max] for
-        the default resolution to hold.
+        ``"leading"``).  It is called once, with a 1D array of
+        (chebyshev_degree + 1) x ky_nodes wave numbers in [k_perp, sqrt(2) k_max],
+        and must be smooth in ln k on [k_perp, k_max] for the default
+        resolution to hold.
+    state : IntegrandState, optional
+        The state's constants, if already computed (:class:`ForceCalculator`
+        shares one between its tables); default: from ``coeffs``.
 
     Attributes
     ----------
-    k_max, k_perp : float
-        The cut-offs [1/R].
+    k_max, k_perp, q_min : float
+        The cut-offs and the smallest q = 2 pi / length_along [1/R].
+    table : numpy.ndarray
+        The table: bounds, then the Chebyshev coefficients of Q.
     """
 
     def __init__(
@@ -237,86 +333,124 @@ class FluctuationPressure:
         length_across: float,
         options: QuadratureOptions | None = None,
         integrand: Integrand | None = None,
+        state: IntegrandState | None = None,
     ) -> None:
         check_structure(structure)
         self.coeffs = coeffs
         self.structure = structure
-        self.options = options or QuadratureOptions()
+        self.options = options or _DEFAULT_OPTIONS
         self.integrand = integrand
-        self.k_max = k_max(coeffs.phi, coeffs.R)
-        self.k_perp = 2.0 * np.pi / length_across
-        self.q_min = 2.0 * np.pi / length_along
-        for name, value in (
-            ("box side across", self.k_perp),
-            ("box side along", self.q_min),
-        ):
-            if not value < self.k_max:
-                raise ValueError(
-                    f"the {name} the force ({2 * np.pi / value:g} R) holds no hydrodynamic "
-                    f"mode: it must exceed 2 pi / k_max = {2 * np.pi / self.k_max:g} R"
-                )
-        self._u_domain = (np.log(self.q_min), np.log(self.k_max))
-        self._amplitude = leading_amplitude(coeffs) if structure == "leading" else 0.0
-        self._coef = self._tabulate()
-
-    def _inner_integral(self, q: np.ndarray) -> np.ndarray:
-        """H(q) = Integral_k_perp^k_max dk_y G(sqrt(q^2 + k_y^2)), Gauss-Legendre in ln k_y.
-
-        For ``structure="leading"`` exactly: H = (A / q) [arctan(k_max / q) - arctan(k_perp / q)].
-        """
-        if self.structure == "leading" and self.integrand is None:
-            return (self._amplitude / q) * (np.arctan(self.k_max / q) - np.arctan(self.k_perp / q))
-        x, w = _gauss_legendre(self.options.ky_nodes)
-        lo, hi = np.log(self.k_perp), np.log(self.k_max)
-        half = 0.5 * (hi - lo)
-        ky = np.exp(lo + half * (x + 1.0))
-        k = np.sqrt(q[:, None] ** 2 + ky[None, :] ** 2)
-        if self.integrand is None:
-            G = pressure_integrand(k, self.coeffs, self.structure)
-        else:
-            G = np.asarray(self.integrand(k.ravel()), dtype=float).reshape(k.shape)
-        return (G * ky[None, :]) @ (w * half)
+        self.state = IntegrandState(coeffs) if state is None else state
+        self.k_max = self.state.k_max
+        self.k_perp = 2.0 * math.pi / length_across
+        self.q_min = 2.0 * math.pi / length_along
+        if not (self.k_perp < self.k_max and self.q_min < self.k_max):
+            for name, value in (
+                ("box side across", self.k_perp),
+                ("box side along", self.q_min),
+            ):
+                if not value < self.k_max:
+                    raise ValueError(
+                        f"the {name} the force ({2 * np.pi / value:g} R) holds no hydrodynamic "
+                        f"mode: it must exceed 2 pi / k_max = {2 * np.pi / self.k_max:g} R"
+                    )
+        self.table = self._tabulate()
 
     def _tabulate(self) -> np.ndarray:
-        """Chebyshev coefficients (in t, ln q = mid + half t) of Q."""
+        """The table of Q: H(q) at the Chebyshev points in ln q, then its antiderivative.
+
+        H(q) = Integral_k_perp^k_max dk_y G(sqrt(q^2 + k_y^2)) by Gauss-Legendre
+        in ln k_y; for ``structure="leading"`` exactly:
+        H = (A / q) [arctan(k_max / q) - arctan(k_perp / q)].
+        """
         deg = self.options.chebyshev_degree
-        lo, hi = self._u_domain
-        nodes, transform = _chebyshev_nodes(deg)
-        q = np.exp(lo + 0.5 * (hi - lo) * (nodes + 1.0))
-        values = q * self._inner_integral(q)  # dQ/d ln q = -q H(q)
-        # Q(t) = Integral_t^1 h dt' (d ln q = (hi - lo)/2 dt), zero at q = k_max.
-        return cheb.chebint(transform @ values, lbnd=1.0, scl=-0.5 * (hi - lo))
+        nodes, transform_t = _chebyshev_nodes(deg)
+        table = np.empty(_pressure.HEADER + deg + 2)
+        G = _NO_GRID
+        if self.integrand is not None:
+            kind = _pressure.GRID
+            ky, weights = _ky_rule(self.options.ky_nodes, self.k_perp, self.k_max)
+            q = np.empty(nodes.size)
+            _pressure.chebyshev_q(nodes, self.q_min, self.k_max, q)
+            k = np.sqrt(q[:, None] ** 2 + ky[None, :] ** 2)
+            G = np.asarray(self.integrand(k.ravel()), dtype=float).reshape(k.shape)
+            G = np.ascontiguousarray(G)
+            constants, state = _NO_CONSTANTS, _NO_CONSTANTS
+        elif self.structure == "leading":
+            kind, ky, weights = _pressure.LEADING, nodes, nodes
+            constants, state = self.state.constants("leading"), _NO_CONSTANTS
+        else:
+            kind = _pressure.CLOSED_FORM
+            ky, weights = _ky_rule(self.options.ky_nodes, self.k_perp, self.k_max)
+            constants, state = self.state.constants(self.structure), self.state.state
+        _pressure.build_table(
+            kind, nodes, transform_t, ky, weights, G, constants, state,
+            self.q_min, self.k_perp, self.k_max, table,
+        )  # fmt: skip
+        return table
 
     def q_integral(self, q: np.ndarray) -> np.ndarray:
         """Q(q) [energy / R^2]; q clipped to [q_min, k_max], Q(k_max) = 0."""
-        q = np.clip(np.asarray(q, dtype=float), self.q_min, self.k_max)
-        lo, hi = self._u_domain
-        t = np.clip((2.0 * np.log(q) - lo - hi) / (hi - lo), -1.0, 1.0)
-        # Chebyshev series by T_j(cos a) = cos(j a): one vectorised product.
-        return np.cos(np.multiply.outer(np.arccos(t), np.arange(self._coef.size))) @ self._coef
+        q = np.asarray(q, dtype=float)
+        out = np.empty(q.size)
+        _pressure.q_integrals(self.table, np.ascontiguousarray(q.ravel()), out)
+        return out.reshape(q.shape)
 
     def __call__(self, free_length: np.ndarray) -> np.ndarray:
         """p(l) = Q(2 pi / l) / pi^2 [energy / R^2] for free lengths ``l`` [R]."""
-        q = 2.0 * np.pi / np.asarray(free_length, dtype=float)
-        return self.q_integral(q) / np.pi**2
+        lengths = np.asarray(free_length, dtype=float)
+        out = np.empty(lengths.size)
+        _pressure.pressures(self.table, np.ascontiguousarray(lengths.ravel()), out)
+        return out.reshape(lengths.shape)
+
+
+_NO_GRID = np.empty((0, 0))
+_NO_CONSTANTS = np.zeros(_pressure.CONSTANTS)
+_NO_TABLE = np.zeros(_pressure.HEADER + 2)
 
 
 @lru_cache(maxsize=8)
 def _chebyshev_nodes(degree: int) -> tuple[np.ndarray, np.ndarray]:
-    """Chebyshev points of the first kind and the matrix from values to coefficients."""
+    """Chebyshev points of the first kind and the transposed matrix from values to coefficients."""
     N = degree + 1
     angles = np.pi * (np.arange(N) + 0.5) / N
     transform = (2.0 / N) * np.cos(np.multiply.outer(np.arange(N), angles))
     transform[0] *= 0.5
-    return np.cos(angles), transform
+    return np.cos(angles), np.ascontiguousarray(transform.T)
+
+
+def _ky_rule(n: int, k_perp: float, k_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes k_y in ln k_y on [k_perp, k_max] and their weights times d ln k_y."""
+    x, w = _gauss_legendre(n)
+    lo, hi = math.log(k_perp), math.log(k_max)
+    half = 0.5 * (hi - lo)
+    return np.exp(lo + half * (x + 1.0)), w * half
 
 
 def _other_axis(axis: Axis) -> Axis:
     return "y" if axis == "x" else "x"
 
 
-def _centre(body: Intruder, axis: Axis) -> float:
-    return body.x if axis == "x" else body.y
+def _axis_index(axis: str) -> int:
+    # any axis but "x" is y, as in the box frame's two columns
+    return 0 if axis == "x" else 1
+
+
+def _bodies(intruders: Sequence[Intruder]) -> np.ndarray:
+    """Rows [x, y, c1, c2, c3] of the intruders, the kernels' description of a shape."""
+    flat = [v for b in intruders for v in (b.x, b.y, *b.quadratic_form)]
+    return np.array(flat, dtype=float).reshape(-1, _surface.COLUMNS)
+
+
+def _images_arrays(
+    images: list[tuple[int, float]], n_bodies: int
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """:func:`facing_images` as the kernels take them: intruders, shifts [R], count."""
+    image_of = np.zeros(max(3 * (n_bodies - 1), len(images), 1), dtype=np.int64)
+    shift = np.zeros(image_of.size)
+    for m, (j, s) in enumerate(images):
+        image_of[m], shift[m] = _checked_index(j, n_bodies), s
+    return image_of, shift, len(images)
 
 
 def facing_images(
@@ -328,20 +462,14 @@ def facing_images(
     across ``axis``, and its range across ``axis`` overlaps intruder
     ``index``'s.  Only these can shorten a free length.
     """
-    perp = _other_axis(axis)
-    L_perp = box.length(perp)
-    body = intruders[index]
-    centre, half = _centre(body, perp), body.half_extent(perp)
-    images = []
-    for j, other in enumerate(intruders):
-        if j == index:
-            continue
-        d = (_centre(other, perp) - centre + 0.5 * L_perp) % L_perp - 0.5 * L_perp
-        reach = half + other.half_extent(perp)
-        for m in (-1, 0, 1):
-            if abs(d + m * L_perp) < reach:
-                images.append((j, centre + d + m * L_perp - _centre(other, perp)))
-    return images
+    index = _checked_index(index, len(intruders))
+    bodies = _bodies(intruders)
+    image_of = np.empty(max(3 * (len(intruders) - 1), 1), dtype=np.int64)
+    shift = np.empty(image_of.size)
+    count = _surface.facing_images(
+        bodies, index, _axis_index(axis), box.length(_other_axis(axis)), image_of, shift
+    )
+    return [(int(image_of[m]), float(shift[m])) for m in range(count)]
 
 
 def free_lengths(
@@ -378,18 +506,24 @@ def free_lengths(
         point on to the next one (``D_out``), periodic images included; a line
         that meets no other intruder gives L - chord on both sides.
     """
-    L = box.length(axis)
-    lo, hi = intruders[index].chord(coordinate, axis)
-    own = L - (hi - lo)
-    before, after = own, own
+    index = _checked_index(index, len(intruders))
     if images is None:
         images = facing_images(intruders, index, axis, box)
-    for j, shift in images:
-        o_lo, o_hi = intruders[j].chord(coordinate - shift, axis)
-        present = ~np.isnan(o_lo)
-        before = np.minimum(before, np.where(present, np.mod(lo - o_hi, L), np.inf))
-        after = np.minimum(after, np.where(present, np.mod(o_lo - hi, L), np.inf))
-    return before, after
+    image_of, shift, count = _images_arrays(images, len(intruders))
+    coordinate = np.asarray(coordinate, dtype=float)
+    before, after = np.empty(coordinate.size), np.empty(coordinate.size)
+    _surface.free_lengths_at(
+        _bodies(intruders), index, np.ascontiguousarray(coordinate.ravel()),
+        _axis_index(axis), box.length(axis), image_of, shift, count, before, after,
+    )  # fmt: skip
+    return before.reshape(coordinate.shape), after.reshape(coordinate.shape)
+
+
+def _checked_index(index: int, n: int) -> int:
+    """``index`` in [0, n), negative ones counted from the end; IndexError beyond."""
+    if not -n <= index < n:
+        raise IndexError(f"intruder index {index} is out of range for {n} intruders")
+    return int(index) % n
 
 
 @lru_cache(maxsize=8)
@@ -397,7 +531,7 @@ def _surface_rule(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     """Nested Gauss-Legendre rules with n and 2n nodes in theta of y = c + h sin theta.
 
     Returns sin theta, the weights times dy/dtheta / h for both rules
-    (concatenated: first n, then 2n), and the order that sorts the nodes.
+    (first n, then 2n nodes), and the order that sorts the nodes.
     """
     x1, w1 = _gauss_legendre(n)
     x2, w2 = _gauss_legendre(2 * n)
@@ -419,99 +553,60 @@ def axis_force(
     intruder shares a line with this one.  The range of y is cut into smooth
     pieces at the ends of the other intruders' ranges and where a free length
     crosses 2 pi / k_max (below it p = 0: a kink, found among the nodes and
-    refined by a root search).  Each piece is integrated by Gauss-Legendre in
+    refined by Brent's method).  Each piece is integrated by Gauss-Legendre in
     theta of y = c + h sin theta, which removes the square-root behaviour of
     chords at the ends of a range, with n and 2n nodes at once; pieces whose
     two results differ by more than ``options.rtol`` times the integral of |p|
-    are halved, all pieces of a level in one vectorised evaluation.
+    are halved, level by level.  One compiled call
+    (:func:`drivengas.theory._kernels.surface.axis_force`) does all of it.
     """
-    opts = pressure.options
-    n = opts.surface_nodes
-    images = facing_images(intruders, index, axis, box)
-    if not images:
-        return 0.0  # free lengths equal on both sides at every line
-    perp = _other_axis(axis)
-    body = intruders[index]
-    centre, half = _centre(body, perp), body.half_extent(perp)
-    ends = [centre - half, centre + half]
-    for j, shift in images:
-        c_j, h_j = _centre(intruders[j], perp) + shift, intruders[j].half_extent(perp)
-        ends.extend(e for e in (c_j - h_j, c_j + h_j) if centre - half < e < centre + half)
-    edges = np.unique(ends)
-    # Ends that coincide to round-off (mirror-image shapes) make no piece.
-    edges = edges[np.concatenate(([True], np.diff(edges) > 1e-12 * (2.0 * half)))]
-    edges[-1] = centre + half
-    pieces = np.column_stack((edges[:-1], edges[1:]))
-    sin_t, w1, w2, order = _surface_rule(n)
-
-    def evaluate(pieces: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Half-widths, nodes and free lengths on both sides at the nodes of each piece."""
-        h = 0.5 * (pieces[:, 1] - pieces[:, 0])
-        s = 0.5 * (pieces[:, 0] + pieces[:, 1])[:, None] + h[:, None] * sin_t[None, :]
-        return (h, s, *free_lengths(intruders, index, s, axis, box, images))
-
-    h, s, before, after = evaluate(pieces)
-    kinks = _cutoff_crossings(
-        intruders, index, axis, box, images,
-        s[:, order], before[:, order], after[:, order], 2.0 * np.pi / pressure.k_max,
-    )  # fmt: skip
-    if kinks:
-        edges = np.unique(np.concatenate((pieces.ravel(), kinks)))
-        pieces = np.column_stack((edges[:-1], edges[1:]))
-        h, s, before, after = evaluate(pieces)
-    total = 0.0
-    for depth in range(opts.max_depth + 1):
-        p = pressure(np.stack((before, after)))
-        diff = (p[0] - p[1]) * h[:, None]
-        coarse, fine = diff[:, :n] @ w1, diff[:, n:] @ w2
-        size = (np.abs(p[0, :, n:]) + np.abs(p[1, :, n:])) * h[:, None] @ w2
-        done = (np.abs(fine - coarse) <= opts.rtol * size) | (depth == opts.max_depth)
-        total += float(fine[done].sum())
-        if done.all():
-            break
-        left = pieces[~done]
-        mid = 0.5 * (left[:, 0] + left[:, 1])
-        pieces = np.concatenate(
-            (np.column_stack((left[:, 0], mid)), np.column_stack((mid, left[:, 1])))
-        )
-        h, s, before, after = evaluate(pieces)
-    return total
+    index = _checked_index(index, len(intruders))
+    column = _axis_index(axis)
+    requests = np.array([[index, column]], dtype=np.int64)
+    table = pressure.table
+    out = _integrate(intruders, _box_lengths(box), requests, table, table, pressure.options)
+    return float(out[index, column])
 
 
-def _cutoff_crossings(
+def _box_lengths(box: Box) -> np.ndarray:
+    return np.array([box.lx, box.ly])
+
+
+@lru_cache(maxsize=64)
+def _requests(
+    n: int, indices: tuple[int, ...] | None, axes: tuple[str, ...]
+) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Rows (intruder, axis) to compute, and the axes among them."""
+    rows = range(n) if indices is None else [_checked_index(i, n) for i in indices]
+    columns = [_axis_index(axis) for axis in axes]
+    requests = np.array([(i, c) for i in rows for c in columns], dtype=np.int64).reshape(-1, 2)
+    return requests, tuple(sorted(set(columns)))
+
+
+def _integrate(
     intruders: Sequence[Intruder],
-    index: int,
-    axis: Axis,
-    box: Box,
-    images: list[tuple[int, float]],
-    s: np.ndarray,
-    before: np.ndarray,
-    after: np.ndarray,
-    cutoff: float,
-) -> list[float]:
-    """Where a free length crosses ``cutoff`` between sorted nodes ``s`` of each piece."""
-    from scipy.optimize import brentq
-
-    crossings: list[float] = []
-    for side, values in enumerate((before - cutoff, after - cutoff)):
-        changes = np.argwhere(np.sign(values[:, :-1]) * np.sign(values[:, 1:]) < 0)
-        for piece, i in changes:
-
-            def excess(t: float, side: int = side) -> float:
-                lengths = free_lengths(intruders, index, np.array([t]), axis, box, images)
-                return float(lengths[side][0] - cutoff)
-
-            lo, hi = s[piece, i], s[piece, i + 1]
-            crossings.append(brentq(excess, lo, hi, xtol=1e-13 * (1.0 + abs(hi))))
-    return crossings
+    lengths: np.ndarray,
+    requests: np.ndarray,
+    table_x: np.ndarray,
+    table_y: np.ndarray,
+    options: QuadratureOptions,
+) -> np.ndarray:
+    """Forces (n, 2): the compiled surface integrals of rows (i, axis) of ``requests``, else NaN."""
+    out = np.empty((len(intruders), 2))
+    _surface.forces(
+        _bodies(intruders), lengths, requests, table_x, table_y,
+        *_surface_rule(int(options.surface_nodes)), float(options.rtol), int(options.max_depth),
+        out,
+    )  # fmt: skip
+    return out
 
 
 class ForceCalculator:
     """Fluctuation-induced forces at one state point, for any number of layouts.
 
-    Holds the pressure tables p(l) of the state (one per box direction, built
-    on first use) so that many layouts, such as the orientation map of the
-    paper's Fig. 7, share them.
+    Holds the state's constants (:class:`IntegrandState`) and its pressure
+    tables p(l) (one per box direction, built on first use) so that many
+    layouts, such as the orientation map of the paper's Fig. 7, share them.
 
     Parameters
     ----------
@@ -537,9 +632,11 @@ class ForceCalculator:
     ) -> None:
         check_structure(structure)
         self.coeffs, self.box, self.structure = coeffs, box, structure
-        self.options = options or QuadratureOptions()
+        self.options = options or _DEFAULT_OPTIONS
         self.integrand = integrand
+        self._state: IntegrandState | None = None
         self._tables: dict[str, FluctuationPressure] = {}
+        self._lengths = _box_lengths(box)
 
     def pressure(self, axis: Axis) -> FluctuationPressure:
         """The table p(l) for forces along ``axis``."""
@@ -547,13 +644,16 @@ class ForceCalculator:
             if self.box.lx == self.box.ly and self._tables:
                 self._tables[axis] = next(iter(self._tables.values()))
             else:
+                if self._state is None:
+                    self._state = IntegrandState(self.coeffs)
                 along, across = (
                     self.box.length(axis),
                     self.box.length(_other_axis(axis)),
                 )
                 self._tables[axis] = FluctuationPressure(
-                    self.coeffs, self.structure, along, across, self.options, self.integrand
-                )
+                    self.coeffs, self.structure, along, across, self.options, self.integrand,
+                    self._state,
+                )  # fmt: skip
         return self._tables[axis]
 
     def forces(
@@ -566,12 +666,13 @@ class ForceCalculator:
         """Force on every intruder, shape (n_intruders, 2) [T / R]; see :func:`intruder_forces`."""
         if validate:
             validate_intruders(list(intruders), self.box)
-        forces = np.full((len(intruders), 2), np.nan)
-        for i in range(len(intruders)) if indices is None else indices:
-            for axis in axes:
-                col = 0 if axis == "x" else 1
-                forces[i, col] = axis_force(intruders, i, axis, self.box, self.pressure(axis))
-        return forces
+        n = len(intruders)
+        requests, columns = _requests(n, None if indices is None else tuple(indices), tuple(axes))
+        if requests.shape[0] == 0:
+            return np.full((n, 2), np.nan)
+        table_x = self.pressure("x").table if 0 in columns else _NO_TABLE
+        table_y = self.pressure("y").table if 1 in columns else _NO_TABLE
+        return _integrate(intruders, self._lengths, requests, table_x, table_y, self.options)
 
 
 def intruder_forces(

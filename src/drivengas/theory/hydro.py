@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from drivengas.theory import enskog
+from drivengas.theory._kernels import structure as _structure
 
 D = enskog.DIMENSION
 
@@ -54,8 +55,10 @@ class HydroCoefficients:
 
     Attributes
     ----------
-    phi, alpha : float
-        Area fraction and normal restitution coefficient.
+    phi_gas : float
+        Area fraction of the homogeneous gas (``phi`` is the same number).
+    alpha : float
+        Normal restitution coefficient.
     temperature : float
         Steady temperature T [energy].
     noise : float
@@ -79,7 +82,7 @@ class HydroCoefficients:
         (:func:`collisional_loss_noise`); False is the paper's theory.
     """
 
-    phi: float
+    phi_gas: float
     alpha: float
     temperature: float
     noise: float
@@ -96,23 +99,31 @@ class HydroCoefficients:
     kappa: float
     collisional_noise: bool = False
 
+    @property
+    def phi(self) -> float:
+        """The homogeneous gas's area fraction, :attr:`phi_gas`."""
+        return self.phi_gas
+
     @classmethod
     def from_state(
         cls,
-        phi: float,
-        alpha: float,
+        phi_gas: float | None = None,
+        alpha: float | None = None,
         temperature: float = 1.0,
         noise: float | None = None,
         R: float = 1.0,
         m: float = 1.0,
         collisional_noise: bool = False,
+        *,
+        phi: float | None = None,
     ) -> HydroCoefficients:
-        """Coefficients at area fraction ``phi`` and restitution ``alpha``.
+        """Coefficients at gas area fraction ``phi_gas`` and restitution ``alpha``.
 
         Parameters
         ----------
-        phi : float
-            Area fraction, in (0, 0.75].
+        phi_gas : float
+            Area fraction of the homogeneous gas, in (0, 0.75]; ``phi=`` is
+            accepted for it.
         alpha : float
             Normal restitution coefficient, in (0, 1].
         temperature : float, default 1
@@ -127,8 +138,11 @@ class HydroCoefficients:
             Add the shot noise of the collisional energy losses to C22
             (:func:`collisional_loss_noise`); the paper's theory leaves it out.
         """
+        phi = phi_gas_argument(phi_gas, phi)
+        if alpha is None:
+            raise TypeError("HydroCoefficients.from_state() needs alpha")
         if not 0.0 < phi <= enskog.MAX_PHI:
-            raise ValueError(f"phi = {phi} is outside the allowed range (0, {enskog.MAX_PHI}]")
+            raise ValueError(f"phi_gas = {phi} is outside the allowed range (0, {enskog.MAX_PHI}]")
         if not 0.0 < alpha <= 1.0:
             raise ValueError(f"alpha = {alpha} is outside the allowed range (0, 1]")
         if not temperature > 0.0:
@@ -139,7 +153,7 @@ class HydroCoefficients:
             raise ValueError(f"noise = {noise} must be >= 0")
         n = float(enskog.number_density(phi, R))
         return cls(
-            phi=float(phi),
+            phi_gas=float(phi),
             alpha=float(alpha),
             temperature=float(temperature),
             noise=float(noise),
@@ -158,21 +172,56 @@ class HydroCoefficients:
         )
 
 
+def phi_gas_argument(
+    phi_gas: float | None, phi: float | None, default: float | None = None
+) -> float:
+    """The gas's area fraction from ``phi_gas`` or from ``phi``, the keyword it is also known by.
+
+    Raises TypeError if both or, without a ``default``, neither are given.
+    """
+    if phi is not None:
+        if phi_gas is not None:
+            raise TypeError("give the gas's area fraction once: phi_gas or phi, not both")
+        return phi
+    if phi_gas is not None:
+        return phi_gas
+    if default is None:
+        raise TypeError("the gas's area fraction phi_gas is missing")
+    return default
+
+
+def state_vector(coeffs: HydroCoefficients) -> np.ndarray:
+    """The coefficients M(k) and C(k) depend on, as one float64 array.
+
+    Indexed by the constants of :mod:`drivengas.theory._kernels.structure`,
+    the form in which the compiled integrand receives them; units those of
+    the fields of :class:`HydroCoefficients`.
+    """
+    c = coeffs
+    s = np.empty(_structure.STATE_SIZE)
+    s[_structure.TEMPERATURE] = c.temperature
+    s[_structure.DENSITY] = c.n
+    s[_structure.MASS_DENSITY] = c.rho
+    s[_structure.INELASTICITY] = 1.0 - c.alpha**2
+    s[_structure.OMEGA] = c.omega
+    s[_structure.DLNF_DN] = c.dlnf_dn
+    s[_structure.KAPPA] = c.kappa
+    s[_structure.PRESSURE] = c.pressure
+    s[_structure.DP_DRHO] = c.dp_drho
+    s[_structure.NU] = c.nu
+    s[_structure.NU_L] = c.nu_l
+    s[_structure.NOISE] = c.noise
+    c22_local = 8.0 * c.temperature * c.noise / (D * c.rho)
+    if c.collisional_noise:
+        c22_local = c22_local + collisional_loss_noise(c)
+    s[_structure.C22_LOCAL] = c22_local
+    return s
+
+
 def _matrix_elements(k: np.ndarray, c: HydroCoefficients) -> dict[str, np.ndarray]:
     """The nonzero elements of M(k) (``Eq:Mmatrix``, with M22 corrected)."""
-    T, n = c.temperature, c.n
-    one = np.ones_like(k)
-    inel = 1.0 - c.alpha**2
-    return {
-        "M13": 1j * k * n,
-        "M21": one * inel * c.omega * T * c.dlnf_dn / D,
-        "M22": 2.0 * c.kappa * k**2 / (D * n) + 3.0 * c.omega * inel / (2.0 * D) * one,
-        "M23": 2j * k * c.pressure / (D * n),
-        "M31": 1j * k * c.dp_drho / n,
-        "M32": 1j * k * c.pressure / (c.rho * T),
-        "M33": (c.nu_l * k**2).astype(complex),
-        "M44": (c.nu * k**2).astype(complex),
-    }
+    names = ("M13", "M21", "M22", "M23", "M31", "M32", "M33", "M44")
+    return dict(zip(names, _structure.matrix_elements(k, state_vector(c)), strict=True))
 
 
 def collisional_loss_noise(coeffs: HydroCoefficients) -> float:
@@ -207,15 +256,8 @@ def _noise_elements(k: np.ndarray, c: HydroCoefficients) -> dict[str, np.ndarray
 
     With ``c.collisional_noise``, C22 also holds :func:`collisional_loss_noise`.
     """
-    T, n, rho = c.temperature, c.n, c.rho
-    c22_local = 8.0 * T * c.noise / (D * rho)
-    if c.collisional_noise:
-        c22_local = c22_local + collisional_loss_noise(c)
-    return {
-        "C22": c22_local + 8.0 * c.kappa * T**2 * k**2 / (D**2 * n**2),
-        "C33": 2.0 * n * c.noise / rho**2 + 2.0 * c.nu_l * T * k**2 / rho,
-        "C44": 2.0 * n * c.noise / rho**2 + 2.0 * c.nu * T * k**2 / rho,
-    }
+    names = ("C22", "C33", "C44")
+    return dict(zip(names, _structure.noise_elements(k, state_vector(c)), strict=True))
 
 
 def m_matrix(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
@@ -288,29 +330,10 @@ def closed_form_structure_factors(
     included (tests/test_hydro.py).
     """
     k = np.asarray(k, dtype=float)
-    e = _matrix_elements(k, coeffs)
-    c = _noise_elements(k, coeffs)
-    M13, M21, M22, M23, M31, M32, M33 = (
-        e[x] for x in ("M13", "M21", "M22", "M23", "M31", "M32", "M33")
-    )
-    C22, C33 = c["C22"], c["C33"]
-    denominator = (
-        2.0
-        * (M22 * M31 - M21 * M32)
-        * ((M22 + M33) * (M23 * M32 - M22 * M33) + M13 * (M21 * M32 + M31 * M33))
-    )
-    snn = M13 * (
-        M22 * M32**2 * C22
-        + M32**2 * M33 * C22
-        - M22**3 * C33
-        + M13 * M22 * M31 * C33
-        - M13 * M21 * M32 * C33
-        - M22**2 * M33 * C33
-    )
-    snt = M13 * (
-        M31 * (-M32 * M33 * C22 + M22 * M23 * C33)
-        + M21 * (-(M32**2) * C22 - M23 * M32 * C33 + M22 * (M22 + M33) * C33)
-    )
+    s = state_vector(coeffs)
+    M13, M21, M22, M23, M31, M32, M33, _ = _structure.matrix_elements(k, s)
+    C22, C33, _ = _structure.noise_elements(k, s)
+    snn, snt, denominator = _structure.closed_form(M13, M21, M22, M23, M31, M32, M33, C22, C33)
     return np.real(snn / denominator), np.real(snt / denominator)
 
 
@@ -371,7 +394,7 @@ def equilibrium_structure_factors(coeffs: HydroCoefficients) -> dict[str, float]
     """
     c = coeffs
     return {
-        "nn": c.n / float(enskog.dg_dn(c.phi)),
+        "nn": c.n / float(enskog.dg_dn(c.phi_gas)),
         "TT": 2.0 * c.temperature**2 / (D * c.n),
         "ll": c.temperature / c.rho,
         "tt": c.temperature / c.rho,

@@ -28,8 +28,8 @@ PHI_SCAN = np.concatenate((np.linspace(0.01, 0.7, 24), [enskog.MAX_PHI]))
 """Area fractions at which the force's sign is sampled before refinement."""
 
 
-def beyond_fluid_range(phi: float) -> bool:
-    """Whether area fraction ``phi`` lies beyond the hard-disk fluid, phi > MAX_GAS_PHI.
+def beyond_fluid_range(phi_gas: float) -> bool:
+    """Whether the gas's area fraction ``phi_gas`` lies beyond the hard-disk fluid, > MAX_GAS_PHI.
 
     The fluid of hard disks ends at its liquid-hexatic transition, a
     first-order one with coexistence over phi = 0.700-0.716 (Bernard &
@@ -43,19 +43,19 @@ def beyond_fluid_range(phi: float) -> bool:
 
     Parameters
     ----------
-    phi : float
-        Area fraction [1].
+    phi_gas : float
+        Area fraction of the homogeneous gas [1].
 
     Returns
     -------
     bool
-        True when phi > :data:`~drivengas.geometry.MAX_GAS_PHI`.
+        True when phi_gas > :data:`~drivengas.geometry.MAX_GAS_PHI`.
     """
-    return bool(phi > MAX_GAS_PHI)
+    return bool(phi_gas > MAX_GAS_PHI)
 
 
 def force_along_pair(
-    phi: float,
+    phi_gas: float,
     alpha: float,
     intruders: tuple[Intruder, ...],
     box: Box,
@@ -65,9 +65,10 @@ def force_along_pair(
 ) -> float:
     """x force on the second intruder [T_MF / R], the repulsive one for :func:`pair_layout`.
 
-    ``collisional_noise``: see :meth:`drivengas.theory.hydro.HydroCoefficients.from_state`.
+    ``phi_gas`` is the homogeneous gas's area fraction; ``collisional_noise``:
+    see :meth:`drivengas.theory.hydro.HydroCoefficients.from_state`.
     """
-    coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
+    coeffs = hydro.HydroCoefficients.from_state(phi_gas, alpha, collisional_noise=collisional_noise)
     forces = intruder_forces(
         intruders,
         box,
@@ -138,8 +139,10 @@ def transition_densities(
     if alpha == 1.0 and structure != "full":
         return []  # elastic: no nonequilibrium fluctuations, G = 0 identically
 
-    def force(phi: float) -> float:
-        return force_along_pair(phi, alpha, intruders, box, structure, options, collisional_noise)
+    def force(phi_gas: float) -> float:
+        return force_along_pair(
+            phi_gas, alpha, intruders, box, structure, options, collisional_noise
+        )
 
     values = np.array([force(p) for p in PHI_SCAN])
     # Exactly zero samples are skipped: in a small box at low density the mean free

@@ -1,0 +1,457 @@
+"""The surface integral of the fluctuation-induced force, compiled.
+
+Contract: :func:`forces` computes F_axis = Integral dy [p(l_before(y)) -
+p(l_after(y))] (:func:`drivengas.theory.force.axis_force`, whose docstring
+is the recipe) for a list of (intruder, axis) requests in one call.
+
+Intruders are rows ``[x, y, c1, c2, c3]`` of a float64 array: the centre
+[R] and the quadratic form of :mod:`drivengas.geometry`, so every shape
+that is a centred conic (disks, ellipses) goes through the same code; a
+shape of another kind adds a branch to :func:`chord` and
+:func:`half_extent` keyed by a shape column.  Axes are 0 (x) and 1 (y).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from drivengas.theory._kernels._jit import jit
+from drivengas.theory._kernels.pressure import K_MAX, pressures
+
+X, Y, C1, C2, C3 = 0, 1, 2, 3, 4
+COLUMNS = 5
+
+# Brent's method as SciPy's brentq: its default relative tolerance and iterations.
+BRENT_RTOL = 4.0 * np.finfo(float).eps
+BRENT_MAXITER = 100
+
+
+@jit
+def half_extent(bodies: np.ndarray, j: int, axis: int) -> float:
+    """Half the width of intruder ``j``'s projection on ``axis`` [R] (as geometry's)."""
+    c1, c2, c3 = bodies[j, C1], bodies[j, C2], bodies[j, C3]
+    det = c1 * c2 - c3 * c3
+    return math.sqrt((c2 if axis == 0 else c1) / det)
+
+
+@jit
+def chord(bodies: np.ndarray, j: int, coordinate: float, axis: int) -> tuple[float, float]:
+    """Where the line along ``axis`` at ``coordinate`` enters and leaves intruder ``j`` [R].
+
+    geometry's ``chord`` for one line: NaN, NaN where the line misses.
+    """
+    c1, c2, c3 = bodies[j, C1], bodies[j, C2], bodies[j, C3]
+    if axis == 1:  # the same formula with x and y exchanged
+        c1, c2 = c2, c1
+        offset = coordinate - bodies[j, X]
+        centre = bodies[j, Y]
+    else:
+        offset = coordinate - bodies[j, Y]
+        centre = bodies[j, X]
+    disc = c1 + (c3 * c3 - c1 * c2) * (offset * offset)
+    # A line at the very end of the range (to round-off) touches the shape.
+    if disc < 0.0 and disc > -1e-12 * c1:
+        disc = 0.0
+    if not disc >= 0.0:
+        return math.nan, math.nan
+    root = math.sqrt(disc) / c1
+    mid = centre - (c3 / c1) * offset
+    return mid - root, mid + root
+
+
+@jit
+def facing_images(
+    bodies: np.ndarray,
+    index: int,
+    axis: int,
+    length_across: float,
+    image_of: np.ndarray,
+    shift: np.ndarray,
+) -> int:
+    """The other intruders' periodic images sharing lines along ``axis`` with ``index``.
+
+    Fills ``image_of`` (intruder) and ``shift`` [R] (image j sits at its
+    centre plus the shift across ``axis``) and returns how many; as
+    ``force.facing_images``.  Both arrays hold 3 (n - 1).
+    """
+    perp = 1 - axis
+    centre, half = bodies[index, perp], half_extent(bodies, index, perp)
+    count = 0
+    for j in range(bodies.shape[0]):
+        if j == index:
+            continue
+        d = (bodies[j, perp] - centre + 0.5 * length_across) % length_across - 0.5 * length_across
+        reach = half + half_extent(bodies, j, perp)
+        for m in (-1, 0, 1):
+            if abs(d + m * length_across) < reach:
+                image_of[count] = j
+                shift[count] = centre + d + m * length_across - bodies[j, perp]
+                count += 1
+    return count
+
+
+@jit
+def free_lengths(
+    bodies: np.ndarray,
+    index: int,
+    coordinate: float,
+    axis: int,
+    length: float,
+    image_of: np.ndarray,
+    shift: np.ndarray,
+    n_images: int,
+) -> tuple[float, float]:
+    """(before, after): free lengths on both sides of ``index`` on one line [R].
+
+    ``force.free_lengths`` for one line: the distance back from the
+    entry point to the previous surface and on from the exit point to the
+    next, periodic images included; L - chord on both sides if the line
+    meets no other intruder.
+    """
+    lo, hi = chord(bodies, index, coordinate, axis)
+    before = length - (hi - lo)
+    after = before
+    for m in range(n_images):
+        o_lo, o_hi = chord(bodies, image_of[m], coordinate - shift[m], axis)
+        if not math.isnan(o_lo):
+            gap = _wrap(lo - o_hi, length)
+            if gap < before:
+                before = gap
+            gap = _wrap(o_lo - hi, length)
+            if gap < after:
+                after = gap
+    return before, after
+
+
+@jit
+def _wrap(d: float, length: float) -> float:
+    """d % length (Python's and NumPy's floor modulo) for length > 0, fast for |d| < length."""
+    if 0.0 < d < length:
+        return d  # fmod(d, length) = d
+    if -length < d < 0.0:
+        return d + length  # fmod(d, length) = d, then the floor's correction
+    if d == 0.0:
+        return 0.0  # the sign of the divisor
+    return d % length
+
+
+@jit
+def _excess(
+    bodies: np.ndarray,
+    index: int,
+    t: float,
+    axis: int,
+    length: float,
+    image_of: np.ndarray,
+    shift: np.ndarray,
+    n_images: int,
+    side: int,
+    cutoff: float,
+) -> float:
+    before, after = free_lengths(bodies, index, t, axis, length, image_of, shift, n_images)
+    return (before if side == 0 else after) - cutoff
+
+
+@jit
+def _cutoff_crossing(
+    bodies: np.ndarray,
+    index: int,
+    axis: int,
+    length: float,
+    image_of: np.ndarray,
+    shift: np.ndarray,
+    n_images: int,
+    side: int,
+    cutoff: float,
+    xa: float,
+    xb: float,
+) -> float:
+    """Where the free length on ``side`` equals ``cutoff`` in [xa, xb] (a sign change).
+
+    Brent's method, step for step SciPy's ``brentq`` (``scipy/optimize/Zeros/brentq.c``)
+    with xtol = 1e-13 (1 + |xb|) and its default rtol and iterations.
+    """
+    xtol = 1e-13 * (1.0 + abs(xb))
+    xpre, xcur = xa, xb
+    xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
+    fpre = _excess(bodies, index, xpre, axis, length, image_of, shift, n_images, side, cutoff)
+    fcur = _excess(bodies, index, xcur, axis, length, image_of, shift, n_images, side, cutoff)
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    for _ in range(BRENT_MAXITER):
+        if fpre != 0.0 and fcur != 0.0 and (math.copysign(1.0, fpre) != math.copysign(1.0, fcur)):
+            xblk = xpre
+            fblk = fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (xtol + BRENT_RTOL * abs(xcur)) / 2.0
+        sbis = (xblk - xcur) / 2.0
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)  # interpolate
+            else:  # extrapolate
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+                spre = scur
+                scur = stry
+            else:
+                spre = sbis
+                scur = sbis
+        else:
+            spre = sbis
+            scur = sbis
+        xpre = xcur
+        fpre = fcur
+        if abs(scur) > delta:
+            xcur += scur
+        else:
+            xcur += delta if sbis > 0.0 else -delta
+        fcur = _excess(bodies, index, xcur, axis, length, image_of, shift, n_images, side, cutoff)
+    return xcur
+
+
+@jit
+def _sign(v: float) -> float:
+    """np.sign: -1, 0, 1, NaN for NaN."""
+    if v > 0.0:
+        return 1.0
+    if v < 0.0:
+        return -1.0
+    return v  # 0.0 or NaN
+
+
+@jit
+def _sort_unique(values: np.ndarray, n: int) -> int:
+    """Sort values[:n] in place and move its distinct values to the front; returns their count.
+
+    np.unique for the few ends and kinks of one surface (insertion sort).
+    """
+    for i in range(1, n):
+        v = values[i]
+        j = i - 1
+        while j >= 0 and values[j] > v:
+            values[j + 1] = values[j]
+            j -= 1
+        values[j + 1] = v
+    count = min(n, 1)
+    for i in range(1, n):
+        if values[i] != values[count - 1]:
+            values[count] = values[i]
+            count += 1
+    return count
+
+
+@jit
+def _pieces(edges: np.ndarray, n_edges: int) -> np.ndarray:
+    """Rows [edges[p], edges[p + 1]] of consecutive edges."""
+    pieces = np.empty((n_edges - 1, 2))
+    for p in range(n_edges - 1):
+        pieces[p, 0], pieces[p, 1] = edges[p], edges[p + 1]
+    return pieces
+
+
+@jit
+def _evaluate(
+    bodies: np.ndarray,
+    index: int,
+    axis: int,
+    length: float,
+    image_of: np.ndarray,
+    shift: np.ndarray,
+    n_images: int,
+    pieces: np.ndarray,
+    sin_t: np.ndarray,
+) -> np.ndarray:
+    """Free lengths at the nodes of each piece: row p is [before at its nodes, after at them]."""
+    nodes = sin_t.size
+    lengths = np.empty((pieces.shape[0], 2 * nodes))
+    for p in range(pieces.shape[0]):
+        h = 0.5 * (pieces[p, 1] - pieces[p, 0])
+        mid = 0.5 * (pieces[p, 0] + pieces[p, 1])
+        for k in range(nodes):
+            lengths[p, k], lengths[p, nodes + k] = free_lengths(
+                bodies, index, mid + h * sin_t[k], axis, length, image_of, shift, n_images
+            )
+    return lengths
+
+
+@jit
+def axis_force(
+    bodies: np.ndarray,
+    index: int,
+    axis: int,
+    lengths: np.ndarray,
+    table: np.ndarray,
+    sin_t: np.ndarray,
+    w1: np.ndarray,
+    w2: np.ndarray,
+    order: np.ndarray,
+    rtol: float,
+    max_depth: int,
+) -> float:
+    """Force along ``axis`` on intruder ``index`` [energy / R] (``force.axis_force``).
+
+    ``sin_t``, ``w1``, ``w2``, ``order``: the nested surface rule of
+    ``force._surface_rule`` (n and 2n nodes); ``table``: the pressure table
+    for forces along ``axis``; ``lengths``: the box sides (x, y) [R].
+    """
+    n = w1.size
+    nodes = sin_t.size
+    length, across = lengths[axis], lengths[1 - axis]
+    n_bodies = bodies.shape[0]
+    image_of = np.empty(3 * max(n_bodies - 1, 1), dtype=np.int64)
+    shift = np.empty(3 * max(n_bodies - 1, 1))
+    n_images = facing_images(bodies, index, axis, across, image_of, shift)
+    if n_images == 0:
+        return 0.0  # free lengths equal on both sides at every line
+    perp = 1 - axis
+    centre, half = bodies[index, perp], half_extent(bodies, index, perp)
+
+    # pieces: cut at the ends of the other intruders' ranges
+    ends = np.empty(2 + 2 * n_images)
+    ends[0], ends[1] = centre - half, centre + half
+    n_ends = 2
+    for m in range(n_images):
+        c_j = bodies[image_of[m], perp] + shift[m]
+        h_j = half_extent(bodies, image_of[m], perp)
+        for e in (c_j - h_j, c_j + h_j):
+            if centre - half < e < centre + half:
+                ends[n_ends] = e
+                n_ends += 1
+    n_unique = _sort_unique(ends, n_ends)
+    # Ends that coincide to round-off (mirror-image shapes) make no piece.
+    edges = np.empty(n_unique)
+    edges[0] = ends[0]
+    n_edges = 1
+    for m in range(1, n_unique):
+        if ends[m] - ends[m - 1] > 1e-12 * (2.0 * half):
+            edges[n_edges] = ends[m]
+            n_edges += 1
+    edges[n_edges - 1] = centre + half
+    pieces = _pieces(edges, n_edges)
+
+    # kinks: where a free length crosses 2 pi / k_max (below it p = 0), between
+    # neighbouring nodes of a piece
+    cutoff = 2.0 * math.pi / table[K_MAX]
+    free = _evaluate(bodies, index, axis, length, image_of, shift, n_images, pieces, sin_t)
+    kinks = np.empty(2 * pieces.shape[0] * (nodes - 1))
+    n_kinks = 0
+    for p in range(pieces.shape[0]):
+        h = 0.5 * (pieces[p, 1] - pieces[p, 0])
+        mid = 0.5 * (pieces[p, 0] + pieces[p, 1])
+        for side in range(2):
+            for k in range(nodes - 1):
+                i, j = order[k], order[k + 1]
+                a, b = free[p, side * nodes + i] - cutoff, free[p, side * nodes + j] - cutoff
+                if _sign(a) * _sign(b) < 0.0:
+                    kinks[n_kinks] = _cutoff_crossing(
+                        bodies, index, axis, length, image_of, shift, n_images,
+                        side, cutoff, mid + h * sin_t[i], mid + h * sin_t[j],
+                    )  # fmt: skip
+                    n_kinks += 1
+    if n_kinks > 0:
+        points = np.empty(n_edges + n_kinks)
+        points[:n_edges] = edges[:n_edges]
+        points[n_edges:] = kinks[:n_kinks]
+        pieces = _pieces(points, _sort_unique(points, points.size))
+        free = _evaluate(bodies, index, axis, length, image_of, shift, n_images, pieces, sin_t)
+
+    # Gauss-Legendre with n and 2n nodes on every piece; the unconverged
+    # pieces are halved, level by level
+    total = 0.0
+    for depth in range(max_depth + 1):
+        p_all = np.empty(free.size)
+        pressures(table, free.ravel(), p_all)
+        p_all = p_all.reshape(free.shape)
+        done = np.empty(pieces.shape[0], dtype=np.bool_)
+        n_left = 0
+        for p in range(pieces.shape[0]):
+            h = 0.5 * (pieces[p, 1] - pieces[p, 0])
+            coarse = 0.0
+            for k in range(n):
+                coarse += (p_all[p, k] - p_all[p, nodes + k]) * h * w1[k]
+            fine = 0.0
+            size = 0.0
+            for k in range(n, nodes):
+                p0, p1 = p_all[p, k], p_all[p, nodes + k]
+                fine += (p0 - p1) * h * w2[k - n]
+                size += (abs(p0) + abs(p1)) * h * w2[k - n]
+            done[p] = abs(fine - coarse) <= rtol * size or depth == max_depth
+            if done[p]:
+                total += fine
+            else:
+                n_left += 1
+        if n_left == 0:
+            break
+        halves = np.empty((2 * n_left, 2))
+        m = 0
+        for p in range(pieces.shape[0]):
+            if not done[p]:
+                a, b = pieces[p, 0], pieces[p, 1]
+                mid = 0.5 * (a + b)
+                halves[m, 0], halves[m, 1] = a, mid
+                halves[n_left + m, 0], halves[n_left + m, 1] = mid, b
+                m += 1
+        pieces = halves
+        free = _evaluate(bodies, index, axis, length, image_of, shift, n_images, pieces, sin_t)
+    return total
+
+
+@jit
+def forces(
+    bodies: np.ndarray,
+    lengths: np.ndarray,
+    requests: np.ndarray,
+    table_x: np.ndarray,
+    table_y: np.ndarray,
+    sin_t: np.ndarray,
+    w1: np.ndarray,
+    w2: np.ndarray,
+    order: np.ndarray,
+    rtol: float,
+    max_depth: int,
+    out: np.ndarray,
+) -> None:
+    """out[i, axis] = force on intruder i along axis [energy / R], rows (i, axis) of ``requests``.
+
+    ``table_x``, ``table_y``: the pressure tables for forces along x and y
+    (either may be a placeholder if no request needs it); the elements of
+    ``out`` (n_bodies, 2) that no request names are NaN.
+    """
+    out[:] = math.nan
+    for r in range(requests.shape[0]):
+        i, axis = requests[r, 0], requests[r, 1]
+        out[i, axis] = axis_force(
+            bodies, i, axis, lengths, table_x if axis == 0 else table_y,
+            sin_t, w1, w2, order, rtol, max_depth,
+        )  # fmt: skip
+
+
+@jit
+def free_lengths_at(
+    bodies: np.ndarray,
+    index: int,
+    coordinate: np.ndarray,
+    axis: int,
+    length: float,
+    image_of: np.ndarray,
+    shift: np.ndarray,
+    n_images: int,
+    before: np.ndarray,
+    after: np.ndarray,
+) -> None:
+    """:func:`free_lengths` on each line of the 1D array ``coordinate`` [R]."""
+    for k in range(coordinate.size):
+        before[k], after[k] = free_lengths(
+            bodies, index, coordinate[k], axis, length, image_of, shift, n_images
+        )
