@@ -24,8 +24,9 @@ modification time and size, and the function's bytecode), so a change to a
 helper it inlines from another module, or to a constant of :mod:`.layout`,
 would go unseen and the stale machine code would run (numba's documentation,
 "Cache invalidation"; numba issue #1833).  Every kernel made here
-therefore carries :class:`KernelCache`, which adds a digest of all the
-sources of this package (:func:`sources_digest`) to that stamp: an edit to
+therefore carries :class:`KernelCache` (:mod:`drivengas._numba_cache`),
+which adds a digest of all the sources of this package
+(:func:`sources_digest`) to that stamp: an edit to
 any of them recompiles every kernel once (about 20 s for the event loop).
 Kernels defined elsewhere with this wrapper (tests, benchmarks) get the same
 guard.
@@ -33,17 +34,17 @@ guard.
 
 from __future__ import annotations
 
-import functools
-import hashlib
 from pathlib import Path
 from typing import Any
 
 import numba
 from llvmlite import ir
 from numba.core import cgutils, types
-from numba.core.caching import FunctionCache, IndexDataCacheFile
+from numba.core.caching import FunctionCache
 from numba.core.extending import intrinsic
 from numba.np.arrayobj import populate_array
+
+from drivengas import _numba_cache
 
 CACHE_LINE = 64  # bytes: the rows' alignment (md/state.py) and the hints' unit (prefetch)
 
@@ -51,49 +52,20 @@ KERNEL_SOURCES = Path(__file__).resolve().parent
 """The folder whose Python sources every kernel's cache depends on."""
 
 
-@functools.cache
 def sources_digest(folder: Path = KERNEL_SOURCES) -> str:
-    """SHA-256 of the names and contents of the ``*.py`` files in ``folder`` (hex).
-
-    Read once per process and folder (~2 ms for this package).
-    """
-    h = hashlib.sha256()
-    for path in sorted(folder.glob("*.py")):
-        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-    return h.hexdigest()
+    """SHA-256 of the ``*.py`` files of ``folder`` (default: this package), hex."""
+    return _numba_cache.sources_digest(folder)
 
 
-class KernelCache(FunctionCache):
-    """numba's on-disk cache of one kernel, fresh only while the kernel sources are unchanged.
+class KernelCache(_numba_cache.SourcesCache):
+    """numba's on-disk cache of one engine kernel, fresh while this package's sources are."""
 
-    The index's stamp, (mtime, size) of the kernel's own file, becomes that
-    and :func:`sources_digest` of :attr:`sources`: when any source changes,
-    the index is discarded on load and the kernel compiled afresh, and its
-    data files are overwritten in turn (as numba does for an edit of the
-    kernel's own file), so stale entries do not pile up.
-    """
-
-    sources: Path = KERNEL_SOURCES
-
-    def __init__(self, py_func) -> None:
-        super().__init__(py_func)
-        stamp = (self._impl.locator.get_source_stamp(), sources_digest(self.sources))
-        self._cache_file = IndexDataCacheFile(
-            cache_path=self._cache_path,
-            filename_base=self._impl.filename_base,
-            source_stamp=stamp,
-        )
+    sources = KERNEL_SOURCES
 
 
 def cached(dispatcher, cache_class: type[FunctionCache] = KernelCache):
-    """Give a numba dispatcher ``cache_class`` as its on-disk cache; returns it.
-
-    What ``cache=True`` does (``Dispatcher.enable_caching``), with another
-    class.  A plain function (``NUMBA_DISABLE_JIT=1``) is returned as it is.
-    """
-    if isinstance(dispatcher, numba.core.dispatcher.Dispatcher):
-        dispatcher._cache = cache_class(dispatcher.py_func)  # type: ignore[attr-defined]
-    return dispatcher
+    """Give a numba dispatcher ``cache_class`` (default :class:`KernelCache`) as its cache."""
+    return _numba_cache.cached(dispatcher, cache_class)
 
 
 def jit(func=None, *, allocates: bool = False, inline: str = "never"):

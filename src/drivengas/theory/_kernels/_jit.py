@@ -3,7 +3,10 @@
 The options are the engine's (``drivengas.md._kernels._jit``), so that a
 kernel behaves the same wherever it lives:
 
-- ``cache=True``: compile once per machine (the cache lives beside the sources);
+- cached on disk: compile once per machine (the cache lives beside the
+  sources), and again after any change to a source of this package
+  (:mod:`drivengas._numba_cache`: numba's own ``cache=True`` would miss a
+  change to a helper in another of its modules);
 - ``error_model="numpy"``: division by zero gives inf/nan, never a Python
   exception;
 - ``fastmath=False``: no reassociation or contraction, so a force is the
@@ -20,11 +23,21 @@ whole simulation package with it.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numba
 
+from drivengas._numba_cache import SourcesCache, cached
+
+
+class TheoryKernelCache(SourcesCache):
+    """numba's on-disk cache of one theory kernel, fresh while this package's sources are."""
+
+    sources = Path(__file__).resolve().parent
+
 
 def jit(func: Any) -> Any:
     """``numba.njit`` with drivengas's fixed options; use as ``@jit``."""
-    return numba.njit(cache=True, error_model="numpy", fastmath=False, nogil=True)(func)
+    kernel = numba.njit(error_model="numpy", fastmath=False, nogil=True)(func)
+    return cached(kernel, TheoryKernelCache)
