@@ -604,7 +604,7 @@ class Simulation:
         :meth:`run` does this on its first call anyway; calling it first keeps
         the one-time cost out of a run's timing (``drivengas simulate`` does).
         On a first run of a fresh install numba compiles the engine (about
-        20-23 s on one core here, README); afterwards it loads the cached
+        20-25 s on one core, ``docs/performance/engine.md``); afterwards it loads the cached
         machine code (well under a second).  Changes nothing in the state.
 
         Returns

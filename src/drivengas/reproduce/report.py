@@ -631,7 +631,8 @@ def markdown(report: Mapping[str, Any]) -> str:
         "(F_B - F_A)/2, which cancels the drag of the drifting gas, and F_B,x (the paper's "
         "F); errors are one standard error (block averaging within a replica, replicas "
         "combined). Theory at the gas's phi_gas and T = T_MF, in each reading of the "
-        "structure factors (README: `leading`, `full`, `nonequilibrium`)"
+        "structure factors (docs/physics/corrections.md: `leading`, `full`, "
+        "`nonequilibrium`)"
         + (
             ", with the shot noise of the collisional energy losses in C22 "
             "(`--collisional-noise`; not in the paper)."
@@ -689,7 +690,8 @@ def markdown(report: Mapping[str, Any]) -> str:
         _pm(ref["temperature"], ref["temperature_err"], note=few),
         ["1 (mean field)"] * len(readings))  # fmt: skip
     if ref.get("collision_temperature") is not None:
-        row("T_coll / T_MF, the colliding pairs' m v_n^2 / 4 (README: why T_s is above T_MF)", "",
+        row("T_coll / T_MF, the colliding pairs' m v_n^2 / 4 (docs/physics/corrections.md: "
+            "why T_s is above T_MF)", "",
             _pm(ref["collision_temperature"], ref["collision_temperature_err"], note=few),
             ["1 (molecular chaos)"] * len(readings))  # fmt: skip
     row("a2", "", _pm(ref["a2"], ref["a2_err"], note=few),

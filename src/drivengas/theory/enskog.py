@@ -9,7 +9,7 @@ here assumes that.  ``phi`` is the area fraction of a homogeneous gas, the
 state's ``phi_gas`` in the rest of :mod:`drivengas.theory` (for a simulation,
 the gas's share of the area outside the intruders, not the box's).
 
-Conventions (``../shared/physics/REFERENCE.md`` sections 2-4): k_B = 1,
+Conventions (``docs/physics/hydrodynamics.md``, sections 1-3): k_B = 1,
 dimension D = 2, diameter sigma = 2R, number density n = phi / (pi R^2), mass
 density rho = n m.  Transport coefficients are those of elastic hard disks
 (Gass 1971; the elastic, d = 2 limit of Jenkins & Richman 1985 and of Garzo &
@@ -258,8 +258,9 @@ def thermal_conductivity(
 def kinematic_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
     """Kinematic shear viscosity nu = eta_s / rho [length^2/time]: the paper's "eta".
 
-    REFERENCE.md 1.3: in ``Eq:Mmatrix`` and ``Eq:C22C33C44`` the viscosities
-    multiply k^2 in a velocity equation, so they must be kinematic.
+    ``docs/physics/corrections.md``, section 3: in ``Eq:Mmatrix`` and
+    ``Eq:C22C33C44`` the viscosities multiply k^2 in a velocity equation, so
+    they must be kinematic.
     """
     rho = number_density(phi, R) * m
     return shear_viscosity(phi, T, R, m) / rho
@@ -302,7 +303,7 @@ def t_mf(
 
     ``noise`` is Gamma of ``Eq:NoiseCorr`` [mass^2 length^2 / time^3].  In 2D
     this is the balance of 2 Gamma / m (kicks) against zeta T (collisions),
-    REFERENCE.md 1.4.
+    ``docs/physics/corrections.md``, section 4.
     """
     alpha = _value(alpha)
     noise = _value(noise)

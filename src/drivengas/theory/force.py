@@ -22,9 +22,9 @@ generalised to any number of disks and ellipses anywhere in the box:
            = Q(2 pi / l) / pi^2,
       Q(q) = Integral_q^k_max dk_x Integral_k_perp^k_max dk_y G(sqrt(k_x^2 + k_y^2)),
 
-  the k-space normalisation of REFERENCE.md 1.5 (both signs of k_x and k_y,
-  so the factor 4 / (2 pi)^2).  The cut-offs are ``k_max = 2 pi / max(l*, 2R)``
-  (paper, after ``Eq:PressureExp3``), l* the Enskog mean free path, and
+  the k-space normalisation of ``docs/physics/corrections.md``, section 5
+  (both signs of k_x and k_y, so the factor 4 / (2 pi)^2).  The cut-offs are
+  ``k_max = 2 pi / max(l*, 2R)`` (paper, after ``Eq:PressureExp3``), l* the Enskog mean free path, and
   ``k_perp = 2 pi / L_perp``, the smallest mode of the box across the force
   direction (the paper's k_min(y), which it leaves open).  A free length
   shorter than 2 pi / k_max holds no hydrodynamic mode: p = 0 there.
@@ -47,7 +47,7 @@ Structure-factor readings (``structure=``):
     sign at phi = 0.5707 for every alpha (the paper's "phi_c ~ 0.57").
 ``"full"``
     The complete Lyapunov S(k) (``Eq:SnnFull``, ``Eq:SnTFull`` with the
-    corrections of REFERENCE.md 1), used as the paper's recipe says.  At
+    corrections of ``docs/physics/corrections.md``), used as the paper's recipe says.  At
     large k, S tends to its equilibrium value, G to
     G_inf = T g'' n / (2 g') > 0, and that constant adds a force
     proportional to 1/D_in - 1/D_out that is attractive at every density.

@@ -11,7 +11,7 @@ steady structure factors solve the Lyapunov equation (``Eq:Sevolution``)
 
 where M^T(-k) of the paper equals the Hermitian conjugate M^H(k), because
 every odd power of k in M comes with a factor i.  Choices and corrections
-(``../shared/physics/REFERENCE.md`` section 1), each tested in
+(``docs/physics/corrections.md``), each tested in
 ``tests/test_hydro.py``:
 
 * M22 = 2 kappa k^2 / (D n) + 3 omega (1 - alpha^2) / (2 D): the paper prints
@@ -26,9 +26,9 @@ every odd power of k in M comes with a factor i.  Choices and corrections
   theory, T_MF in the paper.  The simulated gas's T_s exceeds it by the
   kinetic energy of its long-wavelength flow (~ ln L; the colliding pairs'
   m v_n^2 / 4 stays within 3-4 % of T_MF: ``validation/temperature_balance.py``,
-  README "Why T_s is above T_MF"), which the mean field leaves out; and
-  Gamma is the noise strength that makes it steady (REFERENCE.md 1.4) unless
-  given explicitly.
+  ``docs/physics/corrections.md``, section 8), which the mean field leaves out; and
+  Gamma is the noise strength that makes it steady
+  (``docs/physics/corrections.md``, section 4) unless given explicitly.
 * Optional, not in the paper: the shot noise of the collisional energy
   losses in C22 (``collisional_noise=True``; see :func:`collisional_loss_noise`).
 """
