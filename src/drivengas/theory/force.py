@@ -24,7 +24,8 @@ generalised to any number of disks and ellipses anywhere in the box:
 
   the k-space normalisation of ``docs/physics/corrections.md``, section 5
   (both signs of k_x and k_y, so the factor 4 / (2 pi)^2).  The cut-offs are
-  ``k_max = 2 pi / max(l*, 2R)`` (paper, after ``Eq:PressureExp3``), l* the Enskog mean free path, and
+  ``k_max = 2 pi / max(l*, 2R)`` (paper, after ``Eq:PressureExp3``), l* the
+  Enskog mean free path, and
   ``k_perp = 2 pi / L_perp``, the smallest mode of the box across the force
   direction (the paper's k_min(y), which it leaves open).  A free length
   shorter than 2 pi / k_max holds no hydrodynamic mode: p = 0 there.
