@@ -25,6 +25,7 @@ from typing import Any
 
 import tomli_w
 
+from drivengas import reference
 from drivengas.geometry import (
     MAX_GAS_PHI,
     Box,
@@ -74,13 +75,11 @@ class Key:
         return f"{'[' if self.closed_low and self.low is not None else '('}{lo}, {hi}{right}"
 
 
-REFERENCE_INTRUDERS: tuple[dict[str, Any], ...] = (
-    {"shape": "disk", "x": 85.0, "y": 100.0, "radius": 10.0},
-    {"shape": "disk", "x": 115.0, "y": 100.0, "radius": 10.0},
-)
+REFERENCE_INTRUDERS: tuple[dict[str, Any], ...] = reference.intruders()
+"""The paper's two disk intruders (:mod:`drivengas.reference`), the default ``intruders``."""
 
 KEYS: tuple[Key, ...] = (
-    Key("system.n_particles", "int", 3000, "1", "number of gas disks N", 1, 10**8),
+    Key("system.n_particles", "int", reference.N_PARTICLES, "1", "number of gas disks N", 1, 10**8),
     Key(
         "system.phi",
         "float",
@@ -94,7 +93,7 @@ KEYS: tuple[Key, ...] = (
     Key(
         "system.box",
         "box",
-        200.0,
+        reference.BOX,
         "R",
         "periodic box side L, or [Lx, Ly]",
         0.0,
@@ -104,7 +103,7 @@ KEYS: tuple[Key, ...] = (
     Key(
         "system.alpha",
         "float",
-        0.8,
+        reference.ALPHA,
         "1",
         "normal restitution coefficient between gas disks",
         0.0,

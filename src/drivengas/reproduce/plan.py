@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from drivengas import reference
 from drivengas.config import KEY_BY_PATH, config_from_mapping
 from drivengas.sweep import Sweep, sweep_from_mapping
 
@@ -116,11 +117,11 @@ class Setup:
     ``nonequilibrium`` reading leaves out by construction.
     """
 
-    box: float = 200.0
-    n_particles: int = 3000
-    alpha: float = 0.8
-    intruder_radius: float = 10.0
-    distance: float = 30.0
+    box: float = reference.BOX
+    n_particles: int = reference.N_PARTICLES
+    alpha: float = reference.ALPHA
+    intruder_radius: float = reference.INTRUDER_RADIUS
+    distance: float = reference.DISTANCE
     distances: tuple[float, ...] = (24.0, 40.0, 55.0, 75.0)
     phis: tuple[float, ...] = (0.10, 0.35, 0.45, 0.55, 0.65)
     ellipse_a: float = 10.0

@@ -20,6 +20,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
+from drivengas import reference
 from drivengas.analysis.statistics import MIN_INTERVALS_FOR_ERRORS, few_intervals_note, gaussian_fit
 from drivengas.plot import (
     STRUCTURE_STYLE,
@@ -31,12 +32,7 @@ from drivengas.plot import (
 )
 from drivengas.reproduce.analysis import ELASTIC_WALL, PHI_C_SIGMAS, combine_runs
 
-PAPER_F0 = 0.015
-"""The paper's F_0 [T_MF/R] (Sec. V B, Fig. 2c)."""
-PAPER_SD = 0.612
-"""The paper's standard deviation of the per-interval force [T_MF/R] (Sec. V B)."""
-PAPER_PHI_C = 0.57
-"""The paper's phi_c for alpha = 0.8 (Sec. IV and V B, "phi_c ~ 0.57")."""
+PAPER_F0, PAPER_SD, PAPER_PHI_C = reference.PAPER_F0, reference.PAPER_SD, reference.PAPER_PHI_C
 
 SIM_STYLE: dict[str, Any] = {"fmt": "o", "color": "k", "markersize": 4, "capsize": 2, "zorder": 5}
 SIM_LABEL = r"simulation $(F_B - F_A)/2$"

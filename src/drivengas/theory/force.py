@@ -90,6 +90,7 @@ from typing import Literal
 
 import numpy as np
 
+from drivengas import reference
 from drivengas.geometry import Axis, Box, Disk, Ellipse, Intruder, validate_intruders
 from drivengas.theory import enskog, hydro
 from drivengas.theory._kernels import pressure as _pressure
@@ -721,12 +722,13 @@ def intruder_forces(
 
 # --- the paper's configurations -------------------------------------------------
 
-REFERENCE_N_PARTICLES = 3000
-REFERENCE_BOX = 200.0
-REFERENCE_PHI = REFERENCE_N_PARTICLES * np.pi / REFERENCE_BOX**2
-REFERENCE_ALPHA = 0.8
-REFERENCE_INTRUDER_RADIUS = 10.0
-REFERENCE_DISTANCE = 30.0
+# The names of drivengas.reference under which the theory has always offered them.
+REFERENCE_N_PARTICLES = reference.N_PARTICLES
+REFERENCE_BOX = reference.BOX
+REFERENCE_PHI = reference.PHI_BOX
+REFERENCE_ALPHA = reference.ALPHA
+REFERENCE_INTRUDER_RADIUS = reference.INTRUDER_RADIUS
+REFERENCE_DISTANCE = reference.DISTANCE
 
 
 def pair_layout(
