@@ -34,6 +34,7 @@ from drivengas.geometry import (
     max_gas_disks,
     validate_intruders,
 )
+from drivengas.geometry import phi_gas as gas_area_fraction
 
 
 class ConfigError(ValueError):
@@ -320,9 +321,18 @@ class Config:
     snapshot_every: float = 0.0
 
     @property
-    def phi(self) -> float:
-        """Area fraction N pi R^2 / (Lx Ly)."""
+    def phi_box(self) -> float:
+        """Area fraction of the box, N pi R^2 / (Lx Ly), the intruders' area included.
+
+        ``system.phi``; the gas's own, outside the intruders, is
+        :func:`drivengas.md.runner.phi_gas` (:func:`drivengas.geometry.phi_gas`).
+        """
         return self.n_particles * math.pi / (self.box[0] * self.box[1])
+
+    @property
+    def phi(self) -> float:
+        """The same as :attr:`phi_box` (the name of the configuration key ``system.phi``)."""
+        return self.phi_box
 
     def geometry(self) -> tuple[Any, Any]:
         """(Box, tuple of intruder shapes) of :mod:`drivengas.geometry`."""
@@ -556,7 +566,7 @@ def _check_geometry(config: Config) -> Config:
         and requested * box.area / free_area <= MAX_GAS_PHI
     ):
         config = replace(config, n_particles=max(1, n_max))
-    phi_gas = config.n_particles * math.pi / free_area
+    phi_gas = gas_area_fraction(config.n_particles, box, shapes)
     if phi_gas > MAX_GAS_PHI:
         given = (
             f"system.phi = {config.phi_requested:g}"

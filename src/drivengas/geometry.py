@@ -24,6 +24,7 @@ c6 are those of B).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -306,6 +307,34 @@ def contact_distance(first: Intruder, second: Intruder, direction: ArrayLike) ->
     if isinstance(first, Disk) and isinstance(second, Disk):
         return first.radius + second.radius
     return 1.0 / math.sqrt(contact_function(first, second, u / norm))
+
+
+def phi_gas(n_particles: float, box: Box, intruders: Iterable[Intruder] = ()) -> float:
+    """Area fraction of the gas outside the intruders, N pi R^2 / (box area - intruder area).
+
+    The one definition of phi_gas: the density the gas of a run actually
+    has, which the theory's homogeneous gas must be given to compare with it
+    (the configuration's ``system.phi`` is N pi R^2 / box area, the
+    intruders' area included).
+
+    Parameters
+    ----------
+    n_particles : float
+        Gas disks N (any real number: the theory's equivalent N = phi L^2 / pi too).
+    box : Box
+        The periodic box [R].
+    intruders : iterable of Disk or Ellipse
+        The intruders, assumed not to overlap each other [R].
+
+    Returns
+    -------
+    float
+        phi_gas [1], with R = 1.
+    """
+    free = box.area - sum(body.area for body in intruders)
+    if not free > 0:
+        raise ValueError(f"the intruders cover the box (free area {free:g} R^2)")
+    return float(n_particles) * math.pi / free
 
 
 def periodic_separation(first: Intruder, second: Intruder, box: Box) -> np.ndarray:

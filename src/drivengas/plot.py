@@ -852,15 +852,14 @@ def snapshot_title(frame: xr.Dataset) -> str:
     ``result.nc`` holds); phi_gas, if absent, from the file's own box and
     intruders.
     """
+    from drivengas.geometry import phi_gas
     from drivengas.trajectory import intruders_of
 
     attrs = frame.attrs
     n_gas = int(attrs.get("n_gas", int(np.sum(frame["typeid"].values == 0))))
     phi = attrs.get("phi_gas")
     if phi is None:
-        box = _frame_box(frame)
-        free = box.area - sum(body.area for body in intruders_of(frame))
-        phi = n_gas * math.pi / free
+        phi = phi_gas(n_gas, _frame_box(frame), intruders_of(frame))
     t = float(frame["time"])
     t_mf = attrs.get("t_mf")
     if t_mf is None:

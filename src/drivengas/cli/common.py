@@ -20,7 +20,6 @@ import typer
 from drivengas.geometry import SHAPES
 from drivengas.theory.force import (
     REFERENCE_BOX,
-    REFERENCE_INTRUDER_RADIUS,
     REFERENCE_PHI,
     STRUCTURES,
 )
@@ -73,8 +72,12 @@ def check_state(phi: float, alpha: float) -> None:
 
 def _reference_phi_gas() -> float:
     """phi_gas of the reference run: its N disks over the box minus the two intruders."""
-    n = round(REFERENCE_PHI * REFERENCE_BOX**2 / math.pi)
-    return n * math.pi / (REFERENCE_BOX**2 - 2 * math.pi * REFERENCE_INTRUDER_RADIUS**2)
+    from drivengas import reference
+    from drivengas.geometry import Box, Disk
+    from drivengas.geometry import phi_gas as gas_area_fraction
+
+    disks = [Disk(0.0, 0.0, reference.INTRUDER_RADIUS)] * 2
+    return gas_area_fraction(reference.N_PARTICLES, Box.square(reference.BOX), disks)
 
 
 PhiOption = Annotated[

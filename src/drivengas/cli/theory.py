@@ -209,6 +209,7 @@ def _force_result(
     collisional_noise: bool = False,
 ) -> dict[str, Any]:
     from drivengas.geometry import Box
+    from drivengas.geometry import phi_gas as gas_area_fraction
     from drivengas.theory import enskog, hydro
     from drivengas.theory.force import intruder_forces, k_max, pair_layout
 
@@ -229,7 +230,7 @@ def _force_result(
     # phi_gas: N = phi L^2 / (pi R^2) disks spread over the area outside the intruders,
     # the area fraction a simulation of this box with system.phi = phi has.
     n_equivalent = phi * box.area / math.pi
-    phi_gas = n_equivalent * math.pi / (box.area - sum(body.area for body in layout))
+    phi_gas = gas_area_fraction(n_equivalent, box, layout)
     t_mf = 1.0 if noise is None else float(enskog.t_mf(phi, alpha, noise))
     result: dict[str, Any] = {
         "force_x": float(forces[1, 0]),

@@ -77,7 +77,7 @@ from typing import Any, overload
 
 import xarray as xr
 
-from drivengas import io
+from drivengas import geometry, io
 from drivengas.analysis.velocity import peculiar_temperature
 from drivengas.config import Config
 from drivengas.md import checkpoint as ckpt
@@ -191,10 +191,9 @@ class Unfinished:
 
 
 def phi_gas(config: Config) -> float:
-    """Area fraction of the gas in the free area, N pi R^2 / (box area - intruder area)."""
+    """phi_gas of a configuration: :func:`drivengas.geometry.phi_gas` of its N, box, intruders."""
     box, shapes = config.geometry()
-    free = box.area - sum(s.area for s in shapes)
-    return config.n_particles * math.pi / free
+    return geometry.phi_gas(config.n_particles, box, shapes)
 
 
 def noise_of(config: Config) -> float:
