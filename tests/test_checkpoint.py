@@ -117,8 +117,8 @@ def test_a_checkpoint_holds_the_engine_every_observable_and_the_config(stopped):
     assert saved.config_toml == load_config(assignments=SMALL).to_toml()
     assert saved.run["step"] == 40
     assert set(saved.observables) == {
-        "temperature", "forces", "velocity", "structure", "local_a2", "maps", "profiles",
-        "pair_correlation", "collisions"
+        "temperature", "forces", "surface_pressure", "velocity", "structure", "local_a2", "maps",
+        "profiles", "pair_correlation", "collisions"
     }  # fmt: skip
     assert saved.observables["temperature"]["sample_temperature"].shape == (40,)
     assert saved.observables["collisions"]["step_virial"].shape == (30,)  # 40 - 10 equilibration
@@ -138,12 +138,18 @@ def test_resume_across_the_format_is_bit_for_bit(uninterrupted, stopped, tmp_pat
     config = load_config(assignments=SMALL)
     converted = run_simulation(config, from_pickle, resume=True, trust_legacy_checkpoint=True)
     # the observables the pickle's drivengas did not have cover the resumed part only
-    later = {"surface_distance", "axis_position", "r"}
+    later = {"surface_distance", "axis_position", "r", "surface_angle"}
     expected, got = (
-        ds.drop_vars([v for v in ds.variables if later & set(ds[v].dims)]).drop_attrs()
+        ds.drop_vars([v for v in ds.variables if later & set(ds[v].dims)] + ["torque"])
+        .drop_attrs()
         for ds in (uninterrupted.dataset, converted.dataset)
     )
     xr.testing.assert_identical(expected, got)
+    # the torque of the intervals the pickle's run closed is NaN, the later ones the same
+    torque, full = converted.dataset["torque"].values, uninterrupted.dataset["torque"].values
+    measured = np.isfinite(torque)
+    assert 0 < measured.sum() < torque.size
+    np.testing.assert_array_equal(torque[measured], full[measured])
     assert converted.dataset["pair_correlation"].attrs["units"] == "1"
     assert sorted(p.name for p in from_pickle.iterdir()) == ["checkpoint.npz", "result.nc"]
     for key in ("temperature", "z", "force_antisymmetric", "a2_local", "collision_temperature"):

@@ -109,7 +109,10 @@ def test_intruder_forces_in_the_box_frame(name, request):
     entries = output.summary["intruder_forces"]
     assert [e["index"] for e in entries] == list(range(len(config.intruders)))
     for entry, spec in zip(entries, config.intruders, strict=True):
-        assert set(entry) == {"index", "shape", "x", "y", "fx", "fx_err", "fy", "fy_err"}
+        assert set(entry) == {
+            "index", "shape", "x", "y", "fx", "fx_err", "fy", "fy_err",
+            "torque", "torque_err", "torque_intervals",
+        }  # fmt: skip
         assert (entry["shape"], entry["x"], entry["y"]) == (spec.shape, spec.x, spec.y)
         series = ds["force"].isel(intruder=entry["index"])
         assert entry["fx"] == pytest.approx(float(series.sel(component="x").mean()), rel=1e-12)

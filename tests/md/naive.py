@@ -146,3 +146,30 @@ def next_pair_collision(positions, velocities, box, sigma):
     t[hit] = (-b[hit] - np.sqrt(disc[hit])) / vv[hit]
     m = int(np.argmin(t))
     return float(t[m]), int(i[m]), int(j[m])
+
+
+def ellipse_closest_point(p, a, b, theta, samples=4001):
+    """The ellipse's point closest to p (centre 0, major axis at theta): sampling, refinement."""
+    from scipy.optimize import minimize_scalar
+
+    c, s = np.cos(theta), np.sin(theta)
+    u = c * p[0] + s * p[1]
+    w = -s * p[0] + c * p[1]
+    ts = np.linspace(0, 2 * np.pi, samples)
+    t0 = ts[np.argmin((a * np.cos(ts) - u) ** 2 + (b * np.sin(ts) - w) ** 2)]
+    h = 2 * np.pi / (samples - 1)
+    t = minimize_scalar(
+        lambda t: (a * np.cos(t) - u) ** 2 + (b * np.sin(t) - w) ** 2,
+        bounds=(t0 - h, t0 + h),
+        method="bounded",
+        options={"xatol": 1e-13},
+    ).x
+    x, y = a * np.cos(t), b * np.sin(t)
+    return np.array([c * x - s * y, s * x + c * y])
+
+
+def angular_impulse(contact, centre, v_before, v_after):
+    """z component of (contact - centre) x J, J = -(v_after - v_before) the impulse on the body."""
+    r = np.asarray(contact, float) - np.asarray(centre, float)
+    j = -(np.asarray(v_after, float) - np.asarray(v_before, float))
+    return float(r[0] * j[1] - r[1] * j[0])

@@ -18,7 +18,9 @@ from drivengas.md._kernels import _jit, engine, layout
 from drivengas.md.state import ARRAY_FIELDS, LEGACY_PARAMS
 
 # module constants of layout that are neither an index nor a size nor a named value
-OTHER_CONSTANTS = {"PF_OWN", "N_PINT_OWN", "REBUILD_BLOCK", "OWNERS", "N_HEADS", "N_RNG_WORDS"}
+OTHER_CONSTANTS = {
+    "PF_OWN", "N_PINT_OWN", "REBUILD_BLOCK", "OWNERS", "N_HEADS", "N_RNG_WORDS", "N_SURFACE_BINS"
+}  # fmt: skip
 
 
 def _constants():

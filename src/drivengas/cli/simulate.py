@@ -288,6 +288,11 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
             )
             value = f"F_x = {pm_text(entry, 'fx')}, F_y = {pm_text(entry, 'fy')}"
             rows.append((name, _with_note(value, force_note), summary["force_units"]))
+    for entry in forces:
+        if entry["shape"] == "ellipse":  # a disk's torque is zero up to round-off
+            name = f"torque on {label(entry['index'])} (ellipse; +: counter-clockwise)"
+            value = _with_note(pm_text(entry, "torque"), force_note)
+            rows.append((name, value, summary.get("torque_units", "T_MF")))
     return rows
 
 

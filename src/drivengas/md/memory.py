@@ -132,7 +132,8 @@ def memory_breakdown(config: Config) -> dict[str, int]:
         reach = (spec.radius if spec.shape == "disk" else spec.a) or 0.0
         listed += (int(2 * (reach + 1.0) / width) + 2) ** 2
     cells = (2 * n_cells + 1 + listed) * _INT32  # heads, cstart, clist
-    cells += 1024 + n_intruders * 9 * _FLOAT + k.N_HEADS * _INT32  # tables, counters, heads
+    # tables, counters, heads; per intruder its row, impulse, moment and surface bins
+    cells += 1024 + n_intruders * (10 + k.N_SURFACE_BINS) * _FLOAT + k.N_HEADS * _INT32
 
     n_equil, n_measure, n_intervals = _steps(config)
     total_steps = n_equil + n_measure
@@ -142,6 +143,9 @@ def memory_breakdown(config: Config) -> dict[str, int]:
     series_entries = 2 * total_steps + 5 * n_measure
     series = _LIST_ENTRY * series_entries
     series += n_intervals * (_ARRAY_HEADER + n_intruders * 2 * _FLOAT + _LIST_ENTRY)
+    # per interval the torques and, with intruders, the surface pressures
+    per_interval = n_intruders * (1 + k.N_SURFACE_BINS) * _FLOAT
+    series += n_intervals * (2 * (_ARRAY_HEADER + _LIST_ENTRY) + per_interval)
     structure = maps = sample = 0
     if config.structure_every > 0:
         n_samples = total_steps // config.structure_every - n_equil // config.structure_every
@@ -172,7 +176,8 @@ def memory_breakdown(config: Config) -> dict[str, int]:
     # states (series as arrays, S(k)'s samples stacked, the maps), then writes each
     # through numpy's buffered iterator (a buffer and its bytes, 16 MiB at most each)
     state_arrays = rows + queue + cells
-    series_arrays = _FLOAT * series_entries + n_intervals * n_intruders * 2 * _FLOAT
+    series_arrays = _FLOAT * series_entries
+    series_arrays += n_intervals * (n_intruders * 2 * _FLOAT + per_interval)
     largest = n * max(k.PF_COLS * _FLOAT, k.PINT_COLS * _INT32)
     checkpoint = state_arrays + series_arrays + structure + maps + 2 * min(largest, _NPZ_BUFFER)
     # building: the initial positions and their wrapped copy, the aligned copy of

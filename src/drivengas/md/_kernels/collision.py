@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 from drivengas.md._kernels._jit import both_negative, jit
+from drivengas.md._kernels.layout import N_SURFACE_BINS
 
 INF = math.inf
 
@@ -203,6 +204,30 @@ def wall_rule(vx, vy, nx, ny, alpha_w, v_threshold):
     eps = alpha_w if b * b >= v_threshold * v_threshold * n2 else 1.0
     c = -(1.0 + eps) * b / n2
     return c * nx, c * ny, 0.5 * (1.0 - eps * eps) * b * b / n2, True
+
+
+@jit
+def surface_bin(cu, cw):
+    """The bin of ``surface_impulse`` of a contact point, by its polar angle.
+
+    Parameters
+    ----------
+    cu, cw : float
+        The contact point relative to the intruder's centre, along its major
+        and minor axes (a disk's: the box's x and y) [R].
+
+    Returns
+    -------
+    int
+        m in 0 .. N_SURFACE_BINS - 1: the angle atan2(cw, cu), taken in
+        [0, 2 pi), lies in [m, m + 1) x 2 pi / N_SURFACE_BINS.
+    """
+    angle = math.atan2(cw, cu)
+    if angle < 0.0:
+        angle += 2.0 * math.pi
+    m = int(angle * (N_SURFACE_BINS / (2.0 * math.pi)))
+    # atan2 of a tiny negative cw rounds to 2 pi after the shift
+    return m if m < N_SURFACE_BINS else N_SURFACE_BINS - 1
 
 
 @jit

@@ -115,6 +115,13 @@ REBUILD_BLOCK = 64
 OWNERS = 5 * REBUILD_BLOCK
 N_HEADS = 2 * OWNERS
 
+# -- surface_impulse (float64, K x N_SURFACE_BINS) ---------------------------
+# the normal impulse each intruder receives, binned by the polar angle of the
+# contact point about its centre: for an ellipse from its major axis, for a disk
+# from the box's x-axis; counter-clockwise, bin m covers [m, m + 1) x 2 pi /
+# N_SURFACE_BINS (5 degrees)
+N_SURFACE_BINS = 72
+
 # -- rng_words (uint64): a PCG64 state (pcg64.py) ----------------------------
 N_RNG_WORDS = 4
 
@@ -189,6 +196,8 @@ FIELDS: tuple[Field, ...] = (
     Field("cstart", np.int32, ("cells + 1",), True),
     Field("clist", np.int32, ("listed",), True),
     Field("impulse", np.float64, ("k", 2), True),
+    Field("angular_impulse", np.float64, ("k",), True),
+    Field("surface_impulse", np.float64, ("k", N_SURFACE_BINS), True),
     Field("counters", np.int64, (N_COUNTERS,), True),
     Field("accum", np.float64, (N_ACCUM,), True),
     Field("clock", np.float64, (N_CLOCK,), True),

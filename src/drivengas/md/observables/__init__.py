@@ -27,7 +27,9 @@ The observables of every run, in the order they sample (:func:`default_observabl
 
 - :class:`PeculiarTemperature` (``temperature``): T in time, T_s with its error;
 - :class:`IntruderForces` (``forces``): per interval and intruder, box frame
-  and pair frame;
+  and pair frame, and the torque;
+- :class:`SurfacePressure` (``surface_pressure``): the pressure on each
+  intruder's surface against the contact angle (runs with intruders);
 - :class:`VelocityDistribution` (``velocity``): the velocity histogram and a2;
 - :class:`StructureFactors` (``structure``): S(k);
 - :class:`LocalSonine` (``local_a2``): a2 about each cell's own mean;
@@ -62,6 +64,7 @@ from drivengas.md.observables.pair_correlation import PairCorrelation
 from drivengas.md.observables.profiles import IntruderProfiles
 from drivengas.md.observables.state_point import STATE_POINT_QUANTITIES, state_point_summary
 from drivengas.md.observables.structure import DensityTemperatureMaps, StructureFactors
+from drivengas.md.observables.surface import SurfacePressure
 from drivengas.md.observables.temperature import PeculiarTemperature
 from drivengas.md.observables.velocity import VelocityDistribution
 
@@ -81,6 +84,7 @@ __all__ = [
     "RunContext",
     "Step",
     "StructureFactors",
+    "SurfacePressure",
     "VelocityDistribution",
     "default_observables",
     "describe",
@@ -91,6 +95,7 @@ __all__ = [
 BUILTIN: tuple[type[Observable], ...] = (
     PeculiarTemperature,
     IntruderForces,
+    SurfacePressure,
     VelocityDistribution,
     StructureFactors,
     LocalSonine,
@@ -108,6 +113,7 @@ def default_observables() -> list[Observable]:
     return [
         temperature,
         IntruderForces(),
+        SurfacePressure(),
         VelocityDistribution(),
         StructureFactors(),
         LocalSonine(),

@@ -6,6 +6,13 @@ axes); the pair keys ``force_x`` and ``force_y`` are the force on B along A -> B
 and across it (the pair frame, whose x-axis is :func:`pair_axes`' first vector),
 and ``force_antisymmetric`` is (F_B - F_A) / 2 along A -> B.  In code the pair
 projections are called ``along`` and ``across``, the box components ``box``.
+
+The torque on each intruder (``torque``, ``intruder_forces[].torque``) is the
+moment of the gas's impulses about the intruder's centre per unit time, z
+component, positive counter-clockwise, in T_MF (an energy: lengths in R).  A
+disk's is zero up to round-off (every impulse is along a radius); an
+ellipse's vanishes on average when a symmetry axis of the arrangement lies
+along the ellipse's axes.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ from drivengas.md.observables.base import Observable, Quantity, RunContext, Step
 from drivengas.md.observables.temperature import TIME_UNITS
 
 FORCE_UNITS = "T_MF/R"
+TORQUE_UNITS = "T_MF"
 FORCE_MIN_BLOCKS = 4
 """Fewest blocks a force error rests on: a run has tens of intervals, not thousands."""
 PAIR_KEYS = (
@@ -104,37 +112,55 @@ class IntruderForces(Observable):
         self.n_intruders = len(context.config.intruders)
         self.steps_per_interval = context.steps_per_interval
         self.interval_impulse = np.zeros((self.n_intruders, 2))
+        self.interval_angular = np.zeros(self.n_intruders)
+        self.angular_complete = True  # False: the open interval lacks part of its moment
         self.interval_duration = 0.0
         self.interval_steps = 0
         self.forces: list[np.ndarray] = []  # per interval, (intruders, 2) in the box frame
+        self.torques: list[np.ndarray] = []  # per interval, (intruders,); NaN: not measured
         self.interval_end_time: list[float] = []
 
     def sample(self, sim: Any, step: Step) -> None:
         """Add the step's impulse; close the interval when it is complete."""
         result = step.result
         self.interval_impulse += result.impulse
+        self.interval_angular += result.angular_impulse
         self.interval_duration += result.duration
         self.interval_steps += 1
         if self.interval_steps == self.steps_per_interval:
             self.forces.append(self.interval_impulse / self.interval_duration)
+            torque = self.interval_angular / self.interval_duration
+            self.torques.append(torque if self.angular_complete else np.full_like(torque, np.nan))
             self.interval_end_time.append(step.time)
             self.interval_impulse = np.zeros_like(self.interval_impulse)
+            self.interval_angular = np.zeros_like(self.interval_angular)
+            self.angular_complete = True
             self.interval_duration, self.interval_steps = 0.0, 0
 
     def state(self) -> dict[str, Any]:
-        """The open interval and the closed ones' forces [m R / time^2] and end times."""
+        """The open interval, the closed ones' forces [m R / time^2], torques [E], end times."""
         return {
             "interval_impulse": self.interval_impulse.copy(),
+            "interval_angular_impulse": self.interval_angular.copy(),
+            "angular_complete": self.angular_complete,
             "interval_duration": self.interval_duration,
             "interval_steps": self.interval_steps,
             "forces": np.array(self.forces, dtype=float).reshape(
                 len(self.forces), self.n_intruders, 2
             ),
             "interval_end_time": np.array(self.interval_end_time, dtype=float),
+            "torques": np.array(self.torques, dtype=float).reshape(
+                len(self.torques), self.n_intruders
+            ),
         }
 
     def from_state(self, state: Mapping[str, Any]) -> IntruderForces:
-        """Continue from :meth:`state`."""
+        """Continue from :meth:`state`.
+
+        A state saved without the torques (an older drivengas) continues with
+        them NaN for the intervals it closed and for its open one: the torque
+        then covers the resumed part of the run only.
+        """
         k = self.n_intruders
         self.interval_impulse = as_array(
             state["interval_impulse"], "interval_impulse", self.name, (k, 2)
@@ -144,6 +170,21 @@ class IntruderForces(Observable):
         forces = as_array(state["forces"], "forces", self.name, (None, k, 2))
         self.forces = list(forces)
         self.interval_end_time = as_list(state["interval_end_time"], "interval_end_time", self.name)
+        if "torques" in state:
+            torques = as_array(state["torques"], "torques", self.name, (None, k))
+            self.interval_angular = as_array(
+                state["interval_angular_impulse"], "interval_angular_impulse", self.name, (k,)
+            )
+            self.angular_complete = bool(state["angular_complete"])
+        else:
+            torques = np.full((len(self.forces), k), np.nan)
+            self.interval_angular = np.zeros(k)
+            self.angular_complete = self.interval_steps == 0
+        self.torques = list(torques)
+        if len(self.torques) != len(self.forces):
+            raise ValueError(
+                f"{self.name}: {len(self.forces)} intervals but {len(self.torques)} torques"
+            )
         if len(self.interval_end_time) != len(self.forces):
             raise ValueError(
                 f"{self.name}: {len(self.forces)} intervals but "
@@ -155,6 +196,11 @@ class IntruderForces(Observable):
         """(intervals, intruders, 2) forces in the box frame [T_MF/R]."""
         forces = np.array(self.forces, dtype=float).reshape(len(self.forces), self.n_intruders, 2)
         return forces / self.context.t_mf  # T_MF / R with R = 1
+
+    def box_torques(self) -> np.ndarray:
+        """(intervals, intruders) torques [T_MF], NaN for intervals not measured."""
+        torques = np.array(self.torques, dtype=float).reshape(len(self.torques), self.n_intruders)
+        return torques / self.context.t_mf  # T_MF with R = 1
 
     def to_dataset(self) -> xr.Dataset:
         """``force`` over (interval, intruder, component), the intruders' coordinates."""
@@ -196,21 +242,39 @@ class IntruderForces(Observable):
                 "frame": "box",
             },
         )
+        torque = (
+            ("interval", "intruder"),
+            self.box_torques(),
+            {
+                "units": TORQUE_UNITS,
+                "long_name": "mean torque on each intruder about its centre over one "
+                "interval, positive counter-clockwise (NaN: not measured)",
+            },
+        )
         attrs: dict[str, Any] = {"force_convention": force_convention(self.n_intruders)}
         axes = pair_axes(config) if self.n_intruders == 2 else None
         if axes is not None:
             attrs["pair_axis"] = axes[0]  # the unit vector A -> B that force_x is along
-        return xr.Dataset({"force": force}, coords=coords, attrs=attrs)
+        return xr.Dataset({"force": force, "torque": torque}, coords=coords, attrs=attrs)
 
-    def _intruder_forces(self, forces: np.ndarray) -> list[dict[str, Any]]:
-        """The summary's ``intruder_forces``: per intruder, its mean force in the box frame."""
+    def _intruder_forces(self, forces: np.ndarray, torques: np.ndarray) -> list[dict[str, Any]]:
+        """The summary's ``intruder_forces``: per intruder, its mean force (box frame) and torque.
+
+        The torque's mean and error rest on the intervals it was measured in
+        (``torque_intervals``: fewer than ``intervals`` only in a run resumed
+        from a checkpoint without it).
+        """
         entries = []
         for i, spec in enumerate(self.context.config.intruders):
             fx, fx_err = mean_and_error(forces[:, i, 0])
             fy, fy_err = mean_and_error(forces[:, i, 1])
+            measured = torques[:, i][np.isfinite(torques[:, i])]
+            torque, torque_err = mean_and_error(measured)
             entries.append(
                 {"index": i, "shape": spec.shape, "x": spec.x, "y": spec.y,
-                 "fx": fx, "fx_err": fx_err, "fy": fy, "fy_err": fy_err}
+                 "fx": fx, "fx_err": fx_err, "fy": fy, "fy_err": fy_err,
+                 "torque": torque, "torque_err": torque_err,
+                 "torque_intervals": int(measured.size)}
             )  # fmt: skip
         return entries
 
@@ -232,13 +296,14 @@ class IntruderForces(Observable):
         return out
 
     def summary(self) -> dict[str, Any]:
-        """``intervals``, ``force_units``, the pair frame's keys, ``pair_axis``, per intruder."""
+        """``intervals``, the units, the pair frame's keys, ``pair_axis``, per intruder."""
         forces = self.box_forces()
         axes = pair_axes(self.context.config) if self.n_intruders == 2 else None
         return {
             "intervals": int(forces.shape[0]),
             "force_units": FORCE_UNITS,
+            "torque_units": TORQUE_UNITS,
             **self._pair_forces(forces),
             "pair_axis": None if axes is None else [float(v) for v in axes[0]],
-            "intruder_forces": self._intruder_forces(forces),
+            "intruder_forces": self._intruder_forces(forces, self.box_torques()),
         }
