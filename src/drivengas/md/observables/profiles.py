@@ -61,6 +61,8 @@ WIDE_BIN = 2.0
 """Width [R] of the surface-distance bins beyond FINE_RANGE."""
 AXIS_HALF_WIDTH = 1.0
 """Half-width [R] of the strip around the axis of a pair whose disks the axis profiles count."""
+AXIS_AREA_BLOCK = 16
+"""Axis bins whose free areas are computed at once (bounds the grid's memory)."""
 AXIS_BIN = 0.5
 """Width [R] of the axis-position bins."""
 
@@ -261,17 +263,22 @@ def axis_areas(
     """
     n_along, n_across = 40, 40
     width = np.diff(edges)
-    along = edges[:-1, None] + (np.arange(n_along) + 0.5)[None, :] * (width[:, None] / n_along)
     across = -AXIS_HALF_WIDTH + (np.arange(n_across) + 0.5) * (2 * AXIS_HALF_WIDTH / n_across)
     perp = np.array([-e[1], e[0]])
-    x = along[:, :, None, None] * e + across[None, None, :, None] * perp  # (bins, n, m, 2)
-    points = (x + origin).reshape(-1, 2)
-    px, py = axis_coordinates(points, origin, e, box)
-    same = np.isclose(px, x[..., 0].ravel() * e[0] + x[..., 1].ravel() * e[1], atol=1e-9)
-    same &= np.abs(py) <= AXIS_HALF_WIDTH
-    free = same & ~inside_any(points, shapes, box)
-    cell = width[:, None] / n_along * (2 * AXIS_HALF_WIDTH / n_across)
-    return (free.reshape(len(width), -1).sum(axis=1)) * cell[:, 0]
+    counts = np.zeros(len(width))
+    # AXIS_AREA_BLOCK bins at a time, so that the grid's temporaries stay small
+    for start in range(0, len(width), AXIS_AREA_BLOCK):
+        part = slice(start, min(len(width), start + AXIS_AREA_BLOCK))
+        step = width[part, None] / n_along
+        along = edges[:-1][part, None] + (np.arange(n_along) + 0.5)[None, :] * step
+        x = along[:, :, None, None] * e + across[None, None, :, None] * perp  # (bins, n, m, 2)
+        points = (x + origin).reshape(-1, 2)
+        px, py = axis_coordinates(points, origin, e, box)
+        same = np.isclose(px, x[..., 0].ravel() * e[0] + x[..., 1].ravel() * e[1], atol=1e-9)
+        same &= np.abs(py) <= AXIS_HALF_WIDTH
+        free = same & ~inside_any(points, shapes, box)
+        counts[part] = free.reshape(step.shape[0], -1).sum(axis=1)
+    return counts * (width / n_along * (2 * AXIS_HALF_WIDTH / n_across))
 
 
 # -- statistics shared with the pair correlation
