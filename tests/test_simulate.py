@@ -112,10 +112,14 @@ def test_resume_checkpoint_without_newer_measurements(small_run, tmp_path):
     payload["state"]["accum"] = payload["state"]["accum"][:4]  # before the approach sum
     path.write_bytes(pickle.dumps(payload))
     resumed = run_simulation(config, tmp_path, resume=True, trust_legacy_checkpoint=True)
-    xr.testing.assert_identical(
-        uninterrupted.dataset.drop_vars(["a2_local", "a2_local_err"]).drop_attrs(),
-        resumed.dataset.drop_vars(["a2_local", "a2_local_err"]).drop_attrs(),
-    )
+    # what the older version did not measure covers the resumed part only
+    later = {"cell_size", "surface_distance", "axis_position", "r", "surface_angle"}
+
+    def measured_then(ds):
+        newer = [v for v in ds.variables if later & set(ds[v].dims)] + ["torque"]
+        return ds.drop_vars(newer).drop_attrs()
+
+    xr.testing.assert_identical(measured_then(uninterrupted.dataset), measured_then(resumed.dataset))
     # from the resumed part
     assert np.all(np.isfinite(resumed.dataset["a2_local"].values))
     t_coll = resumed.summary["collision_temperature"]
