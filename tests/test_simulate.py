@@ -119,7 +119,9 @@ def test_resume_checkpoint_without_newer_measurements(small_run, tmp_path):
         newer = [v for v in ds.variables if later & set(ds[v].dims)] + ["torque"]
         return ds.drop_vars(newer).drop_attrs()
 
-    xr.testing.assert_identical(measured_then(uninterrupted.dataset), measured_then(resumed.dataset))
+    xr.testing.assert_identical(
+        measured_then(uninterrupted.dataset), measured_then(resumed.dataset)
+    )
     # from the resumed part
     assert np.all(np.isfinite(resumed.dataset["a2_local"].values))
     t_coll = resumed.summary["collision_temperature"]
