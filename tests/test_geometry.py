@@ -9,7 +9,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-import naive
+from tests.theory import naive
 from drivengas import geometry as G
 from drivengas.geometry import Box, Disk, Ellipse, contact_function, overlap, validate_intruders
 

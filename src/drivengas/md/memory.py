@@ -33,7 +33,7 @@ The counts follow :class:`~drivengas.md.state.State`,
 :class:`~drivengas.analysis.maps.FieldMaps`, the built-in observables of
 :mod:`drivengas.md.observables` (observables of the user's own are not
 counted), the checkpoint writer of :mod:`drivengas.md.checkpoint` and the
-run loop of :mod:`drivengas.md.runner`; ``tests/test_memory.py`` compares them with the
+run loop of :mod:`drivengas.md.runner`; ``tests/md/test_memory.py`` compares them with the
 arrays of real runs (the traced peak of a run, within a few per cent from
 N = 3000 on).  The interpreter and its libraries (about 240 MB of resident
 memory after a small run) are not counted.

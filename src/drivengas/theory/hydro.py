@@ -12,7 +12,7 @@ steady structure factors solve the Lyapunov equation (``Eq:Sevolution``)
 where M^T(-k) of the paper equals the Hermitian conjugate M^H(k), because
 every odd power of k in M comes with a factor i.  Choices and corrections
 (``docs/physics/corrections.md``), each tested in
-``tests/test_hydro.py``:
+``tests/theory/test_hydro.py``:
 
 * M22 = 2 kappa k^2 / (D n) + 3 omega (1 - alpha^2) / (2 D): the paper prints
   (1 - alpha)^2, but linearising zeta T ~ n chi T^{3/2} gives (1 - alpha^2),
@@ -327,7 +327,7 @@ def closed_form_structure_factors(
     ``Eq:Mmatrix`` (M22 corrected); they share one denominator.  As printed
     (signs included) they equal the (n, n) and (n, T) elements of
     :func:`structure_factors` to round-off at every k, equilibrium limit
-    included (tests/test_hydro.py).
+    included (tests/theory/test_hydro.py).
     """
     k = np.asarray(k, dtype=float)
     s = state_vector(coeffs)

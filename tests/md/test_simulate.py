@@ -103,7 +103,7 @@ def test_resume_checkpoint_without_newer_measurements(small_run, tmp_path):
 
     _, uninterrupted = small_run
     config = load_config(assignments=SMALL)
-    # the pickled checkpoint of an older drivengas at step 40 (tests/data)
+    # the pickled checkpoint of an older drivengas at step 40 (tests/md/data)
     legacy = Path(__file__).parent / "data" / "legacy-checkpoint.pkl"
     path = tmp_path / "checkpoint.pkl"
     payload = read_legacy_checkpoint(legacy)

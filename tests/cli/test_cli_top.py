@@ -14,7 +14,7 @@ import drivengas
 from drivengas.cli import app
 
 runner = CliRunner()
-PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
+PYPROJECT = Path(__file__).resolve().parents[2] / "pyproject.toml"
 
 
 def _command_paths() -> list[list[str]]:

@@ -18,7 +18,7 @@ import pytest
 from numpy.polynomial import chebyshev as cheb
 from scipy.optimize import brentq
 
-import force_numpy
+from tests.theory import force_numpy
 from drivengas.geometry import Box, Disk, Ellipse, validate_intruders
 from drivengas.theory import enskog, force, hydro
 from drivengas.theory._kernels import pressure as kp

@@ -17,7 +17,7 @@ from drivengas.md import checkpoint as ckpt
 from drivengas.md.checkpoint import CheckpointError, read_checkpoint, write_checkpoint
 from drivengas.md.runner import run_simulation
 
-SMALL = [  # the configuration of tests/data/legacy-checkpoint.pkl (and of test_simulate.py)
+SMALL = [  # the configuration of tests/md/data/legacy-checkpoint.pkl (and of test_simulate.py)
     "system.n_particles=300",
     "system.box=40.0",
     'intruders=[{shape="disk", x=12.0, y=20.0, radius=3.0},'

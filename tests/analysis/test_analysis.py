@@ -15,7 +15,7 @@ from drivengas.analysis import (
 )
 from drivengas.analysis.statistics import gaussian_fit
 from drivengas.analysis.velocity import peculiar_temperature
-from naive import local_sonine_loop
+from tests.theory.naive import local_sonine_loop
 
 # Error-of-the-error of a blocked estimate with >= 16 blocks is ~ 1/sqrt(2*16) = 18 %.
 ERROR_TOLERANCE = 0.35

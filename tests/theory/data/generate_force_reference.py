@@ -2,7 +2,7 @@
 
 Run from the repository root:
 
-    PYTHONPATH=src:tests .venv/bin/python tests/data/generate_force_reference.py [part]
+    PYTHONPATH=src:. .venv/bin/python tests/theory/data/generate_force_reference.py [part]
 
 (part = 0 or 1 computes half the cases, to run on two cores; without it, all;
 the halves are merged into force_reference.json).  Each case takes 20-100 s.
@@ -22,7 +22,7 @@ import sys
 import numpy as np
 import scipy
 
-import naive
+from tests.theory import naive
 from drivengas.theory import force, hydro
 
 L = 200.0
@@ -114,7 +114,7 @@ def main() -> None:
     if name == "force_reference.json":
         doc = {
             "provenance": {
-                "generator": "tests/data/generate_force_reference.py (see its docstring)",
+                "generator": "tests/theory/data/generate_force_reference.py (see its docstring)",
                 "method": "tests/naive.py: paper Eq:Din-Dout/Eq:PressureDiff/Eq:EffectiveForce "
                 "(disks, R_I = 10 R) and section VI (ellipses), SciPy dblquad epsrel 1e-10 for "
                 "p(l), quad epsrel 1e-9 over y; box L = 200 R; T = T_MF = 1, R = m = 1",

@@ -3,7 +3,7 @@
 Run with the last drivengas that wrote pickles (commit 5208bea), not this one::
 
     git worktree add /tmp/drivengas-pickles 5208bea
-    PYTHONPATH=/tmp/drivengas-pickles/src python tests/data/generate_legacy_checkpoint.py
+    PYTHONPATH=/tmp/drivengas-pickles/src python tests/md/data/generate_legacy_checkpoint.py
 
 It is the run of ``tests/test_simulate.py``'s ``SMALL`` configuration stopped at
 step 40 of 60 (20 of them equilibration); ``tests/test_checkpoint.py`` resumes it

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import naive
+from tests.theory import naive
 from drivengas.theory import enskog, hydro
 
 # Two direct solvers of the same system: SciPy's Bartels-Stewart (Schur)

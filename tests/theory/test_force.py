@@ -20,7 +20,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy import integrate
 
-import naive
+from tests.theory import naive
 from drivengas.geometry import Box, Disk, Ellipse, validate_intruders
 from drivengas.theory import enskog, force, hydro
 
