@@ -220,7 +220,7 @@ def test_pressure_and_collision_frequency_identity_phi_03():
 def test_driven_steady_temperature_near_t_mf():
     phi, alpha, noise = 0.24, 0.8, 1.0
     sim = Simulation(50.0, phi=phi, alpha=alpha, noise=noise, dt=0.05, seed=9, temperature=1.0)
-    t_mf = float(enskog.t_mf(sim.phi, alpha, noise))
+    t_mf = float(enskog.t_mf(sim.phi_gas, alpha, noise))
     n = sim.n_particles
     sim.run(collisions=60 * n)  # relax from T0 towards T_s
     temps = []
@@ -260,7 +260,7 @@ def test_free_cooling_follows_haffs_law():
         )
         sim.set_velocities(elastic.velocities())
         T0 = sim.temperature_with_drift()
-        t0 = 2.0 / float(enskog.cooling_rate(sim.phi, alpha, T0))
+        t0 = 2.0 / float(enskog.cooling_rate(sim.phi_gas, alpha, T0))
         times, temps = [0.0], [T0]
         for _ in range(20):
             sim.run(time=t0 / 40)

@@ -29,6 +29,7 @@ from drivengas.geometry import (
     max_gas_disks,
     validate_intruders,
 )
+from drivengas.geometry import phi_gas as gas_area_fraction
 from drivengas.md._kernels import cells, engine, pcg64
 from drivengas.md._kernels import layout as k
 from drivengas.md.initial import MELT_COLLISIONS, initial_positions
@@ -245,9 +246,13 @@ class Simulation:
     box : Box or float
         The periodic box, or the side of a square one [R].
     n_particles : int, optional
-        Number of gas disks N (give this or ``phi``).
+        Number of gas disks N (give this or ``phi_gas``).
+    phi_gas : float, optional
+        Area fraction of the gas outside the intruders, N pi R^2 / (box area
+        - intruder area), <= 0.70 (:func:`drivengas.geometry.phi_gas`; not the
+        configuration's ``system.phi``, which counts the intruders' area too).
     phi : float, optional
-        Gas area fraction N pi R^2 / (box area - intruder area), <= 0.70.
+        The same as ``phi_gas`` (its earlier name).
     alpha : float
         Normal restitution between disks, 0 < alpha <= 1.
     alpha_wall : float, optional
@@ -335,6 +340,7 @@ class Simulation:
         box: Box | float,
         n_particles: int | None = None,
         *,
+        phi_gas: float | None = None,
         phi: float | None = None,
         alpha: float = 1.0,
         alpha_wall: float | None = None,
@@ -384,28 +390,31 @@ class Simulation:
                 f">= {3 * SIGMA * (1 + 1e-9):.6g} R"
             )
         area_free = box.area - sum(b.area for b in intruders)
-        if (n_particles is None) == (phi is None):
-            raise ValueError("give exactly one of n_particles and phi")
+        if phi is not None and phi_gas is not None:
+            raise ValueError("give phi_gas or its alias phi, not both")
+        phi_gas = phi if phi_gas is None else phi_gas
+        if (n_particles is None) == (phi_gas is None):
+            raise ValueError("give exactly one of n_particles and phi_gas")
         if n_particles is None:
-            assert phi is not None
-            n_particles = int(round(phi * area_free / (math.pi * R * R)))
-            if phi <= MAX_GAS_PHI:  # rounding N must not push phi over the limit
+            assert phi_gas is not None
+            n_particles = int(round(phi_gas * area_free / (math.pi * R * R)))
+            if phi_gas <= MAX_GAS_PHI:  # rounding N must not push phi over the limit
                 n_particles = min(n_particles, max_gas_disks(area_free, R))
         n_particles = int(n_particles)
         if n_particles < 2:
             raise ValueError(f"n_particles = {n_particles} must be >= 2")
         self.box = box
         self.intruders = intruders
-        self.phi = n_particles * math.pi * R * R / area_free
+        self.phi_gas = gas_area_fraction(n_particles * R * R, box, intruders)
         self.alpha, self.alpha_wall = float(alpha), alpha_wall
         self.noise = float(noise)
         self.seed = seed
         driven = noise > 0
         if driven and alpha < 1:
-            self.t_ref = float(enskog.t_mf(self.phi, alpha, noise))
+            self.t_ref = float(enskog.t_mf(self.phi_gas, alpha, noise))
         else:
             self.t_ref = float(temperature)
-        self.mean_free_time = float(enskog.mean_free_time(self.phi, self.t_ref))
+        self.mean_free_time = float(enskog.mean_free_time(self.phi_gas, self.t_ref))
         self.dt = (dt if driven else sync_interval) * self.mean_free_time
         """Bath step (driven) or resynchronisation interval (undriven) [time]."""
 
@@ -426,7 +435,7 @@ class Simulation:
         params[k.KICK_SIGMA] = math.sqrt(2.0 * noise * self.dt) if driven else 0.0
         iparams[k.REMOVE_MEAN] = int(bool(remove_mean_kick))
         params[k.COLLAPSE_FACTOR] = collapse_factor
-        params[k.OMEGA_COEF] = float(enskog.collision_frequency(self.phi, 1.0))
+        params[k.OMEGA_COEF] = float(enskog.collision_frequency(self.phi_gas, 1.0))
         iparams[k.CHECK_EVERY] = max(4 * n_particles, 1000)
         if queue not in ("calendar", "heap"):
             raise ValueError(f"queue = {queue!r} must be 'calendar' or 'heap'")
@@ -442,7 +451,9 @@ class Simulation:
         melt = False
         user_positions = positions is not None
         if positions is None:
-            positions, method = initial_positions(lx, ly, n_particles, table, rng_init, self.phi, R)
+            positions, method = initial_positions(
+                lx, ly, n_particles, table, rng_init, self.phi_gas, R
+            )
             melt = method == "lattice"
         positions = np.mod(np.asarray(positions, dtype=float), [lx, ly])
         if positions.shape != (n_particles, 2):
@@ -486,6 +497,11 @@ class Simulation:
         sim = cls.__new__(cls)
         sim._state = state
         return sim
+
+    @property
+    def phi(self) -> float:
+        """The same as :attr:`phi_gas`, the gas's area fraction outside the intruders."""
+        return self.phi_gas
 
     @property
     def state(self) -> State:
