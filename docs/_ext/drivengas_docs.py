@@ -5,7 +5,10 @@ the ``drivengas`` Typer app (Typer's own documentation generator, on the click
 object of :data:`drivengas.cli.app`); ``drivengas-config-keys`` renders
 :data:`drivengas.config.KEYS` as a table (key, type, unit, default, allowed
 range, meaning); ``drivengas-sweep-variables`` the variables of ``sweep.nc``
-from the tables of :mod:`drivengas.sweep`; so no such page can drift from the
+from the tables of :mod:`drivengas.sweep`; ``drivengas-result-variables``
+every variable of ``result.nc``, read off a small run made at build time;
+``drivengas-summary-keys`` the summary's keys from the observables'
+declarations; so no such page can drift from the
 code that reads the input or writes the output.  A docstring hook lets the
 docstrings keep their plain-text physics notation (``|k|``, ``OUT/*.png``,
 ``NAME_``) under reStructuredText.
@@ -155,6 +158,74 @@ class SweepVariables(Directive):
         return [_table(header, rows, [22, 12, 14, 40])]
 
 
+# A small run that has every variable: two intruders (a disk and an ellipse,
+# so that torques and the axis profiles exist), S(k), maps and profiles.
+_EXAMPLE_RUN = [
+    "system.n_particles=300",
+    "system.box=60.0",
+    'intruders=[{shape="disk", x=20.0, y=30.0, radius=4.0},'
+    ' {shape="ellipse", x=38.0, y=30.0, a=5.0, b=2.5, theta=30.0}]',
+    "run.equilibration=10",
+    "run.interval=10",
+    "run.sample_every=2",
+    "run.structure_every=2",
+    "run.collisions_per_particle=40",
+]
+
+
+class ResultVariables(Directive):
+    """``drivengas-result-variables``: every variable and coordinate of ``result.nc``.
+
+    Read off a small run made at build time (a few seconds once the engine
+    is compiled), so the table is what the code writes, units included.
+    """
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        """The table, coordinates first, then the data variables."""
+        from drivengas.config import load_config
+        from drivengas.md.runner import run_simulation
+
+        ds = run_simulation(load_config(None, _EXAMPLE_RUN)).dataset
+        rows = []
+        for kind, names in (("coordinate", list(ds.coords)), ("variable", list(ds.data_vars))):
+            for name in names:
+                var = ds[name]
+                dims = ", ".join(str(d) for d in var.dims) or "-"
+                rows.append([str(name), kind, dims, var.attrs.get("units", "-"),
+                             var.attrs.get("long_name", "")])  # fmt: skip
+        header = ["name", "kind", "dimensions", "units", "meaning"]
+        return [_table(header, rows, [20, 10, 18, 12, 40])]
+
+
+class SummaryKeys(Directive):
+    """``drivengas-summary-keys``: the keys of ``simulate --json`` (and result.nc attributes).
+
+    From the declarations of the run loop and of every built-in observable
+    (:class:`drivengas.md.observables.Quantity`), the one place their units
+    are written.
+    """
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        """The table, one row per key (and its ``_err`` twin where there is one)."""
+        from drivengas.md.observables import BUILTIN, STATE_POINT_QUANTITIES
+        from drivengas.md.runner import RUN_QUANTITIES
+
+        declared = [*STATE_POINT_QUANTITIES, *RUN_QUANTITIES]
+        for cls in BUILTIN:
+            declared += list(cls.quantities)
+        rows = []
+        for q in declared:
+            rows.append([q.name, q.units, q.long_name])
+            if q.error:
+                rows.append([f"{q.name}_err", q.units, f"standard error of {q.name}"])
+        header = ["key", "units", "meaning"]
+        return [_table(header, rows, [26, 16, 48])]
+
+
 def cli_markdown(heading_level: int = 2) -> str:
     """Markdown of every command and option of ``drivengas``, top heading at ``heading_level``."""
     command = typer.main.get_command(app)
@@ -227,5 +298,7 @@ def setup(app: Sphinx) -> dict[str, Any]:
     app.add_directive("drivengas-config-keys", ConfigKeys)
     app.add_directive("drivengas-cli", CommandLine)
     app.add_directive("drivengas-sweep-variables", SweepVariables)
+    app.add_directive("drivengas-result-variables", ResultVariables)
+    app.add_directive("drivengas-summary-keys", SummaryKeys)
     app.connect("autodoc-process-docstring", _process_docstring, priority=100)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
