@@ -315,11 +315,11 @@ def test_elastic_contact_value_matches_henderson(phi, tmp_path):
 
 
 def test_temperature_error_needs_two_occupied_samples():
-    from drivengas.md.observables.profiles import ratio_and_block_error
+    from drivengas.analysis.statistics import column_ratios
 
     counts = np.array([[3.0, 0.0], [0.0, 2.0], [0.0, 1.0]])
     energy = np.array([[4.5, 0.0], [0.0, 2.0], [0.0, 1.5]])
-    ratio, error = ratio_and_block_error(energy, counts)
+    ratio, error = column_ratios(energy, counts)
     np.testing.assert_allclose(ratio, [1.5, 3.5 / 3.0])
     assert np.isnan(error[0])  # one sample only
     assert np.isfinite(error[1])

@@ -148,6 +148,48 @@ def ratio_error(numerator: ArrayLike, denominator: ArrayLike, min_blocks: int = 
     return block_average(linear, min_blocks=min_blocks).error
 
 
+def column_means(series: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Per column of a (samples, ...) series: the mean and its :func:`block_average` error.
+
+    The error is NaN for a column with fewer than two samples or a
+    non-finite sample.  Used for binned profiles, one column per bin.
+    """
+    series = np.asarray(series, dtype=float)
+    mean = series.mean(axis=0) if series.shape[0] else np.full(series.shape[1:], np.nan)
+    error = np.full(series.shape[1:], np.nan)
+    if series.shape[0] >= 2:
+        flat = series.reshape(series.shape[0], -1)
+        out = error.reshape(-1)
+        for j in range(flat.shape[1]):
+            if np.all(np.isfinite(flat[:, j])):
+                out[j] = block_average(flat[:, j]).error
+    return mean, error
+
+
+def column_ratios(numerator: ArrayLike, denominator: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Per column of (samples, ...) series: sum(numerator) / sum(denominator) and its error.
+
+    The error of each column is :func:`ratio_error`'s (the delta method,
+    correlations in time included).  The ratio is NaN where the
+    denominator sums to zero, and its error NaN where fewer than two samples
+    have a nonzero denominator (one such sample gives a linearised series of
+    zeros, not an error).
+    """
+    a = np.asarray(numerator, dtype=float)
+    b = np.asarray(denominator, dtype=float)
+    total = b.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(total > 0, a.sum(axis=0) / total, np.nan)
+    error = np.full(total.shape, np.nan)
+    occupied = (b > 0).sum(axis=0).reshape(-1)
+    flat_a, flat_b = a.reshape(a.shape[0], -1), b.reshape(b.shape[0], -1)
+    out = error.reshape(-1)
+    for j in np.flatnonzero(occupied >= 2):
+        if flat_a[:, j].mean() != 0.0:
+            out[j] = ratio_error(flat_a[:, j], flat_b[:, j])
+    return ratio, error
+
+
 def gaussian_fit(samples: ArrayLike) -> tuple[float, float]:
     """Maximum-likelihood Gaussian (mean, standard deviation) of ``samples`` (paper Fig. 2c)."""
     x = np.asarray(samples, dtype=float).ravel()

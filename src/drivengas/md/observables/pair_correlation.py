@@ -42,13 +42,9 @@ import numpy as np
 import xarray as xr
 from scipy.spatial import cKDTree
 
-from drivengas.analysis.statistics import block_average
+from drivengas.analysis.statistics import block_average, column_means
 from drivengas.md.observables.base import Observable, Quantity, RunContext, Step, as_array
-from drivengas.md.observables.profiles import (
-    inside_any,
-    mean_and_block_error,
-    shell_points,
-)
+from drivengas.md.observables.profiles import inside_any, shell_points
 from drivengas.theory import enskog
 
 BIN = 0.02
@@ -197,7 +193,7 @@ class PairCorrelation(Observable):
         """``pair_correlation`` and its error over ``r``; empty before the first sample."""
         if not self.active or not self.n_samples:
             return xr.Dataset()
-        g, g_err = mean_and_block_error(self.per_sample())
+        g, g_err = column_means(self.per_sample())
         note = f"; {self.n_samples} samples"
         return xr.Dataset(
             {

@@ -47,7 +47,7 @@ from typing import Any, ClassVar
 import numpy as np
 import xarray as xr
 
-from drivengas.analysis.statistics import block_average
+from drivengas.analysis.statistics import column_means, column_ratios
 from drivengas.geometry import Box, Disk, Ellipse, Intruder, label
 from drivengas.md.observables.base import Observable, RunContext, Step, as_array
 
@@ -281,40 +281,6 @@ def axis_areas(
     return counts * (width / n_along * (2 * AXIS_HALF_WIDTH / n_across))
 
 
-# -- statistics shared with the pair correlation
-
-
-def mean_and_block_error(series: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per column of a (samples, bins) series: the mean and its block-averaged error (NaN: < 2)."""
-    mean = series.mean(axis=0) if series.shape[0] else np.full(series.shape[1:], math.nan)
-    error = np.full(series.shape[1:], math.nan)
-    if series.shape[0] >= 2:
-        flat = series.reshape(series.shape[0], -1)
-        out = error.reshape(-1)
-        for j in range(flat.shape[1]):
-            if np.all(np.isfinite(flat[:, j])):
-                out[j] = block_average(flat[:, j]).error
-    return mean, error
-
-
-def ratio_and_block_error(energy: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """sum(energy) / sum(counts) per bin over (samples, ...) arrays, and its block error.
-
-    The error is that of the mean of the linearised series
-    (e_s - T c_s) / <c>, which the ratio of the means follows to first order;
-    NaN where fewer than two samples put a disk in the bin.
-    """
-    total = counts.sum(axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.where(total > 0, energy.sum(axis=0) / total, math.nan)
-        mean_count = total / max(counts.shape[0], 1)
-        linear = (energy - np.nan_to_num(ratio) * counts) / np.where(mean_count > 0, mean_count, 1)
-    _, error = mean_and_block_error(linear)
-    # one sample with disks in a bin gives a linearised series of zeros: no error
-    occupied = (counts > 0).sum(axis=0)
-    return ratio, np.where(occupied >= 2, error, math.nan)
-
-
 # -- the observable
 
 
@@ -441,8 +407,8 @@ class IntruderProfiles(Observable):
         counts, energy = np.array(self.counts), np.array(self.energy)
         with np.errstate(invalid="ignore", divide="ignore"):
             per_area = np.where(self.areas > 0, counts / self.areas, math.nan)
-        density, density_err = mean_and_block_error(per_area)
-        temperature, temperature_err = ratio_and_block_error(energy, counts)
+        density, density_err = column_means(per_area)
+        temperature, temperature_err = column_ratios(energy, counts)
         dims = ("intruder", "surface_distance")
         centre = 0.5 * (self.edges[:-1] + self.edges[1:])
         note = f"; {self.n_samples} samples"
@@ -484,8 +450,8 @@ class IntruderProfiles(Observable):
         counts, energy = np.array(self.axis_counts), np.array(self.axis_energy)
         with np.errstate(invalid="ignore", divide="ignore"):
             per_area = np.where(self.axis_area > 0, counts / self.axis_area, math.nan)
-        density, density_err = mean_and_block_error(per_area)
-        temperature, temperature_err = ratio_and_block_error(energy, counts)
+        density, density_err = column_means(per_area)
+        temperature, temperature_err = column_ratios(energy, counts)
         dims = ("axis_position",)
         strip = f"within {AXIS_HALF_WIDTH:g} R of the axis through the centres of A and B"
         return {
