@@ -212,14 +212,15 @@ MIN_INTERVALS_FOR_FIT = 10
 """Intervals below which a histogram of the force series gets no Gaussian fit."""
 
 
-def few_intervals_note(n_intervals: int) -> str:
+def few_intervals_note(n_intervals: int, what: str = "intervals") -> str:
     """A short warning to print beside an error bar of a run with too few intervals.
 
-    Empty when ``n_intervals >= MIN_INTERVALS_FOR_ERRORS``.
+    Empty when ``n_intervals >= MIN_INTERVALS_FOR_ERRORS``.  ``what`` names
+    the samples the error rests on (``"samples"`` for a per-step series).
     """
     if n_intervals >= MIN_INTERVALS_FOR_ERRORS:
         return ""
-    return f"(only {n_intervals} intervals: error unreliable below {MIN_INTERVALS_FOR_ERRORS})"
+    return f"(only {n_intervals} {what}: error unreliable below {MIN_INTERVALS_FOR_ERRORS})"
 
 
 REPLICA_ERRORS = ("propagated", "scatter")

@@ -177,15 +177,6 @@ def simulate(
     print_table(f"drivengas simulate -> {out / RESULT_NAME}", _summary_rows(summary))
 
 
-def _error_note(samples: int) -> str:
-    """:func:`few_intervals_note` for a series of per-step (or per-sample) values."""
-    from drivengas.analysis.statistics import MIN_INTERVALS_FOR_ERRORS
-
-    if samples >= MIN_INTERVALS_FOR_ERRORS:
-        return ""
-    return f"(only {samples} samples: error unreliable below {MIN_INTERVALS_FOR_ERRORS})"
-
-
 def _with_note(text: str, note: str) -> str:
     return f"{text} {note}" if note and "+-" in text else text
 
@@ -217,8 +208,8 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
         return describe(key)[key][0]  # the observables' declaration
 
     energy = "E (unit of system.temperature)"
-    step_note = _error_note(int(summary.get("measured_steps", 0)))
-    sample_note = _error_note(int(summary.get("structure_samples", 0)))
+    step_note = few_intervals_note(int(summary.get("measured_steps", 0)), "samples")
+    sample_note = few_intervals_note(int(summary.get("structure_samples", 0)), "samples")
     force_note = few_intervals_note(int(summary["intervals"]))
 
     def per_step(key: str) -> str:
