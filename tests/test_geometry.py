@@ -9,9 +9,9 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from tests.theory import naive
 from drivengas import geometry as G
 from drivengas.geometry import Box, Disk, Ellipse, contact_function, overlap, validate_intruders
+from tests.theory import naive
 
 # Closed-form geometry: round-off only.
 EXACT = 1e-12

@@ -68,5 +68,5 @@ def cached(dispatcher: Any, cache_class: type[FunctionCache]) -> Any:
     class.  A plain function (``NUMBA_DISABLE_JIT=1``) is returned as it is.
     """
     if isinstance(dispatcher, numba.core.dispatcher.Dispatcher):
-        dispatcher._cache = cache_class(dispatcher.py_func)
+        dispatcher._cache = cache_class(dispatcher.py_func)  # type: ignore[attr-defined]
     return dispatcher

@@ -140,8 +140,7 @@ def test_resume_across_the_format_is_bit_for_bit(uninterrupted, stopped, tmp_pat
     # the observables the pickle's drivengas did not have cover the resumed part only
     later = {"surface_distance", "axis_position", "r", "surface_angle"}
     expected, got = (
-        ds.drop_vars([v for v in ds.variables if later & set(ds[v].dims)] + ["torque"])
-        .drop_attrs()
+        ds.drop_vars([v for v in ds.variables if later & set(ds[v].dims)] + ["torque"]).drop_attrs()
         for ds in (uninterrupted.dataset, converted.dataset)
     )
     xr.testing.assert_identical(expected, got)

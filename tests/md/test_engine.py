@@ -508,7 +508,8 @@ print(json.dumps(counts))
 def test_every_helper_of_the_event_loop_is_compiled_once(tmp_path):
     # A helper called with a literal (-1, True) or an int32 index where another
     # call site passes an int64 is compiled once more: 74 signatures made the
-    # first compilation 37 s instead of 20 s (docs/developer/engine.md).  A fresh numba cache, so that every helper is compiled here.
+    # first compilation 37 s instead of 20 s (docs/developer/engine.md).  A fresh
+    # numba cache, so that every helper is compiled here.
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     proc = subprocess.run(
         [sys.executable, "-c", _COUNT_SIGNATURES], env=env, capture_output=True, text=True

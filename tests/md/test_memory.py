@@ -7,10 +7,9 @@ import pytest
 from typer.testing import CliRunner
 
 from drivengas.analysis.maps import FieldMaps
-from drivengas.analysis.structure import StructureFactorAccumulator
+from drivengas.analysis.structure import MODE_BLOCK, StructureFactorAccumulator
 from drivengas.cli import app
 from drivengas.config import load_config
-from drivengas.analysis.structure import MODE_BLOCK
 from drivengas.md import memory
 from drivengas.md.runner import build_simulation, run_simulation
 
@@ -110,9 +109,7 @@ def test_estimate_scales_with_the_box_and_the_particles():
 def test_blocked_structure_sample_grows_with_the_box_not_n_times_the_box():
     # beyond MODE_BLOCK particles the phase tables stop growing with N
     small, large = _config(4 * MODE_BLOCK, 586.0), _config(16 * MODE_BLOCK, 1172.0)
-    ratio = (
-        memory.memory_breakdown(large)["sample"] / memory.memory_breakdown(small)["sample"]
-    )
+    ratio = memory.memory_breakdown(large)["sample"] / memory.memory_breakdown(small)["sample"]
     assert ratio < 5  # N L would give 8
 
 

@@ -20,9 +20,9 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy import integrate
 
-from tests.theory import naive
 from drivengas.geometry import Box, Disk, Ellipse, validate_intruders
 from drivengas.theory import enskog, force, hydro
+from tests.theory import naive
 
 # The package's quadrature reaches ~1e-8 (QuadratureOptions); the naive
 # reference is converged to ~1e-9: the task's acceptance level is 1e-6.

@@ -18,12 +18,12 @@ import pytest
 from numpy.polynomial import chebyshev as cheb
 from scipy.optimize import brentq
 
-from tests.theory import force_numpy
 from drivengas.geometry import Box, Disk, Ellipse, validate_intruders
 from drivengas.theory import enskog, force, hydro
 from drivengas.theory._kernels import pressure as kp
 from drivengas.theory._kernels import structure as ks
 from drivengas.theory._kernels import surface as ksurf
+from tests.theory import force_numpy
 
 # The two routes perform the same arithmetic in a different order (sums over
 # nodes, complex products, the Chebyshev series): round-off, relative to the

@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.theory import naive
 from drivengas.theory import enskog, hydro
+from tests.theory import naive
 
 # Two direct solvers of the same system: SciPy's Bartels-Stewart (Schur)
 # Lyapunov solver loses more digits than the 16 x 16 Kronecker solve (measured:

@@ -73,7 +73,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, overload
+from typing import Any, cast, overload
 
 import xarray as xr
 
@@ -599,7 +599,8 @@ def run_simulation(
             )
         from drivengas.trajectory import TrajectoryWriter
 
-        extra.append(TrajectoryWriter.for_config(config, Path(out_dir)))
+        # an Observable by registration (trajectory.py), which mypy does not follow
+        extra.append(cast(Observable, TrajectoryWriter.for_config(config, Path(out_dir))))
     per_step, n_equil, _, n_measure = run_steps(config)
     total = n_equil + n_measure
     if resume:

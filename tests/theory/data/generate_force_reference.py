@@ -21,8 +21,8 @@ import sys
 
 import numpy as np
 import scipy
-
 from tests.theory import naive
+
 from drivengas.theory import force, hydro
 
 L = 200.0
