@@ -6,8 +6,10 @@ and leaves it, :func:`overlap` says whether two shapes intersect and
 :func:`contact_distance` at which centre-to-centre distance along a
 direction they touch.
 
-Conventions: lengths in units of the gas-disk radius R; a :class:`Box` spans
-[0, lx) x [0, ly) with periodic boundaries; an :class:`Ellipse` has semi-axes
+Conventions: lengths in units of the gas-particle radius R; a :class:`Box` spans
+[0, lx) x [0, ly) (x [0, lz) in three dimensions) with periodic boundaries; a
+:class:`Sphere` is the one intruder shape of a three-dimensional box, disks
+and ellipses those of a two-dimensional one; an :class:`Ellipse` has semi-axes
 a >= b and its major axis at angle ``theta`` [radians] from the x axis
 (the configuration file and the command line take degrees).  Both shapes are
 the set (r - c)^T Q (r - c) <= 1 with
@@ -32,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 Axis = Literal["x", "y"]
+Axis3 = Literal["x", "y", "z"]
 
 MAX_GAS_PHI = 0.70
 """Densest gas (area fraction outside the intruders) a simulation starts from.
@@ -54,13 +57,18 @@ def max_gas_disks(free_area: float, radius: float = 1.0) -> int:
 
 @dataclass(frozen=True)
 class Box:
-    """Periodic rectangular box [0, lx) x [0, ly), sides in units of R."""
+    """Periodic rectangular box [0, lx) x [0, ly), or [0, lx) x [0, ly) x [0, lz), sides in R.
+
+    ``lz`` is None for the two-dimensional box of disks and ellipses and a
+    length for the three-dimensional box of spheres.
+    """
 
     lx: float
     ly: float
+    lz: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("lx", "ly"):
+        for name in ("lx", "ly") if self.lz is None else ("lx", "ly", "lz"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"box {name} = {value} must be a positive length (in R)")
@@ -70,13 +78,44 @@ class Box:
         """Square box of side ``side`` [R]."""
         return cls(float(side), float(side))
 
+    @classmethod
+    def cube(cls, side: float) -> Box:
+        """Cubic box of side ``side`` [R]."""
+        return cls(float(side), float(side), float(side))
+
+    @property
+    def dimensions(self) -> int:
+        """2 or 3."""
+        return 2 if self.lz is None else 3
+
+    @property
+    def sides(self) -> tuple[float, ...]:
+        """(lx, ly) or (lx, ly, lz) [R]."""
+        return (self.lx, self.ly) if self.lz is None else (self.lx, self.ly, self.lz)
+
     @property
     def area(self) -> float:
-        """Box area [R^2]."""
+        """Area of the two-dimensional box, lx ly [R^2] (of a 3D box: its x-y face)."""
         return self.lx * self.ly
 
-    def length(self, axis: Axis) -> float:
+    @property
+    def volume(self) -> float:
+        """Volume of a three-dimensional box [R^3]; ValueError for a 2D box."""
+        if self.lz is None:
+            raise ValueError("a two-dimensional box has an area, not a volume")
+        return self.lx * self.ly * self.lz
+
+    @property
+    def measure(self) -> float:
+        """The box's area (2D) [R^2] or volume (3D) [R^3]."""
+        return self.area if self.lz is None else self.volume
+
+    def length(self, axis: Axis3) -> float:
         """Side along ``axis`` [R]."""
+        if axis == "z":
+            if self.lz is None:
+                raise ValueError("a two-dimensional box has no z side")
+            return self.lz
         return self.lx if axis == "x" else self.ly
 
 
@@ -101,6 +140,11 @@ class _Conic:
         """Area [R^2]."""
         c1, c2, c3 = self.quadratic_form
         return math.pi / math.sqrt(c1 * c2 - c3 * c3)
+
+    @property
+    def measure(self) -> float:
+        """The area [R^2] (a sphere's measure is its volume)."""
+        return self.area
 
     def half_extent(self, axis: Axis) -> float:
         """Half the width of the shape's projection on ``axis`` [R].
@@ -240,10 +284,66 @@ class Ellipse(_Conic):
         return "ellipse"
 
 
+@dataclass(frozen=True)
+class Sphere:
+    """Spherical intruder of radius ``radius`` [R] centred at (x, y, z) [R], in a 3D box."""
+
+    x: float
+    y: float
+    z: float
+    radius: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.radius) and self.radius > 0):
+            raise ValueError(f"intruder radius = {self.radius} must be > 0 (in R)")
+
+    @property
+    def center(self) -> tuple[float, float, float]:
+        """Centre (x, y, z) [R]."""
+        return (self.x, self.y, self.z)
+
+    @property
+    def volume(self) -> float:
+        """Volume 4/3 pi r^3 [R^3]."""
+        return 4.0 / 3.0 * math.pi * self.radius**3
+
+    @property
+    def measure(self) -> float:
+        """The volume [R^3] (a disk's or an ellipse's measure is its area)."""
+        return self.volume
+
+    def half_extent(self, axis: Axis3) -> float:
+        """Half the width of the projection on ``axis``: the radius [R]."""
+        return self.radius
+
+    def moved(self, x: float, y: float, z: float) -> Sphere:
+        """The same sphere centred at (x, y, z)."""
+        return Sphere(float(x), float(y), float(z), self.radius)
+
+    @property
+    def shape(self) -> str:
+        """``"sphere"``."""
+        return "sphere"
+
+
 Intruder = Disk | Ellipse
+Intruder3 = Sphere
+AnyIntruder = Disk | Ellipse | Sphere
 
 SHAPES: tuple[str, ...] = ("disk", "ellipse")
-"""The intruder shapes, as the configuration and the command line name them."""
+"""The intruder shapes of a 2D box, as the configuration and the command line name them."""
+
+SHAPES_3D: tuple[str, ...] = ("sphere",)
+"""The intruder shapes of a three-dimensional box."""
+
+
+def shapes_for(dimensions: int) -> tuple[str, ...]:
+    """The intruder shapes of a box of ``dimensions`` (2 or 3)."""
+    if dimensions == 2:
+        return SHAPES
+    if dimensions == 3:
+        return SHAPES_3D
+    raise ValueError(f"dimensions = {dimensions!r} must be 2 or 3")
 
 
 def contact_function(first: Intruder, second: Intruder, separation: ArrayLike) -> float:
@@ -268,7 +368,7 @@ def contact_function(first: Intruder, second: Intruder, separation: ArrayLike) -
     return -float(res.fun)
 
 
-def contact_distance(first: Intruder, second: Intruder, direction: ArrayLike) -> float:
+def contact_distance(first: AnyIntruder, second: AnyIntruder, direction: ArrayLike) -> float:
     """Centre-to-centre distance [R] at which two shapes touch along ``direction``.
 
     With both orientations fixed and the centre of ``second`` at
@@ -282,10 +382,10 @@ def contact_distance(first: Intruder, second: Intruder, direction: ArrayLike) ->
 
     Parameters
     ----------
-    first, second : Disk or Ellipse
-        The two shapes; only their sizes and orientations enter, not their
-        centres.
-    direction : array_like, shape (2,)
+    first, second : Disk, Ellipse or Sphere
+        The two shapes (two spheres, or two of disks and ellipses); only
+        their sizes and orientations enter, not their centres.
+    direction : array_like, shape (2,) or, for spheres, (3,)
         Direction from the centre of ``first`` to that of ``second``; any
         nonzero length.
 
@@ -300,6 +400,13 @@ def contact_distance(first: Intruder, second: Intruder, direction: ArrayLike) ->
     ValueError
         If ``direction`` is zero or not finite.
     """
+    if isinstance(first, Sphere) and isinstance(second, Sphere):
+        w = np.asarray(direction, dtype=float).reshape(3)
+        if not (np.all(np.isfinite(w)) and np.any(w != 0)):
+            raise ValueError(f"direction = {tuple(w.tolist())} must be a finite nonzero vector")
+        return first.radius + second.radius
+    if isinstance(first, Sphere) or isinstance(second, Sphere):
+        raise ValueError("a sphere cannot meet a disk or an ellipse: they need different boxes")
     u = np.asarray(direction, dtype=float).reshape(2)
     norm = float(np.hypot(u[0], u[1]))
     if not (math.isfinite(norm) and norm > 0):
@@ -309,21 +416,23 @@ def contact_distance(first: Intruder, second: Intruder, direction: ArrayLike) ->
     return 1.0 / math.sqrt(contact_function(first, second, u / norm))
 
 
-def phi_gas(n_particles: float, box: Box, intruders: Iterable[Intruder] = ()) -> float:
-    """Area fraction of the gas outside the intruders, N pi R^2 / (box area - intruder area).
+def phi_gas(n_particles: float, box: Box, intruders: Iterable[AnyIntruder] = ()) -> float:
+    """Packing fraction of the gas outside the intruders, N v_1 / (box measure - intruders').
 
     The one definition of phi_gas: the density the gas of a run actually
     has, which the theory's homogeneous gas must be given to compare with it
-    (the configuration's ``system.phi`` is N pi R^2 / box area, the
-    intruders' area included).
+    (the configuration's ``system.phi`` is N v_1 / box measure, the
+    intruders' share included).  In two dimensions the measure is the area
+    and v_1 = pi R^2 (an area fraction); in three it is the volume and
+    v_1 = 4/3 pi R^3 (a volume fraction, often called eta).
 
     Parameters
     ----------
     n_particles : float
-        Gas disks N (any real number: the theory's equivalent N = phi L^2 / pi too).
+        Gas particles N (any real number: the theory's equivalent N = phi L^2 / pi too).
     box : Box
         The periodic box [R].
-    intruders : iterable of Disk or Ellipse
+    intruders : iterable of Disk, Ellipse or Sphere
         The intruders, assumed not to overlap each other [R].
 
     Returns
@@ -331,10 +440,13 @@ def phi_gas(n_particles: float, box: Box, intruders: Iterable[Intruder] = ()) ->
     float
         phi_gas [1], with R = 1.
     """
-    free = box.area - sum(body.area for body in intruders)
+    free = box.measure - sum(body.measure for body in intruders)
     if not free > 0:
-        raise ValueError(f"the intruders cover the box (free area {free:g} R^2)")
-    return float(n_particles) * math.pi / free
+        what = "area" if box.dimensions == 2 else "volume"
+        unit = "R^2" if box.dimensions == 2 else "R^3"
+        raise ValueError(f"the intruders cover the box (free {what} {free:g} {unit})")
+    particle = math.pi if box.dimensions == 2 else 4.0 / 3.0 * math.pi
+    return float(n_particles) * particle / free
 
 
 def periodic_separation(first: Intruder, second: Intruder, box: Box) -> np.ndarray:
@@ -350,8 +462,21 @@ def _image_separations(first: Intruder, second: Intruder, box: Box) -> list[tupl
     return [(dx + i * box.lx, dy + j * box.ly) for i in (-1, 0, 1) for j in (-1, 0, 1)]
 
 
-def overlap(first: Intruder, second: Intruder, box: Box | None = None) -> bool:
+def _spheres_overlap(first: Sphere, second: Sphere, box: Box | None) -> bool:
+    d = [second.x - first.x, second.y - first.y, second.z - first.z]
+    if box is not None:
+        d = [di - side * round(di / side) for di, side in zip(d, box.sides, strict=True)]
+    return math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2) <= (first.radius + second.radius) * (
+        1.0 + 1e-12
+    )
+
+
+def overlap(first: AnyIntruder, second: AnyIntruder, box: Box | None = None) -> bool:
     """Whether two intruders overlap or touch (periodic images too when ``box`` is given)."""
+    if isinstance(first, Sphere) or isinstance(second, Sphere):
+        if not (isinstance(first, Sphere) and isinstance(second, Sphere)):
+            raise ValueError("a sphere cannot meet a disk or an ellipse: they need different boxes")
+        return _spheres_overlap(first, second, box)
     if box is None:
         seps = [(second.x - first.x, second.y - first.y)]
     else:
@@ -368,15 +493,23 @@ def overlap(first: Intruder, second: Intruder, box: Box | None = None) -> bool:
     return False
 
 
-def validate_intruders(intruders: tuple[Intruder, ...] | list[Intruder], box: Box) -> None:
+def validate_intruders(intruders: tuple[AnyIntruder, ...] | list[AnyIntruder], box: Box) -> None:
     """Raise ValueError unless every intruder fits in ``box`` and none overlap.
 
     An intruder fits when its projections are shorter than the box sides
     (otherwise it would touch its own periodic image).  Messages name the
-    intruder (by index and label A, B, C, ...), the value and the limit.
+    intruder (by index and label A, B, C, ...), the value and the limit; a
+    sphere in a two-dimensional box, or a disk or an ellipse in a
+    three-dimensional one, is refused the same way.
     """
+    allowed = shapes_for(box.dimensions)
     for i, body in enumerate(intruders):
-        for axis in ("x", "y"):
+        if body.shape not in allowed:
+            raise ValueError(
+                f"intruder {label(i)} is a {body.shape}: a {box.dimensions}D box holds intruders "
+                f"of shape {', '.join(allowed)}"
+            )
+        for axis in ("x", "y") if box.dimensions == 2 else ("x", "y", "z"):
             width = 2.0 * body.half_extent(axis)  # type: ignore[arg-type]
             side = box.length(axis)  # type: ignore[arg-type]
             if not width < side:
@@ -387,10 +520,12 @@ def validate_intruders(intruders: tuple[Intruder, ...] | list[Intruder], box: Bo
     for i, first in enumerate(intruders):
         for j in range(i + 1, len(intruders)):
             if overlap(first, intruders[j], box):
+                at_i = ", ".join(f"{c:g}" for c in first.center)
+                at_j = ", ".join(f"{c:g}" for c in intruders[j].center)
                 raise ValueError(
-                    f"intruders {label(i)} at ({first.x:g}, {first.y:g}) and {label(j)} at "
-                    f"({intruders[j].x:g}, {intruders[j].y:g}) overlap or touch (in the periodic "
-                    "box): move them apart so that a gap is left between them"
+                    f"intruders {label(i)} at ({at_i}) and {label(j)} at ({at_j}) overlap or "
+                    "touch (in the periodic box): move them apart so that a gap is left between "
+                    "them"
                 )
 
 

@@ -141,6 +141,8 @@ def theory_force(
             ("force on B, x (+: repulsive)", result["force_x"], "T_MF/R"),
             ("force on B, y", result["force_y"], "T_MF/R"),
             ("force on A, x", result["force_a_x"], "T_MF/R"),
+            ("torque on A (+: counter-clockwise)", result["torque_a"], "T_MF"),
+            ("torque on B", result["torque_b"], "T_MF"),
         ],
     )
 
@@ -211,7 +213,7 @@ def _force_result(
     from drivengas.geometry import Box
     from drivengas.geometry import phi_gas as gas_area_fraction
     from drivengas.theory import enskog, hydro
-    from drivengas.theory.force import intruder_forces, k_max, pair_layout
+    from drivengas.theory.force import ForceCalculator, k_max, pair_layout
 
     box = Box.square(box_side)
     layout = pair_layout(
@@ -226,7 +228,9 @@ def _force_result(
     )
     _check_pair_geometry(layout, distance, box)
     coeffs = hydro.HydroCoefficients.from_state(phi, alpha, collisional_noise=collisional_noise)
-    forces = intruder_forces(layout, box, coeffs, structure, validate=False)  # type: ignore[arg-type]
+    calculator = ForceCalculator(coeffs, box, structure)  # type: ignore[arg-type]
+    forces = calculator.forces(layout, validate=False)
+    torques = calculator.torques(layout, validate=False)
     # phi_gas: N = phi L^2 / (pi R^2) disks spread over the area outside the intruders,
     # the area fraction a simulation of this box with system.phi = phi has.
     n_equivalent = phi * box.area / math.pi
@@ -238,6 +242,9 @@ def _force_result(
         "force_a_x": float(forces[0, 0]),
         "force_a_y": float(forces[0, 1]),
         "force_units": "T_MF/R",
+        "torque_a": float(torques[0]),
+        "torque_b": float(torques[1]),
+        "torque_units": "T_MF",
         "phi": phi,
         "phi_gas": phi_gas,
         "alpha": alpha,

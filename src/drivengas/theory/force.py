@@ -603,6 +603,24 @@ def _integrate(
     return out
 
 
+def _integrate_torques(
+    intruders: Sequence[Intruder],
+    lengths: np.ndarray,
+    indices: np.ndarray,
+    table_x: np.ndarray,
+    table_y: np.ndarray,
+    options: QuadratureOptions,
+) -> np.ndarray:
+    """Torques (n,): the compiled moments of the surface integrals of ``indices``, else NaN."""
+    out = np.empty(len(intruders))
+    _surface.torques(
+        _bodies(intruders), lengths, indices, table_x, table_y,
+        *_surface_rule(int(options.surface_nodes)), float(options.rtol), int(options.max_depth),
+        out,
+    )  # fmt: skip
+    return out
+
+
 class ForceCalculator:
     """Fluctuation-induced forces at one state point, for any number of layouts.
 
@@ -676,6 +694,23 @@ class ForceCalculator:
         table_y = self.pressure("y").table if 1 in columns else _NO_TABLE
         return _integrate(intruders, self._lengths, requests, table_x, table_y, self.options)
 
+    def torques(
+        self,
+        intruders: Sequence[Intruder],
+        validate: bool = True,
+        indices: Sequence[int] | None = None,
+    ) -> np.ndarray:
+        """Torque on every intruder about its centre, shape (n,) [T] (:func:`intruder_torques`)."""
+        if validate:
+            validate_intruders(list(intruders), self.box)
+        n = len(intruders)
+        rows = range(n) if indices is None else [_checked_index(i, n) for i in indices]
+        chosen = np.array(list(rows), dtype=np.int64)
+        if chosen.size == 0:
+            return np.full(n, np.nan)
+        table_x, table_y = self.pressure("x").table, self.pressure("y").table
+        return _integrate_torques(intruders, self._lengths, chosen, table_x, table_y, self.options)
+
 
 def intruder_forces(
     intruders: Sequence[Intruder],
@@ -718,6 +753,44 @@ def intruder_forces(
     """
     calculator = ForceCalculator(coeffs, box, structure, options, integrand)
     return calculator.forces(intruders, validate, indices, axes)
+
+
+def intruder_torques(
+    intruders: Sequence[Intruder],
+    box: Box,
+    coeffs: hydro.HydroCoefficients,
+    structure: Structure = "nonequilibrium",
+    options: QuadratureOptions | None = None,
+    validate: bool = True,
+    indices: Sequence[int] | None = None,
+    integrand: Integrand | None = None,
+) -> np.ndarray:
+    """Fluctuation-induced torque on every intruder about its centre, shape (n,) [T].
+
+    The same surface, pressures and quadrature as the force (module
+    docstring): at a surface point with outward normal n the recipe's
+    pressures are p_x, from the free length along x on the side the point
+    faces, and p_y, from the free length along y.  A smooth intruder
+    receives only the normal stress n.P.n = p_x n_x^2 + p_y n_y^2 (the gas
+    collides with it without friction, as in the simulation), so
+
+        tau = -oint (p_x n_x^2 + p_y n_y^2) (r - c) x n ds,
+
+    positive counter-clockwise (from +x towards +y), in T per unit length
+    of the (2D) intruder times R, i.e. in T_MF with T = T_MF.  It is zero for
+    every disk (its normal points through the centre) and for every layout
+    that a reflection of the box maps onto itself with the intruder in
+    place (two ellipses at 0 or 90 degrees on a line parallel to a side, an
+    ellipse alone on the box's diagonal).  Unlike the force, it depends on
+    the pressure on the lines that meet no other intruder (there p_x =
+    p(L - chord) on both sides), so a lone ellipse at another angle feels
+    a small torque from the box's periodic images.
+
+    Parameters are those of :func:`intruder_forces`; ``indices`` selects
+    rows (the others are NaN).
+    """
+    calculator = ForceCalculator(coeffs, box, structure, options, integrand)
+    return calculator.torques(intruders, validate, indices)
 
 
 # --- the paper's configurations -------------------------------------------------

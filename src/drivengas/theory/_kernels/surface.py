@@ -126,6 +126,40 @@ def free_lengths(
 
 
 @jit
+def _normal_levers(bodies: np.ndarray, j: int, coordinate: float, axis: int) -> tuple[float, float]:
+    """|n_axis| (r x n) where the line along ``axis`` at ``coordinate`` enters and leaves ``j``.
+
+    r from the centre [R], n the outward unit normal Q r / |Q r| of the
+    quadratic form; (0, 0) where the line misses.  The weight of the
+    normal stress's torque per unit ``coordinate`` [R] (:func:`axis_force`).
+    """
+    lo, hi = chord(bodies, j, coordinate, axis)
+    if math.isnan(lo):
+        return 0.0, 0.0
+    if axis == 0:
+        dy = coordinate - bodies[j, Y]
+        return (
+            _normal_lever(bodies, j, lo - bodies[j, X], dy, axis),
+            _normal_lever(bodies, j, hi - bodies[j, X], dy, axis),
+        )
+    dx = coordinate - bodies[j, X]
+    return (
+        _normal_lever(bodies, j, dx, lo - bodies[j, Y], axis),
+        _normal_lever(bodies, j, dx, hi - bodies[j, Y], axis),
+    )
+
+
+@jit
+def _normal_lever(bodies: np.ndarray, j: int, rx: float, ry: float, axis: int) -> float:
+    """|n_axis| (r x n) at the surface point r = (rx, ry) from the centre of ``j``."""
+    c1, c2, c3 = bodies[j, C1], bodies[j, C2], bodies[j, C3]
+    gx, gy = c1 * rx + c3 * ry, c3 * rx + c2 * ry
+    norm = math.hypot(gx, gy)
+    nx, ny = gx / norm, gy / norm
+    return abs(nx if axis == 0 else ny) * (rx * ny - ry * nx)
+
+
+@jit
 def _wrap(d: float, length: float) -> float:
     """d % length (Python's and NumPy's floor modulo) for length > 0, fast for |d| < length."""
     if 0.0 < d < length:
@@ -298,12 +332,19 @@ def axis_force(
     order: np.ndarray,
     rtol: float,
     max_depth: int,
+    moment: bool,
 ) -> float:
     """Force along ``axis`` on intruder ``index`` [energy / R] (``force.axis_force``).
 
     ``sin_t``, ``w1``, ``w2``, ``order``: the nested surface rule of
     ``force._surface_rule`` (n and 2n nodes); ``table``: the pressure table
     for forces along ``axis``; ``lengths``: the box sides (x, y) [R].
+    With ``moment``, the torque [energy] that the pressures along
+    ``axis`` exert through the normal stress instead (:func:`torques`):
+    Integral dt of -[p(l_before) w(entry) + p(l_after) w(exit)], t the
+    coordinate across ``axis``, w = |n_axis| (r x n) at the point where
+    the line enters or leaves the shape (r from the centre, n the outward
+    unit normal, |n_axis| dt = n_axis^2 ds).
     """
     n = w1.size
     nodes = sin_t.size
@@ -312,7 +353,7 @@ def axis_force(
     image_of = np.empty(3 * max(n_bodies - 1, 1), dtype=np.int64)
     shift = np.empty(3 * max(n_bodies - 1, 1))
     n_images = facing_images(bodies, index, axis, across, image_of, shift)
-    if n_images == 0:
+    if n_images == 0 and not moment:
         return 0.0  # free lengths equal on both sides at every line
     perp = 1 - axis
     centre, half = bodies[index, perp], half_extent(bodies, index, perp)
@@ -378,14 +419,26 @@ def axis_force(
         for p in range(pieces.shape[0]):
             h = 0.5 * (pieces[p, 1] - pieces[p, 0])
             coarse = 0.0
-            for k in range(n):
-                coarse += (p_all[p, k] - p_all[p, nodes + k]) * h * w1[k]
             fine = 0.0
             size = 0.0
-            for k in range(n, nodes):
-                p0, p1 = p_all[p, k], p_all[p, nodes + k]
-                fine += (p0 - p1) * h * w2[k - n]
-                size += (abs(p0) + abs(p1)) * h * w2[k - n]
+            if moment:
+                mid = 0.5 * (pieces[p, 0] + pieces[p, 1])
+                for k in range(nodes):
+                    t = mid + h * sin_t[k]
+                    w_in, w_out = _normal_levers(bodies, index, t, axis)
+                    m0, m1 = p_all[p, k] * w_in, p_all[p, nodes + k] * w_out
+                    if k < n:
+                        coarse -= (m0 + m1) * h * w1[k]
+                    else:
+                        fine -= (m0 + m1) * h * w2[k - n]
+                        size += (abs(m0) + abs(m1)) * h * w2[k - n]
+            else:
+                for k in range(n):
+                    coarse += (p_all[p, k] - p_all[p, nodes + k]) * h * w1[k]
+                for k in range(n, nodes):
+                    p0, p1 = p_all[p, k], p_all[p, nodes + k]
+                    fine += (p0 - p1) * h * w2[k - n]
+                    size += (abs(p0) + abs(p1)) * h * w2[k - n]
             done[p] = abs(fine - coarse) <= rtol * size or depth == max_depth
             if done[p]:
                 total += fine
@@ -433,8 +486,46 @@ def forces(
         i, axis = requests[r, 0], requests[r, 1]
         out[i, axis] = axis_force(
             bodies, i, axis, lengths, table_x if axis == 0 else table_y,
-            sin_t, w1, w2, order, rtol, max_depth,
+            sin_t, w1, w2, order, rtol, max_depth, False,
         )  # fmt: skip
+
+
+@jit
+def torques(
+    bodies: np.ndarray,
+    lengths: np.ndarray,
+    indices: np.ndarray,
+    table_x: np.ndarray,
+    table_y: np.ndarray,
+    sin_t: np.ndarray,
+    w1: np.ndarray,
+    w2: np.ndarray,
+    order: np.ndarray,
+    rtol: float,
+    max_depth: int,
+    out: np.ndarray,
+) -> None:
+    """out[i] = torque on intruder i about its centre [energy], for i in ``indices``; else NaN.
+
+    The torque of the normal stress n.P.n = p_x n_x^2 + p_y n_y^2 (p_x,
+    p_y the pressures of the force's recipe at the surface point):
+
+        tau_z = -oint (p_x n_x^2 + p_y n_y^2) (r x n) ds,
+
+    positive counter-clockwise; the p_x part is :func:`axis_force` along x
+    with ``moment``, the p_y part along y, on the pieces and to the
+    tolerance of the force.
+    """
+    out[:] = math.nan
+    for r in range(indices.size):
+        i = indices[r]
+        along_y = axis_force(
+            bodies, i, 1, lengths, table_y, sin_t, w1, w2, order, rtol, max_depth, True
+        )
+        along_x = axis_force(
+            bodies, i, 0, lengths, table_x, sin_t, w1, w2, order, rtol, max_depth, True
+        )
+        out[i] = along_x + along_y
 
 
 @jit
