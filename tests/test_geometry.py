@@ -205,3 +205,25 @@ def test_max_gas_disks_is_the_largest_count_within_the_limit(free_area, radius):
     disk = math.pi * radius * radius
     assert n * disk / free_area <= G.MAX_GAS_PHI
     assert (n + 1) * disk / free_area > G.MAX_GAS_PHI
+
+
+def test_disk_overlap_agrees_with_the_contact_function_of_round_ellipses():
+    # two disks take a short path (nearest image, |r| <= r1 + r2); an ellipse with
+    # a = b is the same shape through the Perram-Wertheim contact function
+    from drivengas.geometry import Box, Disk, Ellipse, overlap
+
+    rng = np.random.default_rng(7)
+    box = Box(60.0, 45.0)
+    decided = 0
+    for _ in range(400):
+        r1, r2 = rng.uniform(1.0, 12.0, 2)
+        x1, x2 = rng.uniform(0.0, box.lx, 2)
+        y1, y2 = rng.uniform(0.0, box.ly, 2)
+        disks = overlap(Disk(x1, y1, r1), Disk(x2, y2, r2), box)
+        round_ellipses = overlap(Ellipse(x1, y1, r1, r1), Ellipse(x2, y2, r2, r2), box)
+        assert disks == round_ellipses
+        assert overlap(Disk(x1, y1, r1), Disk(x2, y2, r2)) == overlap(
+            Ellipse(x1, y1, r1, r1), Ellipse(x2, y2, r2, r2)
+        )
+        decided += disks
+    assert 40 < decided < 360  # both answers occur

@@ -471,12 +471,25 @@ def _spheres_overlap(first: Sphere, second: Sphere, box: Box | None) -> bool:
     )
 
 
+def _disks_overlap(first: Disk, second: Disk, box: Box | None) -> bool:
+    # the contact function of two disks is |r|^2 / (r_1 + r_2)^2: the nearest
+    # image, component by component, decides
+    dx, dy = second.x - first.x, second.y - first.y
+    if box is not None:
+        dx, dy = dx % box.lx, dy % box.ly
+        dx, dy = min(dx, box.lx - dx), min(dy, box.ly - dy)
+    reach = first.radius + second.radius
+    return dx * dx + dy * dy <= reach * reach * (1.0 + 1e-12)
+
+
 def overlap(first: AnyIntruder, second: AnyIntruder, box: Box | None = None) -> bool:
     """Whether two intruders overlap or touch (periodic images too when ``box`` is given)."""
     if isinstance(first, Sphere) or isinstance(second, Sphere):
         if not (isinstance(first, Sphere) and isinstance(second, Sphere)):
             raise ValueError("a sphere cannot meet a disk or an ellipse: they need different boxes")
         return _spheres_overlap(first, second, box)
+    if isinstance(first, Disk) and isinstance(second, Disk):
+        return _disks_overlap(first, second, box)
     if box is None:
         seps = [(second.x - first.x, second.y - first.y)]
     else:
@@ -510,7 +523,9 @@ def validate_intruders(intruders: tuple[AnyIntruder, ...] | list[AnyIntruder], b
                 f"of shape {', '.join(allowed)}"
             )
         for axis in ("x", "y") if box.dimensions == 2 else ("x", "y", "z"):
-            width = 2.0 * body.half_extent(axis)  # type: ignore[arg-type]
+            width = 2.0 * (
+                body.radius if isinstance(body, Disk) else body.half_extent(axis)  # type: ignore[arg-type]
+            )
             side = box.length(axis)  # type: ignore[arg-type]
             if not width < side:
                 raise ValueError(
