@@ -29,6 +29,8 @@ theory's equation of state, not an exact reference.
 from __future__ import annotations
 
 import math
+import sys
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -73,6 +75,10 @@ def number_density(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
 def area_fraction(n: ArrayLike, R: float = 1.0) -> np.ndarray:
     """Area fraction phi = pi R^2 n (dimensionless) of number density ``n``."""
     return np.pi * R**2 * np.asarray(n, dtype=float)
+
+
+packing_fraction = area_fraction
+"""The packing fraction of number density ``n``: the area fraction in 2D (:func:`area_fraction`)."""
 
 
 def contact_value(phi: ArrayLike) -> np.ndarray:
@@ -426,10 +432,25 @@ def sonine_a2(alpha: ArrayLike, driving: str = "white_noise") -> np.ndarray:
 
     a2 = <v^4> / (2 <v^2>^2) - 1 in 2D.  ``driving`` is ``"white_noise"``
     (the heated steady state) or ``"free_cooling"`` (the homogeneous cooling
-    state).  Granular Matter 1, 57 (1998), Eqs. for d = 2.
+    state).  Granular Matter 1, 57 (1998), Eqs. for d = 2; the formulas in
+    any d are :func:`sonine_a2_in`.
+    """
+    return sonine_a2_in(alpha, driving, DIMENSION)
+
+
+def sonine_a2_in(alpha: ArrayLike, driving: str, dimensions: int) -> np.ndarray:
+    """First Sonine coefficient a2 of the velocity distribution in ``dimensions`` d.
+
+    van Noije & Ernst, Granular Matter 1, 57 (1998); a2 = d <v^4> /
+    ((d + 2) <v^2>^2) - 1 (dimensionless):
+
+        white noise:   16 (1 - a)(1 - 2 a^2) / (73 + 56 d - 24 d a - 105 a + 30 (1 - a) a^2),
+        free cooling:  16 (1 - a)(1 - 2 a^2) / (9 + 24 d + (8 d - 41) a + 30 (1 - a) a^2),
+
+    with a = ``alpha``; ``driving`` as in :func:`sonine_a2`.
     """
     a = np.asarray(alpha, dtype=float)
-    d = DIMENSION
+    d = dimensions
     num = 16.0 * (1.0 - a) * (1.0 - 2.0 * a**2)
     if driving == "white_noise":
         den = 73.0 + 56.0 * d - 24.0 * d * a - 105.0 * a + 30.0 * (1.0 - a) * a**2
@@ -438,3 +459,26 @@ def sonine_a2(alpha: ArrayLike, driving: str = "white_noise") -> np.ndarray:
     else:
         raise ValueError(f"driving must be 'white_noise' or 'free_cooling', got {driving!r}")
     return num / den
+
+
+def for_dimensions(dimensions: int) -> ModuleType:
+    """The Enskog module of a gas in ``dimensions`` 2 (this one) or 3 (:mod:`.hard_spheres`).
+
+    Both modules hold the same names with the same contracts (``phi`` the
+    area or the volume fraction), so that code written for one dimension
+    reads the other's equation of state, transport coefficients and
+    mean-field temperature from ``for_dimensions(d)``.
+
+    Raises
+    ------
+    ValueError
+        When ``dimensions`` is not 2 or 3.
+    """
+    if dimensions == 2:
+        return sys.modules[__name__]
+    if dimensions == 3:
+        # imported here: hard_spheres imports this module's helpers
+        from drivengas.theory import hard_spheres
+
+        return hard_spheres
+    raise ValueError(f"dimensions = {dimensions!r} must be 2 or 3")

@@ -31,11 +31,22 @@ every odd power of k in M comes with a factor i.  Choices and corrections
   (``docs/physics/corrections.md``, section 4) unless given explicitly.
 * Optional, not in the paper: the shot noise of the collisional energy
   losses in C22 (``collisional_noise=True``; see :func:`collisional_loss_noise`).
+
+Dimensions: D is the coefficients' ``dimensions`` (2, the paper's, or 3),
+wherever it appears in M and C; the Enskog quantities are those of
+:func:`drivengas.theory.enskog.for_dimensions` (hard disks or hard
+spheres).  In 3D the velocity has one longitudinal and two transverse
+components; each transverse one obeys the equation of the single
+transverse mode of 2D, decoupled from the rest (M44 = nu k^2, C44), so the
+4 x 4 system of (n, T, v_l, v_t) holds every structure factor of the 5 x 5
+one, S_tt of either transverse component included
+(``docs/physics/three-dimensions.md``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -44,6 +55,7 @@ from drivengas.theory import enskog
 from drivengas.theory._kernels import structure as _structure
 
 D = enskog.DIMENSION
+"""The paper's dimension, the default of :meth:`HydroCoefficients.from_state`."""
 
 
 @dataclass(frozen=True)
@@ -53,10 +65,14 @@ class HydroCoefficients:
     Build it with :meth:`from_state`; all fields are in the units of the
     arguments (reduced units: R = m = 1, T in T_MF).
 
+    Units of length are those of R; a density is per length^D, D =
+    :attr:`dimensions`.
+
     Attributes
     ----------
     phi_gas : float
-        Area fraction of the homogeneous gas (``phi`` is the same number).
+        Area (2D) or volume (3D) fraction of the homogeneous gas (``phi`` is
+        the same number).
     alpha : float
         Normal restitution coefficient.
     temperature : float
@@ -64,22 +80,24 @@ class HydroCoefficients:
     noise : float
         Noise strength Gamma of ``Eq:NoiseCorr`` [mass^2 length^2 / time^3].
     n, rho : float
-        Number density [1/length^2] and mass density [mass/length^2].
+        Number density [1/length^D] and mass density [mass/length^D].
     pressure : float
-        p = g(n) T [energy/length^2].
+        p = g(n) T [energy/length^D].
     dp_drho : float
         (dp/drho)_T [velocity^2].
     omega : float
         Enskog collision frequency [1/time].
     dlnf_dn : float
-        d ln f / dn [length^2].
+        d ln f / dn [length^D].
     nu, nu_l : float
         Kinematic shear and longitudinal viscosities [length^2/time].
     kappa : float
-        Thermal conductivity [1/(length time)].
+        Thermal conductivity [1/(length^(D-2) time)].
     collisional_noise : bool
         Whether C22 includes the shot noise of the collisional energy losses
         (:func:`collisional_loss_noise`); False is the paper's theory.
+    dimensions : int
+        Spatial dimension D of the gas, 2 (hard disks) or 3 (hard spheres).
     """
 
     phi_gas: float
@@ -98,11 +116,17 @@ class HydroCoefficients:
     nu_l: float
     kappa: float
     collisional_noise: bool = False
+    dimensions: int = 2
 
     @property
     def phi(self) -> float:
-        """The homogeneous gas's area fraction, :attr:`phi_gas`."""
+        """The homogeneous gas's area (2D) or volume (3D) fraction, :attr:`phi_gas`."""
         return self.phi_gas
+
+    @property
+    def eos(self) -> ModuleType:
+        """The Enskog module of :attr:`dimensions` (:func:`.enskog.for_dimensions`)."""
+        return enskog.for_dimensions(self.dimensions)
 
     @classmethod
     def from_state(
@@ -116,13 +140,16 @@ class HydroCoefficients:
         collisional_noise: bool = False,
         *,
         phi: float | None = None,
+        dimensions: int = 2,
     ) -> HydroCoefficients:
-        """Coefficients at gas area fraction ``phi_gas`` and restitution ``alpha``.
+        """Coefficients at gas area (volume) fraction ``phi_gas`` and restitution ``alpha``.
 
         Parameters
         ----------
         phi_gas : float
-            Area fraction of the homogeneous gas, in (0, 0.75]; ``phi=`` is
+            Area fraction of the homogeneous gas, in (0, 0.75] (2D), or its
+            volume fraction, in (0, 0.494] (3D, the hard-sphere fluid:
+            :data:`drivengas.theory.hard_spheres.MAX_PHI`); ``phi=`` is
             accepted for it.
         alpha : float
             Normal restitution coefficient, in (0, 1].
@@ -133,25 +160,34 @@ class HydroCoefficients:
             mean-field steady temperature (:func:`enskog.noise_for_temperature`).
             Give ``noise=0`` with ``alpha=1`` for the equilibrium gas.
         R, m : float, default 1
-            Disk radius [length] and mass [mass].
+            Disk (sphere) radius [length] and mass [mass].
         collisional_noise : bool, default False
             Add the shot noise of the collisional energy losses to C22
             (:func:`collisional_loss_noise`); the paper's theory leaves it out.
+        dimensions : {2, 3}, default 2
+            Spatial dimension: hard disks (:mod:`~drivengas.theory.enskog`)
+            or hard spheres (:mod:`~drivengas.theory.hard_spheres`).
+
+        Raises
+        ------
+        ValueError
+            For ``dimensions`` other than 2 or 3, or an argument out of its range.
         """
         phi = phi_gas_argument(phi_gas, phi)
         if alpha is None:
             raise TypeError("HydroCoefficients.from_state() needs alpha")
-        if not 0.0 < phi <= enskog.MAX_PHI:
-            raise ValueError(f"phi_gas = {phi} is outside the allowed range (0, {enskog.MAX_PHI}]")
+        eos = enskog.for_dimensions(dimensions)
+        if not 0.0 < phi <= eos.MAX_PHI:
+            raise ValueError(f"phi_gas = {phi} is outside the allowed range (0, {eos.MAX_PHI}]")
         if not 0.0 < alpha <= 1.0:
             raise ValueError(f"alpha = {alpha} is outside the allowed range (0, 1]")
         if not temperature > 0.0:
             raise ValueError(f"temperature = {temperature} must be > 0")
         if noise is None:
-            noise = float(enskog.noise_for_temperature(phi, alpha, temperature, R, m))
+            noise = float(eos.noise_for_temperature(phi, alpha, temperature, R, m))
         elif noise < 0.0:
             raise ValueError(f"noise = {noise} must be >= 0")
-        n = float(enskog.number_density(phi, R))
+        n = float(eos.number_density(phi, R))
         return cls(
             phi_gas=float(phi),
             alpha=float(alpha),
@@ -161,14 +197,15 @@ class HydroCoefficients:
             m=float(m),
             n=n,
             rho=n * m,
-            pressure=float(enskog.pressure(phi, temperature, R)),
-            dp_drho=float(enskog.dp_drho(phi, temperature, m)),
-            omega=float(enskog.collision_frequency(phi, temperature, R, m)),
-            dlnf_dn=float(enskog.dlnf_dn(phi, R)),
-            nu=float(enskog.kinematic_viscosity(phi, temperature, R, m)),
-            nu_l=float(enskog.longitudinal_kinematic_viscosity(phi, temperature, R, m)),
-            kappa=float(enskog.thermal_conductivity(phi, temperature, R, m)),
+            pressure=float(eos.pressure(phi, temperature, R)),
+            dp_drho=float(eos.dp_drho(phi, temperature, m)),
+            omega=float(eos.collision_frequency(phi, temperature, R, m)),
+            dlnf_dn=float(eos.dlnf_dn(phi, R)),
+            nu=float(eos.kinematic_viscosity(phi, temperature, R, m)),
+            nu_l=float(eos.longitudinal_kinematic_viscosity(phi, temperature, R, m)),
+            kappa=float(eos.thermal_conductivity(phi, temperature, R, m)),
             collisional_noise=bool(collisional_noise),
+            dimensions=int(dimensions),
         )
 
 
@@ -211,7 +248,8 @@ def state_vector(coeffs: HydroCoefficients) -> np.ndarray:
     s[_structure.NU] = c.nu
     s[_structure.NU_L] = c.nu_l
     s[_structure.NOISE] = c.noise
-    c22_local = 8.0 * c.temperature * c.noise / (D * c.rho)
+    s[_structure.DIMENSIONS] = c.dimensions
+    c22_local = 8.0 * c.temperature * c.noise / (c.dimensions * c.rho)
     if c.collisional_noise:
         c22_local = c22_local + collisional_loss_noise(c)
     s[_structure.C22_LOCAL] = c22_local
@@ -248,7 +286,7 @@ def collisional_loss_noise(coeffs: HydroCoefficients) -> float:
     not enter the velocity equations at this order).
     """
     c = coeffs
-    return 4.0 * c.omega * (1.0 - c.alpha**2) ** 2 * c.temperature**2 / (D**2 * c.n)
+    return 4.0 * c.omega * (1.0 - c.alpha**2) ** 2 * c.temperature**2 / (c.dimensions**2 * c.n)
 
 
 def _noise_elements(k: np.ndarray, c: HydroCoefficients) -> dict[str, np.ndarray]:
@@ -349,7 +387,7 @@ def snt_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
 
 def _leading_bracket(c: HydroCoefficients) -> float:
     # The common denominator bracket of Eq:SnnApp and Eq:SnTApp.
-    n, p, T, rho = c.n, c.pressure, c.temperature, c.rho
+    n, p, T, rho, D = c.n, c.pressure, c.temperature, c.rho, c.dimensions
     first = 2.0 * n * p * c.dlnf_dn - 3.0 * rho * c.dp_drho
     second = (
         6.0 * p**2
@@ -363,17 +401,21 @@ def snn_leading_coefficient(coeffs: HydroCoefficients) -> float:
     """A_nn = lim_{k->0} k^2 S_nn(k), the coefficient of ``Eq:SnnApp`` [1/length^4].
 
     Independent of Gamma at fixed T_MF-scaled state, as the paper notes.
+    The paper's form holds in any dimension D (:attr:`HydroCoefficients.dimensions`):
+    the k -> 0 limit of the closed form with D wherever M and C hold it and
+    the steady Gamma = m zeta T / 2, zeta = (1 - alpha^2) omega / D
+    (``docs/physics/three-dimensions.md``).
     """
     c = coeffs
     num = -27.0 * c.omega**2 * c.temperature**2 * c.n**3 * c.rho * (1.0 - c.alpha**2) ** 2
-    return num / (4.0 * D * _leading_bracket(c))
+    return num / (4.0 * c.dimensions * _leading_bracket(c))
 
 
 def snt_leading_coefficient(coeffs: HydroCoefficients) -> float:
     """A_nT = lim_{k->0} k^2 S_nT(k), the coefficient of ``Eq:SnTApp`` [energy/length^2]."""
     c = coeffs
     num = 9.0 * c.omega**2 * c.temperature**3 * c.n**3 * c.rho * (1.0 - c.alpha**2) ** 2 * c.dlnf_dn
-    return num / (2.0 * D * _leading_bracket(c))
+    return num / (2.0 * c.dimensions * _leading_bracket(c))
 
 
 def snn_leading(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
@@ -394,8 +436,8 @@ def equilibrium_structure_factors(coeffs: HydroCoefficients) -> dict[str, float]
     """
     c = coeffs
     return {
-        "nn": c.n / float(enskog.dg_dn(c.phi_gas)),
-        "TT": 2.0 * c.temperature**2 / (D * c.n),
+        "nn": c.n / float(c.eos.dg_dn(c.phi_gas)),
+        "TT": 2.0 * c.temperature**2 / (c.dimensions * c.n),
         "ll": c.temperature / c.rho,
         "tt": c.temperature / c.rho,
         "nT": 0.0,
@@ -407,3 +449,60 @@ def transverse_velocity_structure_factor(k: ArrayLike, coeffs: HydroCoefficients
     c = coeffs
     k = np.asarray(k, dtype=float)
     return c.temperature / c.rho + c.n * c.noise / (c.rho**2 * c.nu * k**2)
+
+
+# --- the pressure-fluctuation integrand ------------------------------------------
+# G(k) = g'(n) S_nT(k) + (T g''(n) / 2) S_nn(k) (Eq:PressureExp2) and the constants
+# of the force recipe (drivengas.theory.force), in either dimension.
+
+
+def integrand_weights(coeffs: HydroCoefficients) -> tuple[float, float]:
+    """(g', T g'' / 2) of the gas's g(n): G = g' S_nT + (T g'' / 2) S_nn (``Eq:PressureExp2``).
+
+    g' is dimensionless, T g'' / 2 in [energy length^D]; g is Henderson's
+    (2D) or Carnahan-Starling's (3D), :attr:`HydroCoefficients.eos`.
+    """
+    eos = coeffs.eos
+    gp = float(eos.dg_dn(coeffs.phi_gas))
+    gpp = float(eos.d2g_dn2(coeffs.phi_gas, coeffs.R))
+    return gp, 0.5 * coeffs.temperature * gpp
+
+
+def pressure_integrand_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
+    """G(k) = g' S_nT(k) + (T g'' / 2) S_nn(k) [energy] of the closed-form S(k), in D dimensions.
+
+    The ``full`` reading of :func:`drivengas.theory.force.pressure_integrand`;
+    subtract :func:`large_k_integrand` for ``nonequilibrium``.
+    """
+    snn, snt = closed_form_structure_factors(k, coeffs)
+    gp, half_t_gpp = integrand_weights(coeffs)
+    return gp * snt + half_t_gpp * snn
+
+
+def leading_amplitude(coeffs: HydroCoefficients) -> float:
+    """A = g'(n) A_nT + T g''(n) A_nn / 2 [energy length^(D-2)]: G ~ A / k^2 as k -> 0.
+
+    A_nn, A_nT are :func:`snn_leading_coefficient`, :func:`snt_leading_coefficient`.
+    Since A_nT / A_nn = -(2T/3) d ln f / dn in any D, the sign of A depends
+    on phi alone: in 2D A < 0 (repulsion) below phi = 0.5707 and A > 0
+    above, for every alpha; in 3D A < 0 below eta = 2 - sqrt(2) = 0.586,
+    beyond the hard-sphere fluid (:func:`drivengas.theory.transition.leading_transition_density`).
+    """
+    gp, half_t_gpp = integrand_weights(coeffs)
+    return gp * snt_leading_coefficient(coeffs) + half_t_gpp * (snn_leading_coefficient(coeffs))
+
+
+def large_k_integrand(coeffs: HydroCoefficients) -> float:
+    """G_inf = lim_{k->inf} G(k) = T g''(n) n / (2 g'(n)) [energy] (equilibrium S_nn, S_nT = 0)."""
+    return integrand_weights(coeffs)[1] * equilibrium_structure_factors(coeffs)["nn"]
+
+
+def hydrodynamic_cutoff(coeffs: HydroCoefficients) -> float:
+    """k_max = 2 pi / max(l*, 2R) [1/length] (paper, after ``Eq:PressureExp3``).
+
+    l* is the Enskog mean free path of the gas: 1 / (2 sqrt(2) n sigma chi)
+    in 2D, 1 / (sqrt(2) pi n sigma^2 chi) in 3D; the same number as
+    :func:`drivengas.theory.force.k_max` in 2D.
+    """
+    mean_free_path = float(coeffs.eos.mean_free_path(coeffs.phi_gas, coeffs.R))
+    return 2.0 * np.pi / max(mean_free_path, 2.0 * coeffs.R)

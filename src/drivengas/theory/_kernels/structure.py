@@ -17,31 +17,31 @@ import numpy as np
 
 from drivengas.theory._kernels._jit import jit
 
-# The state vector: one float64 array, these indices (reduced units).
+# The state vector: one float64 array, these indices (reduced units; D the dimension).
 TEMPERATURE = 0  # T [energy]
-DENSITY = 1  # n [1/length^2]
-MASS_DENSITY = 2  # rho [mass/length^2]
+DENSITY = 1  # n [1/length^D]
+MASS_DENSITY = 2  # rho [mass/length^D]
 INELASTICITY = 3  # 1 - alpha^2
 OMEGA = 4  # Enskog collision frequency [1/time]
-DLNF_DN = 5  # d ln f / dn [length^2]
-KAPPA = 6  # thermal conductivity [1/(length time)]
-PRESSURE = 7  # p [energy/length^2]
+DLNF_DN = 5  # d ln f / dn [length^D]
+KAPPA = 6  # thermal conductivity [1/(length^(D-2) time)]
+PRESSURE = 7  # p [energy/length^D]
 DP_DRHO = 8  # (dp/drho)_T [velocity^2]
 NU = 9  # kinematic shear viscosity [length^2/time]
 NU_L = 10  # kinematic longitudinal viscosity [length^2/time]
 NOISE = 11  # Gamma [mass^2 length^2/time^3]
-C22_LOCAL = 12  # the k-independent part of C22 [energy^2 length^2/time]
-STATE_SIZE = 13
-
-D = 2  # spatial dimension
+C22_LOCAL = 12  # the k-independent part of C22 [energy^2 length^D/time]
+DIMENSIONS = 13  # D, the spatial dimension (2 or 3), as a float
+STATE_SIZE = 14
 
 
 def matrix_elements(k, s):  # type: ignore[no-untyped-def]
     """(M13, M21, M22, M23, M31, M32, M33, M44) of ``Eq:Mmatrix``, M22 corrected [1/time].
 
-    M21 does not depend on k and is returned as a scalar.
+    M21 does not depend on k and is returned as a scalar.  D is read from the
+    state (``s[DIMENSIONS]``), so one compiled kernel serves 2D and 3D.
     """
-    T, n = s[TEMPERATURE], s[DENSITY]
+    T, n, D = s[TEMPERATURE], s[DENSITY], s[DIMENSIONS]
     inel, omega = s[INELASTICITY], s[OMEGA]
     k2 = k * k
     # The odd elements are i times a real number, formed in real arithmetic
@@ -62,6 +62,7 @@ def matrix_elements(k, s):  # type: ignore[no-untyped-def]
 def noise_elements(k, s):  # type: ignore[no-untyped-def]
     """(C22, C33, C44) of ``Eq:C22C33C44`` with kinematic viscosities."""
     T, n, rho, noise = s[TEMPERATURE], s[DENSITY], s[MASS_DENSITY], s[NOISE]
+    D = s[DIMENSIONS]
     k2 = k * k
     return (
         s[C22_LOCAL] + 8.0 * s[KAPPA] * T**2 * k2 / (D**2 * n**2),
