@@ -102,10 +102,11 @@ STRUCTURES: tuple[Structure, ...] = ("leading", "full", "nonequilibrium")
 
 
 def integrand_weights(coeffs: hydro.HydroCoefficients) -> tuple[float, float]:
-    """(g', T g'' / 2) of Enskog's g(n): G = g' S_nT + (T g'' / 2) S_nn (``Eq:PressureExp2``)."""
-    gp = float(enskog.dg_dn(coeffs.phi_gas))
-    gpp = float(enskog.d2g_dn2(coeffs.phi_gas, coeffs.R))
-    return gp, 0.5 * coeffs.temperature * gpp
+    """(g', T g'' / 2) of Enskog's g(n): G = g' S_nT + (T g'' / 2) S_nn (``Eq:PressureExp2``).
+
+    :func:`drivengas.theory.hydro.integrand_weights`, in either dimension.
+    """
+    return hydro.integrand_weights(coeffs)
 
 
 def pressure_integrand(
@@ -126,9 +127,7 @@ def pressure_integrand(
     if structure == "leading":
         return leading_amplitude(coeffs) / k**2
     check_structure(structure)
-    snn, snt = hydro.closed_form_structure_factors(k, coeffs)
-    gp, half_t_gpp = integrand_weights(coeffs)
-    G = gp * snt + half_t_gpp * snn
+    G = hydro.pressure_integrand_full(k, coeffs)
     if structure == "nonequilibrium":
         G = G - large_k_integrand(coeffs)
     return G
@@ -137,17 +136,12 @@ def pressure_integrand(
 def leading_amplitude(coeffs: hydro.HydroCoefficients) -> float:
     """A = g'(n) A_nT + T g''(n) A_nn / 2 [energy / R^2]: G ~ A / k^2 as k -> 0.
 
-    A_nn, A_nT are the coefficients of ``Eq:SnnApp``, ``Eq:SnTApp``.  Since
+    A_nn, A_nT are the coefficients of ``Eq:SnnApp``, ``Eq:SnTApp``
+    (:func:`drivengas.theory.hydro.leading_amplitude`).  Since
     A_nT / A_nn = -(2T/3) d ln f / dn, the sign of A depends on phi alone:
-    A < 0 (repulsion) below phi = 0.5707, A > 0 above, for every alpha.
+    in 2D A < 0 (repulsion) below phi = 0.5707, A > 0 above, for every alpha.
     """
-    return _leading_amplitude(coeffs, *integrand_weights(coeffs))
-
-
-def _leading_amplitude(coeffs: hydro.HydroCoefficients, gp: float, half_t_gpp: float) -> float:
-    return gp * hydro.snt_leading_coefficient(coeffs) + half_t_gpp * (
-        hydro.snn_leading_coefficient(coeffs)
-    )
+    return hydro.leading_amplitude(coeffs)
 
 
 def leading_q_integral(q: np.ndarray, k_perp: float, k_max: float) -> np.ndarray:
@@ -170,12 +164,11 @@ def leading_q_integral(q: np.ndarray, k_perp: float, k_max: float) -> np.ndarray
 
 
 def large_k_integrand(coeffs: hydro.HydroCoefficients) -> float:
-    """G_inf = lim_{k->inf} G(k) = T g''(n) n / (2 g'(n)) [energy] (equilibrium S_nn, S_nT = 0)."""
-    return _large_k_integrand(coeffs, integrand_weights(coeffs)[1])
+    """G_inf = lim_{k->inf} G(k) = T g''(n) n / (2 g'(n)) [energy] (equilibrium S_nn, S_nT = 0).
 
-
-def _large_k_integrand(coeffs: hydro.HydroCoefficients, half_t_gpp: float) -> float:
-    return half_t_gpp * hydro.equilibrium_structure_factors(coeffs)["nn"]
+    :func:`drivengas.theory.hydro.large_k_integrand`.
+    """
+    return hydro.large_k_integrand(coeffs)
 
 
 def check_structure(structure: str) -> None:
@@ -187,7 +180,9 @@ def check_structure(structure: str) -> None:
 def k_max(phi_gas: float, R: float = 1.0) -> float:
     """Hydrodynamic cut-off k_max = 2 pi / max(l*, 2R) [1/R] (paper, after ``Eq:PressureExp3``).
 
-    l* is the Enskog mean free path of the gas at area fraction ``phi_gas``.
+    l* is the Enskog mean free path of the gas at area fraction ``phi_gas``
+    (2D; :func:`drivengas.theory.hydro.hydrodynamic_cutoff` of a state in
+    either dimension is the same number).
     """
     return 2.0 * np.pi / max(float(enskog.mean_free_path(phi_gas, R)), 2.0 * R)
 
@@ -249,8 +244,8 @@ class IntegrandState:
 
     def __init__(self, coeffs: hydro.HydroCoefficients) -> None:
         self.coeffs = coeffs
-        self.g_prime, self.half_t_g_second = integrand_weights(coeffs)
-        self.k_max = k_max(coeffs.phi_gas, coeffs.R)
+        self.g_prime, self.half_t_g_second = hydro.integrand_weights(coeffs)
+        self.k_max = hydro.hydrodynamic_cutoff(coeffs)
         self._amplitude: float | None = None
         self._g_inf: float | None = None
         self._state: np.ndarray | None = None
@@ -259,14 +254,16 @@ class IntegrandState:
     def amplitude(self) -> float:
         """A of the ``leading`` reading, G ~ A / k^2 [energy / R^2] (:func:`leading_amplitude`)."""
         if self._amplitude is None:
-            self._amplitude = _leading_amplitude(self.coeffs, self.g_prime, self.half_t_g_second)
+            weights = (self.g_prime, self.half_t_g_second)
+            self._amplitude = hydro.leading_amplitude(self.coeffs, weights)
         return self._amplitude
 
     @property
     def g_inf(self) -> float:
         """G_inf = lim_{k->inf} G(k) [energy] (:func:`large_k_integrand`)."""
         if self._g_inf is None:
-            self._g_inf = _large_k_integrand(self.coeffs, self.half_t_g_second)
+            weights = (self.g_prime, self.half_t_g_second)
+            self._g_inf = hydro.large_k_integrand(self.coeffs, weights)
         return self._g_inf
 
     @property

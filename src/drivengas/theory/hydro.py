@@ -479,7 +479,9 @@ def pressure_integrand_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarr
     return gp * snt + half_t_gpp * snn
 
 
-def leading_amplitude(coeffs: HydroCoefficients) -> float:
+def leading_amplitude(
+    coeffs: HydroCoefficients, weights: tuple[float, float] | None = None
+) -> float:
     """A = g'(n) A_nT + T g''(n) A_nn / 2 [energy length^(D-2)]: G ~ A / k^2 as k -> 0.
 
     A_nn, A_nT are :func:`snn_leading_coefficient`, :func:`snt_leading_coefficient`.
@@ -487,14 +489,21 @@ def leading_amplitude(coeffs: HydroCoefficients) -> float:
     on phi alone: in 2D A < 0 (repulsion) below phi = 0.5707 and A > 0
     above, for every alpha; in 3D A < 0 below eta = 2 - sqrt(2) = 0.586,
     beyond the hard-sphere fluid (:func:`drivengas.theory.transition.leading_transition_density`).
+    ``weights``: :func:`integrand_weights`, if already computed.
     """
-    gp, half_t_gpp = integrand_weights(coeffs)
+    gp, half_t_gpp = integrand_weights(coeffs) if weights is None else weights
     return gp * snt_leading_coefficient(coeffs) + half_t_gpp * (snn_leading_coefficient(coeffs))
 
 
-def large_k_integrand(coeffs: HydroCoefficients) -> float:
-    """G_inf = lim_{k->inf} G(k) = T g''(n) n / (2 g'(n)) [energy] (equilibrium S_nn, S_nT = 0)."""
-    return integrand_weights(coeffs)[1] * equilibrium_structure_factors(coeffs)["nn"]
+def large_k_integrand(
+    coeffs: HydroCoefficients, weights: tuple[float, float] | None = None
+) -> float:
+    """G_inf = lim_{k->inf} G(k) = T g''(n) n / (2 g'(n)) [energy] (equilibrium S_nn, S_nT = 0).
+
+    ``weights``: :func:`integrand_weights`, if already computed.
+    """
+    half_t_gpp = (integrand_weights(coeffs) if weights is None else weights)[1]
+    return half_t_gpp * equilibrium_structure_factors(coeffs)["nn"]
 
 
 def hydrodynamic_cutoff(coeffs: HydroCoefficients) -> float:
