@@ -101,7 +101,9 @@ def plot_force_vs_phi(
         if np.isfinite(phi_c):
             ax.axvline(phi_c, **_style(s, label=None, linewidth=0.8, alpha=0.7))
     ax.axhline(0.0, color="0.6", linewidth=0.8)
-    ax.set_xlabel(r"area fraction $\phi$")
+    # the packing fraction is a volume fraction in 3D
+    fraction = "volume" if ds.attrs.get("dimensions") == 3 else "area"
+    ax.set_xlabel(rf"{fraction} fraction $\phi$")
     ax.set_ylabel(FORCE_LABEL)
     ax.legend(fontsize="small")
     return ax
@@ -183,6 +185,11 @@ def plot_transition_diagram(
     norm = mpl.colors.Normalize(distances.min(), distances.max())
     cbar = ax.figure.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax)
     cbar.set_label(r"$D_{AB}$ [$R$]")
+    if not np.isfinite(ds["phi_c"].values).any():
+        # spheres: neither reading changes sign in the fluid
+        ax.set_xlim(ds["alpha"].values.min(), ds["alpha"].values.max())
+        ax.set_ylim(0.0, 0.5 if ds.attrs.get("dimensions") == 3 else 0.75)
+        ax.text(0.5, 0.5, "no sign change in the fluid", transform=ax.transAxes, ha="center")
     ax.set_xlabel(r"restitution coefficient $\alpha$")
     ax.set_ylabel(r"$\phi_c$")
     ax.legend(fontsize="small")
@@ -726,6 +733,50 @@ def figure_transition_diagram(ds: xr.Dataset) -> Figure:
     """phi_c(alpha, D_AB)."""
     fig = Figure(figsize=(5.6, 4.2), layout="constrained")
     plot_transition_diagram(ds, ax=fig.add_subplot())
+    return fig
+
+
+def plot_finite_size(
+    ds: xr.Dataset, dimensions: int, structure: str, ax: Axes | None = None
+) -> Axes:
+    """Force on B against the box side L / D_AB on a log axis, one dimension and reading.
+
+    In 2D with the asymptotic slope dF/d ln L = -A R_I / pi as a dotted line
+    through the last point; in 3D with the extrapolated limit dashed
+    (:func:`drivengas.theory.figures.finite_size`).
+    """
+    ax = _axes(ax)
+    ratio = ds["ratio"].values
+    force = ds["force"].sel(dimensions=dimensions, structure=structure).values
+    ax.semilogx(ratio, force, marker="o", markersize=3, **_style(structure))
+    if dimensions == 2:
+        slope = float(ds["log_slope_2d"])
+        guide = force[-1] + slope * np.log(ratio / ratio[-1])
+        label = r"slope $-A R_I/\pi$ per $\ln L$"
+        ax.semilogx(ratio, guide, color="0.3", linestyle=":", linewidth=1, label=label)
+    else:
+        limit = float(ds["limit_3d"].sel(structure=structure))
+        if np.isfinite(limit):
+            ax.axhline(limit, color="0.3", linestyle="--", linewidth=1, label=r"$L\to\infty$")
+    from matplotlib.ticker import NullFormatter
+
+    ax.set_xticks(ratio, [f"{r:g}" for r in ratio])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel(r"$L / D_{AB}$")
+    ax.set_ylabel(FORCE_LABEL)
+    ax.set_title(f"{dimensions}D", fontsize="small")
+    ax.legend(fontsize="x-small")
+    return ax
+
+
+def figure_finite_size(ds: xr.Dataset) -> Figure:
+    """F(L) in 2D (top row: grows as ln L) and 3D (bottom: a limit), one column per reading."""
+    structures = _structures(ds, None)
+    fig = Figure(figsize=(4.2 * len(structures), 6.8), layout="constrained")
+    axes = fig.subplots(2, len(structures), squeeze=False)
+    for row, dimensions in enumerate((2, 3)):
+        for ax, s in zip(axes[row], structures, strict=True):
+            plot_finite_size(ds, dimensions, s, ax=ax)
     return fig
 
 

@@ -20,7 +20,6 @@ from drivengas.cli.common import (
     JsonOption,
     PhiOption,
     RadiusOption,
-    ShapeOption,
     StructureOption,
     UsageError,
     check_range,
@@ -31,6 +30,7 @@ from drivengas.cli.common import (
     print_table,
     user_errors,
 )
+from drivengas.geometry import SHAPES
 from drivengas.theory.force import (
     REFERENCE_ALPHA,
     REFERENCE_BOX,
@@ -38,6 +38,33 @@ from drivengas.theory.force import (
     REFERENCE_INTRUDER_RADIUS,
     REFERENCE_PHI,
 )
+
+DimensionsOption = Annotated[
+    int,
+    typer.Option(
+        "--dimensions",
+        help="Spatial dimension: 2 (disks and ellipses, the paper's) or 3 (spheres in a "
+        "cube; --phi is then the volume fraction).",
+    ),
+]
+SHAPE_CHOICES = f"[{'|'.join(SHAPES)}]|sphere"
+TheoryShapeOption = Annotated[
+    str | None,
+    typer.Option(
+        "--shape",
+        metavar=SHAPE_CHOICES,
+        help=f"Intruder shape: one of {', '.join(SHAPES)} in 2D (default disk); sphere, the "
+        "default and only shape, with --dimensions 3.",
+        show_default=False,
+    ),
+]
+
+
+def check_dimensions(dimensions: int) -> None:
+    """Raise UsageError unless ``dimensions`` is 2 or 3."""
+    if dimensions not in (2, 3):
+        raise UsageError(f"--dimensions = {dimensions} must be 2 or 3")
+
 
 theory_app = typer.Typer(
     help="Mode-coupling theory: forces, transition density, the paper's figures.",
@@ -53,7 +80,7 @@ def theory_force(
     box: BoxOption = REFERENCE_BOX,
     distance: DistanceOption = REFERENCE_DISTANCE,
     intruder_radius: RadiusOption = REFERENCE_INTRUDER_RADIUS,
-    shape: ShapeOption = "disk",
+    shape: TheoryShapeOption = None,
     a: Annotated[
         float | None, typer.Option("--a", help="Ellipse semi-major axis [R] (default 10).")
     ] = None,
@@ -75,9 +102,17 @@ def theory_force(
         ),
     ] = None,
     collisional_noise: CollisionalNoiseOption = False,
+    dimensions: DimensionsOption = 2,
     as_json: JsonOption = False,
 ) -> None:
     """Force on intruder B of the pair A-B (positive = repulsive), in T_MF/R."""
+    if dimensions != 2 or shape == "sphere":
+        _theory_force_3d(
+            phi, alpha, box, distance, intruder_radius, shape, a, b, structure, noise,
+            collisional_noise, dimensions, as_json,
+        )  # fmt: skip
+        return
+    shape = "disk" if shape is None else shape
     with user_errors():
         check_state(phi, alpha)
         check_structure(structure)
@@ -114,6 +149,7 @@ def theory_force(
             "granular fluid",
             err=True,
         )
+    result["dimensions"] = 2
     if as_json:
         typer.echo(dump_json(result))
         return
@@ -145,6 +181,168 @@ def theory_force(
             ("torque on B", result["torque_b"], "T_MF"),
         ],
     )
+
+
+def _theory_force_3d(
+    phi: float,
+    alpha: float,
+    box: float,
+    distance: float,
+    intruder_radius: float,
+    shape: str | None,
+    a: float | None,
+    b: float | None,
+    structure: str,
+    noise: float | None,
+    collisional_noise: bool,
+    dimensions: int,
+    as_json: bool,
+) -> None:
+    """``theory force`` for two spheres in a cube (``--dimensions 3``)."""
+    with user_errors():
+        check_dimensions(dimensions)
+        if dimensions == 2:
+            raise UsageError(
+                "--shape = 'sphere' needs --dimensions 3: spheres are the intruders of a "
+                "three-dimensional box"
+            )
+        shape = "sphere" if shape is None else shape
+        if shape != "sphere":
+            raise UsageError(
+                f"--shape = {shape!r} is not a shape of --dimensions 3: a 3D box holds spheres "
+                "only (spheroids, the 3D ellipses, do not exist yet)"
+            )
+        if a is not None or b is not None:
+            raise UsageError("--a and --b apply to --shape ellipse only")
+        _check_phi_3d(phi)
+        check_range("--alpha", alpha, 0.0, 1.0, False, True)
+        check_structure(structure)
+        if not (math.isfinite(box) and box > 0):
+            raise UsageError(f"--box = {box:g} must be a positive length (in R)")
+        if not intruder_radius > 0:
+            raise UsageError(f"--intruder-radius = {intruder_radius:g} must be > 0 (in R)")
+        if not distance > 0:
+            raise UsageError(f"--distance = {distance:g} must be > 0 (in R)")
+        if noise is not None and not noise > 0:
+            raise UsageError(f"--noise = {noise:g} must be > 0")
+        _check_sphere_pair(distance, intruder_radius, box)
+        result = _force_result_3d(
+            phi, alpha, box, distance, intruder_radius, structure, noise, collisional_noise
+        )
+    if as_json:
+        typer.echo(dump_json(result))
+        return
+    print_table(
+        "drivengas theory force --dimensions 3",
+        [
+            ("volume fraction phi (input: the theory's gas)", result["phi"], ""),
+            (
+                "phi_gas of a run at system.phi = phi",
+                result["phi_gas"],
+                f"N = {result['n_particles_equivalent']:.6g} spheres outside the intruders",
+            ),
+            ("restitution alpha", result["alpha"], ""),
+            ("box L (cube)", result["box"], "R"),
+            ("distance D_AB", result["distance"], "R"),
+            ("intruders", "sphere", f"R_I = {result['intruder_radius']:g} R"),
+            ("structure reading", result["structure"], ""),
+            ("collisional-loss noise", "on" if result["collisional_noise"] else "off", ""),
+            ("k_max", result["k_max"], "1/R"),
+            (
+                "T_MF",
+                result["t_mf"],
+                "E (the energy unit of --noise)" if noise is not None else "T_MF",
+            ),
+            ("force on B, x (+: repulsive)", result["force_x"], "T_MF/R"),
+            ("force on B, y", result["force_y"], "T_MF/R"),
+            ("force on B, z", result["force_z"], "T_MF/R"),
+            ("force on A, x", result["force_a_x"], "T_MF/R"),
+        ],
+    )
+
+
+def _check_phi_3d(phi: float) -> None:
+    from drivengas.theory.hard_spheres import MAX_PHI
+
+    if not (math.isfinite(phi) and 0.0 < phi <= MAX_PHI):
+        raise UsageError(
+            f"--phi = {phi:g} is outside the allowed range (0, {MAX_PHI:g}] of --dimensions 3: "
+            f"phi is the volume fraction, and the hard-sphere fluid freezes at {MAX_PHI:g}"
+        )
+
+
+def _check_sphere_pair(distance: float, radius: float, box_side: float) -> None:
+    """Name the option and its smallest admissible value when spheres A and B touch or overlap."""
+    contact = 2.0 * radius * (1.0 + CONTACT_MARGIN)
+    if not distance > contact:
+        raise UsageError(
+            f"--distance = {distance:g} puts spheres A and B in contact or overlap: it must be "
+            f"> {2.0 * radius:.6g} R, twice --intruder-radius"
+        )
+    need = distance + contact
+    if not box_side > need:
+        raise UsageError(
+            f"--box = {box_side:g} is too small for this pair: it must be > {need:.6g} R "
+            "(A and B must not touch across the periodic boundary, L > D_AB + 2 R_I)"
+        )
+
+
+def _force_result_3d(
+    phi: float,
+    alpha: float,
+    box_side: float,
+    distance: float,
+    intruder_radius: float,
+    structure: str,
+    noise: float | None,
+    collisional_noise: bool,
+) -> dict[str, Any]:
+    from drivengas.geometry import Box, validate_intruders
+    from drivengas.geometry import phi_gas as gas_volume_fraction
+    from drivengas.theory import hard_spheres, hydro, spheres
+    from drivengas.theory.transition import beyond_fluid_range
+
+    box = Box.cube(box_side)
+    pair = spheres.sphere_pair(distance, box, intruder_radius)
+    validate_intruders(list(pair), box)
+    coeffs = hydro.HydroCoefficients.from_state(
+        phi, alpha, collisional_noise=collisional_noise, dimensions=3
+    )
+    forces = spheres.sphere_forces(pair, box, coeffs, structure, validate=False)  # type: ignore[arg-type]
+    # phi_gas: N = phi L^3 / (4/3 pi R^3) spheres spread over the volume outside the
+    # intruders, the volume fraction a simulation of this box with system.phi = phi has.
+    n_equivalent = phi * box.volume / (4.0 / 3.0 * math.pi)
+    t_mf = 1.0 if noise is None else float(hard_spheres.t_mf(phi, alpha, noise))
+    return {
+        "force_x": float(forces[1, 0]),
+        "force_y": float(forces[1, 1]),
+        "force_z": float(forces[1, 2]),
+        "force_a_x": float(forces[0, 0]),
+        "force_a_y": float(forces[0, 1]),
+        "force_a_z": float(forces[0, 2]),
+        "force_units": "T_MF/R",
+        # the normal stress on a sphere points through its centre: no torque
+        "torque_a": 0.0,
+        "torque_b": 0.0,
+        "torque_units": "T_MF",
+        "phi": phi,
+        "phi_gas": gas_volume_fraction(n_equivalent, box, pair),
+        "alpha": alpha,
+        "structure": structure,
+        "collisional_noise": collisional_noise,
+        "t_mf": t_mf,
+        "noise": float(coeffs.noise) if noise is None else noise,
+        "box": box_side,
+        "distance": distance,
+        "shape": "sphere",
+        "k_max": hydro.hydrodynamic_cutoff(coeffs),
+        "k_perp": 2 * math.pi / box_side,
+        "mean_free_path": float(hard_spheres.mean_free_path(phi)),
+        "n_particles_equivalent": n_equivalent,
+        "intruder_radius": intruder_radius,
+        "beyond_fluid_range": beyond_fluid_range(phi, 3),
+        "dimensions": 3,
+    }
 
 
 CONTACT_MARGIN = 1e-9
@@ -270,12 +468,15 @@ def _force_result(
 def _transition_help() -> str:
     from drivengas.geometry import MAX_GAS_PHI
     from drivengas.theory.enskog import MAX_PHI
+    from drivengas.theory.hard_spheres import MAX_PHI as MAX_PHI_3D
     from drivengas.theory.transition import PHI_SCAN
 
     return (
         f"Area fraction phi_c in [{PHI_SCAN[0]:g}, {MAX_PHI:g}] where the force between "
         f"two disks changes sign. A phi_c above {MAX_GAS_PHI:.2f}, beyond the hard-disk fluid, "
-        "is flagged (beyond_fluid_range) with a warning."
+        "is flagged (beyond_fluid_range) with a warning. With --dimensions 3: the volume "
+        f"fraction in [{PHI_SCAN[0]:g}, {MAX_PHI_3D:g}] where the force between two spheres "
+        "changes sign."
     )
 
 
@@ -287,15 +488,18 @@ def theory_transition(
     box: BoxOption = REFERENCE_BOX,
     intruder_radius: RadiusOption = REFERENCE_INTRUDER_RADIUS,
     collisional_noise: CollisionalNoiseOption = False,
+    dimensions: DimensionsOption = 2,
     as_json: JsonOption = False,
 ) -> None:
     """Area fraction phi_c where the force between two disks changes sign."""
     from drivengas.geometry import MAX_GAS_PHI, Box
-    from drivengas.theory.enskog import MAX_PHI
+    from drivengas.theory import hard_spheres
     from drivengas.theory.force import pair_layout
-    from drivengas.theory.transition import PHI_SCAN, beyond_fluid_range, transition_densities
+    from drivengas.theory.spheres import sphere_pair
+    from drivengas.theory.transition import beyond_fluid_range, phi_scan, transition_densities
 
     with user_errors():
+        check_dimensions(dimensions)
         check_range("--alpha", alpha, 0.0, 1.0, False, True)
         check_structure(structure)
         if not (math.isfinite(box) and box > 0):
@@ -304,23 +508,29 @@ def theory_transition(
             raise UsageError(f"--distance = {distance:g} must be > 0 (in R)")
         if not intruder_radius > 0:
             raise UsageError(f"--intruder-radius = {intruder_radius:g} must be > 0 (in R)")
-        the_box = Box.square(box)
-        layout = pair_layout(distance, the_box, radius=intruder_radius)
-        _check_pair_geometry(layout, distance, the_box)
+        if dimensions == 2:
+            the_box = Box.square(box)
+            layout: Any = pair_layout(distance, the_box, radius=intruder_radius)
+            _check_pair_geometry(layout, distance, the_box)
+        else:
+            _check_sphere_pair(distance, intruder_radius, box)
+            the_box = Box.cube(box)
+            layout = sphere_pair(distance, the_box, intruder_radius)
         start = time.perf_counter()
         roots = transition_densities(
             alpha, distance, structure, the_box, layout,  # type: ignore[arg-type]
-            collisional_noise=collisional_noise,
+            collisional_noise=collisional_noise, dimensions=dimensions,
         )  # fmt: skip
         seconds = time.perf_counter() - start
-    beyond = [beyond_fluid_range(r) for r in roots]
+    beyond = [beyond_fluid_range(r, dimensions) for r in roots]
+    fluid_limit = MAX_GAS_PHI if dimensions == 2 else hard_spheres.MAX_PHI
     result = {
         "phi_c": roots[0] if roots else None,
         "all_phi_c": roots,
         # false without a phi_c: no root is reported, none beyond the fluid
         "beyond_fluid_range": bool(beyond and beyond[0]),
         "all_beyond_fluid_range": beyond,
-        "fluid_limit_phi": MAX_GAS_PHI,
+        "fluid_limit_phi": fluid_limit,
         "alpha": alpha,
         "distance": distance,
         "structure": structure,
@@ -328,12 +538,16 @@ def theory_transition(
         "intruder_radius": intruder_radius,
         "collisional_noise": collisional_noise,
         "seconds": seconds,
+        "dimensions": dimensions,
     }
     flagged = [r for r, out in zip(roots, beyond, strict=True) if out]
     warning = (
         f"phi_c = {', '.join(f'{r:.4f}' for r in flagged)} lies beyond the hard-disk fluid "
         f"(phi > {MAX_GAS_PHI:.2f}; liquid-hexatic transition at 0.700-0.716, Bernard & Krauth "
         "2011): hard disks are no longer the homogeneous Enskog fluid the theory describes"
+        if flagged and dimensions == 2
+        else f"phi_c = {', '.join(f'{r:.4f}' for r in flagged)} lies beyond the hard-sphere "
+        f"fluid (freezing at {fluid_limit:g})"
         if flagged
         else ""
     )
@@ -342,12 +556,14 @@ def theory_transition(
     if as_json:
         typer.echo(dump_json(result))
         return
-    scanned = f"[{PHI_SCAN[0]:g}, {MAX_PHI:g}]"
+    scan = phi_scan(dimensions)
+    scanned = f"[{scan[0]:g}, {scan[-1]:g}]"
     print_table(
         "drivengas theory transition",
         [
             ("restitution alpha", alpha, ""),
             ("distance D_AB", distance, "R"),
+            ("intruders", "disks" if dimensions == 2 else "spheres (phi: volume fraction)", ""),
             ("structure reading", structure, ""),
             ("collisional-loss noise", "on" if collisional_noise else "off", ""),
             (
@@ -358,7 +574,7 @@ def theory_transition(
             *(
                 [
                     (
-                        f"beyond the fluid range (phi > {MAX_GAS_PHI:.2f})",
+                        f"beyond the fluid range (phi > {fluid_limit:.3g})",
                         ", ".join("yes" if out else "no" for out in beyond),
                         "WARNING: past the hard-disk fluid (see stderr)" if flagged else "",
                     )
@@ -378,7 +594,15 @@ FIGURES: dict[str, tuple[str, str]] = {
     "fig6_force_vs_orientation": ("force_vs_orientation", "figure_force_vs_orientation"),
     "fig7_orientation_map": ("orientation_map", "figure_orientation_map"),
     "phase_diagram_phi_c": ("transition_diagram", "figure_transition_diagram"),
+    "finite_size": ("finite_size", "figure_finite_size"),
 }
+FIGURES_3D: dict[str, tuple[str, str]] = {
+    "force_vs_distance_3d": ("force_vs_distance_3d", "figure_force_vs_distance"),
+    "force_vs_phi_3d": ("force_vs_phi_3d", "figure_force_vs_phi"),
+    "phase_diagram_phi_c_3d": ("transition_diagram_3d", "figure_transition_diagram"),
+    "finite_size": ("finite_size", "figure_finite_size"),
+}
+"""The figures of ``theory figures --dimensions 3``: two spheres in a cube; F(L) in 2D and 3D."""
 
 
 @theory_app.command("figures")
@@ -388,9 +612,13 @@ def theory_figures(
     ),
     only: Annotated[
         list[str] | None,
-        typer.Option(help=f"Only these figures (repeatable): {', '.join(FIGURES)}."),
+        typer.Option(
+            help=f"Only these figures (repeatable): {', '.join(FIGURES)}; with --dimensions 3: "
+            f"{', '.join(FIGURES_3D)}."
+        ),
     ] = None,
     collisional_noise: CollisionalNoiseOption = False,
+    dimensions: DimensionsOption = 2,
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Replace figure files that --out already holds.")
     ] = False,
@@ -403,10 +631,15 @@ def theory_figures(
     from drivengas.theory import figures
 
     with user_errors():
-        names = list(FIGURES) if not only else only
-        unknown = [n for n in names if n not in FIGURES]
+        check_dimensions(dimensions)
+        table = FIGURES if dimensions == 2 else FIGURES_3D
+        names = list(table) if not only else only
+        unknown = [n for n in names if n not in table]
         if unknown:
-            raise UsageError(f"--only = {unknown[0]!r} is not one of {', '.join(FIGURES)}")
+            raise UsageError(
+                f"--only = {unknown[0]!r} is not one of {', '.join(table)}"
+                + ("" if dimensions == 2 else " (the figures of --dimensions 3)")
+            )
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out = {str(out)!r} exists and is not a directory")
         existing = [
@@ -423,10 +656,15 @@ def theory_figures(
     written = []
     with _progress(len(names)) as advance:
         for name in names:
-            data_fn, figure_fn = FIGURES[name]
+            data_fn, figure_fn = table[name]
             start = time.perf_counter()
             ds = getattr(figures, data_fn)(collisional_noise=collisional_noise)
-            config = {"figure": name, "function": data_fn, "collisional_noise": collisional_noise}
+            config = {
+                "figure": name,
+                "function": data_fn,
+                "collisional_noise": collisional_noise,
+                "dimensions": dimensions,
+            }
             io.write_dataset(ds, out / f"{name}.nc", config=config)
             fig = getattr(plot, figure_fn)(ds)
             with io.atomic_path(out / f"{name}.png") as tmp:

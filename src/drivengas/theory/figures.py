@@ -16,6 +16,11 @@ theory), passed to :meth:`drivengas.theory.hydro.HydroCoefficients.from_state`
 and recorded as the attribute ``collisional_noise`` (0 or 1).  The gas's
 area fraction is ``phi_gas`` (also accepted as ``phi=``; default the
 paper's), recorded as the attribute ``phi``.
+
+The ``*_3d`` functions are the same figures for two spheres in a cube
+(:mod:`drivengas.theory.spheres`), ``phi`` then the volume fraction and the
+attribute ``dimensions`` = 3; :func:`finite_size` puts 2D and 3D side by
+side, against the box side.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ from drivengas.theory.force import (
     Structure,
     pair_layout,
 )
+from drivengas.theory.spheres import SphereForceCalculator, sphere_pair
 from drivengas.theory.transition import transition_density
 
 FORCE_ATTRS = {"units": "T_MF/R", "long_name": "force on intruder B along x (positive: repulsive)"}
@@ -452,4 +458,302 @@ def transition_diagram(
         attrs=_state_attrs(
             None, None, box, collisional_noise, figure="phase diagram", intruder_radius=radius
         ),
+    )
+
+
+# --- three dimensions ---------------------------------------------------------------
+# Two spheres of radius R_I on the x axis of a cube (spheres.sphere_pair), at the
+# paper's numbers read in 3D: volume fraction 0.2356, D_AB = 30 R, R_I = 10 R,
+# L = 200 R, alpha = 0.8.
+
+
+def _attrs_3d(attrs: dict[str, object], box_side: float) -> dict[str, object]:
+    attrs.update(
+        dimensions=3,
+        box_lz=box_side,
+        k_space="d^3k/(2 pi)^3 over both signs of k_x, k_y, k_z; k_y0 = 2 pi/L_y, "
+        "k_z0 = 2 pi/L_z; k_max = 2 pi/max(l*, 2R)",
+    )
+    return attrs
+
+
+def force_vs_distance_3d(
+    distances: ArrayLike | None = None,
+    phi_gas: float | None = None,
+    alpha: float = REFERENCE_ALPHA,
+    structures: Sequence[Structure] = STRUCTURES,
+    box_side: float = REFERENCE_BOX,
+    radius: float = REFERENCE_INTRUDER_RADIUS,
+    options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
+    *,
+    phi: float | None = None,
+) -> xr.Dataset:
+    """Force between two spheres against D_AB (Fig. 3a in 3D); ``phi_gas`` a volume fraction.
+
+    Default distances: 80 values from just over contact (2 R_I + 0.5 R) to L/2.
+    """
+    phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
+    box = Box.cube(box_side)
+    if distances is None:
+        distances = np.linspace(2 * radius + 0.5, 0.5 * box_side, 80)
+    distances = np.asarray(distances, dtype=float)
+    coeffs = hydro.HydroCoefficients.from_state(
+        phi_gas, alpha, collisional_noise=collisional_noise, dimensions=3
+    )
+    force = np.empty((len(structures), distances.size))
+    for i, structure in enumerate(structures):
+        calc = SphereForceCalculator(coeffs, box, structure, options)
+        for j, d in enumerate(distances):
+            pair = sphere_pair(float(d), box, radius)
+            force[i, j] = calc.forces(pair, indices=[1], axes=["x"])[1, 0]
+    return xr.Dataset(
+        {"force": (("structure", "distance"), force, FORCE_ATTRS)},
+        coords={
+            "structure": _structure_coord(structures),
+            "distance": ("distance", distances, {"units": "R", "long_name": "D_AB"}),
+        },
+        attrs=_attrs_3d(
+            _state_attrs(
+                phi_gas, alpha, box, collisional_noise, figure="3a in 3D", intruder_radius=radius
+            ),
+            box_side,
+        ),
+    )
+
+
+def force_vs_phi_3d(
+    phis: ArrayLike | None = None,
+    alpha: float = REFERENCE_ALPHA,
+    distance: float = REFERENCE_DISTANCE,
+    structures: Sequence[Structure] = STRUCTURES,
+    box_side: float = REFERENCE_BOX,
+    radius: float = REFERENCE_INTRUDER_RADIUS,
+    options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
+) -> xr.Dataset:
+    """Force between two spheres against the volume fraction (Fig. 3b in 3D), phi_c per reading.
+
+    Default: 48 volume fractions in [0.02, 0.49], the hard-sphere fluid.
+    phi_c is NaN where the force keeps its sign (every reading, at the
+    default state: :func:`drivengas.theory.transition.transition_density`).
+    """
+    box = Box.cube(box_side)
+    if phis is None:
+        phis = np.linspace(0.02, 0.49, 48)
+    phis = np.asarray(phis, dtype=float)
+    pair = sphere_pair(distance, box, radius)
+    force = np.empty((len(structures), phis.size))
+    phi_c = np.full(len(structures), np.nan)
+    for i, structure in enumerate(structures):
+        for j, phi_gas in enumerate(phis):
+            coeffs = hydro.HydroCoefficients.from_state(
+                float(phi_gas), alpha, collisional_noise=collisional_noise, dimensions=3
+            )
+            calc = SphereForceCalculator(coeffs, box, structure, options)
+            force[i, j] = calc.forces(pair, validate=j == 0, indices=[1], axes=["x"])[1, 0]
+        root = transition_density(
+            alpha, distance, structure, box, pair, options, collisional_noise, dimensions=3
+        )
+        phi_c[i] = np.nan if root is None else root
+    return xr.Dataset(
+        {
+            "force": (("structure", "phi"), force, FORCE_ATTRS),
+            "phi_c": (
+                "structure",
+                phi_c,
+                {"units": "1", "long_name": "volume fraction where the force changes sign"},
+            ),
+        },
+        coords={
+            "structure": _structure_coord(structures),
+            "phi": ("phi", phis, {"units": "1", "long_name": "volume fraction"}),
+        },
+        attrs=_attrs_3d(
+            _state_attrs(
+                None,
+                alpha,
+                box,
+                collisional_noise,
+                figure="3b in 3D",
+                distance=distance,
+                intruder_radius=radius,
+            ),  # fmt: skip
+            box_side,
+        ),
+    )
+
+
+def transition_diagram_3d(
+    alphas: ArrayLike | None = None,
+    distances: ArrayLike | None = None,
+    structures: Sequence[Structure] = ("leading", "nonequilibrium"),
+    box_side: float = REFERENCE_BOX,
+    radius: float = REFERENCE_INTRUDER_RADIUS,
+    options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
+) -> xr.Dataset:
+    """phi_c(alpha, D_AB) between two spheres (NaN: no sign change in the hard-sphere fluid).
+
+    The leading reading's phi_c is 2 - sqrt(2) = 0.586 at every alpha and
+    distance, beyond freezing (0.494), so its column is NaN throughout
+    (:func:`drivengas.theory.transition.leading_transition_density`).
+    """
+    box = Box.cube(box_side)
+    alphas = np.asarray(np.linspace(0.5, 0.98, 7) if alphas is None else alphas, dtype=float)
+    if distances is None:
+        distances = np.linspace(2 * radius + 2.0, 0.45 * box_side, 6)
+    distances = np.asarray(distances, dtype=float)
+    phi_c = np.full((len(structures), alphas.size, distances.size), np.nan)
+    for s, structure in enumerate(structures):
+        for i, alpha in enumerate(alphas):
+            for j, d in enumerate(distances):
+                pair = sphere_pair(float(d), box, radius)
+                root = transition_density(
+                    float(alpha), float(d), structure, box, pair, options, collisional_noise,
+                    dimensions=3,
+                )  # fmt: skip
+                phi_c[s, i, j] = np.nan if root is None else root
+    return xr.Dataset(
+        {
+            "phi_c": (
+                ("structure", "alpha", "distance"),
+                phi_c,
+                {"units": "1", "long_name": "transition volume fraction phi_c"},
+            )
+        },
+        coords={
+            "structure": _structure_coord(structures),
+            "alpha": ("alpha", alphas, {"units": "1", "long_name": "restitution coefficient"}),
+            "distance": ("distance", distances, {"units": "R", "long_name": "D_AB"}),
+        },
+        attrs=_attrs_3d(
+            _state_attrs(
+                None,
+                None,
+                box,
+                collisional_noise,
+                figure="phase diagram in 3D",
+                intruder_radius=radius,
+            ),  # fmt: skip
+            box_side,
+        ),
+    )
+
+
+FINITE_SIZE_RATIOS = (2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)
+"""Box sides L / D_AB of :func:`finite_size`: the doublings 2-4-8-16 and 3-6-12."""
+
+
+def doubling_increments(ratios: ArrayLike, force: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """F(2L) - F(L) along the last axis of ``force`` for every L whose double is sampled.
+
+    Returns the L / D_AB of each increment's lower end and the increments
+    (same units as ``force``).
+    """
+    ratios = np.asarray(ratios, dtype=float)
+    force = np.asarray(force, dtype=float)
+    lower = [i for i, r in enumerate(ratios) if np.any(np.isclose(ratios, 2 * r, rtol=1e-12))]
+    upper = [int(np.flatnonzero(np.isclose(ratios, 2 * ratios[i], rtol=1e-12))[0]) for i in lower]
+    return ratios[lower], force[..., upper] - force[..., lower]
+
+
+def extrapolated_limit(box_sides: ArrayLike, force: ArrayLike) -> np.ndarray:
+    """F(L -> infinity) of a 3D force: F = F_inf + (a ln L + b) / L through the three largest L.
+
+    The form of the approach in 3D (``docs/physics/three-dimensions-force.md``):
+    the modes that a box of side L removes from the free lengths' integrals
+    are slabs of width ~ 2 pi / L, each weighing ~ ln L with G ~ A / k^2.
+    ``box_sides`` [R] along the last axis of ``force``; returns F_inf in the
+    units of ``force``.
+    """
+    sides = np.asarray(box_sides, dtype=float)
+    force = np.asarray(force, dtype=float)
+    last = np.argsort(sides)[-3:]
+    L = sides[last]
+    design = np.stack((np.ones(3), np.log(L) / L, 1.0 / L), axis=1)
+    return np.linalg.solve(design, np.moveaxis(force[..., last], -1, 0))[0]
+
+
+def finite_size(
+    ratios: ArrayLike = FINITE_SIZE_RATIOS,
+    phi_gas: float | None = None,
+    alpha: float = REFERENCE_ALPHA,
+    distance: float = REFERENCE_DISTANCE,
+    radius: float = REFERENCE_INTRUDER_RADIUS,
+    structures: Sequence[Structure] = STRUCTURES,
+    options: QuadratureOptions | None = None,
+    collisional_noise: bool = False,
+    *,
+    phi: float | None = None,
+) -> xr.Dataset:
+    """Force between two intruders against the box side L, in 2D (disks) and 3D (spheres).
+
+    The paper's outlook: the force grows as ln L in 2D and tends to a limit
+    in 3D.  Both at the same numbers: packing fraction ``phi_gas`` (area
+    fraction in 2D, volume fraction in 3D; default 0.2356), D_AB and R_I,
+    L = ratio D_AB in a square or a cube; at ratio 2 the pair sits midway
+    between its images and the force vanishes.
+
+    Besides ``force``: ``log_slope_2d``, dF/d ln L as L -> infinity in 2D,
+    -A R_I / pi from the leading amplitude A of the 2D gas (the same for
+    every reading: only the 1/k^2 part of G grows with the box;
+    ``docs/physics/three-dimensions-force.md``), and ``limit_3d``, the 3D
+    force extrapolated to L -> infinity (:func:`extrapolated_limit`).
+    """
+    phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
+    ratios = np.asarray(ratios, dtype=float)
+    force = np.empty((2, len(structures), ratios.size))
+    for d, dimensions in enumerate((2, 3)):
+        coeffs = hydro.HydroCoefficients.from_state(
+            phi_gas, alpha, collisional_noise=collisional_noise, dimensions=dimensions
+        )
+        for i, structure in enumerate(structures):
+            for j, ratio in enumerate(ratios):
+                side = float(ratio * distance)
+                if dimensions == 2:
+                    box = Box.square(side)
+                    pair2 = pair_layout(distance, box, radius=radius)
+                    calc2 = ForceCalculator(coeffs, box, structure, options)
+                    f = calc2.forces(pair2, indices=[1], axes=["x"])
+                else:
+                    box = Box.cube(side)
+                    pair3 = sphere_pair(distance, box, radius)
+                    calc3 = SphereForceCalculator(coeffs, box, structure, options)
+                    f = calc3.forces(pair3, indices=[1], axes=["x"])
+                force[d, i, j] = f[1, 0]
+    coeffs_2d = hydro.HydroCoefficients.from_state(
+        phi_gas, alpha, collisional_noise=collisional_noise
+    )
+    slope = -hydro.leading_amplitude(coeffs_2d) * radius / np.pi
+    return xr.Dataset(
+        {
+            "force": (("dimensions", "structure", "ratio"), force, FORCE_ATTRS),
+            "log_slope_2d": (
+                (),
+                slope,
+                {"units": "T_MF/R", "long_name": "asymptotic dF/d ln L in 2D, -A R_I / pi"},
+            ),
+            "limit_3d": (
+                "structure",
+                extrapolated_limit(ratios * distance, force[1]),
+                {**FORCE_ATTRS, "long_name": "3D force extrapolated to L -> infinity"},
+            ),
+        },
+        coords={
+            "dimensions": ("dimensions", [2, 3], {"long_name": "spatial dimension"}),
+            "structure": _structure_coord(structures),
+            "ratio": ("ratio", ratios, {"units": "1", "long_name": "L / D_AB"}),
+            "box": ("ratio", ratios * distance, {"units": "R", "long_name": "box side L"}),
+        },
+        attrs={
+            "length_unit": "R (gas-particle radius)",
+            "force_unit": "T_MF/R",
+            "figure": "finite size",
+            "phi": phi_gas,
+            "alpha": alpha,
+            "distance": distance,
+            "intruder_radius": radius,
+            "collisional_noise": int(collisional_noise),
+        },
     )
