@@ -312,3 +312,17 @@ def test_bad_inputs_raise():
         spheres.sphere_forces(THREE, BOX, c3, axes=["w"])  # type: ignore[list-item]
     with pytest.raises(ValueError, match="distance"):
         spheres.sphere_pair(0.0, BOX, 4.0)
+
+
+def test_intruder_forces_dispatches_a_three_dimensional_box():
+    from drivengas.geometry import Box
+    from drivengas.theory import force, hydro, spheres
+
+    box = Box.cube(120.0)
+    pair = spheres.sphere_pair(30.0, box, 8.0)
+    coeffs = hydro.HydroCoefficients.from_state(0.2, 0.8, dimensions=3)
+    direct = spheres.sphere_forces(pair, box, coeffs, "leading")
+    np.testing.assert_array_equal(force.intruder_forces(pair, box, coeffs, "leading"), direct)
+    only_x = force.intruder_forces(pair, box, coeffs, "leading", axes=("x",))
+    np.testing.assert_array_equal(only_x[:, 0], direct[:, 0])
+    assert np.isnan(only_x[:, 1:]).all()

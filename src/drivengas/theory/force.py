@@ -86,12 +86,12 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
 from drivengas import reference
-from drivengas.geometry import Axis, Box, Disk, Ellipse, Intruder, validate_intruders
+from drivengas.geometry import Axis, Box, Disk, Ellipse, Intruder, Sphere, validate_intruders
 from drivengas.theory import enskog, hydro
 from drivengas.theory._kernels import pressure as _pressure
 from drivengas.theory._kernels import surface as _surface
@@ -710,7 +710,7 @@ class ForceCalculator:
 
 
 def intruder_forces(
-    intruders: Sequence[Intruder],
+    intruders: Sequence[Intruder] | Sequence[Sphere],
     box: Box,
     coeffs: hydro.HydroCoefficients,
     structure: Structure = "nonequilibrium",
@@ -746,10 +746,21 @@ def intruder_forces(
     Returns
     -------
     numpy.ndarray
-        Row i is (F_x, F_y) on intruder i, in the box frame.
+        Row i is (F_x, F_y) on intruder i, in the box frame; for a
+        three-dimensional box (spheres, ``coeffs`` with ``dimensions=3``)
+        (F_x, F_y, F_z), by :func:`drivengas.theory.spheres.sphere_forces`,
+        with every component unless ``axes`` names some.
     """
+    if box.dimensions == 3:
+        from drivengas.theory import spheres
+
+        chosen = spheres.AXES if tuple(axes) == ("x", "y") else tuple(axes)
+        return spheres.sphere_forces(
+            cast(Sequence[Sphere], intruders), box, coeffs, structure, options, validate,
+            indices, chosen, integrand,
+        )  # fmt: skip
     calculator = ForceCalculator(coeffs, box, structure, options, integrand)
-    return calculator.forces(intruders, validate, indices, axes)
+    return calculator.forces(cast(Sequence[Intruder], intruders), validate, indices, axes)
 
 
 def intruder_torques(

@@ -482,7 +482,7 @@ def pressure_integrand_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarr
 def leading_amplitude(
     coeffs: HydroCoefficients, weights: tuple[float, float] | None = None
 ) -> float:
-    """A = g'(n) A_nT + T g''(n) A_nn / 2 [energy length^(D-2)]: G ~ A / k^2 as k -> 0.
+    """A = g'(n) A_nT + T g''(n) A_nn / 2 [energy / length^2]: G ~ A / k^2 as k -> 0.
 
     A_nn, A_nT are :func:`snn_leading_coefficient`, :func:`snt_leading_coefficient`.
     Since A_nT / A_nn = -(2T/3) d ln f / dn in any D, the sign of A depends
