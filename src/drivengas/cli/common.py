@@ -89,18 +89,22 @@ PhiOption = Annotated[
         "R). To compare with a simulation, pass that run's phi_gas, the area fraction of "
         "its gas outside the intruders (printed by drivengas simulate; "
         f"{_reference_phi_gas():.4f} at system.phi = {REFERENCE_PHI:.4g}), not its "
-        f"system.phi.  [default: {REFERENCE_PHI:.4g}]",
+        f"system.phi.  With --dimensions 3, the volume fraction of hard spheres, "
+        f"in (0, 0.494].  [default: {REFERENCE_PHI:.4g}]",
         # written into the help: a string show_default is printed in parentheses
         show_default=False,
     ),
 ]
 AlphaOption = Annotated[float, typer.Option(help="Normal restitution coefficient, in (0, 1].")]
-BoxOption = Annotated[float, typer.Option(help="Side L of the square periodic box [R].")]
+BoxOption = Annotated[
+    float, typer.Option(help="Side L of the square (--dimensions 3: cubic) periodic box [R].")
+]
 DistanceOption = Annotated[
     float, typer.Option(help="Centre-to-centre distance D_AB of intruders A and B [R].")
 ]
 RadiusOption = Annotated[
-    float, typer.Option("--intruder-radius", help="Radius R_I of disk intruders [R].")
+    float,
+    typer.Option("--intruder-radius", help="Radius R_I of disk (or sphere) intruders [R]."),
 ]
 StructureOption = Annotated[
     str,
