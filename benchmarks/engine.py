@@ -2,6 +2,7 @@
 
     PYTHONPATH=src python benchmarks/engine.py [--cases elastic_n3000,reference_driven]
         [--seconds 3] [--dt DT] [--large]
+    PYTHONPATH=src python benchmarks/engine.py --cases elastic_3d_n4000,reference_driven_3d
     PYTHONPATH=src python benchmarks/engine.py --size-ratio [elastic_n1e6]
         [--slices 12] [--slice-seconds 1.5] [--processes 1]
 
@@ -13,6 +14,14 @@ a minute of set-up).  Any ``elastic_n<N>`` is a case (N an integer or
 ``--cases elastic_n3000,elastic_n30000,elastic_n100000,elastic_n300000 --large``;
 an elastic case measured after elastic_n3000 in the same run also prints
 ``ratio_to_n3000``.
+
+Hard spheres: ``elastic_3d_n<N>`` (N elastic spheres at volume fraction 0.3
+in a cube; ``elastic_3d_n4000`` is the case the 3D engine's speed is quoted
+at, beside the public C event-driven code's 0.6 M collisions per CPU-second
+there) and ``reference_driven_3d``, the driven spheres of
+:data:`REFERENCE_3D`; a 3D elastic case after elastic_3d_n4000 prints
+``ratio_to_n4000``.  ``bytes_per_particle`` counts the arrays that grow with
+N (rows, queue, cells, work space).
 
 The cases are measured one after the other, and a shared machine's speed
 can move by 20 % between them, so ``ratio_to_n3000`` moves with it.
@@ -72,6 +81,49 @@ def elastic(n: int, package: str = "drivengas") -> Simulation:
 
 DEFAULT_DT = float(KEY_BY_PATH["bath.dt"].default)  # the default bath step [t_mf]
 
+ETA_3D = 0.3
+"""Volume fraction of the elastic sphere cases."""
+
+
+def elastic_3d(n: int, package: str = "drivengas") -> Simulation:
+    """N elastic spheres at volume fraction :data:`ETA_3D` in a periodic cube."""
+    geometry = importlib.import_module(f"{package}.geometry")
+    side = (n * 4.0 / 3.0 * math.pi / ETA_3D) ** (1.0 / 3.0)
+    simulation = importlib.import_module(f"{package}.md").Simulation
+    return simulation(geometry.Box.cube(side), n, seed=1)
+
+
+REFERENCE_3D = {
+    "n_particles": 4000,
+    "eta_gas": 0.2,
+    "alpha": 0.9,
+    "intruder_radius": 3.0,
+    "distance": 9.0,
+}
+"""The driven spheres of ``reference_driven_3d``: N spheres at volume fraction
+eta_gas outside two sphere intruders of ``intruder_radius`` [R], ``distance``
+[R] apart along x in the middle of a cube, restitution alpha, T_MF = 1."""
+
+
+def reference_driven_3d(
+    dt: float = DEFAULT_DT, package: str = "drivengas", state: dict | None = None
+) -> Simulation:
+    """The driven spheres of :data:`REFERENCE_3D` (or ``state``), bath step ``dt`` [t_mf]."""
+    s = REFERENCE_3D if state is None else state
+    geometry = importlib.import_module(f"{package}.geometry")
+    spheres = importlib.import_module(f"{package}.theory.hard_spheres")
+    n, eta, radius = s["n_particles"], s["eta_gas"], s["intruder_radius"]
+    free = n * 4.0 / 3.0 * math.pi / eta
+    side = (free + 2 * 4.0 / 3.0 * math.pi * radius**3) ** (1.0 / 3.0)
+    c = 0.5 * side
+    intruders = [geometry.Sphere(c + sign * 0.5 * s["distance"], c, c, radius) for sign in (-1, 1)]
+    noise = float(spheres.noise_for_temperature(eta, s["alpha"], 1.0))  # T_MF = 1
+    simulation = importlib.import_module(f"{package}.md").Simulation
+    return simulation(
+        geometry.Box.cube(side), n, alpha=s["alpha"], noise=noise, dt=dt, intruders=intruders,
+        seed=1,
+    )  # fmt: skip
+
 
 def reference_driven(dt: float = DEFAULT_DT, package: str = "drivengas") -> Simulation:
     """The paper's reference: N = 3000, L = 200R, alpha = 0.8, R_I = 10R at 30R.
@@ -90,13 +142,22 @@ def reference_driven(dt: float = DEFAULT_DT, package: str = "drivengas") -> Simu
 
 
 def build(case: str, dt: float = DEFAULT_DT, package: str = "drivengas") -> Simulation:
-    """The simulation of a case: ``elastic_n<N>`` (N an integer or 1e6) or ``reference_driven``."""
+    """The simulation of a case: ``elastic_n<N>``, ``elastic_3d_n<N>`` (N an integer or 1e6),
+    ``reference_driven`` or ``reference_driven_3d``."""
     size = re.fullmatch(r"elastic_n(\d+|\de\d+)", case)
     if size:
         return elastic(int(float(size.group(1))), package)
+    size = re.fullmatch(r"elastic_3d_n(\d+|\de\d+)", case)
+    if size:
+        return elastic_3d(int(float(size.group(1))), package)
     if case == "reference_driven":
         return reference_driven(dt, package)
-    sys.exit(f"unknown case {case!r} (elastic_n<N> or reference_driven)")
+    if case == "reference_driven_3d":
+        return reference_driven_3d(dt, package)
+    sys.exit(
+        f"unknown case {case!r} (elastic_n<N>, elastic_3d_n<N>, reference_driven or "
+        "reference_driven_3d)"
+    )
 
 
 def alternate(
@@ -196,6 +257,7 @@ def measure(case: str, sim: Simulation, seconds: float) -> dict:
         "cpu_seconds": round(totals["cpu"], 3),
         "wall_seconds": round(wall, 3),
         "bytes_per_particle": round(_bytes_per_particle(sim), 1),
+        "dimensions": sim.state.dimensions,
     }
     if sim.noise > 0:
         out["dt_mean_free_times"] = sim.dt / sim.mean_free_time
@@ -305,7 +367,7 @@ def main(argv: list[str] | None = None) -> None:
         if getattr(args, name) is not None:
             _error(f"--{name.replace('_', '-')} belongs to --size-ratio")
     cases = args.cases.split(",") + (["elastic_n1e6"] if args.large else [])
-    rate_n3000 = None
+    rate_n3000 = rate_3d_n4000 = None
     for case in cases:
         sim = build(case, args.dt)
         line = measure(case, sim, args.seconds)
@@ -314,6 +376,10 @@ def main(argv: list[str] | None = None) -> None:
             rate_n3000 = line["collisions_per_cpu_second"]
         elif elastic_case and rate_n3000 is not None:
             line["ratio_to_n3000"] = round(line["collisions_per_cpu_second"] / rate_n3000, 3)
+        if case == "elastic_3d_n4000":
+            rate_3d_n4000 = line["collisions_per_cpu_second"]
+        elif case.startswith("elastic_3d_n") and rate_3d_n4000 is not None:
+            line["ratio_to_n4000"] = round(line["collisions_per_cpu_second"] / rate_3d_n4000, 3)
         print(json.dumps(line), flush=True)
         del sim
 

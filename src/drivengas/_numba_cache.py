@@ -50,13 +50,18 @@ class SourcesCache(FunctionCache):
     """
 
     sources: ClassVar[Path]
+    tag: ClassVar[str] = ""
+    """Added to the cache files' names: kernels compiled from the same source file
+    into two modules (the engine's 2D and 3D packages) need files of their own,
+    since numba names them by the source file and the function alone."""
 
     def __init__(self, py_func: Any) -> None:
         super().__init__(py_func)
         stamp = (self._impl.locator.get_source_stamp(), sources_digest(self.sources))
+        base = self._impl.filename_base
         self._cache_file = IndexDataCacheFile(
             cache_path=self._cache_path,
-            filename_base=self._impl.filename_base,
+            filename_base=f"{base}.{self.tag}" if self.tag else base,
             source_stamp=stamp,
         )
 

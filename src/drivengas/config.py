@@ -12,6 +12,16 @@ gas-disk radius R, masses in m, energies in the unit of
 ``system.temperature``; intruder angles in degrees.  The area fraction is
 phi = N pi R^2 / (Lx Ly), the box area including the intruders (the paper's
 convention: 3000 pi / 200^2 = 0.2356).
+
+Three dimensions: ``system.dimensions = 3`` makes a gas of hard spheres of
+radius R in a periodic box ``system.box`` (a cube's side, or [Lx, Ly, Lz]),
+with intruders of shape ``sphere`` (x, y, z, radius); phi is then the
+volume fraction N 4/3 pi R^3 / (Lx Ly Lz), at most
+:data:`~drivengas.geometry.MAX_GAS_ETA`.  Keys whose default differs in
+three dimensions declare it (:attr:`Key.default_3d`): the box, a cube of
+40 R (eta = 0.196 with the default 3000 spheres), no intruders, and
+``run.structure_every`` = 0, since S(k), the maps, the local a2, the
+profiles and g(r) are measured in two dimensions only.
 """
 
 from __future__ import annotations
@@ -27,11 +37,15 @@ import tomli_w
 
 from drivengas import reference
 from drivengas.geometry import (
+    MAX_GAS_ETA,
     MAX_GAS_PHI,
     Box,
     Disk,
     Ellipse,
-    max_gas_disks,
+    Sphere,
+    max_gas_fraction,
+    max_gas_particles,
+    shapes_for,
     validate_intruders,
 )
 from drivengas.geometry import phi_gas as gas_area_fraction
@@ -59,6 +73,8 @@ class Key:
     """The key whose value this key's default is derived from ("" for a fixed default)."""
     follow_rule: str = ""
     """How the default follows it, as the TOML template's placeholder (default: its name)."""
+    default_3d: Any = None
+    """The default when ``system.dimensions`` = 3, if it differs (None: the same)."""
 
     def placeholder(self) -> str:
         """``<alpha>``: the value a following key takes by default, in the TOML template."""
@@ -79,14 +95,28 @@ class Key:
 REFERENCE_INTRUDERS: tuple[dict[str, Any], ...] = reference.intruders()
 """The paper's two disk intruders (:mod:`drivengas.reference`), the default ``intruders``."""
 
+BOX_3D = 40.0
+"""The default side of the periodic cube of a three-dimensional run [R] (eta = 0.196 for 3000)."""
+
 KEYS: tuple[Key, ...] = (
+    Key(
+        "system.dimensions",
+        "int",
+        2,
+        "1",
+        "2: disks (area fractions, disk and ellipse intruders); 3: hard spheres in a periodic "
+        "box (volume fractions, sphere intruders)",
+        2,
+        3,
+    ),
     Key("system.n_particles", "int", reference.N_PARTICLES, "1", "number of gas disks N", 1, 10**8),
     Key(
         "system.phi",
         "float",
         None,
         "1",
-        "area fraction N pi R^2 / (Lx Ly), instead of n_particles (N rounded)",
+        "area fraction N pi R^2 / (Lx Ly), instead of n_particles (N rounded); in 3D the "
+        f"volume fraction N 4/3 pi R^3 / (Lx Ly Lz), at most {MAX_GAS_ETA:g}",
         0.0,
         MAX_GAS_PHI,
         closed_low=False,
@@ -96,10 +126,11 @@ KEYS: tuple[Key, ...] = (
         "box",
         reference.BOX,
         "R",
-        "periodic box side L, or [Lx, Ly]",
+        "periodic box side L, or [Lx, Ly]; in 3D a cube's side L, or [Lx, Ly, Lz]",
         0.0,
         None,
         closed_low=False,
+        default_3d=BOX_3D,
     ),
     Key(
         "system.alpha",
@@ -169,7 +200,8 @@ KEYS: tuple[Key, ...] = (
         REFERENCE_INTRUDERS,
         "R, degrees",
         "fixed intruders: array of tables with shape = 'disk' (x, y, radius) or "
-        "'ellipse' (x, y, a, b, theta)",
+        "'ellipse' (x, y, a, b, theta); in 3D shape = 'sphere' (x, y, z, radius)",
+        default_3d=(),
     ),
     Key(
         "run.collisions_per_particle",
@@ -218,9 +250,11 @@ KEYS: tuple[Key, ...] = (
         "int",
         10,
         "steps",
-        "sample S(k) every this many steps (0: never)",
+        "sample S(k) every this many steps (0: never); 0 in 3D, where S(k), the maps, the "
+        "local a2, the profiles and g(r) are not measured",
         0,
         10**9,
+        default_3d=0,
     ),
     Key(
         "run.structure_k_max",
@@ -239,7 +273,8 @@ KEYS: tuple[Key, ...] = (
         "collisions per particle",
         "write a frame of the gas and the intruders to trajectory.gsd (GSD, HOOMD schema) "
         "every this many, rounded to whole steps of run.sample_every, in the measured run "
-        "(0: no trajectory); at least run.sample_every, at most run.collisions_per_particle",
+        "(0: no trajectory; 2D only); at least run.sample_every, at most "
+        "run.collisions_per_particle",
         0.0,
         None,
     ),
@@ -270,7 +305,11 @@ SECTIONS = ("system", "bath", "run")
 
 @dataclass(frozen=True)
 class IntruderSpec:
-    """One fixed intruder: a disk (``radius``) or an ellipse (``a``, ``b``, ``theta`` [degrees])."""
+    """One fixed intruder: a disk, an ellipse or, in three dimensions, a sphere.
+
+    A disk has a ``radius``, an ellipse ``a``, ``b`` and ``theta`` [degrees],
+    a sphere ``z`` and ``radius``.
+    """
 
     shape: str
     x: float
@@ -279,11 +318,14 @@ class IntruderSpec:
     a: float | None = None
     b: float | None = None
     theta: float = 0.0
+    z: float | None = None
 
     def to_geometry(self) -> Any:
         """The :mod:`drivengas.geometry` shape (theta converted to radians)."""
         if self.shape == "disk":
             return Disk(self.x, self.y, float(self.radius))  # type: ignore[arg-type]
+        if self.shape == "sphere":
+            return Sphere(self.x, self.y, float(self.z), float(self.radius))  # type: ignore[arg-type]
         return Ellipse(self.x, self.y, float(self.a), float(self.b), math.radians(self.theta))  # type: ignore[arg-type]
 
     def to_dict(self) -> dict[str, Any]:
@@ -291,6 +333,8 @@ class IntruderSpec:
         out: dict[str, Any] = {"shape": self.shape, "x": self.x, "y": self.y}
         if self.shape == "disk":
             out["radius"] = self.radius
+        elif self.shape == "sphere":
+            out.update(z=self.z, radius=self.radius)
         else:
             out.update(a=self.a, b=self.b, theta=self.theta)
         return out
@@ -301,7 +345,7 @@ class Config:
     """A complete, validated simulation configuration (see :data:`KEYS`)."""
 
     n_particles: int
-    box: tuple[float, float]
+    box: tuple[float, ...]
     alpha: float
     alpha_wall: float
     temperature: float
@@ -319,6 +363,7 @@ class Config:
     checkpoint_minutes: float
     phi_requested: float | None = field(default=None)
     snapshot_every: float = 0.0
+    dimensions: int = 2
 
     @property
     def phi_box(self) -> float:
@@ -326,7 +371,10 @@ class Config:
 
         ``system.phi``; the gas's own, outside the intruders, is
         :func:`drivengas.md.runner.phi_gas` (:func:`drivengas.geometry.phi_gas`).
+        In three dimensions the volume fraction N 4/3 pi R^3 / (Lx Ly Lz).
         """
+        if self.dimensions == 3:
+            return self.n_particles * 4.0 / 3.0 * math.pi / math.prod(self.box)
         return self.n_particles * math.pi / (self.box[0] * self.box[1])
 
     @property
@@ -341,8 +389,11 @@ class Config:
     def to_dict(self) -> dict[str, Any]:
         """Nested mapping with the sections of the TOML file (None values left out)."""
         system: dict[str, Any] = {
+            # only in 3D: a 2D configuration keeps the TOML (and so the sweep
+            # hashes and seeds derived from it) of one without the key
+            **({"dimensions": self.dimensions} if self.dimensions != 2 else {}),
             "n_particles": self.n_particles,
-            "box": list(self.box) if self.box[0] != self.box[1] else self.box[0],
+            "box": list(self.box) if len(set(self.box)) > 1 else self.box[0],
             "alpha": self.alpha,
             "alpha_wall": self.alpha_wall,
             "temperature": self.temperature,
@@ -416,46 +467,75 @@ def _parse_value(key: Key, value: Any) -> Any:
             raise ConfigError(f"{key.path} = {value!r} must be true or false")
         return value
     if key.kind == "box":
-        sides = value if isinstance(value, list | tuple) else [value, value]
-        if len(sides) != 2:
-            raise ConfigError(f"{key.path} = {value!r} must be L or [Lx, Ly] (in R)")
-        return tuple(_check_number(key, s) for s in sides)
+        return _parse_box(key, value, 2)
     if key.kind == "intruders":
         return _parse_intruders(value)
     raise AssertionError(key.kind)
 
 
+def _parse_box(key: Key, value: Any, dimensions: int) -> tuple[float, ...]:
+    """The sides of ``system.box`` in ``dimensions`` (a number: a square or a cube)."""
+    sides = value if isinstance(value, list | tuple) else [value] * dimensions
+    if len(sides) != dimensions:
+        if dimensions == 2:
+            extra = "; three sides need system.dimensions = 3" if len(sides) == 3 else ""
+            raise ConfigError(f"{key.path} = {value!r} must be L or [Lx, Ly] (in R){extra}")
+        raise ConfigError(
+            f"{key.path} = {value!r} must be L or [Lx, Ly, Lz] (in R) for system.dimensions = 3"
+        )
+    return tuple(_check_number(key, s) for s in sides)
+
+
 _INTRUDER_FIELDS = {
     "disk": {"shape", "x", "y", "radius"},
     "ellipse": {"shape", "x", "y", "a", "b", "theta"},
+    "sphere": {"shape", "x", "y", "z", "radius"},
 }
 _POSITIVE = Key("", "float", None, "R", "", 0.0, None, closed_low=False)
 _ANY = Key("", "float", None, "", "")
 
 
-def _parse_intruders(value: Any) -> tuple[IntruderSpec, ...]:
+def _parse_intruders(value: Any, dimensions: int = 2) -> tuple[IntruderSpec, ...]:
     if not isinstance(value, list | tuple):
         raise ConfigError(f"intruders = {value!r} must be an array of tables")
+    allowed = shapes_for(dimensions)
     specs = []
     for i, table in enumerate(value):
         where = f"intruders[{i}]"
         if not isinstance(table, Mapping):
             raise ConfigError(f"{where} = {table!r} must be a table")
-        shape = table.get("shape", "disk")
+        shape = table.get("shape", "disk" if dimensions == 2 else "sphere")
         if shape not in _INTRUDER_FIELDS:
-            raise ConfigError(f"{where}.shape = {shape!r} is not one of disk, ellipse")
+            raise ConfigError(f"{where}.shape = {shape!r} is not one of disk, ellipse, sphere")
+        if shape not in allowed:
+            raise ConfigError(
+                f"{where}.shape = {shape!r}: a box of system.dimensions = {dimensions} holds "
+                f"intruders of shape {', '.join(allowed)}"
+            )
         unknown = sorted(set(table) - _INTRUDER_FIELDS[shape])
         if unknown:
-            allowed = ", ".join(sorted(_INTRUDER_FIELDS[shape]))
-            raise ConfigError(f"{where}.{unknown[0]} is not a key of a {shape} ({allowed})")
-        for needed in ("x", "y") + (("radius",) if shape == "disk" else ("a", "b")):
-            if needed not in table:
-                raise ConfigError(f"{where}.{needed} is missing ({shape} intruders need it)")
+            allowed_keys = ", ".join(sorted(_INTRUDER_FIELDS[shape]))
+            need = (
+                ": a z coordinate needs system.dimensions = 3"
+                if unknown[0] == "z" and dimensions == 2
+                else ""
+            )
+            raise ConfigError(
+                f"{where}.{unknown[0]} is not a key of a {shape} ({allowed_keys}){need}"
+            )
+        needed = {"disk": ("radius",), "ellipse": ("a", "b"), "sphere": ("z", "radius")}[shape]
+        for name in ("x", "y", *needed):
+            if name not in table:
+                raise ConfigError(f"{where}.{name} is missing ({shape} intruders need it)")
         x = _check_number(_ANY, table["x"], f"{where}.x")
         y = _check_number(_ANY, table["y"], f"{where}.y")
-        if shape == "disk":
+        if shape in ("disk", "sphere"):
             radius = _check_number(_POSITIVE, table["radius"], f"{where}.radius")
-            specs.append(IntruderSpec("disk", x, y, radius=radius))
+            if shape == "disk":
+                specs.append(IntruderSpec("disk", x, y, radius=radius))
+            else:
+                z = _check_number(_ANY, table["z"], f"{where}.z")
+                specs.append(IntruderSpec("sphere", x, y, radius=radius, z=z))
         else:
             a = _check_number(_POSITIVE, table["a"], f"{where}.a")
             b = _check_number(_POSITIVE, table["b"], f"{where}.b")
@@ -488,16 +568,25 @@ def _reject_unknown(data: Mapping[str, Any]) -> None:
 def config_from_mapping(data: Mapping[str, Any]) -> Config:
     """Validate a nested mapping (parsed TOML) into a :class:`Config`; defaults fill the rest."""
     _reject_unknown(data)
-    values: dict[str, Any] = {}
+    present, raw = _lookup(data, "system.dimensions")
+    dimensions = _parse_value(KEY_BY_PATH["system.dimensions"], raw if present else 2)
+    values: dict[str, Any] = {"system.dimensions": dimensions}
+    given: dict[str, bool] = {}
     for key in KEYS:
+        if key.path == "system.dimensions":
+            continue
         present, raw = _lookup(data, key.path)
+        given[key.path] = present
         if not present:
-            raw = key.default
-        values[key.path] = (
-            None
-            if raw is None
-            else _parse_value(key, list(raw) if key.kind == "intruders" else raw)
-        )
+            raw = key.default_3d if dimensions == 3 and key.default_3d is not None else key.default
+        if raw is None:
+            values[key.path] = None
+        elif key.kind == "box":
+            values[key.path] = _parse_box(key, raw, dimensions)
+        elif key.kind == "intruders":
+            values[key.path] = _parse_intruders(list(raw), dimensions)
+        else:
+            values[key.path] = _parse_value(key, raw)
     box = values["system.box"]
     phi = values["system.phi"]
     n_given, _ = _lookup(data, "system.n_particles")
@@ -505,7 +594,28 @@ def config_from_mapping(data: Mapping[str, Any]) -> Config:
         raise ConfigError("give system.n_particles or system.phi, not both")
     n = values["system.n_particles"]
     if phi is not None:
-        n = max(1, round(phi * box[0] * box[1] / math.pi))
+        if dimensions == 3:
+            if phi > MAX_GAS_ETA:
+                raise ConfigError(
+                    f"system.phi = {phi:g} is above {MAX_GAS_ETA:g}, the densest hard-sphere "
+                    "fluid a simulation starts from (spheres freeze at 0.494, Hoover & Ree 1968)"
+                )
+            n = max(1, round(phi * math.prod(box) / (4.0 / 3.0 * math.pi)))
+        else:
+            n = max(1, round(phi * box[0] * box[1] / math.pi))
+    if dimensions == 3:
+        every = values["run.structure_every"]
+        if every != 0:
+            raise ConfigError(
+                f"run.structure_every = {every}: S(k), the maps, the local a2, the profiles "
+                "and g(r) are measured in two dimensions only; with system.dimensions = 3 it "
+                "must be 0"
+            )
+        if values["run.snapshot_every"] > 0:
+            raise ConfigError(
+                f"run.snapshot_every = {values['run.snapshot_every']:g}: trajectories are "
+                "written in two dimensions only; with system.dimensions = 3 it must be 0"
+            )
     intruders = values["intruders"]
     alpha = values["system.alpha"]
     config = Config(
@@ -528,6 +638,7 @@ def config_from_mapping(data: Mapping[str, Any]) -> Config:
         checkpoint_minutes=values["run.checkpoint_minutes"],
         phi_requested=phi,
         snapshot_every=values["run.snapshot_every"],
+        dimensions=dimensions,
     )
     return _check_geometry(config)
 
@@ -543,9 +654,9 @@ def _check_geometry(config: Config) -> Config:
     largest N that is (:func:`~drivengas.geometry.max_gas_disks`), as
     :class:`~drivengas.md.simulation.Simulation` does for its own ``phi``.
     """
-    lx, ly = config.box
+    d = config.dimensions
     for i, spec in enumerate(config.intruders):
-        for coord, side in (("x", lx), ("y", ly)):
+        for coord, side in zip(("x", "y", "z"), config.box, strict=False):
             value = getattr(spec, coord)
             if not 0.0 <= value < side:
                 raise ConfigError(
@@ -557,26 +668,34 @@ def _check_geometry(config: Config) -> Config:
         validate_intruders(list(shapes), box)
     except ValueError as err:
         raise ConfigError(f"intruders: {err}") from None
-    free_area = box.area - sum(shape.area for shape in shapes)
-    n_max = max_gas_disks(free_area)
+    free = box.measure - sum(shape.measure for shape in shapes)
+    n_max = max_gas_particles(free, d)
+    limit = max_gas_fraction(d)
     requested = config.phi_requested
     if (
         requested is not None
         and config.n_particles > n_max
-        and requested * box.area / free_area <= MAX_GAS_PHI
+        and requested * box.measure / free <= limit
     ):
         config = replace(config, n_particles=max(1, n_max))
     phi_gas = gas_area_fraction(config.n_particles, box, shapes)
-    if phi_gas > MAX_GAS_PHI:
+    if phi_gas > limit:
         given = (
             f"system.phi = {config.phi_requested:g}"
             if config.phi_requested is not None
             else f"system.n_particles = {config.n_particles}"
         )
+        if d == 2:
+            raise ConfigError(
+                f"{given} puts the gas at area fraction {phi_gas:.4f} outside the intruders, "
+                f"above {MAX_GAS_PHI:g}, the densest fluid a simulation can start from "
+                f"(at most {n_max} disks in this box)"
+            )
         raise ConfigError(
-            f"{given} puts the gas at area fraction {phi_gas:.4f} outside the intruders, "
-            f"above {MAX_GAS_PHI:g}, the densest fluid a simulation can start from "
-            f"(at most {n_max} disks in this box)"
+            f"{given} puts the gas at volume fraction {phi_gas:.4f} outside the intruders, "
+            f"above {MAX_GAS_ETA:g}, the densest hard-sphere fluid a simulation can start "
+            f"from (spheres freeze at 0.494, Hoover & Ree 1968; at most {n_max} spheres in "
+            "this box)"
         )
     if config.interval < config.sample_every:
         raise ConfigError(
@@ -727,6 +846,8 @@ def describe_keys(wrap: Callable[[str], str] = str) -> str:
             default = f"follows {key.follows}"
         if key.path == "intruders":
             default = "two disks of radius 10 at (85, 100) and (115, 100)"
+        if key.default_3d is not None:
+            default = f"{default} (3D: {key.default_3d if key.default_3d != () else 'none'})"
         lines.append(
             f"{key.path}  [{key.unit or '-'}]  default {default}  range {key.range_text()}\n"
             f"    {wrap(key.doc)}"

@@ -55,6 +55,33 @@ def max_gas_disks(free_area: float, radius: float = 1.0) -> int:
     return int(MAX_GAS_PHI * free_area / (math.pi * radius * radius))
 
 
+MAX_GAS_ETA = 0.49
+"""Densest gas (volume fraction outside the intruders) a three-dimensional simulation starts from.
+
+The hard-sphere fluid freezes at 0.494 (Hoover & Ree, J. Chem. Phys. 49,
+3609, 1968; fluid and crystal coexist up to 0.545): beyond it the stable
+state is no longer the homogeneous fluid the theory and the validations
+describe.  0.49 stays below the freezing point and its later estimates
+(0.4917, Fernandez et al. 2012).
+"""
+
+
+def max_gas_fraction(dimensions: int) -> float:
+    """:data:`MAX_GAS_PHI` (2D, an area fraction) or :data:`MAX_GAS_ETA` (3D, a volume fraction)."""
+    return MAX_GAS_PHI if dimensions == 2 else MAX_GAS_ETA
+
+
+def max_gas_particles(free_measure: float, dimensions: int, radius: float = 1.0) -> int:
+    """Most particles of ``radius`` [R] within :func:`max_gas_fraction` of ``free_measure``.
+
+    ``free_measure``: the free area [R^2] (2D, then :func:`max_gas_disks`)
+    or volume [R^3] (3D, spheres of volume 4/3 pi R^3).
+    """
+    if dimensions == 2:
+        return max_gas_disks(free_measure, radius)
+    return int(MAX_GAS_ETA * free_measure / (4.0 / 3.0 * math.pi * radius**3))
+
+
 @dataclass(frozen=True)
 class Box:
     """Periodic rectangular box [0, lx) x [0, ly), or [0, lx) x [0, ly) x [0, lz), sides in R.

@@ -180,6 +180,9 @@ def describe_value(key: str, value: Any) -> str:
             where = f"({t.get('x', 0):g}, {t.get('y', 0):g})"
             if t.get("shape", "disk") == "disk":
                 parts.append(f"disk {where} r={t.get('radius', 0):g}")
+            elif t.get("shape") == "sphere":
+                where = f"({t.get('x', 0):g}, {t.get('y', 0):g}, {t.get('z', 0):g})"
+                parts.append(f"sphere {where} r={t.get('radius', 0):g}")
             else:
                 parts.append(
                     f"ellipse {where} a={t.get('a', 0):g} b={t.get('b', 0):g} "

@@ -1,8 +1,10 @@
 """Velocity statistics: the Sonine coefficient a2 and the velocity distribution.
 
-a2 = <v^4> / (2 <v^2>^2) - 1 in 2D, zero for a Maxwellian; velocities are
-taken relative to the mean velocity of the sample (a drifting gas is not
-hotter).  Compare with :func:`drivengas.theory.enskog.sonine_a2`.
+a2 = <v^4> / (2 <v^2>^2) - 1 in 2D, zero for a Maxwellian (in d dimensions
+a2 = d <v^4> / ((d + 2) <v^2>^2) - 1, 3 <v^4> / (5 <v^2>^2) - 1 for
+spheres); velocities are taken relative to the mean velocity of the sample
+(a drifting gas is not hotter).  The dimension is the number of columns of
+the velocities.  Compare with :func:`drivengas.theory.enskog.sonine_a2`.
 
 The a2 of a whole box mixes regions of different temperature and flow, and
 a mixture of Maxwellians has a2 = var(T) / <T>^2 > 0; the driven gas's
@@ -18,13 +20,13 @@ from numpy.typing import ArrayLike
 
 
 def peculiar(velocities: ArrayLike) -> np.ndarray:
-    """Velocities minus their mean, shape (N, 2)."""
+    """Velocities minus their mean, shape (N, D)."""
     v = np.asarray(velocities, dtype=float)
     return v - v.mean(axis=0)
 
 
 def peculiar_temperature(velocities: ArrayLike, m: float = 1.0) -> float:
-    """T = m <|v - <v>|^2> / 2 [energy] in 2D (k_B = 1), about the mean velocity.
+    """T = m <|v - <v>|^2> / D [energy] in D = 2 or 3 dimensions (k_B = 1), about the mean velocity.
 
     The temperature every result of a run reports: the kicks make the gas's
     mean velocity random-walk, and a drifting gas is not hotter.  The
@@ -32,13 +34,16 @@ def peculiar_temperature(velocities: ArrayLike, m: float = 1.0) -> float:
     includes the drift.
     """
     c = peculiar(velocities)
-    return 0.5 * m * float(np.mean(np.sum(c * c, axis=1)))
+    d = c.shape[1]
+    mean = float(np.mean(np.sum(c * c, axis=1)))
+    return 0.5 * m * mean if d == 2 else m * mean / d
 
 
 def sonine_a2_estimate(velocities: ArrayLike) -> float:
-    """a2 = <c^4> / (2 <c^2>^2) - 1 of one sample of velocities (2D)."""
-    c2 = np.sum(peculiar(velocities) ** 2, axis=1)
-    return float(np.mean(c2 * c2) / (2.0 * np.mean(c2) ** 2) - 1.0)
+    """a2 = D <c^4> / ((D + 2) <c^2>^2) - 1 of one sample of velocities ((N, D))."""
+    c = peculiar(velocities)
+    c2 = np.sum(c**2, axis=1)
+    return float(np.mean(c2 * c2) / ((1.0 + 2.0 / c.shape[1]) * np.mean(c2) ** 2) - 1.0)
 
 
 def velocity_histogram(

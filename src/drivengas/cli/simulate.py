@@ -216,10 +216,11 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
         return _with_note(pm_text(summary, key), step_note)
 
     memory, memory_unit = _memory_text(int(summary["memory_bytes"]))
+    three = summary.get("dimensions") == 3  # hard spheres: volume fractions, three components
     rows: list[tuple[str, Any, str]] = [
-        ("gas disks N", summary["n_particles"], ""),
+        ("gas spheres N" if three else "gas disks N", summary["n_particles"], ""),
         (
-            "area fraction phi (box) / phi_gas",
+            f"{'volume' if three else 'area'} fraction phi (box) / phi_gas",
             f"{summary['phi']:.4f} / {summary['phi_gas']:.4f}",
             "",
         ),
@@ -253,10 +254,16 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
             units("collision_temperature"),
         ),
         ("a2 (van Noije & Ernst)", f"{per_step('a2')} ({summary['a2_theory']:.4f})", ""),
-        (
-            f"a2 local, cells of {summary['a2_local_cell']:g} R",
-            _with_note(pm_text(summary, "a2_local"), sample_note),
-            "",
+        *(
+            []
+            if three  # measured in two dimensions only
+            else [
+                (
+                    f"a2 local, cells of {summary['a2_local_cell']:g} R",
+                    _with_note(pm_text(summary, "a2_local"), sample_note),
+                    "",
+                )
+            ]
         ),
         ("energy balance (change - injected + lost)", summary["energy_balance"], energy),
         ("memory (estimated)", memory, memory_unit),
@@ -269,6 +276,7 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
             ("force on B along A->B (x-axis of the pair; +: repulsive)", "force_x"),
             ("force on B across A->B (y-axis of the pair)", "force_y"),
             ("(F_B - F_A)/2 along A->B: the force to quote", "force_antisymmetric"),
+            *([("force on B across A->B (z-axis of the pair)", "force_z")] if three else []),
         ):
             rows.append((name, _with_note(pm_text(summary, key), force_note), units(key)))
     else:
@@ -278,6 +286,8 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
                 f"({entry['x']:g}, {entry['y']:g})), box frame"
             )
             value = f"F_x = {pm_text(entry, 'fx')}, F_y = {pm_text(entry, 'fy')}"
+            if three:
+                value += f", F_z = {pm_text(entry, 'fz')}"
             rows.append((name, _with_note(value, force_note), summary["force_units"]))
     for entry in forces:
         if entry["shape"] == "ellipse":  # a disk's torque is zero up to round-off

@@ -16,9 +16,10 @@ Format version 1, ``checkpoint.npz``: an uncompressed NumPy ``.npz`` archive
     configuration), ``engine_values`` (the entries of
     :meth:`State.to_arrays <drivengas.md.state.State.to_arrays>` that are not
     arrays: the bath's generator state, its 128-bit integers exact),
-    ``observables`` (the observables' names, in order) and ``members``: for
-    every other member its kind ("array", "int", "float", "bool" or "str"),
-    shape and dtype;
+    ``observables`` (the observables' names, in order), ``dimensions`` (2
+    or 3: the run's; absent in the files of earlier versions, which are of
+    two-dimensional runs) and ``members``: for every other member its kind
+    ("array", "int", "float", "bool" or "str"), shape and dtype;
 ``engine/<name>``
     every array of ``State.to_arrays()``, whatever arrays the state has;
 ``run/<name>``
@@ -89,6 +90,9 @@ class Checkpoint:
         The version that wrote it.
     format_version : int
         Its format version.
+    dimensions : int
+        2 or 3: the dimension of the run (its engine's arrays are of that
+        dimension's layout).
     """
 
     config_toml: str
@@ -97,6 +101,7 @@ class Checkpoint:
     observables: dict[str, dict[str, Any]] = field(default_factory=dict)
     drivengas_version: str = ""
     format_version: int = FORMAT_VERSION
+    dimensions: int = 2
 
 
 def _member(value: Any, where: str) -> tuple[np.ndarray, str]:
@@ -154,6 +159,7 @@ def write_checkpoint(path: str | Path, checkpoint: Checkpoint) -> Path:
         "config_toml": checkpoint.config_toml,
         "engine_values": engine_values,
         "observables": list(checkpoint.observables),
+        "dimensions": int(checkpoint.dimensions),
         "members": index,
     }
     with io.atomic_path(path) as tmp, open(tmp, "wb") as handle:
@@ -257,6 +263,19 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
     absent = [name for name in RUN_COUNTERS if name not in run]
     if absent:
         raise _corrupt(path, f"the run counter {absent[0]} is missing")
+    dimensions = meta.get("dimensions", 2)  # the files of earlier versions: 2D runs
+    if dimensions not in (2, 3) or isinstance(dimensions, bool):
+        raise _corrupt(path, f"dimensions = {dimensions!r} is not 2 or 3")
+    from drivengas.md.state import layout_of
+
+    pf = engine.get("pf")
+    columns = pf.shape[1] if isinstance(pf, np.ndarray) and pf.ndim == 2 else None
+    if columns is not None and columns != layout_of(dimensions).PF_COLS:
+        raise _corrupt(
+            path,
+            f"its particle rows have {columns} columns, not the {layout_of(dimensions).PF_COLS} "
+            f"of a run of dimensions = {dimensions}",
+        )
     return Checkpoint(
         meta["config_toml"],
         engine,
@@ -264,6 +283,7 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
         observables,
         str(meta.get("drivengas_version", "")),
         version,
+        int(dimensions),
     )
 
 
@@ -274,7 +294,8 @@ def check_engine_shapes(path: str | Path, engine: Mapping[str, Any], config: Any
     state checks the widths of its rows itself.
     """
     n, k = config.n_particles, len(config.intruders)
-    rows = {name: (n, f"N = {n} disks") for name in ("pf", "pint", "heap", "hkey", "hpos", "pid")}
+    what = "disks" if config.dimensions == 2 else "spheres"
+    rows = {name: (n, f"N = {n} {what}") for name in ("pf", "pint", "heap", "hkey", "hpos", "pid")}
     rows.update({name: (k, f"{k} intruders") for name in ("impulse", "intr")})
     for name, (length, what) in rows.items():
         if name not in engine:

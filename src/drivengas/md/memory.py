@@ -27,6 +27,11 @@ C ~ Lx Ly / 4 cells) and n_k ~ k_max^2 Lx Ly / (8 pi) wave vectors of S(k):
   arrays, and numpy's buffers while it writes them into the archive (up to
   two copies of the largest array, at most 32 MiB).
 
+In three dimensions (N spheres in Lx x Ly x Lz, C ~ Lx Ly Lz / 8 cells) the
+particle rows are 80 + 64 bytes (``drivengas.md._kernels_3d.layout``), the
+particles and queue ~210 bytes per sphere, and S(k) and the maps are not
+measured.
+
 The counts follow :class:`~drivengas.md.state.State`,
 :class:`~drivengas.md.simulation.Simulation`,
 :class:`~drivengas.analysis.structure.StructureFactorAccumulator`,
@@ -46,8 +51,8 @@ from pathlib import Path
 
 from drivengas.analysis.structure import MODE_BLOCK
 from drivengas.config import Config
-from drivengas.md._kernels import layout as k
 from drivengas.md.simulation import SIGMA, SORT_MIN_PARTICLES
+from drivengas.md.state import layout_of
 
 GB = 1e9
 """Bytes per gigabyte, as the messages quote them."""
@@ -63,9 +68,9 @@ class MemoryLimitError(ValueError):
     """The run would need more memory than the machine (or its cgroup) makes available."""
 
 
-def _cells(config: Config) -> tuple[int, int]:
-    lx, ly = config.box
-    return int(lx / (SIGMA * (1 + 1e-9))), int(ly / (SIGMA * (1 + 1e-9)))
+def _cells(config: Config) -> tuple[int, ...]:
+    """Cells along each side of the box, as the :class:`~drivengas.md.simulation.Simulation`."""
+    return tuple(int(side / (SIGMA * (1 + 1e-9))) for side in config.box)
 
 
 def _wave_vector_counts(config: Config) -> tuple[int, int, int, int]:
@@ -118,22 +123,27 @@ def memory_breakdown(config: Config) -> dict[str, int]:
     """
     n = config.n_particles
     n_intruders = len(config.intruders)
-    ncx, ncy = _cells(config)
-    n_cells = ncx * ncy
+    d = config.dimensions
+    k = layout_of(d)
+    counts = _cells(config)
+    ncx = counts[0]
+    n_cells = math.prod(counts)
     n_buckets = 1 << max((n - 1).bit_length(), 4)
     rows = n * (k.PF_COLS * _FLOAT + k.PINT_COLS * _INT32 + _INT64)  # pf, pint, pid
-    scratch = n * 2 * _FLOAT  # the kicks
-    sort = n * (5 * _FLOAT + k.N_PINT_OWN * _INT32 + _INT64) if n >= SORT_MIN_PARTICLES else 0
+    scratch = n * d * _FLOAT  # the kicks
+    sorting = n >= SORT_MIN_PARTICLES
+    sort = n * (k.PF_OWN * _FLOAT + k.N_PINT_OWN * _INT32 + _INT64) if sorting else 0
     queue = n * (_INT32 + _FLOAT + _INT32) + n_buckets * _INT32  # heap, hkey, hpos; qhead
     # intruder lists: the cells of each intruder's bounding box, offset by R
     width = config.box[0] / max(ncx, 1)
     listed = 0
     for spec in config.intruders:
-        reach = (spec.radius if spec.shape == "disk" else spec.a) or 0.0
-        listed += (int(2 * (reach + 1.0) / width) + 2) ** 2
+        reach = (spec.radius if spec.shape in ("disk", "sphere") else spec.a) or 0.0
+        listed += (int(2 * (reach + 1.0) / width) + 2) ** d
     cells = (2 * n_cells + 1 + listed) * _INT32  # heads, cstart, clist
     # tables, counters, heads; per intruder its row, impulse, moment and surface bins
-    cells += 1024 + n_intruders * (10 + k.N_SURFACE_BINS) * _FLOAT + k.N_HEADS * _INT32
+    per_intruder = k.N_INTR + 2 * d - (1 if d == 2 else 0) + k.N_SURFACE_BINS
+    cells += 1024 + n_intruders * per_intruder * _FLOAT + k.N_HEADS * _INT32
 
     n_equil, n_measure, n_intervals = _steps(config)
     total_steps = n_equil + n_measure
@@ -142,9 +152,9 @@ def memory_breakdown(config: Config) -> dict[str, int]:
     # array per interval
     series_entries = 2 * total_steps + 5 * n_measure
     series = _LIST_ENTRY * series_entries
-    series += n_intervals * (_ARRAY_HEADER + n_intruders * 2 * _FLOAT + _LIST_ENTRY)
+    series += n_intervals * (_ARRAY_HEADER + n_intruders * d * _FLOAT + _LIST_ENTRY)
     # per interval the torques and, with intruders, the surface pressures
-    per_interval = n_intruders * (1 + k.N_SURFACE_BINS) * _FLOAT
+    per_interval = n_intruders * ((1 if d == 2 else 3) + k.N_SURFACE_BINS) * _FLOAT
     series += n_intervals * (2 * (_ARRAY_HEADER + _LIST_ENTRY) + per_interval)
     structure = maps = sample = 0
     if config.structure_every > 0:
@@ -171,18 +181,18 @@ def memory_breakdown(config: Config) -> dict[str, int]:
         )
         binned = n * 5 * _INT64 + 3 * nx_map * ny_map * _FLOAT  # the maps' indices and bincounts
         sample = 6 * n * 2 * _FLOAT + max(fourier, binned)
-    step = 8 * n * 2 * _FLOAT  # velocities, peculiar velocities, |c|^2, the histogram's input
+    step = 8 * n * d * _FLOAT  # velocities, peculiar velocities, |c|^2, the histogram's input
     # a checkpoint copies the state's arrays (State.to_arrays) and the observables'
     # states (series as arrays, S(k)'s samples stacked, the maps), then writes each
     # through numpy's buffered iterator (a buffer and its bytes, 16 MiB at most each)
     state_arrays = rows + queue + cells
     series_arrays = _FLOAT * series_entries
-    series_arrays += n_intervals * (n_intruders * 2 * _FLOAT + per_interval)
+    series_arrays += n_intervals * (n_intruders * d * _FLOAT + per_interval)
     largest = n * max(k.PF_COLS * _FLOAT, k.PINT_COLS * _INT32)
     checkpoint = state_arrays + series_arrays + structure + maps + 2 * min(largest, _NPZ_BUFFER)
     # building: the initial positions and their wrapped copy, the aligned copy of
     # the rows, the intruder lists' cumulative sum
-    setup = n * (4 + k.PF_COLS) * _FLOAT + n_cells * (_INT64 + _INT32)
+    setup = n * (2 * d + k.PF_COLS) * _FLOAT + n_cells * (_INT64 + _INT32)
     # the results: arrays of the series and, of S(k) and the maps, the datasets
     results = 8 * total_steps * _FLOAT + structure + maps
     return {

@@ -197,12 +197,17 @@ def phi_gas(config: Config) -> float:
 
 
 def noise_of(config: Config) -> float:
-    """Gamma of the run: ``bath.noise``, or the one whose T_MF is ``system.temperature``."""
+    """Gamma of the run: ``bath.noise``, or the one whose T_MF is ``system.temperature``.
+
+    (T_MF of disks, or of spheres in three dimensions:
+    :func:`drivengas.theory.enskog.for_dimensions`.)
+    """
     if config.noise is not None:
         return config.noise
     if config.alpha == 1.0:
         return 0.0
-    return float(enskog.noise_for_temperature(phi_gas(config), config.alpha, config.temperature))
+    theory = enskog.for_dimensions(config.dimensions)
+    return float(theory.noise_for_temperature(phi_gas(config), config.alpha, config.temperature))
 
 
 def t_mf_of(config: Config) -> float:
@@ -210,7 +215,8 @@ def t_mf_of(config: Config) -> float:
     noise = noise_of(config)
     if noise == 0.0 or config.alpha == 1.0:
         return config.temperature
-    return float(enskog.t_mf(phi_gas(config), config.alpha, noise))
+    theory = enskog.for_dimensions(config.dimensions)
+    return float(theory.t_mf(phi_gas(config), config.alpha, noise))
 
 
 def build_simulation(config: Config) -> Any:
@@ -285,6 +291,7 @@ def _save_checkpoint(path: Path, config: Config, sim: Any, run: _RunState) -> No
         sim.state.to_arrays(),
         run.counters(),
         {obs.name: obs.state() for obs in run.observables},
+        dimensions=sim.state.dimensions,
     )
     ckpt.write_checkpoint(path, checkpoint)
     if path.name == CHECKPOINT_NAME:
@@ -369,6 +376,12 @@ def _read_checkpoint(
         path = legacy
     else:
         raise ValueError(f"--resume: no checkpoint at {path}")
+    if checkpoint.dimensions != config.dimensions:
+        raise ValueError(
+            f"{path} is the checkpoint of a run of system.dimensions = {checkpoint.dimensions}, "
+            f"the configuration has system.dimensions = {config.dimensions}: a run keeps its "
+            "dimension; resume with the configuration it was started with, or use another --out"
+        )
     stored, differing = _differences(checkpoint.config_toml, config)
     if differing:
         raise ValueError(

@@ -1,4 +1,4 @@
-"""Event-driven simulation of randomly driven inelastic disks around fixed intruders.
+"""Event-driven simulation of randomly driven inelastic disks (or spheres) around fixed intruders.
 
 Contract: :class:`Simulation` sets up a state from physical parameters (or
 takes a :class:`~drivengas.md.state.State`), and :meth:`Simulation.run`
@@ -10,6 +10,13 @@ into calls.
 Reduced units: disk radius R = 1, mass m = 1, k_B = 1; temperatures [energy]
 and times [R sqrt(m / energy)] in whatever energy unit ``temperature`` and
 ``noise`` share (drivengas.units proposes T_MF).
+
+Two and three dimensions: the box decides (:attr:`drivengas.geometry.Box.dimensions`).
+A three-dimensional box holds hard spheres of radius R, sphere intruders, and
+is run by the same loop compiled for three dimensions
+(:mod:`drivengas.md._kernels_3d`); ``phi_gas`` is then the volume fraction,
+at most :data:`~drivengas.geometry.MAX_GAS_ETA`, and the Enskog quantities
+(mean free time, T_MF) are the hard spheres' (:mod:`drivengas.theory.hard_spheres`).
 """
 
 from __future__ import annotations
@@ -22,15 +29,16 @@ import numba
 import numpy as np
 
 from drivengas.geometry import (
-    MAX_GAS_PHI,
     Box,
     Disk,
     Ellipse,
-    max_gas_disks,
+    Sphere,
+    max_gas_fraction,
+    max_gas_particles,
     validate_intruders,
 )
 from drivengas.geometry import phi_gas as gas_area_fraction
-from drivengas.md._kernels import cells, engine, pcg64
+from drivengas.md._kernels import for_dimensions, pcg64
 from drivengas.md._kernels import layout as k
 from drivengas.md.initial import MELT_COLLISIONS, initial_positions
 from drivengas.md.state import State
@@ -103,19 +111,25 @@ class RunResult:
     energy_start, energy_end : float
         Total kinetic energy at the start and end of the call [energy].
     impulse : numpy.ndarray
-        (K, 2) impulse received by each intruder [m R / time].
+        (K, D) impulse received by each intruder [m R / time].
     angular_impulse : numpy.ndarray
         (K,) its moment about each intruder's centre, sum of (r - c) x J
-        (z component, positive counter-clockwise) [m R^2 / time].
+        (z component, positive counter-clockwise) [m R^2 / time]; in three
+        dimensions (K, 3), the moment's vector.
     surface_impulse : numpy.ndarray
         (K, N_SURFACE_BINS) its normal part, sum of |J| binned by the polar
-        angle of the contact point (``_kernels.layout``) [m R / time].
+        angle of the contact point (``_kernels.layout``) [m R / time];
+        (K, 0) in three dimensions.
     cpu_seconds : float
         Process CPU time of the call (time.process_time) [s].
     n_particles : int
         N.
     box_area : float
-        Lx Ly [R^2].
+        Lx Ly [R^2] (of a three-dimensional box: its x-y face; see ``box_measure``).
+    dimensions : int
+        2 or 3.
+    box_measure : float
+        The box's area (2D) [R^2] or volume (3D) [R^3].
     """
 
     collisions: int
@@ -138,6 +152,8 @@ class RunResult:
     cpu_seconds: float
     n_particles: int
     box_area: float
+    dimensions: int = 2
+    box_measure: float = math.nan
 
     @property
     def energy_balance(self) -> float:
@@ -172,23 +188,26 @@ class RunResult:
     def compressibility_factor(self, temperature: float) -> float:
         """Z = p / (n T) from the collision virial at temperature T [energy].
 
-        p A = N T + W / (2 t), W = sum over collisions of m Delta v_i . r_ij
-        (2D virial theorem for impulsive forces), so Z = 1 + W / (2 N T t).
-        Exact for elastic disks (T constant); for a driven gas pass the
-        time-averaged temperature.  With intruders, the gas-intruder virial
-        is not included.
+        p V = N T + W / (D t), W = sum over collisions of m Delta v_i . r_ij
+        (the virial theorem for impulsive forces in D dimensions: p A = N T +
+        W / (2 t) for disks, p V = N T + W / (3 t) for spheres), so Z = 1 + W /
+        (D N T t).  Exact for elastic particles (T constant); for a driven gas
+        pass the time-averaged temperature.  With intruders, the
+        gas-intruder virial is not included.
         """
         if self.duration == 0:
             return math.nan
-        return 1.0 + self.virial / (2.0 * self.n_particles * temperature * self.duration)
+        d = self.dimensions
+        return 1.0 + self.virial / (d * self.n_particles * temperature * self.duration)
 
     @property
     def force(self) -> np.ndarray:
-        """(K, 2) mean force on each intruder, impulse / duration [m R / time^2]."""
+        """(K, D) mean force on each intruder, impulse / duration [m R / time^2]."""
         return self.impulse / self.duration
 
 
-def _intruder_table(intruders) -> np.ndarray:
+def _intruder_table(intruders, k=k) -> np.ndarray:
+    """The intruder rows of the layout ``k`` (2D: disks and ellipses; 3D: spheres)."""
     table = np.zeros((max(len(intruders), 0), k.N_INTR))
     for n, body in enumerate(intruders):
         if isinstance(body, Disk):
@@ -203,34 +222,54 @@ def _intruder_table(intruders) -> np.ndarray:
                 math.cos(body.theta),
                 math.sin(body.theta),
             )
+        elif isinstance(body, Sphere) and k.DIMENSIONS == 3:
+            table[n] = (body.x, body.y, k.DISK, body.radius, body.radius, 1.0, 0.0, body.z)
         else:
-            raise TypeError(f"intruder {n} is a {type(body).__name__}, not a Disk or Ellipse")
+            raise TypeError(
+                f"intruder {n} is a {type(body).__name__}, not a "
+                + ("Disk or Ellipse" if k.DIMENSIONS == 2 else "Sphere")
+            )
     return table
 
 
-def _intruder_cells(intruders, table, lx, ly, ncx, ncy) -> tuple[np.ndarray, np.ndarray]:
+def _intruder_cells(intruders, table, lx, ly, ncx, ncy, lz=0.0, ncz=1):
     """CSR lists of the intruders whose R-offset shape overlaps each cell.
 
     Disks: exact circle-rectangle test with radius R_I + R (nearest image).
     Ellipses: every cell in the bounding box of the offset shape
     (conservative; cells inside the ellipse never hold a particle).
+    Spheres (three dimensions, ``lz`` and ``ncz`` given): the exact
+    sphere-cuboid test with radius R_I + R.
     """
     wx, wy = lx / ncx, ly / ncy
+    three = lz > 0.0
+    wz = lz / ncz if three else 1.0
     pairs = []
     for n, body in enumerate(intruders):
         hx, hy = body.half_extent("x") + R, body.half_extent("y") + R
         x0, y0 = table[n, 0], table[n, 1]
-        for cy in range(math.floor((y0 - hy) / wy), math.floor((y0 + hy) / wy) + 1):
-            for cx in range(math.floor((x0 - hx) / wx), math.floor((x0 + hx) / wx) + 1):
-                if table[n, k.IKIND] == k.DISK:
-                    # nearest point of the (unwrapped) cell rectangle to the centre
-                    px = min(max(x0, cx * wx), (cx + 1) * wx)
-                    py = min(max(y0, cy * wy), (cy + 1) * wy)
-                    if (px - x0) ** 2 + (py - y0) ** 2 > (body.radius + R) ** 2:
-                        continue
-                pairs.append(((cy % ncy) * ncx + (cx % ncx), n))
+        z_range = [0]
+        z0 = 0.0
+        if three:
+            z0, hz = table[n, 7], body.radius + R
+            z_range = list(range(math.floor((z0 - hz) / wz), math.floor((z0 + hz) / wz) + 1))
+        for cz in z_range:
+            for cy in range(math.floor((y0 - hy) / wy), math.floor((y0 + hy) / wy) + 1):
+                for cx in range(math.floor((x0 - hx) / wx), math.floor((x0 + hx) / wx) + 1):
+                    if table[n, k.IKIND] == k.DISK:
+                        # nearest point of the (unwrapped) cell to the centre
+                        px = min(max(x0, cx * wx), (cx + 1) * wx)
+                        py = min(max(y0, cy * wy), (cy + 1) * wy)
+                        d2 = (px - x0) ** 2 + (py - y0) ** 2
+                        if three:
+                            pz = min(max(z0, cz * wz), (cz + 1) * wz)
+                            d2 += (pz - z0) ** 2
+                        if d2 > (body.radius + R) ** 2:
+                            continue
+                    layer = (cz % ncz) * ncx * ncy if three else 0
+                    pairs.append((layer + (cy % ncy) * ncx + (cx % ncx), n))
     pairs = sorted(set(pairs))
-    cstart = np.zeros(ncx * ncy + 1, dtype=np.int32)
+    cstart = np.zeros(ncx * ncy * (ncz if three else 1) + 1, dtype=np.int32)
     clist = np.array([p[1] for p in pairs], dtype=np.int32)
     for c, _ in pairs:
         cstart[c + 1] += 1
@@ -239,18 +278,22 @@ def _intruder_cells(intruders, table, lx, ly, ncx, ncy) -> tuple[np.ndarray, np.
 
 
 class Simulation:
-    """Driven (or free) inelastic hard disks in a periodic box around fixed intruders.
+    """Driven (or free) inelastic hard disks (or spheres) in a periodic box around fixed intruders.
 
     Parameters
     ----------
     box : Box or float
-        The periodic box, or the side of a square one [R].
+        The periodic box, or the side of a square one [R].  A box with three
+        sides (``Box.cube(L)``, ``Box(Lx, Ly, Lz)``) makes a gas of hard
+        spheres with sphere intruders.
     n_particles : int, optional
-        Number of gas disks N (give this or ``phi_gas``).
+        Number of gas disks (spheres) N (give this or ``phi_gas``).
     phi_gas : float, optional
         Area fraction of the gas outside the intruders, N pi R^2 / (box area
         - intruder area), <= 0.70 (:func:`drivengas.geometry.phi_gas`; not the
         configuration's ``system.phi``, which counts the intruders' area too).
+        In three dimensions the volume fraction N 4/3 pi R^3 / (free
+        volume), <= 0.49 (:data:`~drivengas.geometry.MAX_GAS_ETA`).
     phi : float, optional
         The same as ``phi_gas`` (its earlier name).
     alpha : float
@@ -259,7 +302,7 @@ class Simulation:
         Normal restitution with intruders (default ``alpha``).
     temperature : float
         Initial temperature T_0 [energy]: velocities are Gaussian, with zero
-        total momentum, rescaled to kinetic energy exactly N T_0.
+        total momentum, rescaled to kinetic energy exactly N T_0 (3D: 3/2 N T_0).
     noise : float
         White-noise strength Gamma [m^2 R^2 / time^3]; 0: undriven.  Kicks of
         variance 2 Gamma dt / m^2 per component every bath step dt.
@@ -271,8 +314,9 @@ class Simulation:
         the same within 2e-4, 1e-4, 2e-4, 1 % and 0.003 T_MF/R
         (``validation/dt_force.py``; a fit linear in dt bounds the force's
         bias at dt = 0.2 to +0.001 +- 0.002 T_MF/R).
-    intruders : sequence of Disk or Ellipse
-        Fixed intruders of infinite mass (from :mod:`drivengas.geometry`).
+    intruders : sequence of Disk or Ellipse, or of Sphere
+        Fixed intruders of infinite mass (from :mod:`drivengas.geometry`):
+        disks and ellipses in a 2D box, spheres in a 3D one.
     seed : int
         Seed of a numpy SeedSequence; spawns the initial-state and the
         bath-kick streams.
@@ -286,7 +330,7 @@ class Simulation:
     sync_interval : float
         Undriven runs only: resynchronisation interval in mean free times.
     positions, velocities : array_like, optional
-        (N, 2) initial state instead of a random one [R], [R / time].
+        (N, D) initial state instead of a random one [R], [R / time].
     queue : {"calendar", "heap"}
         Event queue: calendar queue (O(1), default, faster) or binary heap.
         Both give exact event order; ties break differently, so the two
@@ -309,16 +353,16 @@ class Simulation:
                 if the step end is after t_end: clock = t_end; stop
                 every SORT_EVERY steps renumber particles by cell
                 one pass: advance each particle to the step end, clock = 0,
-                    kick it (x, then y; particle order)
+                    kick it (x, then y, then z in 3D; particle order)
                 rebuild all predictions up to the next step end (O(N))
                 continue
             if e is after t_end: clock = t_end; stop
             clock = time of e
             collision with a stale partner -> re-predict that particle
             disk-disk collision -> advance both, apply the rule, count, virial,
-                                   re-predict both (3 x 3 cells)
+                                   re-predict both (3 x 3 cells; 3 x 3 x 3 in 3D)
             disk-intruder       -> advance, reflect, add the impulse, re-predict
-            cell crossing       -> advance, move cell, scan the 3 new cells
+            cell crossing       -> advance, move cell, scan the 3 (3D: 9) new cells
             every CHECK_EVERY collisions: collapse check (stop with a status)
 
     Undriven runs use the same loop with no kicks and a step of
@@ -361,10 +405,15 @@ class Simulation:
     ) -> None:
         if not isinstance(box, Box):
             box = Box.square(float(box))
+        d = box.dimensions
+        kernels = for_dimensions(d)
+        lay = kernels.layout
+        theory = enskog.for_dimensions(d)
         intruders = tuple(intruders)
         validate_intruders(intruders, box)
+        axes = ("x", "y") if d == 2 else ("x", "y", "z")
         for n, body in enumerate(intruders):
-            for axis, side in (("x", box.lx), ("y", box.ly)):
+            for axis, side in zip(axes, box.sides, strict=True):
                 if not body.half_extent(axis) + 2 * R < 0.5 * side:
                     raise ValueError(
                         f"intruder {n} reaches {body.half_extent(axis):g} R along "
@@ -383,13 +432,16 @@ class Simulation:
         if not dt > 0:
             raise ValueError(f"dt = {dt} must be > 0 (in mean free times)")
         lx, ly = box.lx, box.ly
-        ncx, ncy = int(lx / (SIGMA * (1 + 1e-9))), int(ly / (SIGMA * (1 + 1e-9)))
-        if ncx < 3 or ncy < 3:
+        cells_per_side = [int(side / (SIGMA * (1 + 1e-9))) for side in box.sides]
+        ncx, ncy = cells_per_side[0], cells_per_side[1]
+        ncz = cells_per_side[2] if d == 3 else 1
+        if min(cells_per_side) < 3:
+            sides = " x ".join(f"{side:g}" for side in box.sides)
             raise ValueError(
-                f"box {lx:g} x {ly:g} R is too small: each side must be "
-                f">= {3 * SIGMA * (1 + 1e-9):.6g} R"
+                f"box {sides} R is too small: each side must be >= {3 * SIGMA * (1 + 1e-9):.6g} R"
             )
-        area_free = box.area - sum(b.area for b in intruders)
+        free = box.measure - sum(b.measure for b in intruders)
+        volume_1 = math.pi * R * R if d == 2 else 4.0 / 3.0 * math.pi * R**3
         if phi is not None and phi_gas is not None:
             raise ValueError("give phi_gas or its alias phi, not both")
         phi_gas = phi if phi_gas is None else phi_gas
@@ -397,13 +449,15 @@ class Simulation:
             raise ValueError("give exactly one of n_particles and phi_gas")
         if n_particles is None:
             assert phi_gas is not None
-            n_particles = int(round(phi_gas * area_free / (math.pi * R * R)))
-            if phi_gas <= MAX_GAS_PHI:  # rounding N must not push phi over the limit
-                n_particles = min(n_particles, max_gas_disks(area_free, R))
+            n_particles = int(round(phi_gas * free / volume_1))
+            if phi_gas <= max_gas_fraction(d):  # rounding N must not push phi over the limit
+                n_particles = min(n_particles, max_gas_particles(free, d, R))
         n_particles = int(n_particles)
         if n_particles < 2:
             raise ValueError(f"n_particles = {n_particles} must be >= 2")
         self.box = box
+        self.dimensions = d
+        """2 or 3 (the box's)."""
         self.intruders = intruders
         self.phi_gas = gas_area_fraction(n_particles * R * R, box, intruders)
         self.alpha, self.alpha_wall = float(alpha), alpha_wall
@@ -411,18 +465,23 @@ class Simulation:
         self.seed = seed
         driven = noise > 0
         if driven and alpha < 1:
-            self.t_ref = float(enskog.t_mf(self.phi_gas, alpha, noise))
+            self.t_ref = float(theory.t_mf(self.phi_gas, alpha, noise))
         else:
             self.t_ref = float(temperature)
-        self.mean_free_time = float(enskog.mean_free_time(self.phi_gas, self.t_ref))
+        self.mean_free_time = float(theory.mean_free_time(self.phi_gas, self.t_ref))
         self.dt = (dt if driven else sync_interval) * self.mean_free_time
         """Bath step (driven) or resynchronisation interval (undriven) [time]."""
 
-        table = _intruder_table(intruders)
+        table = _intruder_table(intruders, lay)
         if len(table):
             table[:, 0] %= lx
             table[:, 1] %= ly
-        cstart, clist = _intruder_cells(intruders, table, lx, ly, ncx, ncy)
+            if d == 3:
+                table[:, lay.IZ] %= box.lz
+        if d == 2:
+            cstart, clist = _intruder_cells(intruders, table, lx, ly, ncx, ncy)
+        else:
+            cstart, clist = _intruder_cells(intruders, table, lx, ly, ncx, ncy, box.lz, ncz)
         init_seq, dyn_seq = np.random.SeedSequence(seed).spawn(2)
         rng_init = np.random.default_rng(init_seq)
 
@@ -435,7 +494,7 @@ class Simulation:
         params[k.KICK_SIGMA] = math.sqrt(2.0 * noise * self.dt) if driven else 0.0
         iparams[k.REMOVE_MEAN] = int(bool(remove_mean_kick))
         params[k.COLLAPSE_FACTOR] = collapse_factor
-        params[k.OMEGA_COEF] = float(enskog.collision_frequency(self.phi_gas, 1.0))
+        params[k.OMEGA_COEF] = float(theory.collision_frequency(self.phi_gas, 1.0))
         iparams[k.CHECK_EVERY] = max(4 * n_particles, 1000)
         if queue not in ("calendar", "heap"):
             raise ValueError(f"queue = {queue!r} must be 'calendar' or 'heap'")
@@ -452,21 +511,31 @@ class Simulation:
         user_positions = positions is not None
         if positions is None:
             positions, method = initial_positions(
-                lx, ly, n_particles, table, rng_init, self.phi_gas, R
+                box.sides, n_particles, table, rng_init, self.phi_gas, R
             )
-            melt = method == "lattice"
-        positions = np.mod(np.asarray(positions, dtype=float), [lx, ly])
-        if positions.shape != (n_particles, 2):
-            raise ValueError(f"positions must have shape ({n_particles}, 2), got {positions.shape}")
+            melt = method in ("lattice", "compressed")
+        positions = np.asarray(positions, dtype=float)
+        if positions.shape != (n_particles, d):
+            raise ValueError(
+                f"positions must have shape ({n_particles}, {d}), got {positions.shape}"
+            )
+        positions = np.mod(positions, box.sides)
 
         n = n_particles
-        geo = np.array([lx, ly, lx / ncx, ly / ncy, R, SIGMA * SIGMA])
+        geo = np.zeros(lay.N_GEO)
+        geo[[lay.LX, lay.LY, lay.WX, lay.WY, lay.RAD, lay.SIG2]] = (
+            lx, ly, lx / ncx, ly / ncy, R, SIGMA * SIGMA
+        )  # fmt: skip
+        if d == 3:
+            lz = box.sides[2]
+            geo[lay.LZ], geo[lay.WZ] = lz, lz / ncz
         # the state's arrays as layout.FIELDS declares them: zeros, then the given ones
-        sizes = dict(n=n, buckets=n_buckets, cells=ncx * ncy, k=len(table), listed=len(clist))
-        arrays = k.zeros(k.SAVED, sizes)
+        n_cells = ncx * ncy * ncz
+        sizes = dict(n=n, buckets=n_buckets, cells=n_cells, k=len(table), listed=len(clist))
+        arrays = lay.zeros(lay.SAVED, sizes)
         arrays.update(
             geo=geo,
-            gi=np.array([ncx, ncy], dtype=np.int64),
+            gi=np.array(cells_per_side, dtype=np.int64),
             params=params,
             iparams=iparams,
             intr=table,
@@ -476,18 +545,18 @@ class Simulation:
         )
         arrays["qhead"][:] = -1  # empty buckets
         self._state = State(**arrays, rng=np.random.default_rng(dyn_seq))
-        self._state.pf[:, :2] = positions
-        cells.build_cells(self._state.engine_arrays())
+        self._state.pf[:, lay.X : lay.X + d] = positions
+        kernels.cells.build_cells(self._state.engine_arrays())
         self._sort()
         if user_positions and self.overlaps(tol=0.0):
             raise ValueError(
                 f"the given positions overlap ({self.overlaps(tol=0.0)} pairs closer "
-                "than 2R, or disks within R of an intruder)"
+                "than 2R, or particles within R of an intruder)"
             )
         if melt:
             self._melt(rng_init)
         if velocities is None:
-            velocities = self._thermal_velocities(rng_init, n, temperature)
+            velocities = self._thermal_velocities(rng_init, n, temperature, d)
         self.set_velocities(velocities)
 
     # -- state --------------------------------------------------------------
@@ -496,6 +565,7 @@ class Simulation:
         """Continue from a :class:`State` (checkpoint); only ``run`` and readers."""
         sim = cls.__new__(cls)
         sim._state = state
+        sim.dimensions = state.dimensions
         return sim
 
     @property
@@ -519,15 +589,15 @@ class Simulation:
         return self._state.time
 
     def positions(self) -> np.ndarray:
-        """Positions at the current time, (N, 2) [R]."""
+        """Positions at the current time, (N, D) [R]."""
         return self._state.positions()
 
     def velocities(self) -> np.ndarray:
-        """Velocities, (N, 2) [R / time]."""
+        """Velocities, (N, D) [R / time]."""
         return self._state.velocities()
 
     def temperature_with_drift(self) -> float:
-        """Kinetic energy per particle [energy], the gas's mean velocity included (2D).
+        """Kinetic energy per particle over D / 2 [energy], the gas's mean velocity included.
 
         Equal to the temperature of a gas at rest; the temperature a run
         reports is :meth:`peculiar_temperature`, about the mean velocity.
@@ -535,7 +605,7 @@ class Simulation:
         return self._state.temperature_with_drift()
 
     def peculiar_temperature(self) -> float:
-        """Kinetic temperature about the gas's mean velocity [energy] (2D, m = 1).
+        """Kinetic temperature about the gas's mean velocity [energy] (m = 1, any D).
 
         :func:`drivengas.analysis.velocity.peculiar_temperature` of the
         current velocities: what ``temperature`` in a run's results means.
@@ -561,45 +631,49 @@ class Simulation:
         """Replace all velocities [R / time]; predictions are redone at the next run."""
         s = self._state
         v = np.asarray(velocities, dtype=float)
-        if v.shape != (s.n_particles, 2):
-            raise ValueError(f"velocities must have shape ({s.n_particles}, 2), got {v.shape}")
+        d = s.dimensions
+        if v.shape != (s.n_particles, d):
+            raise ValueError(f"velocities must have shape ({s.n_particles}, {d}), got {v.shape}")
         self._synchronise()
-        s.pf[:, k.VX : k.VY + 1] = v[s.pid]  # rows may be re-sorted
+        s.pf[:, s.layout.VX : s.layout.VX + d] = v[s.pid]  # rows may be re-sorted
         s.counters[k.C_READY] = 0
 
     def _sort(self) -> None:
         # renumber rows in cell order when the spatial sort is on (large N)
         s = self._state
         if s.iparams[k.SORT_EVERY] > 0:
-            cells.sort_by_cell(s.engine_arrays())
+            s.kernels.cells.sort_by_cell(s.engine_arrays())
 
     def _synchronise(self) -> None:
         # bring every particle to the current time (only when the state is edited)
         s = self._state
-        s.pf[:, :2] = s.row_positions(wrap=False)
-        s.pf[:, k.T] = s.local_time
+        s.pf[:, s.layout.X : s.layout.X + s.dimensions] = s.row_positions(wrap=False)
+        s.pf[:, s.layout.T] = s.local_time
 
     @staticmethod
-    def _thermal_velocities(rng, n, temperature) -> np.ndarray:
-        v = rng.standard_normal((n, 2))
+    def _thermal_velocities(rng, n, temperature, dimensions=2) -> np.ndarray:
+        # Gaussian, zero momentum, kinetic energy exactly D N T / 2
+        v = rng.standard_normal((n, dimensions))
         v -= v.mean(axis=0)
-        return v * math.sqrt(n * temperature / (0.5 * np.sum(v * v)))
+        energy = n * temperature if dimensions == 2 else 0.5 * dimensions * n * temperature
+        return v * math.sqrt(energy / (0.5 * np.sum(v * v)))
 
     def _melt(self, rng) -> None:
-        """Forget a lattice start: elastic run, MELT_COLLISIONS per particle."""
+        """Forget a lattice start: elastic run, MELT_COLLISIONS[D] per particle."""
         s = self._state
         saved = s.params.copy()
         s.params[k.ALPHA] = s.params[k.ALPHA_W] = 1.0
         s.params[k.KICK_SIGMA] = 0.0
         s.params[k.DT] = math.inf
         s.params[k.COLLAPSE_FACTOR] = math.inf
-        self.set_velocities(self._thermal_velocities(rng, s.n_particles, 1.0))
-        self.run(collisions=MELT_COLLISIONS * s.n_particles // 2)
+        d = s.dimensions
+        self.set_velocities(self._thermal_velocities(rng, s.n_particles, 1.0, d))
+        self.run(collisions=MELT_COLLISIONS[d] * s.n_particles // 2)
         self._synchronise()
-        s.pf[:, :2] = s.row_positions()  # wrapped
-        cells.build_cells(s.engine_arrays())
+        s.pf[:, s.layout.X : s.layout.X + d] = s.row_positions()  # wrapped
+        s.kernels.cells.build_cells(s.engine_arrays())
         self._sort()
-        s.pf[:, k.T] = 0.0
+        s.pf[:, s.layout.T] = 0.0
         s.params[:] = saved
         s.counters[:] = 0
         s.accum[:] = 0.0
@@ -631,7 +705,7 @@ class Simulation:
         wall0 = _time.perf_counter()
         words = pcg64.words_of(self._state.rng.bit_generator)  # a copy: the state is untouched
         args = self._kernel_args(words, 0, math.inf)
-        engine.run_events.compile(tuple(numba.typeof(a) for a in args))
+        self._state.kernels.engine.run_events.compile(tuple(numba.typeof(a) for a in args))
         return _time.perf_counter() - wall0
 
     def run(self, collisions: int | None = None, time: float | None = None) -> RunResult:
@@ -657,7 +731,7 @@ class Simulation:
         # numba Generator calls in its loop) and the words go back after
         rng_words = pcg64.words_of(s.rng.bit_generator)
         try:
-            status = engine.run_events(*self._kernel_args(rng_words, target, t_end))
+            status = s.kernels.engine.run_events(*self._kernel_args(rng_words, target, t_end))
         finally:
             pcg64.set_words(s.rng.bit_generator, rng_words)
         cpu = _time.process_time() - cpu0
@@ -684,6 +758,8 @@ class Simulation:
             cpu_seconds=cpu,
             n_particles=s.n_particles,
             box_area=float(s.geo[k.LX] * s.geo[k.LY]),
+            dimensions=s.dimensions,
+            box_measure=float(np.prod(s.box)),
         )
         if status == k.COLLAPSE:
             raise InelasticCollapseError(
@@ -701,20 +777,23 @@ class Simulation:
 
     # -- checks -------------------------------------------------------------
     def overlaps(self, tol: float = 1e-9) -> int:
-        """Count disk pairs closer than 2R - tol, disks within R - tol of intruders."""
+        """Count pairs closer than 2R - tol, particles within R - tol of intruders."""
         from scipy.spatial import cKDTree
 
-        from drivengas.md._kernels.initial import clear_of_intruders
-
         s = self._state
+        clear_of_intruders = s.kernels.initial.clear_of_intruders
         r = s.positions()
-        lx, ly = s.box
-        r = np.mod(r, [lx, ly])
-        r[r >= [lx, ly]] = 0.0  # mod can round up to the side itself
-        tree = cKDTree(r, boxsize=(lx, ly))
+        sides = s.box
+        r = np.mod(r, sides)
+        r[r >= sides] = 0.0  # mod can round up to the side itself
+        tree = cKDTree(r, boxsize=sides)
         count = len(tree.query_pairs(SIGMA - tol))
         if len(s.intr):
-            count += int(np.sum(~clear_of_intruders(r, s.intr, lx, ly, R - tol)))
+            if s.dimensions == 2:
+                count += int(np.sum(~clear_of_intruders(r, s.intr, sides[0], sides[1], R - tol)))
+            else:
+                clear = clear_of_intruders(r, s.intr, sides[0], sides[1], R - tol, sides[2])
+                count += int(np.sum(~clear))
         return count
 
     def check_no_overlap(self, tol: float = 1e-9) -> None:

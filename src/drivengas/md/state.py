@@ -7,9 +7,15 @@ are read through :meth:`State.positions` / :meth:`State.velocities`, which
 bring the delayed per-particle states to the current time without touching
 the state.
 
-Reduced units: lengths in R, masses in m, so the disk radius and mass are 1
-and the diameter sigma = 2; times in R sqrt(m / T_unit) for whatever energy
-unit the temperatures use.
+Reduced units: lengths in R, masses in m, so the particle radius and mass
+are 1 and the diameter sigma = 2; times in R sqrt(m / T_unit) for whatever
+energy unit the temperatures use.
+
+Two and three dimensions: the arrays are those of the kernel package of the
+state's dimension (:mod:`drivengas.md._kernels` or
+:mod:`drivengas.md._kernels_3d`, whose :mod:`.layout` declares them with the
+same names), and the width of the particle rows ``pf`` tells which
+(:attr:`State.dimensions`).  Positions and velocities have D columns.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drivengas.md._kernels import layout
+from drivengas.md._kernels import for_dimensions, layout
 from drivengas.md._kernels._jit import CACHE_LINE
 
 ARRAY_FIELDS = layout.SAVED
@@ -47,6 +53,19 @@ LATER_FIELDS = ("angular_impulse", "surface_impulse")
 """Saved arrays that older states lack: :meth:`State.from_arrays` starts them at zero."""
 
 _ENGINE_FIELDS = operator.attrgetter(*(f.name for f in layout.FIELDS))  # one C call per run
+
+
+def layout_of(dimensions: int):
+    """The :mod:`.layout` module of the kernels of ``dimensions`` (2 or 3)."""
+    return for_dimensions(dimensions).layout if dimensions == 3 else layout
+
+
+def dimensions_of(arrays) -> int:
+    """3 if the particle rows ``pf`` of ``arrays`` (a mapping or a State) are 3D rows, else 2."""
+    pf = arrays.get("pf") if isinstance(arrays, dict) else getattr(arrays, "pf", None)
+    shape = np.shape(pf) if pf is not None else ()
+    return 3 if len(shape) == 2 and shape[1] == layout_of(3).PF_COLS else 2
+
 
 LOOK_AHEAD_MIN_PARTICLES = 20_000
 """From this N on, the event loop's look-ahead cursor hints the caches.
@@ -85,14 +104,16 @@ class State:
         (N, 8) float64, one 64-byte row per particle: x, y [R], vx, vy
         [R / time], the particle's own update time (local to the bath step)
         [time], then its event: candidate collision time, crossing time and
-        the queue key (columns ``layout.X`` ... ``layout.QKEY``).
+        the queue key (columns ``layout.X`` ... ``layout.QKEY``).  In three
+        dimensions (N, 10): x, y, z, vx, vy, vz, then the same.
     pint : numpy.ndarray
         (N, 12) int32: cell index, own collision counter, cell-list links,
         cell column and row, then its event: candidate kind, partner,
         partner's counter, crossing direction, and the calendar's links.
         Everything the event loop touches for one particle sits in these
         two rows, two cache lines (with separate arrays it was seven, which
-        dominated at N = 10^6).
+        dominated at N = 10^6).  In three dimensions (N, 16), the cell's
+        layer after its row (three lines per particle).
     heap, hkey, hpos : numpy.ndarray
         Binary-heap event queue (indexed by particle); ``hkey`` is also the
         rebuild's work space.
@@ -114,14 +135,14 @@ class State:
         Intruder table (x, y, kind, a, b, cos theta, sin theta) and the
         intruders listed in each cell (CSR).
     impulse : numpy.ndarray
-        (K, 2) impulse received by each intruder since the start [m R / time].
+        (K, D) impulse received by each intruder since the start [m R / time].
     angular_impulse : numpy.ndarray
         (K,) its moment about each intruder's centre, positive counter-clockwise
-        [m R^2 / time].
+        [m R^2 / time]; in three dimensions (K, 3), the moment's vector.
     surface_impulse : numpy.ndarray
         (K, ``layout.N_SURFACE_BINS``) its normal part, binned by the polar
         angle of the contact point (from an ellipse's major axis, a disk's
-        from x) [m R / time].
+        from x) [m R / time]; (K, 0) in three dimensions.
     counters, accum, clock : numpy.ndarray
         Event counts, energy and virial sums, local time.
     heads : numpy.ndarray
@@ -174,7 +195,10 @@ class State:
         # the kernels address the arrays without bounds checks, the rows with
         # compile-time widths (_jit.fixed_rows): a wrong shape or dtype would
         # corrupt memory
-        errors = layout.shape_errors({name: getattr(self, name) for name in ARRAY_FIELDS})
+        self.dimensions = dimensions_of(self)
+        """2 or 3: the kernels' package and layout (:func:`layout_of`) that run this state."""
+        lay = self.layout = layout_of(self.dimensions)
+        errors = lay.shape_errors({name: getattr(self, name) for name in ARRAY_FIELDS})
         if errors:
             raise ValueError("State: " + "; ".join(errors))
         n = self.pf.shape[0]
@@ -186,15 +210,24 @@ class State:
             raise ValueError(f"the bath's generator must be PCG64, not {name}")
         # the work space; the spatial sort's only when it is on
         sorted_rows = n if self.iparams[layout.SORT_EVERY] > 0 else 0
-        for name, array in layout.zeros(layout.WORK, {"n": n, "sorted": sorted_rows}).items():
+        for name, array in lay.zeros(lay.WORK, {"n": n, "sorted": sorted_rows}).items():
             setattr(self, name, array)
         self.la[layout.LA_CUR] = self.la[layout.LA_PREV] = self.la[layout.LA_PREV2] = -1
         calendar = self.iparams[layout.QUEUE] == layout.QUEUE_CALENDAR
         self.la[layout.LA_ON] = int(calendar and n >= LOOK_AHEAD_MIN_PARTICLES)
 
     def engine_arrays(self) -> layout.EngineArrays:
-        """The arrays the kernels take (views, not copies), in their declared order."""
-        return layout.EngineArrays._make(_ENGINE_FIELDS(self))
+        """The arrays the kernels take (views, not copies), in their declared order.
+
+        (The EngineArrays of the state's dimension: the 3D kernels' type is
+        their package's own.)
+        """
+        return self.layout.EngineArrays._make(_ENGINE_FIELDS(self))
+
+    @property
+    def kernels(self):
+        """The kernel package that runs this state (``for_dimensions(dimensions)``)."""
+        return for_dimensions(self.dimensions)
 
     @property
     def n_particles(self) -> int:
@@ -202,9 +235,10 @@ class State:
         return int(self.pf.shape[0])
 
     @property
-    def box(self) -> tuple[float, float]:
-        """Box sides (Lx, Ly) [R]."""
-        return float(self.geo[layout.LX]), float(self.geo[layout.LY])
+    def box(self) -> tuple[float, ...]:
+        """Box sides (Lx, Ly), or (Lx, Ly, Lz) in three dimensions [R]."""
+        lx, ly = float(self.geo[layout.LX]), float(self.geo[layout.LY])
+        return (lx, ly) if self.dimensions == 2 else (lx, ly, float(self.geo[self.layout.LZ]))
 
     @property
     def local_time(self) -> float:
@@ -218,16 +252,22 @@ class State:
         offset = int(self.counters[layout.C_STEP_INDEX]) * dt if np.isfinite(dt) else 0.0
         return offset + self.local_time
 
+    def _positions_columns(self) -> np.ndarray:
+        return self.pf[:, self.layout.X : self.layout.X + self.dimensions]
+
+    def _velocity_columns(self) -> np.ndarray:
+        return self.pf[:, self.layout.VX : self.layout.VX + self.dimensions]
+
     def row_positions(self, wrap: bool = True) -> np.ndarray:
-        """Positions at the current time in row (storage) order, (N, 2) [R]."""
-        s = self.local_time - self.pf[:, layout.T]
-        r = self.pf[:, layout.X : layout.Y + 1] + self.pf[:, layout.VX : layout.VY + 1] * s[:, None]
+        """Positions at the current time in row (storage) order, (N, D) [R]."""
+        s = self.local_time - self.pf[:, self.layout.T]
+        r = self._positions_columns() + self._velocity_columns() * s[:, None]
         if wrap:
-            r = np.mod(r, self.geo[[layout.LX, layout.LY]])
+            r = np.mod(r, self.box)
         return r
 
     def positions(self, wrap: bool = True) -> np.ndarray:
-        """Positions at the current time, shape (N, 2) [R], wrapped into the box.
+        """Positions at the current time, shape (N, D) [R], wrapped into the box.
 
         Particles in their original order (row ``pid[m]`` of the result is
         storage row m).
@@ -238,23 +278,28 @@ class State:
         return out
 
     def velocities(self) -> np.ndarray:
-        """Velocities (constant between events), (N, 2) [R / time], original order."""
-        out = np.empty((self.n_particles, 2))
-        out[self.pid] = self.pf[:, layout.VX : layout.VY + 1]
+        """Velocities (constant between events), (N, D) [R / time], original order."""
+        out = np.empty((self.n_particles, self.dimensions))
+        out[self.pid] = self._velocity_columns()
         return out
 
     def kinetic_energy(self) -> float:
         """Total kinetic energy sum m v^2 / 2 [m R^2 / time^2]."""
-        v = self.pf[:, layout.VX : layout.VY + 1]
+        v = self._velocity_columns()
         return 0.5 * float(np.sum(v * v))
 
     def temperature_with_drift(self) -> float:
-        """Kinetic energy per particle [energy], the mean velocity's included (2D)."""
-        return self.kinetic_energy() / self.n_particles
+        """Kinetic energy per particle over D / 2 [energy], the mean velocity's included.
+
+        (2D: the kinetic energy per particle itself.)
+        """
+        if self.dimensions == 2:
+            return self.kinetic_energy() / self.n_particles
+        return self.kinetic_energy() / (0.5 * self.dimensions * self.n_particles)
 
     def momentum(self) -> np.ndarray:
-        """Total momentum [m R / time]."""
-        return self.pf[:, layout.VX : layout.VY + 1].sum(axis=0)
+        """Total momentum [m R / time], D components."""
+        return self._velocity_columns().sum(axis=0)
 
     def to_arrays(self) -> dict:
         """Everything needed to continue bit for bit: array copies, RNG state."""
@@ -278,10 +323,11 @@ class State:
         bitgen.state = rng_state
         if "iparams" not in arrays and np.size(arrays.get("params", ())) == len(LEGACY_PARAMS):
             arrays = {**arrays, **_split_legacy_params(np.asarray(arrays["params"]))}
-        intr = np.asarray(arrays.get("intr", np.zeros((0, layout.N_INTR))))
+        lay = layout_of(dimensions_of(arrays))
+        intr = np.asarray(arrays.get("intr", np.zeros((0, lay.N_INTR))))
         k = intr.shape[0] if intr.ndim == 2 else 0
         later = [name for name in LATER_FIELDS if name not in arrays]
-        arrays = {**arrays, **layout.zeros(later, {"k": k})}
+        arrays = {**arrays, **lay.zeros(later, {"k": k})}
         missing = [name for name in ARRAY_FIELDS if name not in arrays]
         if missing:
             raise ValueError(f"State: no {', '.join(missing)} among the arrays")

@@ -46,6 +46,8 @@ from numba.np.arrayobj import populate_array
 
 from drivengas import _numba_cache
 
+from . import DIMENSIONS
+
 CACHE_LINE = 64  # bytes: the rows' alignment (md/state.py) and the hints' unit (prefetch)
 
 KERNEL_SOURCES = Path(__file__).resolve().parent
@@ -58,9 +60,16 @@ def sources_digest(folder: Path = KERNEL_SOURCES) -> str:
 
 
 class KernelCache(_numba_cache.SourcesCache):
-    """numba's on-disk cache of one engine kernel, fresh while this package's sources are."""
+    """numba's on-disk cache of one engine kernel, fresh while this package's sources are.
+
+    The spheres' kernels (:mod:`drivengas.md._kernels_3d`, the same source
+    files) are cached under names of their own, tagged ``3d``: numba names a
+    cache entry by the source file and the function, which the two packages
+    share, and would otherwise give one package the other's machine code.
+    """
 
     sources = KERNEL_SOURCES
+    tag = "" if DIMENSIONS == 2 else "3d"
 
 
 def cached(dispatcher, cache_class: type[FunctionCache] = KernelCache):

@@ -4,9 +4,9 @@ Contract: :func:`rebuild` advances every particle to a common time, kicks
 it if asked (the bath), predicts every candidate and crossing up to the
 horizon with a half-shell pair search, and rebuilds the event queue;
 :func:`bath_step` draws the kicks first when their mean is to be removed.
-The kicks are Gaussian, drawn x then y for particles 0, 1, ..., N-1 from
-the PCG64 state ``rng_words`` (:mod:`.pcg64`), and the exact kinetic-energy
-change is added to the injected energy.
+The kicks are Gaussian, drawn x then y (then z, in three dimensions) for
+particles 0, 1, ..., N-1 from the PCG64 state ``rng_words`` (:mod:`.pcg64`),
+and the exact kinetic-energy change is added to the injected energy.
 
 Local time: times run from 0 to ``dt`` within a bath step.  At the end of
 each step all particles are advanced to it, kicked (if driven), the clock is
@@ -18,26 +18,30 @@ from __future__ import annotations
 
 import numpy as np
 
-from drivengas.md._kernels._jit import fixed_rows, jit
-from drivengas.md._kernels.calendar import cq_fill
-from drivengas.md._kernels.cells import crossing_time, gather_owned, list_head, neighbourhood, wrap
-from drivengas.md._kernels.collision import may_meet, pair_time
-from drivengas.md._kernels.heap import heapify
-from drivengas.md._kernels.layout import (
+from ._jit import fixed_rows, jit
+from .calendar import cq_fill
+from .cells import crossing_time, gather_owned, layers, list_head, neighbourhood, wrap
+from .collision import may_meet, pair_time
+from .heap import heapify
+from .layout import (
     A_INJECTED,
     C_REBUILDS,
     CELL,
     CT,
     CX,
     CY,
+    CZ,
+    DIMENSIONS,
     INTRUDER,
     KICK_SIGMA,
     KIND,
     LX,
     LY,
+    LZ,
     NCOLL,
     NCX,
     NCY,
+    NCZ,
     NEXT,
     OWNERS,
     PARTICLE,
@@ -52,19 +56,21 @@ from drivengas.md._kernels.layout import (
     SIG2,
     VX,
     VY,
+    VZ,
     XT,
     T,
     X,
     Y,
+    Z,
 )
-from drivengas.md._kernels.pcg64 import standard_normal
-from drivengas.md._kernels.predict import NO_PARTNER, scan_intruders
+from .pcg64 import standard_normal
+from .predict import NO_PARTNER, scan_intruders
 
 INF = np.inf
 
 
 @jit(inline="always")
-def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo):
+def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo, zi, vzi):
     """Offer the collisions of i with j and the rest of j's cell list to both.
 
     All particles are at the same time (a rebuild has just advanced them),
@@ -72,7 +78,8 @@ def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo):
     horizon.  Since |r + v s|^2 >= r^2 + 2 b s (b = r . v), a pair with
     r^2 - sigma^2 > -2 b window cannot touch before the horizon: rejected
     without the square root (most pairs when the window is a short bath
-    step).  Times are local: 0 is the rebuild's time.
+    step).  Times are local: 0 is the rebuild's time.  (zi, vzi: i's z and
+    vz, three dimensions only.)
     """
     sigma2 = geo[SIG2]
     while j >= 0:
@@ -80,9 +87,17 @@ def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo):
         dy = wrap(pf[j, Y] - yi, geo[LY])
         dvx = pf[j, VX] - vxi
         dvy = pf[j, VY] - vyi
-        b = dx * dvx + dy * dvy
-        if may_meet(b, dx * dx + dy * dy - sigma2, window):
-            tc = pair_time(dx, dy, dvx, dvy, sigma2)
+        dz = dvz = 0.0
+        if DIMENSIONS == 2:
+            b = dx * dvx + dy * dvy
+            c = dx * dx + dy * dy - sigma2
+        else:
+            dz = wrap(pf[j, Z] - zi, geo[LZ])
+            dvz = pf[j, VZ] - vzi
+            b = dx * dvx + dy * dvy + dz * dvz
+            c = dx * dx + dy * dy + dz * dz - sigma2
+        if may_meet(b, c, window):
+            tc = pair_time(dx, dy, dvx, dvy, sigma2, dz, dvz)
             if tc < pf[i, CT]:
                 pf[i, CT] = tc
                 pint[i, PARTNER] = j
@@ -100,7 +115,7 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
     clock set to ``t`` (``t_adv - t``: the shift of the local time origin at
     a bath step); with ``kick`` it then gets its bath kick, Gaussian with
     variance ``KICK_SIGMA^2`` per component (``docs/physics/model.md``, the heat bath), drawn x then
-    y for particles 0, 1, ..., N-1 from the PCG64 state ``rng_words``
+    y (then z) for particles 0, 1, ..., N-1 from the PCG64 state ``rng_words``
     (:mod:`.pcg64`), the exact kinetic-energy change added to the injected
     energy.  One pass over the particles instead of two (a
     separate bath step): the rows are touched once per step.  Then every
@@ -108,7 +123,8 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
     rebuilt.
 
     Pairs are visited once (half shell: own cell, then the E, NE, N, NW
-    neighbour cells), and the collision offered to both particles, which
+    neighbour cells, and in three dimensions the nine cells of the layer
+    above), and the collision offered to both particles, which
     halves the work of a full prediction per particle.  The loop runs over
     particles, not cells (most cells are empty, and skipping them was an
     unpredictable branch per cell), with the heads of the five lists
@@ -155,11 +171,21 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
         vy = pf[i, VY]
         pf[i, X] += vx * s
         pf[i, Y] += vy * s
+        if DIMENSIONS == 3:
+            vz = pf[i, VZ]
+            pf[i, Z] += vz * s
         pf[i, T] = t
         if kick:
             kx = sig * standard_normal(rng_words)
             ky = sig * standard_normal(rng_words)
-            gain += vx * kx + vy * ky + 0.5 * (kx * kx + ky * ky)
+            dot = vx * kx + vy * ky
+            k2 = kx * kx + ky * ky
+            if DIMENSIONS == 3:
+                kz = sig * standard_normal(rng_words)
+                dot += vz * kz
+                k2 += kz * kz
+                pf[i, VZ] = vz + kz
+            gain += dot + 0.5 * k2
             pf[i, VX] = vx + kx
             pf[i, VY] = vy + ky
         pf[i, CT] = window
@@ -174,20 +200,32 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
         m = np.int64(0)
         for i in range(i0, min(i0 + REBUILD_BLOCK, n)):
             cx = pint[i, CX]
-            xw, xe, _, rc, rn = neighbourhood(cx, pint[i, CY], ncx, ncy)
+            xw, xe, rs, rc, rn = neighbourhood(cx, pint[i, CY], ncx, ncy)
+            layer = up = np.int64(0)
+            if DIMENSIONS == 3:
+                _, layer, up = layers(np.int64(pint[i, CZ]), gi[NCZ], ncx * ncy)
             # half shell: the rest of the own cell, then E, NE, N, NW
             m = gather_owned(pint[i, NEXT], i, heads, m)
-            m = gather_owned(list_head(cell_head, rc + xe), i, heads, m)
-            m = gather_owned(list_head(cell_head, rn + xe), i, heads, m)
-            m = gather_owned(list_head(cell_head, rn + cx), i, heads, m)
-            m = gather_owned(list_head(cell_head, rn + xw), i, heads, m)
+            m = gather_owned(list_head(cell_head, layer + rc + xe), i, heads, m)
+            m = gather_owned(list_head(cell_head, layer + rn + xe), i, heads, m)
+            m = gather_owned(list_head(cell_head, layer + rn + cx), i, heads, m)
+            m = gather_owned(list_head(cell_head, layer + rn + xw), i, heads, m)
+            if DIMENSIONS == 3:  # and the 3 x 3 cells of the layer above
+                for row in (rs, rc, rn):
+                    m = gather_owned(list_head(cell_head, up + row + xw), i, heads, m)
+                    m = gather_owned(list_head(cell_head, up + row + cx), i, heads, m)
+                    m = gather_owned(list_head(cell_head, up + row + xe), i, heads, m)
         for q in range(m):
             i = np.int64(heads[OWNERS + q])
             xi = pf[i, X]
             yi = pf[i, Y]
             vxi = pf[i, VX]
             vyi = pf[i, VY]
-            _pair_candidates(i, heads[q], window, xi, yi, vxi, vyi, pf, pint, geo)
+            zi = vzi = 0.0
+            if DIMENSIONS == 3:
+                zi = pf[i, Z]
+                vzi = pf[i, VZ]
+            _pair_candidates(i, heads[q], window, xi, yi, vxi, vyi, pf, pint, geo, zi, vzi)
     for i in range(n):
         # whether a particle found a partner in the step is a coin flip
         # weighted 15:85 at the reference state.  As conditional expressions
@@ -203,6 +241,10 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
         c = np.int64(pint[i, CELL])
         if cstart[c + 1] > cstart[c]:
             best = pf[i, CT] if pf[i, CT] < horizon else horizon
+            zi = vzi = 0.0
+            if DIMENSIONS == 3:
+                zi = pf[i, Z]
+                vzi = pf[i, VZ]
             best, k = scan_intruders(
                 c,
                 t,
@@ -217,6 +259,8 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
                 clist,
                 geo,
                 counters,
+                zi,
+                vzi,
             )
             if k >= 0:
                 pint[i, KIND] = INTRUDER
@@ -251,9 +295,12 @@ def bath_step(t_step, arrays, rng_words):
         s = t_step - pf[i, T]
         pf[i, X] += pf[i, VX] * s
         pf[i, Y] += pf[i, VY] * s
+        if DIMENSIONS == 3:
+            pf[i, Z] += pf[i, VZ] * s
         pf[i, T] = 0.0
     mx = 0.0
     my = 0.0
+    mz = 0.0
     for i in range(n):
         kx = sig * standard_normal(rng_words)
         ky = sig * standard_normal(rng_words)
@@ -261,15 +308,28 @@ def bath_step(t_step, arrays, rng_words):
         scratch[i, 1] = ky
         mx += kx
         my += ky
+        if DIMENSIONS == 3:
+            kz = sig * standard_normal(rng_words)
+            scratch[i, 2] = kz
+            mz += kz
     mx /= n
     my /= n
+    mz /= n
     gain = 0.0
     for i in range(n):
         kx = scratch[i, 0] - mx
         ky = scratch[i, 1] - my
         vx = pf[i, VX]
         vy = pf[i, VY]
-        gain += vx * kx + vy * ky + 0.5 * (kx * kx + ky * ky)
+        dot = vx * kx + vy * ky
+        k2 = kx * kx + ky * ky
+        if DIMENSIONS == 3:
+            kz = scratch[i, 2] - mz
+            vz = pf[i, VZ]
+            dot += vz * kz
+            k2 += kz * kz
+            pf[i, VZ] = vz + kz
+        gain += dot + 0.5 * k2
         pf[i, VX] = vx + kx
         pf[i, VY] = vy + ky
     accum[A_INJECTED] += gain

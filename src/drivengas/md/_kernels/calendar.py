@@ -28,9 +28,9 @@ import math
 
 from numba import int64, uint64
 
-from drivengas.md._kernels._jit import jit, prefetch
-from drivengas.md._kernels.layout import QKEY, QNEXT, QPREV
-from drivengas.md._kernels.links import link, unlink, unlink_cold
+from ._jit import jit, prefetch
+from .layout import QKEY, QNEXT, QPREV
+from .links import link, unlink, unlink_cold
 
 INF = math.inf
 

@@ -1,4 +1,4 @@
-"""Cell lists and crossings: the grid of 2R cells, its neighbourhoods, when a disk leaves a cell.
+"""Cell lists and crossings: the grid of 2R cells, its neighbourhoods, when a particle leaves one.
 
 Contract: every particle is in the linked list of its cell (``cell_head``,
 the links ``pint[:, NEXT]``, ``pint[:, PREV]``; :mod:`.links`), with its cell
@@ -10,8 +10,11 @@ helpers wrap separations, cell columns and rows around the periodic box and
 gather the list heads a scan walks.
 
 Cells have a side >= 2R: after a crossing only the newly entered row or
-column of three cells is scanned (:func:`~drivengas.md._kernels.predict.cross`),
-the rest of the neighbourhood having been scanned before.
+column of three cells (in 3D: the plane of nine) is scanned
+(:func:`~drivengas.md._kernels.predict.cross`), the rest of the
+neighbourhood having been scanned before.  In three dimensions cell
+(cx, cy, cz) is number (cz ncy + cy) ncx + cx, and a neighbourhood is the
+3 x 3 x 3 block: three layers of the 3 x 3 cells around (cx, cy).
 """
 
 from __future__ import annotations
@@ -20,28 +23,34 @@ import math
 
 import numpy as np
 
-from drivengas.md._kernels._jit import jit
-from drivengas.md._kernels.layout import (
+from ._jit import jit
+from .layout import (
     CELL,
     CX,
     CY,
+    CZ,
+    DIMENSIONS,
     N_PINT_OWN,
     NCX,
     NCY,
+    NCZ,
     NEXT,
     OWNERS,
     PF_OWN,
     PREV,
     VX,
     VY,
+    VZ,
     WX,
     WY,
+    WZ,
     XDIR,
     T,
     X,
     Y,
+    Z,
 )
-from drivengas.md._kernels.links import link
+from .links import link
 
 INF = math.inf
 
@@ -78,12 +87,15 @@ def step_cell(c, n, x, L):
 
 @jit(inline="always")
 def step_of(d):
-    """The one-cell step (sx, sy) of crossing direction d (0: +x, 1: -x, 2: +y, 3: -y).
+    """The one-cell step (sx, sy, sz) of crossing direction d (0: +x, 1: -x, ..., 5: -z).
 
-    As arithmetic, not a four-way branch: the direction of a crossing is
-    unpredictable.
+    As arithmetic, not a four-way (six-way) branch: the direction of a
+    crossing is unpredictable.  sz is 0 in two dimensions.
     """
-    return int(d == 0) - int(d == 1), int(d == 2) - int(d == 3)
+    sz = 0
+    if DIMENSIONS == 3:
+        sz = int(d == 4) - int(d == 5)
+    return int(d == 0) - int(d == 1), int(d == 2) - int(d == 3), sz
 
 
 @jit(inline="always")
@@ -94,6 +106,14 @@ def neighbourhood(cx, cy, ncx, ncy):
     rs = (cy - 1 if cy > 0 else ncy - 1) * ncx
     rn = (cy + 1 if cy + 1 < ncy else 0) * ncx
     return xw, xe, rs, cy * ncx, rn
+
+
+@jit(inline="always")
+def layers(cz, ncz, ncxy):
+    """Layer offsets below, at and above layer cz (layer x ncxy, ncxy = ncx ncy), periodic (3D)."""
+    below = (cz - 1 if cz > 0 else ncz - 1) * ncxy
+    above = (cz + 1 if cz + 1 < ncz else 0) * ncxy
+    return below, cz * ncxy, above
 
 
 @jit(inline="always")
@@ -136,7 +156,8 @@ def crossing_time(i, t, horizon, pf, pint, geo):
     are unpredictable, and with branches the two divisions stalled on
     mispredictions (measured: 1.18x on the bath step, 1.06x on elastic
     runs).  Cell column and row are stored: an integer division costs ~40
-    cycles.  A division by vx = 0 gives inf or nan, replaced by inf.
+    cycles.  A division by vx = 0 gives inf or nan, replaced by inf.  In
+    three dimensions the z wall is the third candidate, tested last.
     """
     tp = pf[i, T]
     vx = pf[i, VX]
@@ -152,6 +173,15 @@ def crossing_time(i, t, horizon, pf, pint, geo):
     if ty < tx:
         tx = ty
         dx = dy
+    if DIMENSIONS == 3:
+        vz = pf[i, VZ]
+        bz = pint[i, CZ] + 1 if vz > 0.0 else pint[i, CZ]
+        tz = tp + (bz * geo[WZ] - pf[i, Z]) / vz
+        tz = INF if vz == 0.0 else tz
+        dz = 5 if vz < 0.0 else 4
+        if tz < tx:
+            tx = tz
+            dx = dz
     tx = t if tx < t else tx  # round-off: already on the boundary
     pint[i, XDIR] = dx
     return INF if tx >= horizon else tx
@@ -161,9 +191,9 @@ def crossing_time(i, t, horizon, pf, pint, geo):
 def build_cells(arrays):
     """Assign every particle to its cell and build the linked lists (O(N)).
 
-    Positions must lie in [0, Lx) x [0, Ly).  ``arrays``: the engine's
-    arrays (:class:`~drivengas.md._kernels.layout.EngineArrays`); writes
-    ``cell_head`` and the cell columns of ``pint``.
+    Positions must lie in [0, Lx) x [0, Ly) (x [0, Lz)).  ``arrays``: the
+    engine's arrays (:class:`~drivengas.md._kernels.layout.EngineArrays`);
+    writes ``cell_head`` and the cell columns of ``pint``.
     """
     pf, pint, cell_head, geo, gi = arrays.pf, arrays.pint, arrays.cell_head, arrays.geo, arrays.gi
     ncx = gi[NCX]
@@ -175,6 +205,11 @@ def build_cells(arrays):
         cx = min(max(cx, 0), ncx - 1)
         cy = min(max(cy, 0), ncy - 1)
         c = cy * ncx + cx
+        if DIMENSIONS == 3:
+            ncz = gi[NCZ]
+            cz = min(max(int(pf[i, Z] / geo[WZ]), 0), ncz - 1)
+            c += cz * ncx * ncy
+            pint[i, CZ] = cz
         pint[i, CELL] = c
         pint[i, CX] = cx
         pint[i, CY] = cy

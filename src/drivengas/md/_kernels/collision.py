@@ -1,23 +1,29 @@
 """Scalar collision physics: when two bodies touch, and what the collision does.
 
 Contract: pure functions of a few floats (no arrays), so that each can be
-tested against the slow references in ``tests/md/naive.py``.  Lengths in R,
-velocities in R / time, masses in m.  A time of ``inf`` means "no collision".
+tested against the slow references in ``tests/md/naive.py`` (and
+``tests/md/naive_3d.py``).  Lengths in R, velocities in R / time, masses in
+m.  A time of ``inf`` means "no collision".
 
-- :func:`pair_time`: first time two disks reach a centre distance ``sigma``
-  (disk-disk with sigma = 2R, disk-fixed-disk with sigma = R + R_I);
+- :func:`pair_time`: first time two disks (or spheres) reach a centre
+  distance ``sigma`` (disk-disk with sigma = 2R, disk-fixed-disk with
+  sigma = R + R_I); the z components ``dz``, ``dvz`` count in three
+  dimensions only;
 - :func:`ellipse_distance`: distance from a point to an ellipse and the
   outward unit normal at the closest point;
 - :func:`ellipse_time`: first time a moving disk touches a fixed ellipse;
-- :func:`pair_rule`, :func:`wall_rule`: smooth inelastic collision rules.
+- :func:`pair_impulse`, :func:`wall_impulse`: smooth inelastic collision
+  rules along the line of centres (or the surface normal), in any dimension:
+  the velocity change is a multiple of that vector; :func:`pair_rule` and
+  :func:`wall_rule` are the same rules in two-dimensional vector form.
 """
 
 from __future__ import annotations
 
 import math
 
-from drivengas.md._kernels._jit import both_negative, jit
-from drivengas.md._kernels.layout import N_SURFACE_BINS
+from ._jit import both_negative, jit
+from .layout import DIMENSIONS, N_SURFACE_BINS
 
 INF = math.inf
 
@@ -30,7 +36,7 @@ ELLIPSE_MAXITER = 200
 
 
 @jit(inline="always")
-def pair_time(dx, dy, dvx, dvy, sigma2):
+def pair_time(dx, dy, dvx, dvy, sigma2, dz=0.0, dvz=0.0):
     """Time until |r + v t| = sigma for the relative motion r + v t [time].
 
     Parameters
@@ -41,6 +47,8 @@ def pair_time(dx, dy, dvx, dvy, sigma2):
         Relative velocity v = v_j - v_i [R / time].
     sigma2 : float
         Squared contact distance sigma^2 [R^2].
+    dz, dvz : float
+        The z components of r and v (three dimensions only; ignored in two).
 
     Returns
     -------
@@ -51,13 +59,24 @@ def pair_time(dx, dy, dvx, dvy, sigma2):
         The root is written c / (-b + sqrt(b^2 - v^2 c)), which does not
         lose digits when the bodies are nearly touching.
     """
-    b = dx * dvx + dy * dvy
+    # each sum written whole in both dimensions: the disks' machine code is
+    # then that of the two-dimensional expressions
+    if DIMENSIONS == 2:
+        b = dx * dvx + dy * dvy
+    else:
+        b = dx * dvx + dy * dvy + dz * dvz
     if b >= 0.0:
         return INF
-    c = dx * dx + dy * dy - sigma2
+    if DIMENSIONS == 2:
+        c = dx * dx + dy * dy - sigma2
+    else:
+        c = dx * dx + dy * dy + dz * dz - sigma2
     if c <= 0.0:
         return 0.0
-    dv2 = dvx * dvx + dvy * dvy
+    if DIMENSIONS == 2:
+        dv2 = dvx * dvx + dvy * dvy
+    else:
+        dv2 = dvx * dvx + dvy * dvy + dvz * dvz
     disc = b * b - dv2 * c
     if disc <= 0.0:
         return INF
@@ -89,7 +108,7 @@ def may_meet(b, c, window):
 
 
 @jit(inline="always")
-def pair_time_before(dx, dy, dvx, dvy, sigma2, window):
+def pair_time_before(dx, dy, dvx, dvy, sigma2, window, dz=0.0, dvz=0.0):
     """:func:`pair_time` if it is shorter than ``window`` [time], else ``inf``.
 
     The cheap tests come first: receding (b = r . v >= 0); then, since the
@@ -103,31 +122,43 @@ def pair_time_before(dx, dy, dvx, dvy, sigma2, window):
     discriminant in the same compare; 0.985x on the driven reference):
     until a first candidate is found the window is infinite, the combined
     test is the same coin flip, and it is resolved later, after c and the
-    product are known (``docs/developer/engine.md``).
+    product are known (``docs/developer/engine.md``).  ``dz``, ``dvz``:
+    as in :func:`pair_time`.
     """
-    b = dx * dvx + dy * dvy
-    c = dx * dx + dy * dy - sigma2
+    if DIMENSIONS == 2:  # (each sum whole, as in pair_time)
+        b = dx * dvx + dy * dvy
+        c = dx * dx + dy * dy - sigma2
+    else:
+        b = dx * dvx + dy * dvy + dz * dvz
+        c = dx * dx + dy * dy + dz * dz - sigma2
     if not ((b < 0.0) & ((c <= 0.0) | (c < -2.0 * b * window))):
         return INF
     if c <= 0.0:
         return 0.0 if window > 0.0 else INF
-    disc = b * b - (dvx * dvx + dvy * dvy) * c
+    if DIMENSIONS == 2:
+        disc = b * b - (dvx * dvx + dvy * dvy) * c
+    else:
+        disc = b * b - (dvx * dvx + dvy * dvy + dvz * dvz) * c
     if disc <= 0.0:
         return INF
     t = c / (-b + math.sqrt(disc))
     return t if t < window else INF
 
 
-@jit
-def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
-    """Smooth-disk collision of two equal masses m = 1 with normal restitution.
+@jit(inline="always")
+def pair_impulse(b, r2, alpha, v_threshold):
+    """Smooth-sphere collision of two equal masses m = 1 with normal restitution, along r.
+
+    The rule in any dimension: the velocity change of particle i is
+    ``c r``, with r = r_j - r_i at contact and c returned here; particle j
+    gets minus that.
 
     Parameters
     ----------
-    dx, dy : float
-        r_j - r_i at contact [R].
-    dvx, dvy : float
-        v_j - v_i before the collision [R / time].
+    b : float
+        (v_j - v_i) . r before the collision, v_n |r| [R^2 / time].
+    r2 : float
+        r . r [R^2].
     alpha : float
         Normal coefficient of restitution, 0 < alpha <= 1.
     v_threshold : float
@@ -136,10 +167,10 @@ def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
 
     Returns
     -------
-    fx, fy : float
-        Velocity change of particle i (particle j gets minus this): with the
-        unit normal n = r / |r| and v_n = (v_j - v_i) . n < 0,
-        Delta v_i = (1 + alpha) v_n n / 2 (reduced mass m / 2).
+    c : float
+        (1 + alpha) b / (2 r . r) [1 / time]: with the unit normal n = r / |r|
+        and v_n = (v_j - v_i) . n < 0, Delta v_i = c r = (1 + alpha) v_n n / 2
+        (reduced mass m / 2).
     loss : float
         Kinetic energy lost, (1 - alpha^2) m v_n^2 / 4 [m R^2 / time^2].
     virial : float
@@ -148,7 +179,8 @@ def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
     approach : float
         m v_n^2 / 4 [m R^2 / time^2], whatever the restitution applied: the
         loss is (1 - alpha^2) times it.  Its mean over collisions is T in a
-        gas whose colliding pairs are Maxwellian at T (molecular chaos).
+        gas whose colliding pairs are Maxwellian at T (molecular chaos), in
+        any dimension.
     approaching : bool
         False if v_n >= 0 (round-off at a grazing contact): nothing happens.
 
@@ -160,20 +192,82 @@ def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
     relative per collision (measured); this form conserves the energy of an
     elastic collision up to unbiased rounding.
     """
-    b = dvx * dx + dvy * dy  # v_n |r|
     if b >= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, False
-    r2 = dx * dx + dy * dy
+        return 0.0, 0.0, 0.0, 0.0, False
     eps = alpha if b * b >= v_threshold * v_threshold * r2 else 1.0
     c = 0.5 * (1.0 + eps) * b / r2
     approach = 0.25 * b * b / r2
     loss = (1.0 - eps * eps) * approach
-    return c * dx, c * dy, loss, -0.5 * (1.0 + eps) * b, approach, True
+    return c, loss, -0.5 * (1.0 + eps) * b, approach, True
+
+
+@jit(inline="always")
+def wall_impulse(b, n2, alpha_w, v_threshold):
+    """Collision of a particle (m = 1) with a fixed body of infinite mass, along its normal n.
+
+    The rule in any dimension: the particle's velocity change is ``c n``.
+
+    Parameters
+    ----------
+    b : float
+        v . n, the particle's velocity on the body's surface normal at the
+        contact (n pointing to the particle, any length) [R^2 / time].
+    n2 : float
+        n . n [R^2].
+    alpha_w : float
+        Restitution with the body; v_n -> -alpha_w v_n.
+    v_threshold : float
+        Elastic threshold [R / time], as in :func:`pair_impulse`.
+
+    Returns
+    -------
+    c : float
+        -(1 + alpha_w) b / n . n [1 / time]: Delta v = c n, the impulse on
+        the body minus that (times m = 1).
+    loss : float
+        Energy lost, (1 - alpha_w^2) m v_n^2 / 2 (reduced mass m).
+    approaching : bool
+        False if v_n >= 0 (nothing happens).
+    """
+    if b >= 0.0:
+        return 0.0, 0.0, False
+    eps = alpha_w if b * b >= v_threshold * v_threshold * n2 else 1.0
+    return -(1.0 + eps) * b / n2, 0.5 * (1.0 - eps * eps) * b * b / n2, True
+
+
+@jit
+def pair_rule(dx, dy, dvx, dvy, alpha, v_threshold):
+    """:func:`pair_impulse` in vector form, two dimensions.
+
+    Parameters
+    ----------
+    dx, dy : float
+        r_j - r_i at contact [R].
+    dvx, dvy : float
+        v_j - v_i before the collision [R / time].
+    alpha : float
+        Normal coefficient of restitution, 0 < alpha <= 1.
+    v_threshold : float
+        Elastic threshold [R / time].
+
+    Returns
+    -------
+    fx, fy : float
+        Velocity change of particle i (particle j gets minus this),
+        Delta v_i = (1 + alpha) v_n n / 2.
+    loss, virial, approach, approaching
+        As :func:`pair_impulse` returns them.
+    """
+    b = dvx * dx + dvy * dy  # v_n |r|
+    if b >= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, False
+    c, loss, virial, approach, ok = pair_impulse(b, dx * dx + dy * dy, alpha, v_threshold)
+    return c * dx, c * dy, loss, virial, approach, ok
 
 
 @jit
 def wall_rule(vx, vy, nx, ny, alpha_w, v_threshold):
-    """Collision of a disk (m = 1) with a fixed body of infinite mass.
+    """:func:`wall_impulse` in vector form, two dimensions.
 
     Parameters
     ----------
@@ -181,11 +275,11 @@ def wall_rule(vx, vy, nx, ny, alpha_w, v_threshold):
         Disk velocity before [R / time].
     nx, ny : float
         Normal of the body's surface at the contact, pointing to the disk
-        (any length: the rule divides by n . n, see :func:`pair_rule`).
+        (any length: the rule divides by n . n, see :func:`pair_impulse`).
     alpha_w : float
         Restitution with the body; v_n -> -alpha_w v_n.
     v_threshold : float
-        Elastic threshold [R / time], as in :func:`pair_rule`.
+        Elastic threshold [R / time].
 
     Returns
     -------
@@ -200,10 +294,8 @@ def wall_rule(vx, vy, nx, ny, alpha_w, v_threshold):
     b = vx * nx + vy * ny  # v_n |n|
     if b >= 0.0:
         return 0.0, 0.0, 0.0, False
-    n2 = nx * nx + ny * ny
-    eps = alpha_w if b * b >= v_threshold * v_threshold * n2 else 1.0
-    c = -(1.0 + eps) * b / n2
-    return c * nx, c * ny, 0.5 * (1.0 - eps * eps) * b * b / n2, True
+    c, loss, ok = wall_impulse(b, nx * nx + ny * ny, alpha_w, v_threshold)
+    return c * nx, c * ny, loss, ok
 
 
 @jit
@@ -344,7 +436,8 @@ def ellipse_time(dx, dy, vx, vy, a, b, cos_t, sin_t, R, t_max):
     vw = -sin_t * vx + cos_t * vy
     reach = a + R
     if u * u + w * w > reach * reach:
-        t = pair_time(u, w, vu, vw, reach * reach)
+        # (the z components passed as everywhere in the engine: one compiled copy)
+        t = pair_time(u, w, vu, vw, reach * reach, 0.0, 0.0)
         if t >= t_max:
             return INF, 0.0, 0.0, 0
     else:

@@ -63,14 +63,21 @@ import math
 
 import numpy as np
 
-from drivengas.md._kernels._jit import fixed_rows, jit
-from drivengas.md._kernels.bath import bath_step, rebuild
-from drivengas.md._kernels.calendar import cq_prefetch, cq_top, cq_update
-from drivengas.md._kernels.cells import sort_by_cell, wrap
-from drivengas.md._kernels.collision import ellipse_distance, pair_rule, surface_bin, wall_rule
-from drivengas.md._kernels.heap import heap_update
-from drivengas.md._kernels.hints import look_ahead
-from drivengas.md._kernels.layout import (
+from ._jit import fixed_rows, jit
+from .bath import bath_step, rebuild
+from .calendar import cq_prefetch, cq_top, cq_update
+from .cells import sort_by_cell, wrap
+from .collision import (
+    ellipse_distance,
+    pair_impulse,
+    pair_rule,
+    surface_bin,
+    wall_impulse,
+    wall_rule,
+)
+from .heap import heap_update
+from .hints import look_ahead
+from .layout import (
     A_APPROACH,
     A_LOST_PP,
     A_LOST_WALL,
@@ -93,6 +100,7 @@ from drivengas.md._kernels.layout import (
     COLLAPSE,
     COLLAPSE_FACTOR,
     CT,
+    DIMENSIONS,
     DISK,
     DT,
     ELLIPSE_FAILURE,
@@ -104,6 +112,7 @@ from drivengas.md._kernels.layout import (
     ISIN,
     IX,
     IY,
+    IZ,
     K_CHECK_TIME,
     K_TIME,
     KICK_SIGMA,
@@ -111,6 +120,7 @@ from drivengas.md._kernels.layout import (
     LA_ON,
     LX,
     LY,
+    LZ,
     NCOLL,
     NO_EVENTS,
     OK,
@@ -128,12 +138,14 @@ from drivengas.md._kernels.layout import (
     V_THR,
     VX,
     VY,
+    VZ,
     XT,
     T,
     X,
     Y,
+    Z,
 )
-from drivengas.md._kernels.predict import NO_PARTNER, cross, predict
+from .predict import NO_PARTNER, cross, predict
 
 INF = math.inf
 
@@ -162,8 +174,12 @@ def _collapse_check(arrays, t_abs):
     elapsed = t_abs - clock[K_CHECK_TIME]
     ke = 0.0
     for i in range(n):
-        ke += pf[i, VX] * pf[i, VX] + pf[i, VY] * pf[i, VY]
-    T_kin = 0.5 * ke / n  # 2D, m = 1: kinetic energy per particle = T
+        v2 = pf[i, VX] * pf[i, VX] + pf[i, VY] * pf[i, VY]
+        if DIMENSIONS == 3:
+            v2 += pf[i, VZ] * pf[i, VZ]
+        ke += v2
+    # m = 1: the kinetic energy per particle is T (2D), 3 T / 2 (3D)
+    T_kin = 0.5 * ke / n if DIMENSIONS == 2 else ke / (3.0 * n)
     counters[C_CHECK_COUNT] = counters[C_PP]
     clock[K_CHECK_TIME] = t_abs
     if elapsed <= 0.0:
@@ -225,6 +241,7 @@ def run_events(arrays, rng_words, target_pp, t_end):
     check_every = iparams[CHECK_EVERY]
     Lx = geo[LX]
     Ly = geo[LY]
+    Lz = geo[LZ] if DIMENSIONS == 3 else 0.0
     use_cq = iparams[QUEUE] == QUEUE_CALENDAR
     inv_w = params[Q_INV_W]
     has_intruders = intr.shape[0] > 0
@@ -313,21 +330,39 @@ def run_events(arrays, rng_words, target_pp, t_end):
                 s = t - pf[i, T]
                 pf[i, X] += pf[i, VX] * s
                 pf[i, Y] += pf[i, VY] * s
+                if DIMENSIONS == 3:
+                    pf[i, Z] += pf[i, VZ] * s
                 pf[i, T] = t
                 s = t - pf[j, T]
                 pf[j, X] += pf[j, VX] * s
                 pf[j, Y] += pf[j, VY] * s
+                if DIMENSIONS == 3:
+                    pf[j, Z] += pf[j, VZ] * s
                 pf[j, T] = t
                 dx = wrap(pf[j, X] - pf[i, X], Lx)
                 dy = wrap(pf[j, Y] - pf[i, Y], Ly)
-                fx, fy, loss, vir, approach, ok = pair_rule(
-                    dx, dy, pf[j, VX] - pf[i, VX], pf[j, VY] - pf[i, VY], alpha, v_thr
-                )
+                if DIMENSIONS == 2:
+                    fx, fy, loss, vir, approach, ok = pair_rule(
+                        dx, dy, pf[j, VX] - pf[i, VX], pf[j, VY] - pf[i, VY], alpha, v_thr
+                    )
+                else:  # the same rule along r = r_j - r_i: b = (v_j - v_i) . r, r . r
+                    dz = wrap(pf[j, Z] - pf[i, Z], Lz)
+                    b = (pf[j, VX] - pf[i, VX]) * dx + (pf[j, VY] - pf[i, VY]) * dy
+                    b += (pf[j, VZ] - pf[i, VZ]) * dz
+                    c, loss, vir, approach, ok = pair_impulse(
+                        b, dx * dx + dy * dy + dz * dz, alpha, v_thr
+                    )
+                    fx = c * dx
+                    fy = c * dy
                 if ok:
                     pf[i, VX] += fx
                     pf[i, VY] += fy
                     pf[j, VX] -= fx
                     pf[j, VY] -= fy
+                    if DIMENSIONS == 3:
+                        fz = c * dz
+                        pf[i, VZ] += fz
+                        pf[j, VZ] -= fz
                     accum[A_VIRIAL] += vir
                     accum[A_LOST_PP] += loss
                     accum[A_APPROACH] += approach
@@ -398,10 +433,15 @@ def run_events(arrays, rng_words, target_pp, t_end):
                 s = t - pf[i, T]
                 pf[i, X] += pf[i, VX] * s
                 pf[i, Y] += pf[i, VY] * s
+                if DIMENSIONS == 3:
+                    pf[i, Z] += pf[i, VZ] * s
                 pf[i, T] = t
                 dx = wrap(pf[i, X] - intr[k, IX], Lx)
                 dy = wrap(pf[i, Y] - intr[k, IY], Ly)
-                if intr[k, IKIND] == DISK:
+                dz = 0.0
+                if DIMENSIONS == 3:
+                    dz = wrap(pf[i, Z] - intr[k, IZ], Lz)
+                if DIMENSIONS == 3 or intr[k, IKIND] == DISK:  # a disk, or a sphere
                     nx = dx  # unnormalised: wall_rule divides by n . n
                     ny = dy
                     cu = dx  # the contact point's direction from the centre
@@ -416,16 +456,31 @@ def run_events(arrays, rng_words, target_pp, t_end):
                     ny = st * nu + ct * nw
                     cu = u - d * nu  # the contact point, in the ellipse's frame
                     cw = w - d * nw
-                dvx, dvy, loss, ok = wall_rule(pf[i, VX], pf[i, VY], nx, ny, alpha_w, v_thr)
+                if DIMENSIONS == 2:
+                    dvx, dvy, loss, ok = wall_rule(pf[i, VX], pf[i, VY], nx, ny, alpha_w, v_thr)
+                else:  # the same rule along a sphere's normal (dx, dy, dz)
+                    b = pf[i, VX] * nx + pf[i, VY] * ny + pf[i, VZ] * dz
+                    c, loss, ok = wall_impulse(b, nx * nx + ny * ny + dz * dz, alpha_w, v_thr)
+                    dvx = c * nx
+                    dvy = c * ny
                 if ok:
                     pf[i, VX] += dvx
                     pf[i, VY] += dvy
                     impulse[k, 0] -= dvx
                     impulse[k, 1] -= dvy
-                    # the impulse acts along the normal through the disk's centre:
-                    # about the intruder's centre its moment is (dx, dy) x (-dv)
-                    angular_impulse[k] += dy * dvx - dx * dvy
-                    surface_impulse[k, surface_bin(cu, cw)] += math.sqrt(dvx * dvx + dvy * dvy)
+                    # the impulse acts along the normal through the particle's
+                    # centre: about the intruder's centre its moment is
+                    # (dx, dy, dz) x (-dv), in 2D its z component alone
+                    if DIMENSIONS == 2:
+                        angular_impulse[k] += dy * dvx - dx * dvy
+                        surface_impulse[k, surface_bin(cu, cw)] += math.sqrt(dvx * dvx + dvy * dvy)
+                    else:
+                        dvz = c * dz
+                        pf[i, VZ] += dvz
+                        impulse[k, 2] -= dvz
+                        angular_impulse[k, 0] += dz * dvy - dy * dvz
+                        angular_impulse[k, 1] += dx * dvz - dz * dvx
+                        angular_impulse[k, 2] += dy * dvx - dx * dvy
                     accum[A_LOST_WALL] += loss
                     counters[C_WALL] += 1
                 else:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drivengas.md._kernels._jit import jit
+from ._jit import jit
 
 
 @jit(inline="always")

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from drivengas.md._kernels._jit import jit, prefetch
-from drivengas.md._kernels.cells import neighbourhood, step_of, wrap_index
-from drivengas.md._kernels.layout import (
+from ._jit import jit, prefetch
+from .cells import layers, neighbourhood, step_of, wrap_index
+from .layout import (
     CT,
     CX,
     CY,
+    CZ,
+    DIMENSIONS,
     KIND,
     LA_BIN,
     LA_CUR,
@@ -28,6 +30,7 @@ from drivengas.md._kernels.layout import (
     LA_PREV2,
     NCX,
     NCY,
+    NCZ,
     PARTICLE,
     PARTNER,
     QNEXT,
@@ -53,34 +56,50 @@ def _hint_cell(c, rows, pf, pint, cell_head):
 
 
 @jit(inline="always")
-def _hint_3x3(cx, cy, rows, pf, pint, cell_head, gi):
-    """:func:`_hint_cell` for the 3 x 3 cells around (cx, cy); returns the centre row's offset."""
-    xw, xe, rs, rc, rn = neighbourhood(cx, cy, gi[NCX], gi[NCY])
-    _hint_cell(rs + xw, rows, pf, pint, cell_head)
-    _hint_cell(rs + cx, rows, pf, pint, cell_head)
-    _hint_cell(rs + xe, rows, pf, pint, cell_head)
-    _hint_cell(rc + xw, rows, pf, pint, cell_head)
-    _hint_cell(rc + cx, rows, pf, pint, cell_head)
-    _hint_cell(rc + xe, rows, pf, pint, cell_head)
-    _hint_cell(rn + xw, rows, pf, pint, cell_head)
-    _hint_cell(rn + cx, rows, pf, pint, cell_head)
-    _hint_cell(rn + xe, rows, pf, pint, cell_head)
-    return rc
+def _hint_layer(layer, cx, xw, xe, rs, rc, rn, rows, pf, pint, cell_head):
+    # _hint_cell for the 3 x 3 cells of one layer (offset ``layer``)
+    _hint_cell(layer + rs + xw, rows, pf, pint, cell_head)
+    _hint_cell(layer + rs + cx, rows, pf, pint, cell_head)
+    _hint_cell(layer + rs + xe, rows, pf, pint, cell_head)
+    _hint_cell(layer + rc + xw, rows, pf, pint, cell_head)
+    _hint_cell(layer + rc + cx, rows, pf, pint, cell_head)
+    _hint_cell(layer + rc + xe, rows, pf, pint, cell_head)
+    _hint_cell(layer + rn + xw, rows, pf, pint, cell_head)
+    _hint_cell(layer + rn + cx, rows, pf, pint, cell_head)
+    _hint_cell(layer + rn + xe, rows, pf, pint, cell_head)
+
+
+@jit(inline="always")
+def _hint_3x3(cx, cy, cz, rows, pf, pint, cell_head, gi):
+    """:func:`_hint_cell` for the 3 x 3 (3 x 3 x 3) cells around (cx, cy, cz); the centre's index.
+
+    (cz: the layer, three dimensions only.)
+    """
+    ncx = gi[NCX]
+    xw, xe, rs, rc, rn = neighbourhood(cx, cy, ncx, gi[NCY])
+    layer = np.int64(0)
+    if DIMENSIONS == 3:
+        below, layer, above = layers(cz, gi[NCZ], ncx * gi[NCY])
+        _hint_layer(below, cx, xw, xe, rs, rc, rn, rows, pf, pint, cell_head)
+        _hint_layer(above, cx, xw, xe, rs, rc, rn, rows, pf, pint, cell_head)
+    _hint_layer(layer, cx, xw, xe, rs, rc, rn, rows, pf, pint, cell_head)
+    return layer + rc + cx
 
 
 @jit(inline="always")
 def _hint_scan(q, rows, pf, pint, cell_head, cstart, has_intruders, gi):
     """Hint what the next event of particle q will read (:func:`look_ahead`).
 
-    A crossing: the list it links into and the three cells it enters.
-    Anything else: the 3 x 3 cells around q and the partner's rows.
+    A crossing: the list it links into and the three (nine) cells it enters.
+    Anything else: the 3 x 3 (3 x 3 x 3) cells around q and the partner's rows.
     """
     ncx = gi[NCX]
     ncy = gi[NCY]
     cx = pint[q, CX]
     cy = pint[q, CY]
+    cz = np.int64(pint[q, CZ]) if DIMENSIONS == 3 else np.int64(0)
     if pf[q, CT] > pf[q, XT]:
-        sx, sy = step_of(pint[q, XDIR])
+        sx, sy, sz = step_of(pint[q, XDIR])
         ax = sx * sx
         ay = sy * sy
         # the cell entered (c1) and the one beyond it (c2)
@@ -88,30 +107,47 @@ def _hint_scan(q, rows, pf, pint, cell_head, cstart, has_intruders, gi):
         c1y = wrap_index(cy + sy, ncy)
         c2x = wrap_index(c1x + sx, ncx)
         c2y = wrap_index(c1y + sy, ncy)
+        c1 = c1y * ncx + c1x
+        if DIMENSIONS == 3:
+            ncz = gi[NCZ]
+            c1z = wrap_index(cz + sz, ncz)
+            c1 += c1z * (ncx * ncy)
         if not rows:
-            prefetch(cell_head, c1y * ncx + c1x)
+            prefetch(cell_head, c1)
             if has_intruders:
-                prefetch(cstart, c1y * ncx + c1x)
-        _hint_cell(c2y * ncx + c2x, rows, pf, pint, cell_head)
-        lo = wrap_index(c2y - ax, ncy) * ncx + wrap_index(c2x - ay, ncx)
-        hi = wrap_index(c2y + ax, ncy) * ncx + wrap_index(c2x + ay, ncx)
-        _hint_cell(lo, rows, pf, pint, cell_head)
-        _hint_cell(hi, rows, pf, pint, cell_head)
+                prefetch(cstart, c1)
+        if DIMENSIONS == 2:
+            _hint_cell(c2y * ncx + c2x, rows, pf, pint, cell_head)
+            lo = wrap_index(c2y - ax, ncy) * ncx + wrap_index(c2x - ay, ncx)
+            hi = wrap_index(c2y + ax, ncy) * ncx + wrap_index(c2x + ay, ncx)
+            _hint_cell(lo, rows, pf, pint, cell_head)
+            _hint_cell(hi, rows, pf, pint, cell_head)
+        else:
+            # the plane of nine cells two steps ahead, across the step
+            # (offsets as in predict.entered_row)
+            az = sz * sz
+            c2z = wrap_index(c1z + sz, ncz)
+            for row in range(-1, 2):
+                for r in range(-1, 2):
+                    fx = wrap_index(c2x + r * (ay + az), ncx)
+                    fy = wrap_index(c2y + r * ax + row * az, ncy)
+                    fz = wrap_index(c2z + row * (ax + ay), ncz)
+                    _hint_cell((fz * ncy + fy) * ncx + fx, rows, pf, pint, cell_head)
     else:
-        rc = _hint_3x3(cx, cy, rows, pf, pint, cell_head, gi)
+        centre = _hint_3x3(cx, cy, cz, rows, pf, pint, cell_head, gi)
         if not rows:
             p = pint[q, PARTNER]
             prefetch(pf, p)
             prefetch(pint, p)
             if has_intruders:
-                prefetch(cstart, rc + cx)
+                prefetch(cstart, centre)
 
 
 @jit(inline="always")
 def _hint_partner(q, rows, pf, pint, cell_head, gi):
-    """Hint the 3 x 3 cells of q's partner, if q's next event is a collision with a disk.
+    """Hint the 3 x 3 (3 x 3 x 3) cells of q's partner, if q's next event is a pair collision.
 
-    After a collision both disks are predicted afresh, and the partner's
+    After a collision both particles are predicted afresh, and the partner's
     3 x 3 cells reach up to five beyond q's own (:func:`_hint_scan`).  All
     nine are hinted: the six-cell variant that skips q's was no faster.
     ``rows`` as in :func:`_hint_cell`; the partner's own row was hinted
@@ -119,7 +155,8 @@ def _hint_partner(q, rows, pf, pint, cell_head, gi):
     """
     if (pf[q, CT] <= pf[q, XT]) & (pint[q, KIND] == PARTICLE):
         p = pint[q, PARTNER]
-        _hint_3x3(pint[p, CX], pint[p, CY], rows, pf, pint, cell_head, gi)
+        cz = np.int64(pint[p, CZ]) if DIMENSIONS == 3 else np.int64(0)
+        _hint_3x3(pint[p, CX], pint[p, CY], cz, rows, pf, pint, cell_head, gi)
 
 
 @jit(inline="always")

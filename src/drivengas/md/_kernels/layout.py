@@ -12,6 +12,13 @@ Numba treats module globals as compile-time constants: the indices below are
 plain ints (floats for the intruder kinds), folded into every array access.
 :data:`INDEX_GROUPS` says which array each index belongs to, so that a test
 can check that no two of one array collide and that each is within its size.
+
+Two and three dimensions: :data:`DIMENSIONS` is that of the package this
+file is loaded in (2 in :mod:`drivengas.md._kernels`, 3 in
+:mod:`drivengas.md._kernels_3d`), and the declarations below follow it.  In
+two dimensions the names of the z axis (``Z``, ``VZ``, ``CZ``, ``LZ``,
+``WZ``, ``NCZ``, ``IZ``) are None: a kernel uses them only inside ``if
+DIMENSIONS == 3:`` blocks, which numba drops from the disks' engine.
 """
 
 from __future__ import annotations
@@ -21,44 +28,78 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import DIMENSIONS
+
 # -- status codes returned by run_events -----------------------------------
 OK = 0
 COLLAPSE = 1
 NO_EVENTS = 2
 ELLIPSE_FAILURE = 3
 
-# -- pf: float64, one 64-byte row per particle (N x PF_COLS) ----------------
+# -- pf: float64, one row per particle (N x PF_COLS) ------------------------
 # position, velocity, own update time (local to the bath step), then the
 # event: collision-candidate time, crossing time, the calendar's key.
 # Everything the event loop touches for a particle sits in this row and the
-# one of pint: two cache lines.  The row widths are compile-time constants
-# (_jit.fixed_rows).
-X, Y, VX, VY, T = 0, 1, 2, 3, 4
-CT, XT, QKEY = 5, 6, 7
-PF_OWN = 5  # columns of the particle's own state; the rest is recomputed by a rebuild
-PF_COLS = 8
+# one of pint.  The row widths are compile-time constants (_jit.fixed_rows).
+# 2D: 64 bytes, one cache line (md/state.py aligns the rows to lines).  3D:
+# 80 bytes; with rows starting on a line, every row spans exactly two lines
+# (an 80-byte stride moves the start by 16 bytes a row, 0 to 48, never
+# into a third line), as a row padded to 128 bytes would, at 5/8 of its memory.
+if DIMENSIONS == 2:
+    X, Y, VX, VY, T = 0, 1, 2, 3, 4
+    CT, XT, QKEY = 5, 6, 7
+    PF_OWN = 5  # columns of the particle's own state; the rest is recomputed by a rebuild
+    PF_COLS = 8
+    Z = VZ = None
+else:
+    X, Y, Z, VX, VY, VZ, T = range(7)
+    CT, XT, QKEY = 7, 8, 9
+    PF_OWN = 7
+    PF_COLS = 10
 
-# -- pint: int32, one 48-byte row per particle (N x PINT_COLS) --------------
-# cell, own collision counter, cell-list links, cell column and row, then the
-# event: candidate kind, partner, partner's counter at prediction, crossing
-# direction (0 +x, 1 -x, 2 +y, 3 -y), the calendar bucket's links
-CELL, NCOLL, NEXT, PREV, CX, CY = 0, 1, 2, 3, 4, 5
-KIND, PARTNER, PCOUNT, XDIR = 6, 7, 8, 9
-QNEXT, QPREV = 10, 11
-N_PINT_OWN = 6  # columns of the particle's own state; the rest is recomputed by a rebuild
-PINT_COLS = 12
+# -- pint: int32, one row per particle (N x PINT_COLS) ----------------------
+# cell, own collision counter, cell-list links, cell column and row (and
+# layer), then the event: candidate kind, partner, partner's counter at
+# prediction, crossing direction (0 +x, 1 -x, 2 +y, 3 -y, 4 +z, 5 -z), the
+# calendar bucket's links.  2D: 48 bytes.  3D: 13 columns padded to 16, 64
+# bytes: one cache line per row instead of two for most 52-byte rows (the
+# last three columns are unused).
+if DIMENSIONS == 2:
+    CELL, NCOLL, NEXT, PREV, CX, CY = 0, 1, 2, 3, 4, 5
+    KIND, PARTNER, PCOUNT, XDIR = 6, 7, 8, 9
+    QNEXT, QPREV = 10, 11
+    N_PINT_OWN = 6  # columns of the particle's own state; the rest is recomputed by a rebuild
+    PINT_COLS = 12
+    CZ = None
+else:
+    CELL, NCOLL, NEXT, PREV, CX, CY, CZ = range(7)
+    KIND, PARTNER, PCOUNT, XDIR = 7, 8, 9, 10
+    QNEXT, QPREV = 11, 12
+    N_PINT_OWN = 7
+    PINT_COLS = 16
 
-# values of pint[:, KIND]: no candidate, a disk, an intruder
+# values of pint[:, KIND]: no candidate, a particle, an intruder
 NONE, PARTICLE, INTRUDER = 0, 1, 2
 assert NONE == PARTICLE - 1  # the rebuild's kind is PARTICLE + a mask of all ones or 0
 
-# -- geo (float64): box sides, cell widths, disk radius R, sigma^2 = (2R)^2 --
+# -- geo (float64): box sides, cell widths, particle radius R, sigma^2 = (2R)^2,
+# then (3D) the z side and cell width
 LX, LY, WX, WY, RAD, SIG2 = 0, 1, 2, 3, 4, 5
-N_GEO = 6
+if DIMENSIONS == 2:
+    N_GEO = 6
+    LZ = WZ = None
+else:
+    LZ, WZ = 6, 7
+    N_GEO = 8
 
-# -- gi (int64): cells along x, along y -------------------------------------
+# -- gi (int64): cells along x, along y (and along z) -----------------------
 NCX, NCY = 0, 1
-N_GI = 2
+if DIMENSIONS == 2:
+    N_GI = 2
+    NCZ = None
+else:
+    NCZ = 2
+    N_GI = 3
 
 # -- params (float64): the physical parameters ------------------------------
 # restitution (disk-disk, disk-intruder), elastic threshold [R / time], bath
@@ -77,10 +118,15 @@ N_IPARAMS = 4
 QUEUE_HEAP, QUEUE_CALENDAR = 0, 1
 
 # -- intr (float64, K x N_INTR): the intruders ------------------------------
-# centre x, y, kind (DISK or ELLIPSE), a (a disk's radius), b, cos and sin of
-# the orientation
+# centre x, y, kind (DISK or ELLIPSE; a sphere is a DISK, 3D), a (a disk's or
+# a sphere's radius), b, cos and sin of the orientation, then (3D) the centre's z
 IX, IY, IKIND, IA, IB, ICOS, ISIN = range(7)
-N_INTR = 7
+if DIMENSIONS == 2:
+    N_INTR = 7
+    IZ = None
+else:
+    IZ = 7
+    N_INTR = 8
 DISK, ELLIPSE = 0.0, 1.0
 
 # -- counters (int64) -------------------------------------------------------
@@ -110,38 +156,42 @@ N_LA = 5
 
 # -- heads (int32): the list heads one scan walks ---------------------------
 # the rebuild's pair search gathers the half-shell lists of REBUILD_BLOCK
-# particles at a time: their heads from 0, their owners from OWNERS
+# particles at a time: their heads from 0, their owners from OWNERS.  A
+# half shell is the rest of the own cell and 4 of the 8 neighbours (2D), or
+# 13 of the 26 (3D)
 REBUILD_BLOCK = 64
-OWNERS = 5 * REBUILD_BLOCK
+OWNERS = (5 if DIMENSIONS == 2 else 14) * REBUILD_BLOCK
 N_HEADS = 2 * OWNERS
 
 # -- surface_impulse (float64, K x N_SURFACE_BINS) ---------------------------
 # the normal impulse each intruder receives, binned by the polar angle of the
 # contact point about its centre: for an ellipse from its major axis, for a disk
 # from the box's x-axis; counter-clockwise, bin m covers [m, m + 1) x 2 pi /
-# N_SURFACE_BINS (5 degrees)
-N_SURFACE_BINS = 72
+# N_SURFACE_BINS (5 degrees).  No bins in 3D (the surface pressure is
+# measured in two dimensions)
+N_SURFACE_BINS = 72 if DIMENSIONS == 2 else 0
 
 # -- rng_words (uint64): a PCG64 state (pcg64.py) ----------------------------
 N_RNG_WORDS = 4
 
+_Z = ("Z",) if DIMENSIONS == 3 else ()  # the names that exist in three dimensions only
 INDEX_GROUPS: dict[str, tuple[tuple[str, ...], str]] = {
     # array: (its index names, the name of its size)
-    "pf": (("X", "Y", "VX", "VY", "T", "CT", "XT", "QKEY"), "PF_COLS"),
+    "pf": (("X", "Y", *_Z, "VX", "VY", *("V" + z for z in _Z), "T", "CT", "XT", "QKEY"), "PF_COLS"),
     "pint": (
-        ("CELL", "NCOLL", "NEXT", "PREV", "CX", "CY", "KIND", "PARTNER", "PCOUNT", "XDIR")
-        + ("QNEXT", "QPREV"),
+        ("CELL", "NCOLL", "NEXT", "PREV", "CX", "CY", *("C" + z for z in _Z), "KIND", "PARTNER")
+        + ("PCOUNT", "XDIR", "QNEXT", "QPREV"),
         "PINT_COLS",
     ),
-    "geo": (("LX", "LY", "WX", "WY", "RAD", "SIG2"), "N_GEO"),
-    "gi": (("NCX", "NCY"), "N_GI"),
+    "geo": (("LX", "LY", "WX", "WY", "RAD", "SIG2", *(a + z for a in "LW" for z in _Z)), "N_GEO"),
+    "gi": (("NCX", "NCY", *("NC" + z for z in _Z)), "N_GI"),
     "params": (
         ("ALPHA", "ALPHA_W", "V_THR", "DT", "KICK_SIGMA", "COLLAPSE_FACTOR", "OMEGA_COEF")
         + ("Q_INV_W",),
         "N_PARAMS",
     ),
     "iparams": (("QUEUE", "REMOVE_MEAN", "CHECK_EVERY", "SORT_EVERY"), "N_IPARAMS"),
-    "intr": (("IX", "IY", "IKIND", "IA", "IB", "ICOS", "ISIN"), "N_INTR"),
+    "intr": (("IX", "IY", "IKIND", "IA", "IB", "ICOS", "ISIN", *("I" + z for z in _Z)), "N_INTR"),
     "counters": (
         ("C_PP", "C_WALL", "C_CROSS", "C_STEPS", "C_INVALID", "C_STEP_INDEX", "C_NULL")
         + ("C_ELLIPSE", "C_EVENTS", "C_REBUILDS", "C_CHECK_COUNT", "C_READY", "C_SORTS"),
@@ -159,6 +209,7 @@ VALUE_GROUPS: dict[str, tuple[str, ...]] = {
     "pint[:, KIND]": ("NONE", "PARTICLE", "INTRUDER"),
     "iparams[QUEUE]": ("QUEUE_HEAP", "QUEUE_CALENDAR"),
     "intr[:, IKIND]": ("DISK", "ELLIPSE"),
+    "the kernels' dimension": ("DIMENSIONS",),
 }
 """Named values that one array entry (or the kernel's result) takes: distinct within a group."""
 
@@ -195,15 +246,16 @@ FIELDS: tuple[Field, ...] = (
     Field("intr", np.float64, ("k", N_INTR), True),
     Field("cstart", np.int32, ("cells + 1",), True),
     Field("clist", np.int32, ("listed",), True),
-    Field("impulse", np.float64, ("k", 2), True),
-    Field("angular_impulse", np.float64, ("k",), True),
+    Field("impulse", np.float64, ("k", DIMENSIONS), True),
+    # about the intruder's centre: its z component (2D), its vector (3D)
+    Field("angular_impulse", np.float64, ("k",) if DIMENSIONS == 2 else ("k", 3), True),
     Field("surface_impulse", np.float64, ("k", N_SURFACE_BINS), True),
     Field("counters", np.int64, (N_COUNTERS,), True),
     Field("accum", np.float64, (N_ACCUM,), True),
     Field("clock", np.float64, (N_CLOCK,), True),
     Field("pid", np.int64, ("n",), True),
     # work space, rebuilt with the state: never saved
-    Field("scratch", np.float64, ("n", 2), False),
+    Field("scratch", np.float64, ("n", DIMENSIONS), False),
     Field("heads", np.int32, (N_HEADS,), False),
     Field("la", np.int64, (N_LA,), False),
     Field("work_f", np.float64, ("sorted", PF_OWN), False),

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from numba import int64, uint64
 
-from drivengas.md._kernels._jit import jit
+from ._jit import jit
 
 
 @jit(inline="always")

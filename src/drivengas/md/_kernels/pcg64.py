@@ -37,7 +37,7 @@ from numba.np.random._constants import (
     ziggurat_nor_r,
 )
 
-from drivengas.md._kernels._jit import jit, mul_high
+from ._jit import jit, mul_high
 
 # the rectangles' bounds as int64 (they are < 2^52): rabs < ki[idx] is then an
 # integer compare, where int64 < uint64 made numba convert both to float64

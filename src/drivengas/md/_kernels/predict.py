@@ -1,12 +1,13 @@
-"""Prediction: a disk's next collision candidate and cell crossing, after an event.
+"""Prediction: a particle's next collision candidate and cell crossing, after an event.
 
 Contract: :func:`predict` finds afresh the earliest collision of particle i
-with the disks of its 3 x 3 cells and the intruders listed in its own cell,
-and its next crossing, before the horizon (the end of the bath step);
-:func:`cross` moves i into the cell it crosses into and scans only the
-three newly entered cells, keeping the candidate it had.  Both store the
-candidate (kind, partner, partner's counter, time) and the crossing in i's
-rows and return its queue key, the earlier of the two.
+with the particles of its 3 x 3 cells (3 x 3 x 3 in three dimensions) and
+the intruders listed in its own cell, and its next crossing, before the
+horizon (the end of the bath step); :func:`cross` moves i into the cell it
+crosses into and scans only the three (nine) newly entered cells, keeping
+the candidate it had.  Both store the candidate (kind, partner, partner's
+counter, time) and the crossing in i's rows and return its queue key, the
+earlier of the two.
 
 Intruders are listed in every cell their R-offset shape overlaps (CSR
 arrays ``cstart``, ``clist``); a particle checks only the intruders of its
@@ -17,29 +18,32 @@ from __future__ import annotations
 
 import numpy as np
 
-from drivengas.md._kernels._jit import jit
-from drivengas.md._kernels.calendar import cq_prefetch
-from drivengas.md._kernels.cells import (
+from ._jit import jit
+from .calendar import cq_prefetch
+from .cells import (
     crossing_time,
     gather,
+    layers,
     list_head,
     neighbourhood,
     step_cell,
     step_of,
     wrap,
 )
-from drivengas.md._kernels.collision import (
+from .collision import (
     ELLIPSE_MAXITER,
     ellipse_time,
     pair_time,
     pair_time_before,
 )
-from drivengas.md._kernels.layout import (
+from .layout import (
     C_ELLIPSE,
     CELL,
     CT,
     CX,
     CY,
+    CZ,
+    DIMENSIONS,
     DISK,
     IA,
     IB,
@@ -49,12 +53,15 @@ from drivengas.md._kernels.layout import (
     ISIN,
     IX,
     IY,
+    IZ,
     KIND,
     LX,
     LY,
+    LZ,
     NCOLL,
     NCX,
     NCY,
+    NCZ,
     NEXT,
     NONE,
     PARTICLE,
@@ -65,13 +72,15 @@ from drivengas.md._kernels.layout import (
     SIG2,
     VX,
     VY,
+    VZ,
     XDIR,
     XT,
     T,
     X,
     Y,
+    Z,
 )
-from drivengas.md._kernels.links import link, unlink, unlink_cold
+from .links import link, unlink, unlink_cold
 
 INF = np.inf
 # "no partner to exclude", an int64 and not the literal -1, which would make
@@ -80,13 +89,13 @@ NO_PARTNER = np.int64(-1)
 
 
 @jit(inline="always")
-def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo):
+def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo, zi, vzi):
     """Earliest collision before ``best`` of a particle i with the lists at ``heads[:m]``.
 
-    i is at (xi, yi) with velocity (vxi, vyi) at time t.  Returns (time,
-    partner), (``best``, -1) if none.  The lists are walked
-    in that order, each from its head, so that ties resolve as a walk cell
-    by cell would.
+    i is at (xi, yi, zi) with velocity (vxi, vyi, vzi) at time t (zi, vzi:
+    three dimensions only).  Returns (time, partner), (``best``, -1) if
+    none.  The lists are walked in that order, each from its head, so that
+    ties resolve as a walk cell by cell would.
 
     No test skips i itself (it sits in one of the lists, at a place the
     branch predictor cannot learn; measured 1.01-1.03x): its separation
@@ -96,6 +105,8 @@ def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo):
     partner = -1
     Lx = geo[LX]
     Ly = geo[LY]
+    if DIMENSIONS == 3:
+        Lz = geo[LZ]
     sigma2 = geo[SIG2]
     for q in range(m):
         j = heads[q]
@@ -103,7 +114,16 @@ def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo):
             s = t - pf[j, T]
             dx = wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
             dy = wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
-            dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
+            # (the disks' call without the z arguments: their machine code is
+            # that of the two-dimensional engine, 1.01x on elastic disks)
+            if DIMENSIONS == 2:
+                dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
+            else:
+                dz = wrap(pf[j, Z] + pf[j, VZ] * s - zi, Lz)
+                dvz = pf[j, VZ] - vzi
+                dt = pair_time_before(
+                    dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t, dz, dvz
+                )
             tc = t + dt
             if (tc < best) & (j != excl):
                 best = tc
@@ -113,10 +133,17 @@ def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo):
 
 
 @jit(inline="always")
-def scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo, counters):
-    """Earliest collision with the intruders listed in cell cc before ``best``."""
+def scan_intruders(
+    cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo, counters, zi, vzi
+):  # fmt: skip
+    """Earliest collision with the intruders listed in cell cc before ``best``.
+
+    (zi, vzi: the particle's z and vz, three dimensions only, where every
+    intruder is a sphere.)
+    """
     Lx = geo[LX]
     Ly = geo[LY]
+    Lz = geo[LZ] if DIMENSIONS == 3 else 0.0
     R = geo[RAD]
     found = -1
     for m in range(cstart[cc], cstart[cc + 1]):
@@ -125,9 +152,12 @@ def scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo
             continue
         dx = wrap(xi - intr[k, IX], Lx)
         dy = wrap(yi - intr[k, IY], Ly)
-        if intr[k, IKIND] == DISK:
+        dz = 0.0
+        if DIMENSIONS == 3:
+            dz = wrap(zi - intr[k, IZ], Lz)
+        if DIMENSIONS == 3 or intr[k, IKIND] == DISK:
             reach = intr[k, IA] + R
-            dt = pair_time(dx, dy, vxi, vyi, reach * reach)
+            dt = pair_time(dx, dy, vxi, vyi, reach * reach, dz, vzi)
         else:
             dt, _, _, it = ellipse_time(
                 dx,
@@ -151,6 +181,25 @@ def scan_intruders(cc, t, xi, yi, vxi, vyi, excl, best, intr, cstart, clist, geo
 
 
 @jit(inline="always")
+def gather_layer(cell_head, layer, xw, cx, xe, rs, rc, rn, heads, m):
+    """:func:`~.cells.gather` the 3 x 3 cells around column cx of the rows rs, rc, rn.
+
+    ``layer``: the offset of their layer (0 in two dimensions); the cells
+    in the order S (W, centre, E), then the centre row, then N.
+    """
+    m = gather(list_head(cell_head, layer + rs + xw), heads, m)
+    m = gather(list_head(cell_head, layer + rs + cx), heads, m)
+    m = gather(list_head(cell_head, layer + rs + xe), heads, m)
+    m = gather(list_head(cell_head, layer + rc + xw), heads, m)
+    m = gather(list_head(cell_head, layer + rc + cx), heads, m)
+    m = gather(list_head(cell_head, layer + rc + xe), heads, m)
+    m = gather(list_head(cell_head, layer + rn + xw), heads, m)
+    m = gather(list_head(cell_head, layer + rn + cx), heads, m)
+    m = gather(list_head(cell_head, layer + rn + xe), heads, m)
+    return m
+
+
+@jit(inline="always")
 def predict(
     i,
     t,
@@ -171,7 +220,7 @@ def predict(
     inv_w,
     hint,
 ):
-    """Predict particle i afresh at time t: 3x3 cells, own cell's intruders, crossing.
+    """Predict particle i afresh at time t: 3x3 (3x3x3) cells, own cell's intruders, crossing.
 
     ``excl_p`` / ``excl_w``: the partner / intruder i has just collided with
     (a pair that just collided cannot meet again before another event).
@@ -184,6 +233,10 @@ def predict(
     vyi = pf[i, VY]
     xi = pf[i, X] + vxi * s
     yi = pf[i, Y] + vyi * s
+    zi = vzi = 0.0
+    if DIMENSIONS == 3:
+        vzi = pf[i, VZ]
+        zi = pf[i, Z] + vzi * s
     ncx = gi[NCX]
     ncy = gi[NCY]
     c = np.int64(pint[i, CELL])
@@ -198,16 +251,16 @@ def predict(
         cq_prefetch(xt, qhead, inv_w)
     xw, xe, rs, rc, rn = neighbourhood(cx, cy, ncx, ncy)
     m = np.int64(0)  # typed, as every later m: one copy of gather
-    m = gather(list_head(cell_head, rs + xw), heads, m)
-    m = gather(list_head(cell_head, rs + cx), heads, m)
-    m = gather(list_head(cell_head, rs + xe), heads, m)
-    m = gather(list_head(cell_head, rc + xw), heads, m)
-    m = gather(list_head(cell_head, rc + cx), heads, m)
-    m = gather(list_head(cell_head, rc + xe), heads, m)
-    m = gather(list_head(cell_head, rn + xw), heads, m)
-    m = gather(list_head(cell_head, rn + cx), heads, m)
-    m = gather(list_head(cell_head, rn + xe), heads, m)
-    best, partner = scan_lists(heads, m, t, xi, yi, vxi, vyi, excl_p, horizon, pf, pint, geo)
+    layer = above = np.int64(0)
+    if DIMENSIONS == 3:
+        below, layer, above = layers(np.int64(pint[i, CZ]), gi[NCZ], ncx * ncy)
+        m = gather_layer(cell_head, below, xw, cx, xe, rs, rc, rn, heads, m)
+    m = gather_layer(cell_head, layer, xw, cx, xe, rs, rc, rn, heads, m)
+    if DIMENSIONS == 3:
+        m = gather_layer(cell_head, above, xw, cx, xe, rs, rc, rn, heads, m)
+    best, partner = scan_lists(
+        heads, m, t, xi, yi, vxi, vyi, excl_p, horizon, pf, pint, geo, zi, vzi
+    )
     kind = NONE
     if partner >= 0:
         kind = PARTICLE
@@ -215,7 +268,7 @@ def predict(
     # and its lookup was a cache miss on every prediction (9 % of the samples)
     if (intr.shape[0] > 0) and (cstart[c + 1] > cstart[c]):
         best, k = scan_intruders(
-            c, t, xi, yi, vxi, vyi, excl_w, best, intr, cstart, clist, geo, counters
+            c, t, xi, yi, vxi, vyi, excl_w, best, intr, cstart, clist, geo, counters, zi, vzi
         )
         if k >= 0:
             kind = INTRUDER
@@ -233,50 +286,24 @@ def predict(
 
 
 @jit(inline="always")
-def cross(
-    i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, counters, heads, qhead, inv_w,
-    hint,
-):  # fmt: skip
-    """Move i into the next cell, scan only the newly entered cells; return the key."""
-    s = t - pf[i, T]
-    pf[i, X] += pf[i, VX] * s
-    pf[i, Y] += pf[i, VY] * s
-    pf[i, T] = t
-    ncx = gi[NCX]
-    ncy = gi[NCY]
-    c = np.int64(pint[i, CELL])
-    cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
-    cy = pint[i, CY]
-    if hint:  # large N: the old cell's head is likely not cached
-        unlink_cold(i, cell_head, c, pint, NEXT, PREV)
-    else:
-        unlink(i, cell_head, c, pint, NEXT, PREV)
-    # only the rare wrap at the box edge branches
-    sx, sy = step_of(pint[i, XDIR])
-    cx, x = step_cell(cx + sx, ncx, pf[i, X], geo[LX])
-    cy, y = step_cell(cy + sy, ncy, pf[i, Y], geo[LY])
-    pf[i, X] = x
-    pf[i, Y] = y
-    c = cy * ncx + cx
-    pint[i, CELL] = c
-    pint[i, CX] = cx
-    pint[i, CY] = cy
-    link(i, cell_head, c, pint, NEXT, PREV)
-    xt = crossing_time(i, t, horizon, pf, pint, geo)
-    if hint:  # as in predict
-        cq_prefetch(xt, qhead, inv_w)
-    # the three newly entered cells: one step further in the direction of motion
-    best = min(pf[i, CT], horizon)
-    xi = pf[i, X]
-    yi = pf[i, Y]
-    vxi = pf[i, VX]
-    vyi = pf[i, VY]
-    ax = sx * sx
-    ay = sy * sy
-    m = np.int64(0)
+def entered_row(p, bx, by, bz, ax, ay, az, ncx, ncy, ncz, cell_head, heads, m):
+    """:func:`~.cells.gather` row p (-1, 0, 1) of the cells a crossing enters.
+
+    (bx, by, bz): the entered cell one step beyond the old one, unwrapped;
+    (ax, ay, az): the squares of the step, 1 along the axis crossed.  The
+    row runs along the first axis across the step (y for an x step, else
+    x), row p lies p cells along the second (z, or y for a z step; 3D
+    only).  In two dimensions row 0 is the whole line of three cells.
+    """
+    if DIMENSIONS == 3:
+        zz = bz + p * (ax + ay)
+        zz = zz + ncz if zz < 0 else (zz - ncz if zz >= ncz else zz)
     for q in range(-1, 2):
-        xx = cx + sx + q * ay
-        yy = cy + sy + q * ax
+        xx = bx + q * ay
+        yy = by + q * ax
+        if DIMENSIONS == 3:
+            xx += q * az
+            yy += p * az
         if xx < 0:
             xx += ncx
         elif xx >= ncx:
@@ -285,8 +312,79 @@ def cross(
             yy += ncy
         elif yy >= ncy:
             yy -= ncy
-        m = gather(list_head(cell_head, yy * ncx + xx), heads, m)
-    best, partner = scan_lists(heads, m, t, xi, yi, vxi, vyi, NO_PARTNER, best, pf, pint, geo)
+        c = yy * ncx + xx
+        if DIMENSIONS == 3:
+            c += zz * (ncx * ncy)
+        m = gather(list_head(cell_head, c), heads, m)
+    return m
+
+
+@jit(inline="always")
+def cross(
+    i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, counters, heads, qhead, inv_w,
+    hint,
+):  # fmt: skip
+    """Move i into the next cell, scan only the newly entered cells; return the key."""
+    s = t - pf[i, T]
+    pf[i, X] += pf[i, VX] * s
+    pf[i, Y] += pf[i, VY] * s
+    if DIMENSIONS == 3:
+        pf[i, Z] += pf[i, VZ] * s
+    pf[i, T] = t
+    ncx = gi[NCX]
+    ncy = gi[NCY]
+    ncz = gi[NCZ] if DIMENSIONS == 3 else np.int64(1)
+    c = np.int64(pint[i, CELL])
+    cx = pint[i, CX]  # stored: an integer division costs ~40 cycles
+    cy = pint[i, CY]
+    if hint:  # large N: the old cell's head is likely not cached
+        unlink_cold(i, cell_head, c, pint, NEXT, PREV)
+    else:
+        unlink(i, cell_head, c, pint, NEXT, PREV)
+    # only the rare wrap at the box edge branches
+    sx, sy, sz = step_of(pint[i, XDIR])
+    cx, x = step_cell(cx + sx, ncx, pf[i, X], geo[LX])
+    cy, y = step_cell(cy + sy, ncy, pf[i, Y], geo[LY])
+    pf[i, X] = x
+    pf[i, Y] = y
+    c = cy * ncx + cx
+    cz = 0
+    if DIMENSIONS == 3:
+        cz, z = step_cell(pint[i, CZ] + sz, ncz, pf[i, Z], geo[LZ])
+        pf[i, Z] = z
+        c += cz * (ncx * ncy)
+        pint[i, CZ] = cz
+    pint[i, CELL] = c
+    pint[i, CX] = cx
+    pint[i, CY] = cy
+    link(i, cell_head, c, pint, NEXT, PREV)
+    xt = crossing_time(i, t, horizon, pf, pint, geo)
+    if hint:  # as in predict
+        cq_prefetch(xt, qhead, inv_w)
+    # the newly entered cells: one step further in the direction of motion
+    best = min(pf[i, CT], horizon)
+    xi = pf[i, X]
+    yi = pf[i, Y]
+    vxi = pf[i, VX]
+    vyi = pf[i, VY]
+    zi = vzi = 0.0
+    if DIMENSIONS == 3:
+        zi = pf[i, Z]
+        vzi = pf[i, VZ]
+    ax = sx * sx
+    ay = sy * sy
+    az = sz * sz
+    bx = cx + sx
+    by = cy + sy
+    bz = cz + sz
+    m = np.int64(0)
+    m = entered_row(np.int64(0), bx, by, bz, ax, ay, az, ncx, ncy, ncz, cell_head, heads, m)
+    if DIMENSIONS == 3:
+        m = entered_row(np.int64(-1), bx, by, bz, ax, ay, az, ncx, ncy, ncz, cell_head, heads, m)
+        m = entered_row(np.int64(1), bx, by, bz, ax, ay, az, ncx, ncy, ncz, cell_head, heads, m)
+    best, partner = scan_lists(
+        heads, m, t, xi, yi, vxi, vyi, NO_PARTNER, best, pf, pint, geo, zi, vzi
+    )
     if partner >= 0:
         pint[i, KIND] = PARTICLE
         pint[i, PARTNER] = partner
@@ -294,7 +392,7 @@ def cross(
         pf[i, CT] = best
     if (intr.shape[0] > 0) and (cstart[c + 1] > cstart[c]):
         best, k = scan_intruders(
-            c, t, xi, yi, vxi, vyi, NO_PARTNER, best, intr, cstart, clist, geo, counters
+            c, t, xi, yi, vxi, vyi, NO_PARTNER, best, intr, cstart, clist, geo, counters, zi, vzi
         )
         if k >= 0:
             pint[i, KIND] = INTRUDER

@@ -32,9 +32,10 @@ class CollisionStatistics(Observable):
     """What the collisions of the measured steps say about the gas.
 
     - Z = p / (n T) from the collision virial of the disk-disk collisions,
-      Z = 1 + W / (2 N T_s t) over the measurement (n = N / free area); its
-      error that of the ratio of the per-step sums (both fluctuate: the
-      energy balance pins the virial rate while T wanders).
+      Z = 1 + W / (D N T_s t) over the measurement (n = N / free area, or
+      free volume: p V = N T + W / (D t) in D dimensions); its error that of
+      the ratio of the per-step sums (both fluctuate: the energy balance pins
+      the virial rate while T wanders).
     - The collision frequency per particle 2 N_coll / (N t), in units of
       1 / (R sqrt(m/T_MF)).
     - T_coll, the mean m v_n^2 / 4 per disk-disk collision
@@ -135,16 +136,18 @@ class CollisionStatistics(Observable):
         n = self.context.n_particles
         t_mf = self.context.t_mf
         phi_gas = self.context.phi_gas
+        d = self.context.config.dimensions
+        theory = enskog.for_dimensions(d)
         duration = self.measured_duration
         steady_t = self.temperature.steady()
-        z = 1.0 + self.virial / (2.0 * n * steady_t * duration) if duration > 0 else math.nan
+        z = 1.0 + self.virial / (d * n * steady_t * duration) if duration > 0 else math.nan
         frequency = 2.0 * self.measured_collisions / (n * duration) if duration > 0 else math.nan
         z_err = frequency_err = math.nan
         steps = len(self.step_duration)
         if steps >= 2:
             step_temperature = self.temperature.measured_series()
             z_err = ratio_error(
-                self.step_virial, 2.0 * n * step_temperature * np.array(self.step_duration)
+                self.step_virial, d * n * step_temperature * np.array(self.step_duration)
             )
             # every step is the same number of collisions: the rate fluctuates through
             # the steps' durations
@@ -162,12 +165,12 @@ class CollisionStatistics(Observable):
             "z": z,
             "z_err": z_err,
             "z_enskog": float(
-                enskog.collisional_compressibility_factor(phi_gas, self.context.config.alpha)
+                theory.collisional_compressibility_factor(phi_gas, self.context.config.alpha)
             ),
             "collision_frequency": frequency / math.sqrt(t_mf),
             "collision_frequency_err": frequency_err / math.sqrt(t_mf),
             "collision_frequency_units": COLLISION_FREQUENCY_UNITS,
-            "collision_frequency_enskog": float(enskog.collision_frequency(phi_gas, steady_t))
+            "collision_frequency_enskog": float(theory.collision_frequency(phi_gas, steady_t))
             / math.sqrt(t_mf),
             "collision_temperature": t_coll / t_mf,
             "collision_temperature_err": t_coll_err / t_mf,

@@ -13,6 +13,13 @@ component, positive counter-clockwise, in T_MF (an energy: lengths in R).  A
 disk's is zero up to round-off (every impulse is along a radius); an
 ellipse's vanishes on average when a symmetry axis of the arrangement lies
 along the ellipse's axes.
+
+Three dimensions: forces have three components (``component`` x, y, z); the
+pair frame is A -> B (``force_x``) and two directions across it
+(``force_y``, ``force_z``: :func:`pair_axes`); ``force_antisymmetric`` is
+(F_B - F_A) / 2 along A -> B as in 2D.  A sphere's torque is zero up to
+round-off: the ``torque`` variable holds the moment's three components per
+interval, and the summary reports none (``intruder_forces[].torque`` None).
 """
 
 from __future__ import annotations
@@ -41,19 +48,35 @@ PAIR_KEYS = (
     "force_x_gaussian_sd",
     "force_antisymmetric",
     "force_antisymmetric_err",
+    "force_z",
+    "force_z_err",
 )
-"""The summary keys of the pair frame (None unless there are exactly two intruders)."""
+"""The summary keys of the pair frame (None unless there are exactly two intruders;
+``force_z`` None in 2D)."""
 
 
-def pair_axes(config: Config) -> tuple[np.ndarray, np.ndarray] | None:
-    """Unit vectors along A -> B (minimum image) and across it; None for < 2 intruders."""
+def pair_axes(config: Config) -> tuple[np.ndarray, ...] | None:
+    """Unit vectors along A -> B (minimum image) and across it; None for < 2 intruders.
+
+    In three dimensions a third: (e_x, e_y, e_z) is a right-handed frame
+    with e_x along A -> B and e_y = z x e_x normalised (x x e_x if A -> B
+    is along z).
+    """
     if len(config.intruders) < 2:
         return None
     a, b = config.intruders[0], config.intruders[1]
-    d = np.array([b.x - a.x, b.y - a.y])
+    if config.dimensions == 3:
+        d = np.array([b.x - a.x, b.y - a.y, (b.z or 0.0) - (a.z or 0.0)])
+    else:
+        d = np.array([b.x - a.x, b.y - a.y])
     d -= np.round(d / np.array(config.box)) * np.array(config.box)
     e = d / np.linalg.norm(d)
-    return e, np.array([-e[1], e[0]])
+    if config.dimensions == 2:
+        return e, np.array([-e[1], e[0]])
+    reference = np.array([0.0, 0.0, 1.0]) if abs(e[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    across = np.cross(reference, e)
+    across /= np.linalg.norm(across)
+    return e, across, np.cross(e, across)
 
 
 def mean_and_error(series: np.ndarray) -> tuple[float | None, float | None]:
@@ -103,6 +126,7 @@ class IntruderForces(Observable):
             True,
         ),
         Quantity("force_x_gaussian_sd", FORCE_UNITS, "standard deviation of the force_x series"),
+        Quantity("force_z", FORCE_UNITS, "force on intruder B across A->B and force_y (3D)", True),
         Quantity("intervals", "1", "force intervals measured"),
     )
 
@@ -110,9 +134,12 @@ class IntruderForces(Observable):
         """An empty first interval."""
         self.context = context
         self.n_intruders = len(context.config.intruders)
+        self.dims = context.config.dimensions
+        # the torque: its z component (2D) or its vector (3D)
+        self.torque_shape = (self.n_intruders,) if self.dims == 2 else (self.n_intruders, 3)
         self.steps_per_interval = context.steps_per_interval
-        self.interval_impulse = np.zeros((self.n_intruders, 2))
-        self.interval_angular = np.zeros(self.n_intruders)
+        self.interval_impulse = np.zeros((self.n_intruders, self.dims))
+        self.interval_angular = np.zeros(self.torque_shape)
         self.angular_complete = True  # False: the open interval lacks part of its moment
         self.interval_duration = 0.0
         self.interval_steps = 0
@@ -146,11 +173,11 @@ class IntruderForces(Observable):
             "interval_duration": self.interval_duration,
             "interval_steps": self.interval_steps,
             "forces": np.array(self.forces, dtype=float).reshape(
-                len(self.forces), self.n_intruders, 2
+                len(self.forces), self.n_intruders, self.dims
             ),
             "interval_end_time": np.array(self.interval_end_time, dtype=float),
             "torques": np.array(self.torques, dtype=float).reshape(
-                len(self.torques), self.n_intruders
+                len(self.torques), *self.torque_shape
             ),
         }
 
@@ -163,22 +190,25 @@ class IntruderForces(Observable):
         """
         k = self.n_intruders
         self.interval_impulse = as_array(
-            state["interval_impulse"], "interval_impulse", self.name, (k, 2)
+            state["interval_impulse"], "interval_impulse", self.name, (k, self.dims)
         )
         self.interval_duration = float(state["interval_duration"])
         self.interval_steps = int(state["interval_steps"])
-        forces = as_array(state["forces"], "forces", self.name, (None, k, 2))
+        forces = as_array(state["forces"], "forces", self.name, (None, k, self.dims))
         self.forces = list(forces)
         self.interval_end_time = as_list(state["interval_end_time"], "interval_end_time", self.name)
         if "torques" in state:
-            torques = as_array(state["torques"], "torques", self.name, (None, k))
+            torques = as_array(state["torques"], "torques", self.name, (None, *self.torque_shape))
             self.interval_angular = as_array(
-                state["interval_angular_impulse"], "interval_angular_impulse", self.name, (k,)
+                state["interval_angular_impulse"],
+                "interval_angular_impulse",
+                self.name,
+                self.torque_shape,
             )
             self.angular_complete = bool(state["angular_complete"])
         else:
-            torques = np.full((len(self.forces), k), np.nan)
-            self.interval_angular = np.zeros(k)
+            torques = np.full((len(self.forces), *self.torque_shape), np.nan)
+            self.interval_angular = np.zeros(self.torque_shape)
             self.angular_complete = self.interval_steps == 0
         self.torques = list(torques)
         if len(self.torques) != len(self.forces):
@@ -193,13 +223,15 @@ class IntruderForces(Observable):
         return self
 
     def box_forces(self) -> np.ndarray:
-        """(intervals, intruders, 2) forces in the box frame [T_MF/R]."""
-        forces = np.array(self.forces, dtype=float).reshape(len(self.forces), self.n_intruders, 2)
+        """(intervals, intruders, D) forces in the box frame [T_MF/R]."""
+        forces = np.array(self.forces, dtype=float).reshape(
+            len(self.forces), self.n_intruders, self.dims
+        )
         return forces / self.context.t_mf  # T_MF / R with R = 1
 
     def box_torques(self) -> np.ndarray:
-        """(intervals, intruders) torques [T_MF], NaN for intervals not measured."""
-        torques = np.array(self.torques, dtype=float).reshape(len(self.torques), self.n_intruders)
+        """(intervals, intruders) torques [T_MF], NaN where not measured; (..., 3) in 3D."""
+        torques = np.array(self.torques, dtype=float).reshape(len(self.torques), *self.torque_shape)
         return torques / self.context.t_mf  # T_MF with R = 1
 
     def to_dataset(self) -> xr.Dataset:
@@ -228,29 +260,49 @@ class IntruderForces(Observable):
             ),
             "component": (
                 "component",
-                ["x", "y"],
+                ["x", "y", "z"][: self.dims],
                 {"long_name": "Cartesian component along the box's axes"},
             ),
         }
+        if self.dims == 3:
+            coords["intruder_z"] = (
+                "intruder",
+                np.array([spec.z for spec in config.intruders], dtype=float),
+                {"units": "R", "long_name": "z of the intruder's centre"},
+            )
         force = (
             ("interval", "intruder", "component"),
             self.box_forces(),
             {
                 "units": FORCE_UNITS,
                 "long_name": "mean force on each intruder over one interval, "
-                "components along the box's x and y axes",
+                + ("components along the box's x and y axes" if self.dims == 2 else "")
+                + ("components along the box's x, y and z axes" if self.dims == 3 else ""),
                 "frame": "box",
             },
         )
-        torque = (
-            ("interval", "intruder"),
-            self.box_torques(),
-            {
-                "units": TORQUE_UNITS,
-                "long_name": "mean torque on each intruder about its centre over one "
-                "interval, positive counter-clockwise (NaN: not measured)",
-            },
-        )
+        torque: tuple[Any, ...]
+        if self.dims == 2:
+            torque = (
+                ("interval", "intruder"),
+                self.box_torques(),
+                {
+                    "units": TORQUE_UNITS,
+                    "long_name": "mean torque on each intruder about its centre over one "
+                    "interval, positive counter-clockwise (NaN: not measured)",
+                },
+            )
+        else:
+            torque = (
+                ("interval", "intruder", "component"),
+                self.box_torques(),
+                {
+                    "units": TORQUE_UNITS,
+                    "long_name": "mean torque on each intruder about its centre over one "
+                    "interval, components along the box's axes (a sphere's: zero up to "
+                    "round-off)",
+                },
+            )
         attrs: dict[str, Any] = {"force_convention": force_convention(self.n_intruders)}
         axes = pair_axes(config) if self.n_intruders == 2 else None
         if axes is not None:
@@ -268,14 +320,21 @@ class IntruderForces(Observable):
         for i, spec in enumerate(self.context.config.intruders):
             fx, fx_err = mean_and_error(forces[:, i, 0])
             fy, fy_err = mean_and_error(forces[:, i, 1])
-            measured = torques[:, i][np.isfinite(torques[:, i])]
-            torque, torque_err = mean_and_error(measured)
+            if self.dims == 2:
+                measured = torques[:, i][np.isfinite(torques[:, i])]
+                torque, torque_err = mean_and_error(measured)
+            else:  # a sphere's torque is zero up to round-off: not reported
+                measured = torques[:, i, 0][np.isfinite(torques[:, i, 0])]
+                torque = torque_err = None
             entries.append(
                 {"index": i, "shape": spec.shape, "x": spec.x, "y": spec.y,
                  "fx": fx, "fx_err": fx_err, "fy": fy, "fy_err": fy_err,
                  "torque": torque, "torque_err": torque_err,
                  "torque_intervals": int(measured.size)}
             )  # fmt: skip
+            if self.dims == 3:
+                fz, fz_err = mean_and_error(forces[:, i, 2])
+                entries[-1].update(z=spec.z, fz=fz, fz_err=fz_err)
         return entries
 
     def _pair_forces(self, forces: np.ndarray) -> dict[str, Any]:
@@ -284,7 +343,7 @@ class IntruderForces(Observable):
         axes = pair_axes(self.context.config)
         if self.n_intruders != 2 or forces.shape[0] < 2 or axes is None:
             return out
-        along, across = axes
+        along, across = axes[0], axes[1]
         force_b_along = forces[:, 1, :] @ along
         out["force_x"], out["force_x_err"] = mean_and_error(force_b_along)
         out["force_y"], out["force_y_err"] = mean_and_error(forces[:, 1, :] @ across)
@@ -293,6 +352,8 @@ class IntruderForces(Observable):
         out["force_antisymmetric"], out["force_antisymmetric_err"] = mean_and_error(
             antisymmetric_along
         )
+        if self.dims == 3:
+            out["force_z"], out["force_z_err"] = mean_and_error(forces[:, 1, :] @ axes[2])
         return out
 
     def summary(self) -> dict[str, Any]:

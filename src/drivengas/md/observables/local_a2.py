@@ -37,7 +37,7 @@ def quoted_cell(config: Config, available: int) -> int:
     """
     sizes = local_cell_sizes(config)[:available]
     for index, size in enumerate(sizes):
-        cx, cy = cells_per_side(config.box, size)
+        cx, cy = cells_per_side((config.box[0], config.box[1]), size)
         if config.n_particles / (cx * cy) >= LOCAL_A2_MIN_OCCUPANCY:
             return index
     return len(sizes) - 1
@@ -74,7 +74,7 @@ class LocalSonine(Observable):
 
     def sample(self, sim: Any, step: Step) -> None:
         """Add the moments at every cell size."""
-        box = self.context.config.box
+        box = (self.context.config.box[0], self.context.config.box[1])  # (2D only)
         moments = [
             local_sonine_moments(step.positions, step.velocities, box, size)[:2]
             for size in self.sizes

@@ -79,8 +79,9 @@ def semi_axes(spec: IntruderSpec) -> tuple[float, float]:
 class SurfacePressure(Observable):
     """Pressure on each intruder's surface against the angle of the contact point, per interval.
 
-    Measured in runs with intruders (a run without any measures and writes
-    nothing of it).  The intervals are the force intervals: they close after
+    Measured in two-dimensional runs with intruders (a run without any, or
+    of spheres, measures and writes nothing of it).  The intervals are the
+    force intervals: they close after
     every ``run.interval`` collisions per particle of the measurement, as
     :class:`~drivengas.md.observables.forces.IntruderForces`' do.
     """
@@ -91,7 +92,8 @@ class SurfacePressure(Observable):
     def prepare(self, context: RunContext) -> None:
         """The bins' arc lengths and an empty first interval."""
         self.context = context
-        intruders = context.config.intruders
+        # the engine bins the contact angle of disks and ellipses only
+        intruders = context.config.intruders if context.config.dimensions == 2 else ()
         self.n_intruders = len(intruders)
         self.every = 1 if self.n_intruders else 0
         self.arc = np.array([bin_arc_lengths(*semi_axes(spec)) for spec in intruders])

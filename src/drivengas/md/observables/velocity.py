@@ -21,11 +21,13 @@ VELOCITY_BINS = np.linspace(-5.0, 5.0, 101)
 class VelocityDistribution(Observable):
     """Histogram of the peculiar velocity components and a2 of every measured step.
 
-    Each step's components c_x, c_y (relative to the mean velocity) are
-    scaled by that step's thermal speed sqrt(T/m) and binned in
-    :data:`VELOCITY_BINS`; a2 = <c^4> / (2 <c^2>^2) - 1 per step, averaged
-    over the steps, with a block-averaged error, against van Noije & Ernst's
-    :func:`~drivengas.theory.enskog.sonine_a2` for a driven gas.
+    Each step's components c_x, c_y (c_z) (relative to the mean velocity)
+    are scaled by that step's thermal speed sqrt(T/m) and binned in
+    :data:`VELOCITY_BINS`; a2 = <c^4> / (2 <c^2>^2) - 1 per step (in D
+    dimensions D <c^4> / ((D + 2) <c^2>^2) - 1), averaged over the steps,
+    with a block-averaged error, against van Noije & Ernst's
+    :func:`~drivengas.theory.enskog.sonine_a2` for a driven gas (the hard
+    spheres' in 3D).
     """
 
     name: ClassVar[str] = "velocity"
@@ -43,10 +45,11 @@ class VelocityDistribution(Observable):
     def sample(self, sim: Any, step: Step) -> None:
         """Bin the step's scaled components; add its a2."""
         c = peculiar(step.velocities)
+        d = c.shape[1]
         c2 = np.sum(c * c, axis=1)
-        scale = math.sqrt(0.5 * float(c2.mean()))  # sqrt(T/m) with m = 1
+        scale = math.sqrt(float(c2.mean()) / d)  # sqrt(T/m) with m = 1
         self.velocity_counts += np.histogram(c.ravel() / scale, VELOCITY_BINS)[0]
-        self.sample_a2.append(float(np.mean(c2 * c2) / (2.0 * np.mean(c2) ** 2) - 1.0))
+        self.sample_a2.append(float(np.mean(c2 * c2) / ((1.0 + 2.0 / d) * np.mean(c2) ** 2) - 1.0))
 
     def state(self) -> dict[str, Any]:
         """The counts and the per-step a2."""
@@ -74,7 +77,11 @@ class VelocityDistribution(Observable):
                 "velocity_pdf": (
                     "velocity",
                     density,
-                    {"units": "1", "long_name": "distribution of c_x, c_y in units of sqrt(T/m)"},
+                    {
+                        "units": "1",
+                        "long_name": "distribution of c_x, c_y (and c_z in 3D) in units of "
+                        "sqrt(T/m)",
+                    },
                 )
             },
             coords={
@@ -91,8 +98,9 @@ class VelocityDistribution(Observable):
         a2 = float(np.mean(self.sample_a2)) if self.sample_a2 else math.nan
         a2_err = block_average(self.sample_a2).error if len(self.sample_a2) >= 2 else math.nan
         driven = self.context.noise > 0
+        theory = enskog.for_dimensions(self.context.config.dimensions)
         return {
             "a2": a2,
             "a2_err": a2_err,
-            "a2_theory": float(enskog.sonine_a2(self.context.config.alpha)) if driven else math.nan,
+            "a2_theory": float(theory.sonine_a2(self.context.config.alpha)) if driven else math.nan,
         }
