@@ -20,6 +20,7 @@ from scipy.optimize import brentq
 
 from drivengas.geometry import Box, Disk, Ellipse, validate_intruders
 from drivengas.theory import enskog, force, hydro
+from drivengas.theory._kernels import numeric
 from drivengas.theory._kernels import pressure as kp
 from drivengas.theory._kernels import structure as ks
 from drivengas.theory._kernels import surface as ksurf
@@ -162,7 +163,7 @@ def test_wrap_is_the_floor_modulo():
         (rng.uniform(-L, L, 2000), rng.uniform(-5 * L, 5 * L, 200), -rng.uniform(0, 1e-13, 50),
          [0.0, -0.0, -1e-300, L, -L, 2 * L, -L * (1 - 1e-16)])
     )  # fmt: skip
-    got = np.array([ksurf._wrap(float(x), L) for x in d])
+    got = np.array([numeric.floor_mod(float(x), L) for x in d])
     np.testing.assert_array_equal(got.view(np.uint64), np.mod(d, L).view(np.uint64))
 
 

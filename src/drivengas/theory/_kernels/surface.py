@@ -18,14 +18,19 @@ import math
 import numpy as np
 
 from drivengas.theory._kernels._jit import jit
+from drivengas.theory._kernels.numeric import (
+    BRENT_MAXITER,
+    F_CUR,
+    X_CUR,
+    brent_advance,
+    brent_state,
+    floor_mod,
+    sign,
+)
 from drivengas.theory._kernels.pressure import K_MAX, pressures
 
 X, Y, C1, C2, C3 = 0, 1, 2, 3, 4
 COLUMNS = 5
-
-# Brent's method as SciPy's brentq: its default relative tolerance and iterations.
-BRENT_RTOL = 4.0 * np.finfo(float).eps
-BRENT_MAXITER = 100
 
 
 @jit
@@ -116,10 +121,10 @@ def free_lengths(
     for m in range(n_images):
         o_lo, o_hi = chord(bodies, image_of[m], coordinate - shift[m], axis)
         if not math.isnan(o_lo):
-            gap = _wrap(lo - o_hi, length)
+            gap = floor_mod(lo - o_hi, length)
             if gap < before:
                 before = gap
-            gap = _wrap(o_lo - hi, length)
+            gap = floor_mod(o_lo - hi, length)
             if gap < after:
                 after = gap
     return before, after
@@ -160,18 +165,6 @@ def _normal_lever(bodies: np.ndarray, j: int, rx: float, ry: float, axis: int) -
 
 
 @jit
-def _wrap(d: float, length: float) -> float:
-    """d % length (Python's and NumPy's floor modulo) for length > 0, fast for |d| < length."""
-    if 0.0 < d < length:
-        return d  # fmod(d, length) = d
-    if -length < d < 0.0:
-        return d + length  # fmod(d, length) = d, then the floor's correction
-    if d == 0.0:
-        return 0.0  # the sign of the divisor
-    return d % length
-
-
-@jit
 def _excess(
     bodies: np.ndarray,
     index: int,
@@ -204,64 +197,25 @@ def _cutoff_crossing(
 ) -> float:
     """Where the free length on ``side`` equals ``cutoff`` in [xa, xb] (a sign change).
 
-    Brent's method, step for step SciPy's ``brentq`` (``scipy/optimize/Zeros/brentq.c``)
-    with xtol = 1e-13 (1 + |xb|) and its default rtol and iterations.
+    Brent's method, step for step SciPy's ``brentq``
+    (:func:`~drivengas.theory._kernels.numeric.brent_advance`) with xtol =
+    1e-13 (1 + |xb|) and its default rtol and iterations.
     """
-    xtol = 1e-13 * (1.0 + abs(xb))
-    xpre, xcur = xa, xb
-    xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
-    fpre = _excess(bodies, index, xpre, axis, length, image_of, shift, n_images, side, cutoff)
-    fcur = _excess(bodies, index, xcur, axis, length, image_of, shift, n_images, side, cutoff)
-    if fpre == 0.0:
-        return xpre
-    if fcur == 0.0:
-        return xcur
+    fa = _excess(bodies, index, xa, axis, length, image_of, shift, n_images, side, cutoff)
+    fb = _excess(bodies, index, xb, axis, length, image_of, shift, n_images, side, cutoff)
+    if fa == 0.0:
+        return xa
+    if fb == 0.0:
+        return xb
+    state = brent_state(xa, xb, fa, fb)
     for _ in range(BRENT_MAXITER):
-        if fpre != 0.0 and fcur != 0.0 and (math.copysign(1.0, fpre) != math.copysign(1.0, fcur)):
-            xblk = xpre
-            fblk = fpre
-            spre = scur = xcur - xpre
-        if abs(fblk) < abs(fcur):
-            xpre, xcur, xblk = xcur, xblk, xcur
-            fpre, fcur, fblk = fcur, fblk, fcur
-        delta = (xtol + BRENT_RTOL * abs(xcur)) / 2.0
-        sbis = (xblk - xcur) / 2.0
-        if fcur == 0.0 or abs(sbis) < delta:
-            return xcur
-        if abs(spre) > delta and abs(fcur) < abs(fpre):
-            if xpre == xblk:
-                stry = -fcur * (xcur - xpre) / (fcur - fpre)  # interpolate
-            else:  # extrapolate
-                dpre = (fpre - fcur) / (xpre - xcur)
-                dblk = (fblk - fcur) / (xblk - xcur)
-                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
-            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
-                spre = scur
-                scur = stry
-            else:
-                spre = sbis
-                scur = sbis
-        else:
-            spre = sbis
-            scur = sbis
-        xpre = xcur
-        fpre = fcur
-        if abs(scur) > delta:
-            xcur += scur
-        else:
-            xcur += delta if sbis > 0.0 else -delta
-        fcur = _excess(bodies, index, xcur, axis, length, image_of, shift, n_images, side, cutoff)
-    return xcur
-
-
-@jit
-def _sign(v: float) -> float:
-    """np.sign: -1, 0, 1, NaN for NaN."""
-    if v > 0.0:
-        return 1.0
-    if v < 0.0:
-        return -1.0
-    return v  # 0.0 or NaN
+        done, x = brent_advance(state)
+        if done:
+            return x
+        state[F_CUR] = _excess(
+            bodies, index, x, axis, length, image_of, shift, n_images, side, cutoff
+        )
+    return state[X_CUR]
 
 
 @jit
@@ -394,7 +348,7 @@ def axis_force(
             for k in range(nodes - 1):
                 i, j = order[k], order[k + 1]
                 a, b = free[p, side * nodes + i] - cutoff, free[p, side * nodes + j] - cutoff
-                if _sign(a) * _sign(b) < 0.0:
+                if sign(a) * sign(b) < 0.0:
                     kinks[n_kinks] = _cutoff_crossing(
                         bodies, index, axis, length, image_of, shift, n_images,
                         side, cutoff, mid + h * sin_t[i], mid + h * sin_t[j],

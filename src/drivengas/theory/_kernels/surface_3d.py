@@ -25,6 +25,15 @@ import math
 import numpy as np
 
 from drivengas.theory._kernels._jit import jit
+from drivengas.theory._kernels.numeric import (
+    BRENT_MAXITER,
+    F_CUR,
+    X_CUR,
+    brent_advance,
+    brent_state,
+    floor_mod,
+    sign,
+)
 from drivengas.theory._kernels.pressure import K_MAX, pressures
 
 X, Y, Z, RADIUS = 0, 1, 2, 3
@@ -35,9 +44,6 @@ IMAGES_PER_SPHERE = 9  # the nearest image of another sphere and its neighbours 
 # so that their errors do not keep the outer rule from converging.
 INNER_TOLERANCE = 0.25
 
-# Brent's method as SciPy's brentq: its default relative tolerance and iterations.
-BRENT_RTOL = 4.0 * np.finfo(float).eps
-BRENT_MAXITER = 100
 TWO_PI = 2.0 * math.pi
 
 
@@ -113,18 +119,6 @@ def chord(
 
 
 @jit
-def _wrap(d: float, length: float) -> float:
-    """d % length (Python's floor modulo) for length > 0, fast for |d| < length."""
-    if 0.0 < d < length:
-        return d
-    if -length < d < 0.0:
-        return d + length
-    if d == 0.0:
-        return 0.0
-    return d % length
-
-
-@jit
 def free_lengths(
     bodies: np.ndarray,
     index: int,
@@ -149,10 +143,10 @@ def free_lengths(
     for m in range(n_images):
         o_lo, o_hi = chord(bodies, image_of[m], u, v, axis, shift_u[m], shift_v[m])
         if not math.isnan(o_lo):
-            gap = _wrap(lo - o_hi, length)
+            gap = floor_mod(lo - o_hi, length)
             if gap < before:
                 before = gap
-            gap = _wrap(o_lo - hi, length)
+            gap = floor_mod(o_lo - hi, length)
             if gap < after:
                 after = gap
     return before, after
@@ -207,70 +201,28 @@ def _cutoff_crossing(
     Brent's method, step for step SciPy's ``brentq``, with xtol = 1e-13 (1 + |xb|),
     as :func:`drivengas.theory._kernels.surface._cutoff_crossing` on a line.
     """
-    xtol = 1e-13 * (1.0 + abs(xb))
-    xpre, xcur = xa, xb
-    xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
-    fpre = _excess(
+    fa = _excess(
         bodies, index, axis, length, image_of, shift_u, shift_v, n_images,
-        cu, cv, cos_t, sin_t, xpre, side, cutoff,
+        cu, cv, cos_t, sin_t, xa, side, cutoff,
     )  # fmt: skip
-    fcur = _excess(
+    fb = _excess(
         bodies, index, axis, length, image_of, shift_u, shift_v, n_images,
-        cu, cv, cos_t, sin_t, xcur, side, cutoff,
+        cu, cv, cos_t, sin_t, xb, side, cutoff,
     )  # fmt: skip
-    if fpre == 0.0:
-        return xpre
-    if fcur == 0.0:
-        return xcur
+    if fa == 0.0:
+        return xa
+    if fb == 0.0:
+        return xb
+    state = brent_state(xa, xb, fa, fb)
     for _ in range(BRENT_MAXITER):
-        if fpre != 0.0 and fcur != 0.0 and (math.copysign(1.0, fpre) != math.copysign(1.0, fcur)):
-            xblk = xpre
-            fblk = fpre
-            spre = scur = xcur - xpre
-        if abs(fblk) < abs(fcur):
-            xpre, xcur, xblk = xcur, xblk, xcur
-            fpre, fcur, fblk = fcur, fblk, fcur
-        delta = (xtol + BRENT_RTOL * abs(xcur)) / 2.0
-        sbis = (xblk - xcur) / 2.0
-        if fcur == 0.0 or abs(sbis) < delta:
-            return xcur
-        if abs(spre) > delta and abs(fcur) < abs(fpre):
-            if xpre == xblk:
-                stry = -fcur * (xcur - xpre) / (fcur - fpre)
-            else:
-                dpre = (fpre - fcur) / (xpre - xcur)
-                dblk = (fblk - fcur) / (xblk - xcur)
-                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
-            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
-                spre = scur
-                scur = stry
-            else:
-                spre = sbis
-                scur = sbis
-        else:
-            spre = sbis
-            scur = sbis
-        xpre = xcur
-        fpre = fcur
-        if abs(scur) > delta:
-            xcur += scur
-        else:
-            xcur += delta if sbis > 0.0 else -delta
-        fcur = _excess(
+        done, x = brent_advance(state)
+        if done:
+            return x
+        state[F_CUR] = _excess(
             bodies, index, axis, length, image_of, shift_u, shift_v, n_images,
-            cu, cv, cos_t, sin_t, xcur, side, cutoff,
+            cu, cv, cos_t, sin_t, x, side, cutoff,
         )  # fmt: skip
-    return xcur
-
-
-@jit
-def _sign(v: float) -> float:
-    """np.sign: -1, 0, 1, NaN for NaN."""
-    if v > 0.0:
-        return 1.0
-    if v < 0.0:
-        return -1.0
-    return v
+    return state[X_CUR]
 
 
 @jit
@@ -393,7 +345,7 @@ def ray_integral(
             for k in range(nodes - 1):
                 i, j = order[k], order[k + 1]
                 a, b = free[p, side * nodes + i] - cutoff, free[p, side * nodes + j] - cutoff
-                if _sign(a) * _sign(b) < 0.0:
+                if sign(a) * sign(b) < 0.0:
                     kinks[n_kinks] = _cutoff_crossing(
                         bodies, index, axis, length, image_of, shift_u, shift_v, n_images,
                         cu, cv, cos_t, sin_t, side, cutoff,
