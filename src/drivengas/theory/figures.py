@@ -149,6 +149,23 @@ def structure_factor_curves(
     )
 
 
+def _pair_geometry(dimensions: int, box_side: float):
+    """The box, the pair maker (distance, box, radius) and the force calculator of a dimension."""
+    if dimensions == 3:
+        return Box.cube(box_side), sphere_pair, SphereForceCalculator
+    if dimensions != 2:
+        raise ValueError(f"dimensions = {dimensions!r} must be 2 or 3")
+    return Box.square(box_side), lambda d, box, r: pair_layout(d, box, radius=r), ForceCalculator
+
+
+def _fraction_name(dimensions: int) -> str:
+    return "area fraction" if dimensions == 2 else "volume fraction"
+
+
+def _dimension_attrs(attrs: dict[str, object], dimensions: int, box_side: float):
+    return attrs if dimensions == 2 else _attrs_3d(attrs, box_side)
+
+
 def force_vs_distance(
     distances: ArrayLike | None = None,
     phi_gas: float | None = None,
@@ -160,32 +177,41 @@ def force_vs_distance(
     collisional_noise: bool = False,
     *,
     phi: float | None = None,
+    dimensions: int = 2,
 ) -> xr.Dataset:
     """Force between two disks against their distance D_AB (paper Fig. 3a, and its log-log inset).
 
     Default distances: 80 values from just over contact (2 R_I + 0.5 R) to
-    L/2, where the force vanishes by symmetry.
+    L/2, where the force vanishes by symmetry.  ``dimensions=3``: two
+    spheres in a cube, ``phi_gas`` a volume fraction.
     """
     phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
-    box = Box.square(box_side)
+    box, make_pair, calculator = _pair_geometry(dimensions, box_side)
     if distances is None:
         distances = np.linspace(2 * radius + 0.5, 0.5 * box_side, 80)
     distances = np.asarray(distances, dtype=float)
-    coeffs = hydro.HydroCoefficients.from_state(phi_gas, alpha, collisional_noise=collisional_noise)
+    coeffs = hydro.HydroCoefficients.from_state(
+        phi_gas, alpha, collisional_noise=collisional_noise, dimensions=dimensions
+    )
     force = np.empty((len(structures), distances.size))
     for i, structure in enumerate(structures):
-        calc = ForceCalculator(coeffs, box, structure, options)
+        calc = calculator(coeffs, box, structure, options)
         for j, d in enumerate(distances):
-            layout = pair_layout(float(d), box, radius=radius)
+            layout = make_pair(float(d), box, radius)
             force[i, j] = calc.forces(layout, indices=[1], axes=["x"])[1, 0]
+    figure = "3a" if dimensions == 2 else "3a in 3D"
     return xr.Dataset(
         {"force": (("structure", "distance"), force, FORCE_ATTRS)},
         coords={
             "structure": _structure_coord(structures),
             "distance": ("distance", distances, {"units": "R", "long_name": "D_AB"}),
         },
-        attrs=_state_attrs(
-            phi_gas, alpha, box, collisional_noise, figure="3a", intruder_radius=radius
+        attrs=_dimension_attrs(
+            _state_attrs(
+                phi_gas, alpha, box, collisional_noise, figure=figure, intruder_radius=radius
+            ),
+            dimensions,
+            box_side,
         ),
     )
 
@@ -199,47 +225,61 @@ def force_vs_phi(
     radius: float = REFERENCE_INTRUDER_RADIUS,
     options: QuadratureOptions | None = None,
     collisional_noise: bool = False,
+    *,
+    dimensions: int = 2,
 ) -> xr.Dataset:
-    """Force between two disks against the area fraction (paper Fig. 3b), with phi_c per reading."""
-    box = Box.square(box_side)
+    """Force between two disks against the area fraction (paper Fig. 3b), with phi_c per reading.
+
+    ``dimensions=3``: two spheres against the volume fraction, by default
+    48 values in [0.02, 0.49], the hard-sphere fluid; phi_c is NaN where the
+    force keeps its sign (every reading, at the default state:
+    :func:`drivengas.theory.transition.transition_density`).
+    """
+    box, make_pair, calculator = _pair_geometry(dimensions, box_side)
     if phis is None:
-        phis = np.linspace(0.02, 0.74, 73)
+        phis = np.linspace(0.02, 0.74, 73) if dimensions == 2 else np.linspace(0.02, 0.49, 48)
     phis = np.asarray(phis, dtype=float)
-    layout = pair_layout(distance, box, radius=radius)
+    layout = make_pair(distance, box, radius)
     force = np.empty((len(structures), phis.size))
     phi_c = np.full(len(structures), np.nan)
     for i, structure in enumerate(structures):
         for j, phi_gas in enumerate(phis):
             coeffs = hydro.HydroCoefficients.from_state(
-                float(phi_gas), alpha, collisional_noise=collisional_noise
+                float(phi_gas), alpha, collisional_noise=collisional_noise, dimensions=dimensions
             )
-            calc = ForceCalculator(coeffs, box, structure, options)
+            calc = calculator(coeffs, box, structure, options)
             force[i, j] = calc.forces(layout, validate=j == 0, indices=[1], axes=["x"])[1, 0]
         root = transition_density(
-            alpha, distance, structure, box, layout, options, collisional_noise
-        )
+            alpha, distance, structure, box, layout, options, collisional_noise,
+            dimensions=dimensions,
+        )  # fmt: skip
         phi_c[i] = np.nan if root is None else root
+    fraction = _fraction_name(dimensions)
     return xr.Dataset(
         {
             "force": (("structure", "phi"), force, FORCE_ATTRS),
             "phi_c": (
                 "structure",
                 phi_c,
-                {"units": "1", "long_name": "area fraction where the force changes sign"},
+                {"units": "1", "long_name": f"{fraction} where the force changes sign"},
             ),
         },
         coords={
             "structure": _structure_coord(structures),
-            "phi": ("phi", phis, {"units": "1", "long_name": "area fraction"}),
+            "phi": ("phi", phis, {"units": "1", "long_name": fraction}),
         },
-        attrs=_state_attrs(
-            None,
-            alpha,
-            box,
-            collisional_noise,
-            figure="3b",
-            distance=distance,
-            intruder_radius=radius,
+        attrs=_dimension_attrs(
+            _state_attrs(
+                None,
+                alpha,
+                box,
+                collisional_noise,
+                figure="3b" if dimensions == 2 else "3b in 3D",
+                distance=distance,
+                intruder_radius=radius,
+            ),  # fmt: skip
+            dimensions,
+            box_side,
         ),
     )
 
@@ -477,111 +517,14 @@ def _attrs_3d(attrs: dict[str, object], box_side: float) -> dict[str, object]:
     return attrs
 
 
-def force_vs_distance_3d(
-    distances: ArrayLike | None = None,
-    phi_gas: float | None = None,
-    alpha: float = REFERENCE_ALPHA,
-    structures: Sequence[Structure] = STRUCTURES,
-    box_side: float = REFERENCE_BOX,
-    radius: float = REFERENCE_INTRUDER_RADIUS,
-    options: QuadratureOptions | None = None,
-    collisional_noise: bool = False,
-    *,
-    phi: float | None = None,
-) -> xr.Dataset:
-    """Force between two spheres against D_AB (Fig. 3a in 3D); ``phi_gas`` a volume fraction.
-
-    Default distances: 80 values from just over contact (2 R_I + 0.5 R) to L/2.
-    """
-    phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
-    box = Box.cube(box_side)
-    if distances is None:
-        distances = np.linspace(2 * radius + 0.5, 0.5 * box_side, 80)
-    distances = np.asarray(distances, dtype=float)
-    coeffs = hydro.HydroCoefficients.from_state(
-        phi_gas, alpha, collisional_noise=collisional_noise, dimensions=3
-    )
-    force = np.empty((len(structures), distances.size))
-    for i, structure in enumerate(structures):
-        calc = SphereForceCalculator(coeffs, box, structure, options)
-        for j, d in enumerate(distances):
-            pair = sphere_pair(float(d), box, radius)
-            force[i, j] = calc.forces(pair, indices=[1], axes=["x"])[1, 0]
-    return xr.Dataset(
-        {"force": (("structure", "distance"), force, FORCE_ATTRS)},
-        coords={
-            "structure": _structure_coord(structures),
-            "distance": ("distance", distances, {"units": "R", "long_name": "D_AB"}),
-        },
-        attrs=_attrs_3d(
-            _state_attrs(
-                phi_gas, alpha, box, collisional_noise, figure="3a in 3D", intruder_radius=radius
-            ),
-            box_side,
-        ),
-    )
+def force_vs_distance_3d(*args, **kwargs) -> xr.Dataset:
+    """:func:`force_vs_distance` of two spheres (Fig. 3a in 3D); ``phi_gas`` a volume fraction."""
+    return force_vs_distance(*args, dimensions=3, **kwargs)
 
 
-def force_vs_phi_3d(
-    phis: ArrayLike | None = None,
-    alpha: float = REFERENCE_ALPHA,
-    distance: float = REFERENCE_DISTANCE,
-    structures: Sequence[Structure] = STRUCTURES,
-    box_side: float = REFERENCE_BOX,
-    radius: float = REFERENCE_INTRUDER_RADIUS,
-    options: QuadratureOptions | None = None,
-    collisional_noise: bool = False,
-) -> xr.Dataset:
-    """Force between two spheres against the volume fraction (Fig. 3b in 3D), phi_c per reading.
-
-    Default: 48 volume fractions in [0.02, 0.49], the hard-sphere fluid.
-    phi_c is NaN where the force keeps its sign (every reading, at the
-    default state: :func:`drivengas.theory.transition.transition_density`).
-    """
-    box = Box.cube(box_side)
-    if phis is None:
-        phis = np.linspace(0.02, 0.49, 48)
-    phis = np.asarray(phis, dtype=float)
-    pair = sphere_pair(distance, box, radius)
-    force = np.empty((len(structures), phis.size))
-    phi_c = np.full(len(structures), np.nan)
-    for i, structure in enumerate(structures):
-        for j, phi_gas in enumerate(phis):
-            coeffs = hydro.HydroCoefficients.from_state(
-                float(phi_gas), alpha, collisional_noise=collisional_noise, dimensions=3
-            )
-            calc = SphereForceCalculator(coeffs, box, structure, options)
-            force[i, j] = calc.forces(pair, validate=j == 0, indices=[1], axes=["x"])[1, 0]
-        root = transition_density(
-            alpha, distance, structure, box, pair, options, collisional_noise, dimensions=3
-        )
-        phi_c[i] = np.nan if root is None else root
-    return xr.Dataset(
-        {
-            "force": (("structure", "phi"), force, FORCE_ATTRS),
-            "phi_c": (
-                "structure",
-                phi_c,
-                {"units": "1", "long_name": "volume fraction where the force changes sign"},
-            ),
-        },
-        coords={
-            "structure": _structure_coord(structures),
-            "phi": ("phi", phis, {"units": "1", "long_name": "volume fraction"}),
-        },
-        attrs=_attrs_3d(
-            _state_attrs(
-                None,
-                alpha,
-                box,
-                collisional_noise,
-                figure="3b in 3D",
-                distance=distance,
-                intruder_radius=radius,
-            ),  # fmt: skip
-            box_side,
-        ),
-    )
+def force_vs_phi_3d(*args, **kwargs) -> xr.Dataset:
+    """:func:`force_vs_phi` of two spheres against the volume fraction (Fig. 3b in 3D)."""
+    return force_vs_phi(*args, dimensions=3, **kwargs)
 
 
 def transition_diagram_3d(
