@@ -50,6 +50,12 @@ R = 1.0
 SIGMA = 2.0 * R
 """Disk diameter [R]."""
 
+GIVEN_POSITIONS_TOLERANCE = 1e-10
+"""Overlap [R] that given positions may have: a pair that has just collided sits
+at 2R less round-off (a few 1e-14 R at box sides of hundreds of R), and
+positions taken from a running simulation must be accepted back; the engine
+treats such a pair as touching."""
+
 DEFAULT_ELASTIC_THRESHOLD = 1e-3
 """Elastic threshold in units of the thermal speed sqrt(T_ref / m): collisions
 approaching slower than this are elastic.  A fraction ~ threshold^2 / 4 = 2.5e-7
@@ -548,10 +554,11 @@ class Simulation:
         self._state.pf[:, lay.X : lay.X + d] = positions
         kernels.cells.build_cells(self._state.engine_arrays())
         self._sort()
-        if user_positions and self.overlaps(tol=0.0):
+        if user_positions and self.overlaps(tol=GIVEN_POSITIONS_TOLERANCE):
             raise ValueError(
-                f"the given positions overlap ({self.overlaps(tol=0.0)} pairs closer "
-                "than 2R, or particles within R of an intruder)"
+                f"the given positions overlap "
+                f"({self.overlaps(tol=GIVEN_POSITIONS_TOLERANCE)} pairs closer than 2R, or "
+                f"particles within R of an intruder, by more than {GIVEN_POSITIONS_TOLERANCE:g} R)"
             )
         if melt:
             self._melt(rng_init)
