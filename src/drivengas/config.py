@@ -273,7 +273,7 @@ KEYS: tuple[Key, ...] = (
         "collisions per particle",
         "write a frame of the gas and the intruders to trajectory.gsd (GSD, HOOMD schema) "
         "every this many, rounded to whole steps of run.sample_every, in the measured run "
-        "(0: no trajectory; 2D only); at least run.sample_every, at most "
+        "(0: no trajectory); at least run.sample_every, at most "
         "run.collisions_per_particle",
         0.0,
         None,
@@ -610,11 +610,6 @@ def config_from_mapping(data: Mapping[str, Any]) -> Config:
                 f"run.structure_every = {every}: S(k), the maps, the local a2, the profiles "
                 "and g(r) are measured in two dimensions only; with system.dimensions = 3 it "
                 "must be 0"
-            )
-        if values["run.snapshot_every"] > 0:
-            raise ConfigError(
-                f"run.snapshot_every = {values['run.snapshot_every']:g}: trajectories are "
-                "written in two dimensions only; with system.dimensions = 3 it must be 0"
             )
     intruders = values["intruders"]
     alpha = values["system.alpha"]

@@ -116,7 +116,9 @@ def read_trajectory(
 
     See :func:`drivengas.trajectory.read_trajectory`: ``path`` is
     ``DIR/trajectory.gsd`` or ``DIR``; ``frames`` selects frames (an int, a
-    slice or a list; default all).
+    slice or a list; default all).  Positions and velocities are (frame,
+    particle, 3) in either dimension (z = 0 in 2D); the attribute
+    ``dimensions`` is 2 or 3 and ``box`` holds that many sides [R].
     """
     from drivengas.trajectory import read_trajectory as read
 

@@ -814,15 +814,16 @@ def local_temperature(
     box: Box,
     radius: float = LOCAL_TEMPERATURE_RADIUS,
 ) -> np.ndarray:
-    """Kinetic temperature of each disk's neighbourhood, m <|v - V|^2> / 2 [E] (2D).
+    """Kinetic temperature of each disk's neighbourhood, m <|v - V|^2> / d [E] (d = 2 or 3).
 
-    The mean is over the disks whose centres lie within ``radius`` [R] of the
-    disk's centre (periodic box; the disk itself included); V is the gas's
-    mean velocity, so that a drift of the whole gas does not count as heat.
+    The mean is over the disks (or spheres, in a 3D box) whose centres lie
+    within ``radius`` [R] of the particle's centre (periodic box; the
+    particle itself included); V is the gas's mean velocity, so that a drift
+    of the whole gas does not count as heat.
     """
     from scipy.spatial import cKDTree
 
-    sides = np.array([box.lx, box.ly])
+    sides = np.array(box.sides)
     xy = np.mod(positions, sides)
     xy[xy >= sides] = 0.0  # mod can round up to the side itself
     c = velocities - velocities.mean(axis=0)
@@ -832,7 +833,7 @@ def local_temperature(
     i, j = pairs[:, 0], pairs[:, 1]
     total = energy + np.bincount(i, energy[j], n) + np.bincount(j, energy[i], n)
     count = 1.0 + np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
-    return total / count
+    return (2.0 / len(sides)) * total / count  # energy per particle = d T / 2
 
 
 def snapshot_values(frame: xr.Dataset, color: str) -> tuple[np.ndarray | None, str]:

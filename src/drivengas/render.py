@@ -9,6 +9,13 @@ temporary file beside the output and rename it at the end: a file appears
 whole or not at all.  The state point of the title comes from the run's
 ``result.nc`` when the directory holds one (:func:`state_point`), else from
 the trajectory itself.
+
+A three-dimensional trajectory (spheres) is drawn as a section: the plane
+z = z0 (default the box's middle, Lz / 2) cuts each sphere whose centre lies
+within its radius of the plane in a disk, of radius sqrt(r^2 - (z - z0)^2),
+and those disks, gas and intruders, are drawn to scale (:func:`cut_section`,
+:func:`figure_section`).  Cross-sections of hard spheres never overlap, so
+the picture is as faithful as a 2D one; it shows about 2R / Lz of the gas.
 """
 
 from __future__ import annotations
@@ -18,11 +25,19 @@ import math
 import os
 import tempfile
 from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final, cast
 
 import numpy as np
 import xarray as xr
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.collections import EllipseCollection
+    from matplotlib.figure import Figure
+
+    from drivengas.geometry import Box, Disk
 
 MOVIE_FORMATS: Final = {".gif": "GIF (Pillow)", ".mp4": "MP4 (imageio-ffmpeg)"}
 """Movie file extensions and what writes them."""
@@ -108,6 +123,299 @@ def _with_state_point(frame: xr.Dataset, state: Mapping[str, float] | None) -> x
     return frame.assign_attrs(**state) if state else frame
 
 
+# -- sections of a three-dimensional frame ---------------------------------------------
+
+
+def is_3d(frame: xr.Dataset) -> bool:
+    """Whether ``frame`` (of :func:`drivengas.trajectory.read_trajectory`) is of spheres in 3D."""
+    return int(frame.attrs.get("dimensions", 2)) == 3
+
+
+def check_section_z(frame: xr.Dataset, z: float | None) -> float | None:
+    """The section's height [R] for ``frame``: ``z``, or Lz / 2 in 3D; None in 2D.
+
+    Raises
+    ------
+    RenderError
+        If ``z`` is given for a 2D trajectory, or lies outside [0, Lz].
+    """
+    if not is_3d(frame):
+        if z is not None:
+            raise RenderError(
+                f"--z = {z:g}: the trajectory is two-dimensional; --z picks the plane that "
+                "cuts a three-dimensional one (omit it)"
+            )
+        return None
+    lz = float(frame.attrs["box"][2])
+    if z is None:
+        return 0.5 * lz
+    if not (math.isfinite(z) and 0.0 <= z <= lz):
+        raise RenderError(f"--z = {z:g} must be in [0, Lz] = [0, {lz:g}] [R]")
+    return float(z)
+
+
+@dataclass(frozen=True)
+class Section:
+    """The disks that the plane z = ``z`` cuts out of the spheres of a 3D frame.
+
+    Attributes
+    ----------
+    z : float
+        Height of the plane [R], drivengas's frame (z in [0, Lz]).
+    box : Box
+        The plane's periodic box, Lx x Ly [R].
+    rows : numpy.ndarray
+        Indices (among the gas spheres) of the spheres the plane cuts.
+    xy : numpy.ndarray
+        (n, 2) their centres' x, y in [0, L) [R].
+    radius : numpy.ndarray
+        (n,) the radius of each cut, sqrt(R^2 - dz^2), dz the centre's
+        periodic distance from the plane [R].
+    intruders : list of (int, Disk)
+        The intruders the plane cuts: each one's index in the trajectory
+        (A = 0, B = 1, ...) and its cut as a disk [R].
+    """
+
+    z: float
+    box: Box
+    rows: np.ndarray
+    xy: np.ndarray
+    radius: np.ndarray
+    intruders: list[tuple[int, Disk]]
+
+
+def _cut(dz: np.ndarray, radius: np.ndarray | float) -> np.ndarray:
+    """Radius of a sphere's cut at distance ``dz`` from its centre; NaN where it misses [R]."""
+    squared = np.asarray(radius, dtype=float) ** 2 - dz * dz
+    return np.sqrt(np.where(squared > 0.0, squared, np.nan))
+
+
+def _periodic_dz(z: np.ndarray, z0: float, lz: float) -> np.ndarray:
+    dz = np.asarray(z, dtype=float) - z0
+    return dz - lz * np.round(dz / lz)
+
+
+def cut_section(frame: xr.Dataset, z: float | None = None) -> Section:
+    """The section of a 3D trajectory frame by the plane at height ``z`` [R] (default Lz / 2).
+
+    A sphere of radius r whose centre lies at periodic distance |dz| < r
+    from the plane is cut in a disk of radius sqrt(r^2 - dz^2) at its (x, y);
+    a sphere that touches the plane (|dz| = r) is not drawn.
+    """
+    from drivengas.geometry import Box, Disk
+    from drivengas.trajectory import GAS_DIAMETER, from_gsd_frame, spheres_of
+
+    z0 = check_section_z(frame, z)
+    if z0 is None:
+        raise RenderError("a section is of a three-dimensional trajectory; this one is 2D")
+    lx, ly, lz = (float(s) for s in frame.attrs["box"])
+    gas = frame["typeid"].values == 0
+    xyz = from_gsd_frame(frame["position"].values[gas], (lx, ly, lz))
+    radius = _cut(_periodic_dz(xyz[:, 2], z0, lz), 0.5 * GAS_DIAMETER)
+    rows = np.flatnonzero(np.isfinite(radius))
+    cuts = []
+    for i, body in enumerate(spheres_of(frame)):
+        r = float(_cut(_periodic_dz(np.array([body.z]), z0, lz), body.radius)[0])
+        if math.isfinite(r):
+            cuts.append((i, Disk(body.x, body.y, r)))
+    return Section(z0, Box(lx, ly), rows, xyz[rows, :2], radius[rows], cuts)
+
+
+def section_values(
+    frame: xr.Dataset, section: Section, color: str
+) -> tuple[np.ndarray | None, str]:
+    """Colour values of the cut spheres (:data:`drivengas.plot.SNAPSHOT_COLORS`) and their label.
+
+    ``"speed"``: |v| of the three components; ``"temperature"``: the local
+    temperature of each sphere's neighbourhood in 3D (the spheres within
+    :data:`~drivengas.plot.LOCAL_TEMPERATURE_RADIUS` of its centre, cut or
+    not; :func:`drivengas.plot.local_temperature`).  In sqrt(T_MF/m) and
+    T_MF when the frame knows ``t_mf``, else in sqrt(E/m) and E.
+    """
+    from drivengas.geometry import Box
+    from drivengas.plot import LOCAL_TEMPERATURE_RADIUS, SNAPSHOT_COLORS, local_temperature
+    from drivengas.trajectory import from_gsd_frame
+
+    if color not in SNAPSHOT_COLORS:
+        raise ValueError(f"color = {color!r} is not one of {', '.join(SNAPSHOT_COLORS)}")
+    if color == "none":
+        return None, ""
+    gas = frame["typeid"].values == 0
+    v = frame["velocity"].values[gas].astype(float)
+    t_mf = frame.attrs.get("t_mf")
+    unit = 1.0 if t_mf is None else float(t_mf)
+    energy = "E" if t_mf is None else r"T_{\rm MF}"
+    if color == "speed":
+        speed = np.sqrt(np.sum(v * v, axis=1))[section.rows] / np.sqrt(unit)
+        return speed, rf"speed $|v|$ [$\sqrt{{{energy}/m}}$]"
+    sides = tuple(float(s) for s in frame.attrs["box"])
+    xyz = from_gsd_frame(frame["position"].values[gas], sides)
+    temperature = local_temperature(xyz, v, Box(*sides))[section.rows] / unit
+    label = rf"local $T$ (spheres within {LOCAL_TEMPERATURE_RADIUS:g} $R$) [${energy}$]"
+    return temperature, label
+
+
+def section_title(frame: xr.Dataset, section: Section) -> str:
+    """N, eta_gas, alpha, the time and the frame, then the plane and how many spheres it cuts."""
+    from drivengas.geometry import Box, phi_gas
+    from drivengas.trajectory import spheres_of
+
+    attrs = frame.attrs
+    n_gas = int(attrs.get("n_gas", int(np.sum(frame["typeid"].values == 0))))
+    eta = attrs.get("phi_gas")
+    if eta is None:
+        box = Box(*(float(s) for s in attrs["box"]))
+        eta = phi_gas(n_gas, box, spheres_of(frame))
+    t = float(frame["time"])
+    t_mf = attrs.get("t_mf")
+    if t_mf is None:
+        time_text = rf"$t$ = {t:.4g} $R\sqrt{{m/E}}$"
+    else:
+        time_text = rf"$t$ = {t * math.sqrt(float(t_mf)):.4g} $R\sqrt{{m/T_{{\rm MF}}}}$"
+    parts = [
+        f"$N$ = {n_gas}",
+        rf"$\eta_{{\rm gas}}$ = {float(eta):.4f}",
+        rf"$\alpha$ = {float(attrs['alpha']):g}" if "alpha" in attrs else None,
+        time_text,
+        f"frame {int(frame['frame'])}" if "frame" in frame.coords else None,
+    ]
+    plane = (
+        f"section at $z$ = {section.z:g} $R$ of {float(attrs['box'][2]):g}: "
+        f"the {len(section.rows)} spheres it cuts, to scale"
+    )
+    return ", ".join(p for p in parts if p is not None) + "\n" + plane
+
+
+def _section_disks(section: Section) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Offsets (periodic images included), diameters and index into the section's rows."""
+    from drivengas.plot import _periodic_images
+    from drivengas.trajectory import GAS_DIAMETER
+
+    offsets, index = _periodic_images(section.xy.reshape(-1, 2), section.box, 0.5 * GAS_DIAMETER)
+    return offsets, 2.0 * section.radius[index], index
+
+
+def plot_section(
+    frame: xr.Dataset,
+    ax: Axes | None = None,
+    z: float | None = None,
+    color: str = "speed",
+    norm: Any = None,
+    cmap: str = "viridis",
+) -> Axes:
+    """The section of a 3D trajectory frame by the plane at height ``z`` (:func:`cut_section`).
+
+    The cut disks of the gas spheres, coloured by ``color``
+    (:func:`section_values`), and of the intruders, grey and labelled A,
+    B, ... by their place in the trajectory, drawn to scale with their
+    periodic images in [0, Lx) x [0, Ly) [R], with a colour bar and a scale
+    bar, as :func:`drivengas.plot.plot_snapshot` draws a 2D frame.
+
+    Parameters
+    ----------
+    frame : xarray.Dataset
+        One frame of a 3D trajectory (:func:`drivengas.trajectory.read_trajectory`).
+    ax : Axes, optional
+        Where to draw (default a new figure's).
+    z : float, optional
+        Height of the plane [R] in [0, Lz] (default Lz / 2).
+    color : {"speed", "temperature", "none"}
+        What colours the gas.
+    norm : matplotlib.colors.Normalize, optional
+        Colour scale (default :func:`drivengas.plot.snapshot_norm` of this frame).
+    cmap : str
+        Colour map.
+
+    Returns
+    -------
+    Axes
+        With the gas collection's gid ``"gas"``, for updating it in place.
+    """
+    from matplotlib.collections import EllipseCollection
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle, Rectangle
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    from drivengas.geometry import label
+    from drivengas.plot import _scale_length, snapshot_norm
+
+    if ax is None:
+        ax = Figure(figsize=(5.0, 3.8), layout="constrained").add_subplot()
+    section = cut_section(frame, z)
+    box = section.box
+    values, value_label = section_values(frame, section, color)
+    offsets, diameters, index = _section_disks(section)
+    disks = EllipseCollection(
+        diameters, diameters, np.zeros(len(diameters)), units="xy", offsets=offsets,
+        offset_transform=ax.transData, linewidths=0.0, gid="gas",
+    )  # fmt: skip
+    if values is None:
+        disks.set_facecolor("tab:blue")
+    else:
+        if norm is None:
+            norm = snapshot_norm([values])
+        disks.set_array(values[index])
+        disks.set_cmap(cmap)
+        disks.set_norm(norm)
+    ax.add_collection(disks)
+    for i, cut in section.intruders:
+        for sx in (-box.lx, 0.0, box.lx):
+            for sy in (-box.ly, 0.0, box.ly):
+                ax.add_patch(
+                    Circle(
+                        (cut.x + sx, cut.y + sy), cut.radius,
+                        facecolor="0.55", edgecolor="k", linewidth=0.8, zorder=3,
+                    )
+                )  # fmt: skip
+        ax.text(cut.x, cut.y, label(i), color="white", ha="center", va="center", zorder=4)
+    ax.set_xlim(0, box.lx)
+    ax.set_ylim(0, box.ly)
+    ax.add_patch(Rectangle((0, 0), box.lx, box.ly, fill=False, edgecolor="k", linewidth=1.0))
+    if values is not None:
+        ax.figure.colorbar(disks, ax=ax, label=value_label, shrink=0.85, extend="max")
+    length = _scale_length(min(box.lx, box.ly))
+    ax.add_artist(
+        AnchoredSizeBar(
+            ax.transData, length, f"{length:g} $R$", "lower left", pad=0.4, borderpad=0.6,
+            sep=3, size_vertical=0.01 * box.ly, frameon=True,
+        )
+    )  # fmt: skip
+    ax.set_aspect("equal")
+    ax.set_xlabel(r"$x$ [$R$]")
+    ax.set_ylabel(r"$y$ [$R$]")
+    return ax
+
+
+def figure_section(
+    frame: xr.Dataset,
+    z: float | None = None,
+    color: str = "speed",
+    norm: Any = None,
+    title: str | None = None,
+) -> Figure:
+    """A 3D frame's section (:func:`plot_section`), titled with the state point and the plane."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 5.6), layout="constrained")
+    ax = plot_section(frame, ax=fig.add_subplot(), z=z, color=color, norm=norm)
+    if title is None:
+        title = section_title(frame, cut_section(frame, z))
+    ax.set_title(title, fontsize="medium")
+    return fig
+
+
+def figure_frame(
+    frame: xr.Dataset, color: str = "speed", norm: Any = None, z: float | None = None
+) -> Figure:
+    """A 2D frame (:func:`drivengas.plot.figure_snapshot`) or a 3D one's section at ``z``."""
+    from drivengas.plot import figure_snapshot
+
+    if is_3d(frame):
+        return figure_section(frame, z=z, color=color, norm=norm)
+    check_section_z(frame, z)
+    return figure_snapshot(frame, color=color, norm=norm)
+
+
 def snapshot_dpi(frame: xr.Dataset, width: float = MOVIE_SIZE[0]) -> float:
     """Raster resolution that gives a disk at least about 2 pixels across, 150-600 dpi."""
     side = float(max(frame.attrs["box"][:2]))
@@ -137,8 +445,12 @@ def render_snapshot(
     frame: int = -1,
     color: str = "speed",
     state: Mapping[str, float] | None = None,
+    z: float | None = None,
 ) -> Path:
     """Draw frame ``frame`` of ``trajectory`` to the image ``out`` (format from its extension).
+
+    A 2D trajectory is drawn whole; a 3D one as its section by the plane at
+    height ``z`` (:func:`figure_section`).
 
     Parameters
     ----------
@@ -152,14 +464,22 @@ def render_snapshot(
         What colours the disks (:func:`drivengas.plot.snapshot_values`).
     state : mapping, optional
         State point for the title (:func:`state_point`).
+    z : float, optional
+        Of a 3D trajectory: the height of the section's plane [R] in [0, Lz]
+        (default Lz / 2); not for a 2D one.
+
+    Raises
+    ------
+    RenderError
+        If ``out`` has a format matplotlib does not write, or ``z`` is out of
+        place (:func:`check_section_z`).
     """
-    from drivengas.plot import figure_snapshot
     from drivengas.trajectory import read_trajectory
 
     out = Path(out)
     fmt = check_image_path(out)
     snapshot = _with_state_point(read_trajectory(trajectory, frames=frame), state)
-    fig = figure_snapshot(snapshot, color=color)
+    fig = figure_frame(snapshot, color=color, z=z)
     with atomic_output(out) as tmp:
         fig.savefig(tmp, format=fmt, dpi=snapshot_dpi(snapshot))
     return out
@@ -170,20 +490,20 @@ class _MovieFrames:
 
     Everything else (axes, ticks, colour bar: most of the drawing time) is
     rendered once into a background that each frame starts from; the
-    disks are moved and recoloured in place, then what lies above them
-    (intruders, labels, box, scale bar) and the title are drawn again.
+    disks are moved and recoloured in place (and, in a 3D section, resized
+    to each frame's cuts), then what lies above them (intruders, labels,
+    box, scale bar) and the title are drawn again.
     """
 
-    def __init__(self, first: xr.Dataset, color: str, norm: Any) -> None:
+    def __init__(self, first: xr.Dataset, color: str, norm: Any, z: float | None = None) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.offsetbox import AnchoredOffsetbox
         from matplotlib.patches import Patch
         from matplotlib.text import Text
 
-        from drivengas.plot import figure_snapshot
-
         self.color = color
-        self.fig = figure_snapshot(first, color=color, norm=norm)
+        self.z = check_section_z(first, z)
+        self.fig = figure_frame(first, color=color, norm=norm, z=z)
         self.fig.set_size_inches(*MOVIE_SIZE)
         self.fig.set_dpi(MOVIE_DPI)
         self.canvas = FigureCanvasAgg(self.fig)
@@ -223,13 +543,24 @@ class _MovieFrames:
         )
         from drivengas.trajectory import GAS_DIAMETER
 
-        xy, _ = _gas(frame)
-        offsets, index = _periodic_images(xy, _frame_box(frame), 0.5 * GAS_DIAMETER)
+        if self.z is None:
+            xy, _ = _gas(frame)
+            offsets, index = _periodic_images(xy, _frame_box(frame), 0.5 * GAS_DIAMETER)
+            values, _ = snapshot_values(frame, self.color)
+            title = snapshot_title(frame)
+        else:
+            section = cut_section(frame, self.z)
+            offsets, diameters, index = _section_disks(section)
+            disks = cast("EllipseCollection", self.disks)  # plot_section's gas collection
+            disks.set_widths(diameters)
+            disks.set_heights(diameters)
+            disks.set_angles(np.zeros(len(diameters)))
+            values, _ = section_values(frame, section, self.color)
+            title = section_title(frame, section)
         self.disks.set_offsets(offsets)
-        values, _ = snapshot_values(frame, self.color)
         if values is not None:
             self.disks.set_array(values[index])
-        self.title.set_text(snapshot_title(frame))
+        self.title.set_text(title)
         self.canvas.restore_region(self.background)
         self.ax.draw_artist(self.disks)
         for artist in self.above:
@@ -238,16 +569,30 @@ class _MovieFrames:
         return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
 
 
-def movie_norm(reader: Any, color: str, state: Mapping[str, float] | None = None) -> Any:
-    """One colour scale for every frame, from :data:`NORM_SAMPLE_FRAMES` frames spread evenly."""
-    from drivengas.plot import snapshot_norm, snapshot_values
+def _frame_values(frame: xr.Dataset, color: str, z: float | None) -> np.ndarray | None:
+    """The colour values of a 2D frame's disks or of a 3D frame's cut spheres."""
+    from drivengas.plot import snapshot_values
+
+    if is_3d(frame):
+        return section_values(frame, cut_section(frame, z), color)[0]
+    return snapshot_values(frame, color)[0]
+
+
+def movie_norm(
+    reader: Any, color: str, state: Mapping[str, float] | None = None, z: float | None = None
+) -> Any:
+    """One colour scale for every frame, from :data:`NORM_SAMPLE_FRAMES` frames spread evenly.
+
+    Of a 3D trajectory, from the spheres that the plane at height ``z`` cuts.
+    """
+    from drivengas.plot import snapshot_norm
 
     if color == "none":
         return None
     n = len(reader)
     spread = max(NORM_SAMPLE_FRAMES - 1, 1)
     picks = sorted({round(i * (n - 1) / spread) for i in range(NORM_SAMPLE_FRAMES)})
-    samples = [snapshot_values(_with_state_point(reader.read(i), state), color)[0] for i in picks]
+    samples = [_frame_values(_with_state_point(reader.read(i), state), color, z) for i in picks]
     return snapshot_norm([s for s in samples if s is not None])
 
 
@@ -258,6 +603,7 @@ def render_movie(
     color: str = "speed",
     state: Mapping[str, float] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    z: float | None = None,
 ) -> Path:
     """A movie of every frame of ``trajectory``: ``.gif`` (Pillow) or ``.mp4`` (imageio-ffmpeg).
 
@@ -276,6 +622,9 @@ def render_movie(
         State point for the titles (:func:`state_point`).
     progress : callable, optional
         Called as ``progress(done, total)`` after each frame.
+    z : float, optional
+        Of a 3D trajectory: the height of the section's plane [R] in [0, Lz]
+        (default Lz / 2), the same in every frame; not for a 2D one.
 
     Notes
     -----
@@ -290,10 +639,12 @@ def render_movie(
     fmt = check_movie_path(out)
     if not (math.isfinite(fps) and fps > 0):
         raise RenderError(f"--fps = {fps:g} must be > 0 (frames per second)")
+    with TrajectoryReader(trajectory) as reader:
+        check_section_z(reader.read(0), z)  # before a temporary file exists
     with TrajectoryReader(trajectory) as reader, atomic_output(out) as tmp:
         total = len(reader)
-        norm = movie_norm(reader, color, state)
-        painter = _MovieFrames(_with_state_point(reader.read(0), state), color, norm)
+        norm = movie_norm(reader, color, state, z)
+        painter = _MovieFrames(_with_state_point(reader.read(0), state), color, norm, z)
         frames = (painter.draw(_with_state_point(reader.read(i), state)) for i in range(total))
 
         def counted() -> Iterator[np.ndarray]:

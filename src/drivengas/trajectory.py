@@ -10,48 +10,53 @@ let a resumed run continue the file with each frame exactly once;
 What a frame holds (HOOMD schema 1.4, single precision, as every reader expects):
 
 ``configuration/box``
-    ``[Lx, Ly, 0, 0, 0, 0]`` [R]: a 2D box has Lz = 0, and
-    ``configuration/dimensions`` = 2.
+    ``[Lx, Ly, 0, 0, 0, 0]`` [R] and ``configuration/dimensions`` = 2 for a
+    box of disks (HOOMD's 2D box has Lz = 0); ``[Lx, Ly, Lz, 0, 0, 0]`` and
+    ``configuration/dimensions`` = 3 for a box of spheres.
 ``configuration/step``
-    Disk-disk collisions since the start of the run (equilibration included).
+    Gas-gas collisions since the start of the run (equilibration included).
 ``particles/N``, ``particles/typeid``, ``particles/types``
-    The N gas disks first (type ``gas``, in the engine's original particle
-    order), then the K intruders in the order of the configuration, each a
-    particle of an intruder type (below), so that a viewer shows them.
+    The N gas disks (or spheres) first (type ``gas``, in the engine's
+    original particle order), then the K intruders in the order of the
+    configuration, each a particle of an intruder type (below), so that a
+    viewer shows them.
 ``particles/position``
-    (N + K, 3) [R], z = 0, in the box frame GSD expects, centred at the
-    origin: x_gsd = x - Lx / 2 with drivengas's x in [0, Lx), so x_gsd in
-    [-Lx/2, Lx/2) (and y alike).  Single precision: about 1e-5 R in a box of
-    200 R.
+    (N + K, 3) [R] in the box frame GSD expects, centred at the origin:
+    x_gsd = x - Lx / 2 with drivengas's x in [0, Lx), so x_gsd in
+    [-Lx/2, Lx/2) (y alike, and z in a 3D box; z = 0 in a 2D one).  Single
+    precision: about 1e-5 R in a box of 200 R.
 ``particles/velocity``
-    (N + K, 3) [R / (R sqrt(m/E))] = [sqrt(E/m)], z = 0; intruders 0.
+    (N + K, 3) [R / (R sqrt(m/E))] = [sqrt(E/m)], z = 0 in a 2D box;
+    intruders 0.
 ``particles/diameter``
-    2R = 2 for the gas, 2 radius for a disk intruder, 2a for an ellipse (the
-    circle around it, for a viewer that ignores shapes) [R].
+    2R = 2 for the gas, 2 radius for a disk or sphere intruder, 2a for an
+    ellipse (the circle around it, for a viewer that ignores shapes) [R].
 ``particles/orientation``
     Quaternion (w, x, y, z) = (cos theta/2, 0, 0, sin theta/2) of a rotation
     by theta about z: an ellipse's major axis is at theta from x (written
-    only when there are ellipses; 1, 0, 0, 0 elsewhere).
+    only when there are ellipses; 1, 0, 0, 0 elsewhere, and spheres need none).
 ``particles/type_shapes``
     One shape per type (GSD's shape specification): ``Sphere`` of diameter
-    2R for the gas and 2 radius for disk intruders (a circle in a 2D box),
-    ``Ellipsoid`` with a, b the ellipse's semi-axes along its own x and y
-    and c = b (the axis out of the plane, which a 2D view does not show).
+    2R for the gas and 2 radius for disk and sphere intruders (a circle in
+    a 2D box), ``Ellipsoid`` with a, b the ellipse's semi-axes along its own
+    x and y and c = b (the axis out of the plane, which a 2D view does not
+    show).
 ``log/drivengas/time``
     Simulated time [R sqrt(m/E)], E the energy unit of ``system.temperature``.
 ``log/drivengas/collisions``
     The same count as ``configuration/step``, as a logged quantity.
 ``log/drivengas/temperature``
-    Kinetic temperature of the gas, m <|v - <v>|^2> / 2 [E].
+    Kinetic temperature of the gas, m <|v - <v>|^2> / d [E] in d = 2 or 3 dimensions.
 ``log/drivengas/<name>``
     In the first frame only (readers carry it to every frame): the state
     point the writer was given (``metadata``), such as ``phi_gas``,
     ``alpha`` and ``t_mf``.
 
-Intruder types: one per shape, ``disk_intruder`` and ``ellipse_intruder``,
-as long as all intruders of a shape have the same size; a type has one
-shape, so when they differ each size is its own type, named with its size
-(``disk_intruder_r10``, ``disk_intruder_r5``, ``ellipse_intruder_a10_b5``).
+Intruder types: one per shape, ``disk_intruder``, ``ellipse_intruder`` and
+``sphere_intruder``, as long as all intruders of a shape have the same size;
+a type has one shape, so when they differ each size is its own type, named
+with its size (``disk_intruder_r10``, ``disk_intruder_r5``,
+``ellipse_intruder_a10_b5``, ``sphere_intruder_r4``).
 
 Units: lengths in R, times in R sqrt(m/E), velocities in sqrt(E/m),
 temperatures in E, with E the energy unit of ``system.temperature``.
@@ -73,16 +78,16 @@ import numpy as np
 import xarray as xr
 
 from drivengas.analysis.velocity import peculiar_temperature
-from drivengas.geometry import Box, Disk, Ellipse, Intruder
+from drivengas.geometry import AnyIntruder, Box, Disk, Ellipse, Intruder, Sphere
 
 TRAJECTORY_NAME: Final = "trajectory.gsd"
 """The trajectory's file name in a run directory."""
 
 GAS_TYPE: Final = "gas"
-"""The particle type of the gas disks (type id 0)."""
+"""The particle type of the gas disks or spheres (type id 0)."""
 
 GAS_DIAMETER: Final = 2.0
-"""Diameter of a gas disk, 2R [R]."""
+"""Diameter of a gas disk or sphere, 2R [R]."""
 
 SCHEMA: Final = "hoomd"
 SCHEMA_VERSION: Final = (1, 4)
@@ -137,22 +142,22 @@ def _size_text(value: float) -> str:
     return f"{value:g}"
 
 
-def _intruder_key(body: Intruder) -> tuple[str, tuple[float, ...]]:
-    if isinstance(body, Disk):
-        return "disk", (float(body.radius),)
+def _intruder_key(body: AnyIntruder) -> tuple[str, tuple[float, ...]]:
+    if isinstance(body, Disk | Sphere):
+        return body.shape, (float(body.radius),)
     if isinstance(body, Ellipse):
         return "ellipse", (float(body.a), float(body.b))
-    raise TypeError(f"intruder is a {type(body).__name__}, not a Disk or Ellipse")
+    raise TypeError(f"intruder is a {type(body).__name__}, not a Disk, Ellipse or Sphere")
 
 
 def _shape_of(kind: str, size: tuple[float, ...]) -> dict[str, Any]:
-    if kind == "disk":
+    if kind in ("disk", "sphere"):
         return {"type": "Sphere", "diameter": 2.0 * size[0]}
     a, b = size
     return {"type": "Ellipsoid", "a": a, "b": b, "c": b}
 
 
-def intruder_types(intruders: Sequence[Intruder]) -> tuple[list[str], list[int], list[dict]]:
+def intruder_types(intruders: Sequence[AnyIntruder]) -> tuple[list[str], list[int], list[dict]]:
     """Type names, each intruder's type index and the types' shapes (module docstring).
 
     Returns
@@ -173,63 +178,79 @@ def intruder_types(intruders: Sequence[Intruder]) -> tuple[list[str], list[int],
     for kind, size in distinct:
         name = f"{kind}_intruder"
         if len(sizes_per_kind[kind]) > 1:
-            letters = ("r",) if kind == "disk" else ("a", "b")
+            letters = ("a", "b") if kind == "ellipse" else ("r",)
             parts = (f"{c}{_size_text(s)}" for c, s in zip(letters, size, strict=True))
             name += "_" + "_".join(parts)
         names.append(name)
     return names, [distinct.index(key) for key in keys], [_shape_of(*key) for key in distinct]
 
 
-def to_gsd_frame(xy: np.ndarray, box: tuple[float, float]) -> np.ndarray:
-    """Positions [R] in [0, L) (drivengas's frame) -> (n, 3) float32 in [-L/2, L/2), z = 0.
+def to_gsd_frame(xy: np.ndarray, box: Sequence[float]) -> np.ndarray:
+    """Positions [R] in [0, L) (drivengas's frame) -> (n, 3) float32 in [-L/2, L/2).
 
-    The shift is made in double precision; a value that single precision rounds
-    up to +L/2 is wrapped to -L/2, so that every coordinate lies in the half-open box.
+    ``box`` is (Lx, Ly) with (n, 2) positions (then z = 0) or (Lx, Ly, Lz)
+    with (n, 3) positions.  The shift is made in double precision; a value
+    that single precision rounds up to +L/2 is wrapped to -L/2, so that
+    every coordinate lies in the half-open box.
     """
-    lx, ly = box
-    xy = np.asarray(xy, dtype=float)
-    sides = np.array([lx, ly])
+    sides = np.array(box, dtype=float)
+    d = len(sides)
+    xy = np.asarray(xy, dtype=float).reshape(-1, d)
     if xy.size and (xy.min() < 0.0 or np.any(xy.max(axis=0) >= sides)):
         xy = np.mod(xy, sides)  # only when needed: a run's positions are wrapped already
     out = np.zeros((len(xy), 3), dtype=np.float32)
-    out[:, :2] = xy - 0.5 * sides
-    for axis, side in ((0, lx), (1, ly)):
+    out[:, :d] = xy - 0.5 * sides
+    for axis, side in enumerate(sides):
         column = out[:, axis]
         column[column >= np.float32(0.5 * side)] -= np.float32(side)
     return out
 
 
-def from_gsd_frame(position: np.ndarray, box: tuple[float, float]) -> np.ndarray:
-    """Inverse of :func:`to_gsd_frame`: (n, 2) float64 positions in [0, L) [R]."""
-    lx, ly = box
-    xy = np.asarray(position, dtype=float)[:, :2] + [0.5 * lx, 0.5 * ly]
-    return np.mod(xy, [lx, ly])
+def from_gsd_frame(position: np.ndarray, box: Sequence[float]) -> np.ndarray:
+    """Inverse of :func:`to_gsd_frame`: (n, d) float64 positions in [0, L) [R], d = len(box)."""
+    sides = np.array(box, dtype=float)
+    xy = np.asarray(position, dtype=float)[:, : len(sides)] + 0.5 * sides
+    return np.mod(xy, sides)
 
 
 @dataclass(frozen=True)
 class _Layout:
     """What stays fixed through a trajectory: box, intruders, types, shapes, sizes."""
 
-    box: tuple[float, float]
-    intruders: tuple[Intruder, ...]
+    box: tuple[float, ...]
+    intruders: tuple[AnyIntruder, ...]
     types: tuple[str, ...]
     intruder_typeid: np.ndarray
     type_shapes: tuple[dict, ...]
 
     @classmethod
-    def of(cls, box: Box | tuple[float, float], intruders: Iterable[Intruder]) -> _Layout:
-        sides = (float(box.lx), float(box.ly)) if isinstance(box, Box) else tuple(map(float, box))
-        if len(sides) != 2 or not all(math.isfinite(s) and s > 0 for s in sides):
-            raise ValueError(f"box = {box!r} must be a Box or (Lx, Ly) > 0 [R]")
+    def of(cls, box: Box | Sequence[float], intruders: Iterable[AnyIntruder]) -> _Layout:
+        sides = tuple(map(float, box.sides if isinstance(box, Box) else box))
+        if len(sides) not in (2, 3) or not all(math.isfinite(s) and s > 0 for s in sides):
+            raise ValueError(
+                f"box = {box!r} must be a Box, (Lx, Ly) or (Lx, Ly, Lz), sides > 0 [R]"
+            )
         bodies = tuple(intruders)
+        allowed = Sphere if len(sides) == 3 else Disk | Ellipse
+        for i, body in enumerate(bodies):
+            if not isinstance(body, allowed):
+                raise ValueError(
+                    f"intruder {i} is a {type(body).__name__}: a {len(sides)}D box holds "
+                    f"{'spheres' if len(sides) == 3 else 'disks and ellipses'}"
+                )
         names, index, shapes = intruder_types(bodies)
         return cls(
-            box=(sides[0], sides[1]),
+            box=sides,
             intruders=bodies,
             types=(GAS_TYPE, *names),
             intruder_typeid=np.array(index, dtype=np.uint32) + 1,
             type_shapes=({"type": "Sphere", "diameter": GAS_DIAMETER}, *shapes),
         )
+
+    @property
+    def dimensions(self) -> int:
+        """2 (disks) or 3 (spheres)."""
+        return len(self.box)
 
     @property
     def has_ellipses(self) -> bool:
@@ -240,10 +261,11 @@ class _Layout:
         k = len(self.intruders)
         diameter = np.full(n_gas + k, GAS_DIAMETER, dtype=np.float32)
         for i, body in enumerate(self.intruders):
-            diameter[n_gas + i] = 2.0 * (body.radius if isinstance(body, Disk) else body.a)
+            diameter[n_gas + i] = 2.0 * (body.a if isinstance(body, Ellipse) else body.radius)
+        box = [*self.box, 0.0][:3]  # HOOMD's 2D box has Lz = 0
         chunks: dict[str, np.ndarray] = {
-            "configuration/box": np.array([*self.box, 0, 0, 0, 0], dtype=np.float32),
-            "configuration/dimensions": np.array([2], dtype=np.uint8),
+            "configuration/box": np.array([*box, 0, 0, 0], dtype=np.float32),
+            "configuration/dimensions": np.array([self.dimensions], dtype=np.uint8),
             "particles/N": np.array([n_gas + k], dtype=np.uint32),
             "particles/types": _strings(self.types),
             "particles/typeid": np.concatenate(
@@ -262,7 +284,11 @@ class _Layout:
         return chunks
 
     def intruder_positions(self) -> np.ndarray:
-        return np.array([(b.x, b.y) for b in self.intruders], dtype=float).reshape(-1, 2)
+        d = self.dimensions
+        return np.array(
+            [(b.x, b.y, b.z) if isinstance(b, Sphere) else (b.x, b.y) for b in self.intruders],
+            dtype=float,
+        ).reshape(-1, d)
 
 
 def _strings(values: Sequence[str]) -> np.ndarray:
@@ -389,9 +415,10 @@ class TrajectoryWriter:
     ----------
     path : path-like
         The GSD file, or an existing directory (then ``DIR/trajectory.gsd``).
-    box : Box or (float, float)
-        The periodic box, sides (Lx, Ly) [R].
-    intruders : sequence of Disk or Ellipse
+    box : Box, (float, float) or (float, float, float)
+        The periodic box, sides (Lx, Ly) of a box of disks or (Lx, Ly, Lz)
+        of a box of spheres [R].
+    intruders : sequence of Disk or Ellipse, or of Sphere
         The fixed intruders (:mod:`drivengas.geometry`), positions in [0, L) [R].
     every : int
         Sampling period as an observable [steps of the run]; 0: never.
@@ -441,8 +468,8 @@ class TrajectoryWriter:
     def __init__(
         self,
         path: str | os.PathLike[str],
-        box: Box | tuple[float, float],
-        intruders: Iterable[Intruder] = (),
+        box: Box | Sequence[float],
+        intruders: Iterable[AnyIntruder] = (),
         *,
         every: int = 1,
         phase: str = "measurement",
@@ -583,12 +610,13 @@ class TrajectoryWriter:
         ----------
         source : Simulation or (positions, velocities)
             A :class:`~drivengas.md.simulation.Simulation` (or anything with
-            ``positions()`` and ``velocities()``), or two (N, 2) arrays:
-            positions [R] (any periodic image; wrapped) and velocities [sqrt(E/m)].
+            ``positions()`` and ``velocities()``), or two (N, d) arrays, d the
+            box's dimensions: positions [R] (any periodic image; wrapped) and
+            velocities [sqrt(E/m)].
         time : float, optional
             Simulated time [R sqrt(m/E)]; default ``source.time``.
         collisions : int, optional
-            Disk-disk collisions since the start; default the simulation's count.
+            Gas-gas collisions since the start; default the simulation's count.
         """
         if isinstance(source, tuple | list):
             positions, velocities = (np.asarray(a, dtype=float) for a in source)
@@ -598,11 +626,11 @@ class TrajectoryWriter:
             positions, velocities = source.positions(), source.velocities()
             time = float(source.time) if time is None else time
             collisions = _collisions_of(source) if collisions is None else collisions
-        n = positions.shape[0]
-        if positions.shape != (n, 2) or velocities.shape != (n, 2):
+        n, d = positions.shape[0], self.layout.dimensions
+        if positions.shape != (n, d) or velocities.shape != (n, d):
             raise ValueError(
-                f"positions and velocities must both be (N, 2), got {positions.shape} "
-                f"and {velocities.shape}"
+                f"positions and velocities must both be (N, {d}) in a {d}D box, got "
+                f"{positions.shape} and {velocities.shape}"
             )
         handle = self._handle(n)
         chunks: dict[str, np.ndarray] = {}
@@ -611,7 +639,7 @@ class TrajectoryWriter:
         k = len(self.layout.intruders)
         xy = np.concatenate([positions, self.layout.intruder_positions()]) if k else positions
         v = np.zeros((n + k, 3), dtype=np.float32)
-        v[:n, :2] = velocities
+        v[:n, :d] = velocities
         chunks["configuration/step"] = np.array([int(collisions)], dtype=np.uint64)
         chunks["particles/position"] = to_gsd_frame(xy, self.layout.box)
         chunks["particles/velocity"] = v
@@ -662,7 +690,8 @@ class TrajectoryWriter:
         if self._n_gas is None:
             self._n_gas = n_gas
         if n_gas != self._n_gas:
-            raise ValueError(f"the frame has {n_gas} gas disks, the trajectory {self._n_gas}")
+            gas = "disks" if self.layout.dimensions == 2 else "spheres"
+            raise ValueError(f"the frame has {n_gas} gas {gas}, the trajectory {self._n_gas}")
         return self._file
 
     def _open_for_resume(self) -> None:
@@ -700,20 +729,21 @@ class TrajectoryWriter:
     def _check_layout(self, handle: Any) -> None:
         n_total = int(handle.read_chunk(frame=0, name="particles/N")[0])
         box = handle.read_chunk(frame=0, name="configuration/box")
+        d = int(handle.read_chunk(frame=0, name="configuration/dimensions")[0])
         types = tuple(_decode_strings(handle.read_chunk(frame=0, name="particles/types")))
         self._n_gas = n_total - len(self.layout.intruders)
-        same_box = np.allclose(box[:2], self.layout.box, rtol=1e-6)
+        same_box = d == self.layout.dimensions and np.allclose(box[:d], self.layout.box, rtol=1e-6)
         if not same_box or types != self.layout.types or self._n_gas < 0:
             raise TrajectoryError(
                 f"{str(self.path)!r} is the trajectory of another system (box "
-                f"{box[0]:g} x {box[1]:g}, types {', '.join(types)}; this run: "
-                f"{self.layout.box[0]:g} x {self.layout.box[1]:g}, "
+                f"{' x '.join(f'{s:g}' for s in box[:d])}, types {', '.join(types)}; "
+                f"this run: {' x '.join(f'{s:g}' for s in self.layout.box)}, "
                 f"{', '.join(self.layout.types)}): move it away"
             )
 
 
 def _collisions_of(sim: Any) -> int:
-    """Disk-disk collisions of ``sim`` since its start (the engine's counter)."""
+    """Gas-gas collisions of ``sim`` since its start (the engine's counter)."""
     from drivengas.md._kernels import layout as k
 
     return int(sim.state.counters[k.C_PP])
@@ -802,7 +832,12 @@ class TrajectoryReader:
         self._typeid = first["particles/typeid"].astype(np.int64)
         self._diameter = first["particles/diameter"].astype(np.float32)
         self._shapes = [json.loads(s) for s in _decode_strings(first["particles/type_shapes"])]
-        self._box = [float(first["configuration/box"][0]), float(first["configuration/box"][1])]
+        self._dimensions = int(first["configuration/dimensions"][0])
+        if self._dimensions not in (2, 3):
+            raise TrajectoryError(
+                f"{str(self.path)!r} has configuration/dimensions = {self._dimensions}, not 2 or 3"
+            )
+        self._box = [float(s) for s in first["configuration/box"][: self._dimensions]]
         self._orientation = (
             handle.read_chunk(frame=0, name="particles/orientation")
             if handle.chunk_exists(frame=0, name="particles/orientation")
@@ -889,13 +924,13 @@ class TrajectoryReader:
             "collisions": (
                 ("frame",),
                 collisions,
-                {"units": "1", "long_name": "disk-disk collisions since the start"},
+                {"units": "1", "long_name": "gas-gas collisions since the start"},
             ),
             "type": (("particle",), np.array([self._types[t] for t in self._typeid])),
         }
         attrs = {
             "box": np.array(self._box),
-            "dimensions": 2,
+            "dimensions": self._dimensions,
             "types": list(self._types),
             "type_shapes": json.dumps(self._shapes),
             "n_gas": int(np.sum(self._typeid == 0)),
@@ -925,13 +960,15 @@ def read_trajectory(
     Returns
     -------
     xarray.Dataset
-        Dimensions ``frame``, ``particle`` (gas disks first, then intruders)
-        and ``xyz``; variables ``position`` [R] (centred box frame, x in
-        [-Lx/2, Lx/2)), ``velocity`` [sqrt(E/m)], ``typeid``, ``diameter``
-        [R], ``orientation`` (quaternion, when there are ellipses) and the
-        per-frame ``temperature`` [E]; coordinates ``time`` [R sqrt(m/E)],
+        Dimensions ``frame``, ``particle`` (gas disks or spheres first, then
+        intruders) and ``xyz``; variables ``position`` [R] (centred box
+        frame, x in [-Lx/2, Lx/2); z = 0 in a 2D box), ``velocity``
+        [sqrt(E/m)], ``typeid``, ``diameter`` [R], ``orientation``
+        (quaternion, when there are ellipses) and the per-frame
+        ``temperature`` [E]; coordinates ``time`` [R sqrt(m/E)],
         ``collisions``, ``type`` (each particle's type name); attributes
-        ``box`` = [Lx, Ly] [R], ``dimensions``, ``types``, ``type_shapes``
+        ``box`` = [Lx, Ly] or, in 3D, [Lx, Ly, Lz] [R], ``dimensions`` (2
+        or 3, the file's ``configuration/dimensions``), ``types``, ``type_shapes``
         (JSON), ``n_gas``, ``frames_incomplete`` (frames in the file past
         the complete ones, which are not read) and the state point's
         ``log/drivengas/`` values (``phi_gas``, ``alpha``, ``t_mf`` [E], ...).
@@ -948,17 +985,46 @@ def read_trajectory(
         return reader.read(frames)
 
 
-def intruders_of(frame: xr.Dataset) -> list[Intruder]:
-    """The intruders of a trajectory frame as :mod:`drivengas.geometry` shapes, in [0, L)."""
-    box = (float(frame.attrs["box"][0]), float(frame.attrs["box"][1]))
-    shapes = json.loads(frame.attrs["type_shapes"])
+def _intruder_rows(frame: xr.Dataset) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+    """The intruders' rows, their centres in [0, L) [R] and the types' shapes."""
+    box = [float(s) for s in frame.attrs["box"]]
+    rows = np.flatnonzero(frame["typeid"].values != 0)
+    centres = from_gsd_frame(frame["position"].values[rows], box)
+    return rows, centres, json.loads(frame.attrs["type_shapes"])
+
+
+def spheres_of(frame: xr.Dataset) -> list[Sphere]:
+    """The intruders of a 3D trajectory frame as :class:`~drivengas.geometry.Sphere`, in [0, L).
+
+    Raises
+    ------
+    TrajectoryError
+        If the frame is two-dimensional (:func:`intruders_of`).
+    """
+    if int(frame.attrs["dimensions"]) != 3:
+        raise TrajectoryError("a 2D frame's intruders are disks and ellipses: intruders_of(frame)")
+    rows, centres, shapes = _intruder_rows(frame)
     typeid = frame["typeid"].values
-    rows = np.flatnonzero(typeid != 0)
-    if rows.size == 0:
-        return []
-    xy = from_gsd_frame(frame["position"].values[rows], box)
+    return [
+        Sphere(float(x), float(y), float(z), 0.5 * float(shapes[int(typeid[row])]["diameter"]))
+        for row, (x, y, z) in zip(rows, centres, strict=True)
+    ]
+
+
+def intruders_of(frame: xr.Dataset) -> list[Intruder]:
+    """The intruders of a 2D trajectory frame as :mod:`drivengas.geometry` shapes, in [0, L).
+
+    Raises
+    ------
+    TrajectoryError
+        If the frame is three-dimensional (:func:`spheres_of`).
+    """
+    if int(frame.attrs.get("dimensions", 2)) != 2:
+        raise TrajectoryError("a 3D frame's intruders are spheres: spheres_of(frame)")
+    rows, centres, shapes = _intruder_rows(frame)
+    typeid = frame["typeid"].values
     out: list[Intruder] = []
-    for row, (x, y) in zip(rows, xy, strict=True):
+    for row, (x, y) in zip(rows, centres, strict=True):
         shape = shapes[int(typeid[row])]
         if shape.get("type") == "Ellipsoid":
             w, _, _, z = (float(c) for c in frame["orientation"].values[row])

@@ -76,7 +76,6 @@ def test_a_3d_configuration_round_trips_through_toml(tmp_path):
         (["system.phi=0.495"], ["system.phi = 0.495", "0.49", "freeze", "Hoover"]),
         (["system.n_particles=20000"], ["system.n_particles = 20000", "0.49", "at most"]),
         (["run.structure_every=10"], ["run.structure_every = 10", "must be 0"]),
-        (["run.snapshot_every=10"], ["run.snapshot_every = 10", "must be 0"]),
         (['intruders=[{shape="sphere", x=5, y=5, z=45, radius=2}]'], ["intruders[0].z = 45"]),
         (['intruders=[{shape="sphere", x=5, y=5, radius=2}]'], ["intruders[0].z is missing"]),
     ],

@@ -111,7 +111,7 @@ def render_command(
             "--color",
             metavar="[speed|temperature|none]",
             help="Colour of the disks: speed |v|, local temperature (the kinetic temperature "
-            "of the disks within 5 R of each disk), or none.",
+            "of the disks within 5 R of each disk; in 3D of the spheres within 5 R), or none.",
         ),
     ] = "speed",
     out: Annotated[
@@ -132,22 +132,36 @@ def render_command(
         ),
     ] = None,
     fps: Annotated[float, typer.Option("--fps", help="Frames per second of --movie.")] = 20.0,
+    z: Annotated[
+        float | None,
+        typer.Option(
+            "--z",
+            help="A 3D trajectory is drawn as its section by the plane at this height z "
+            "[R], in [0, Lz]: the spheres it cuts, as the disks it cuts them in.  "
+            "[default: Lz/2, the box's middle]",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Draw the gas disks and the intruders of a run to scale, from DIR/trajectory.gsd.
 
     A picture of one frame (--out), or a movie of them all (--movie), coloured
     by speed or local temperature, titled with the state point (from
     DIR/result.nc when there is one) and the time.  Frames are written by a run
-    with run.snapshot_every > 0.
+    with run.snapshot_every > 0.  A run of spheres (system.dimensions = 3) is
+    drawn as a section: the plane z = --z (default the box's middle) cuts the
+    spheres within one radius of it in disks, drawn to scale, and the title
+    says where the plane lies and how many spheres it cuts.
     """
     from drivengas.render import (
         check_image_path,
         check_movie_path,
+        check_section_z,
         render_movie,
         render_snapshot,
         state_point,
     )
-    from drivengas.trajectory import count_frames
+    from drivengas.trajectory import TrajectoryReader, count_frames
 
     with user_errors():
         if color not in COLORS:
@@ -165,6 +179,8 @@ def render_command(
             out = run_dir / "snapshot.png" if out is None else out
             check_image_path(out)
         frames = count_frames(path)
+        with TrajectoryReader(path) as reader:
+            check_section_z(reader.read(0), z)
         if frame is not None and not -frames <= frame < frames:
             raise UsageError(
                 f"--frame = {frame} is outside the {frames} frames of {str(path)!r} "
@@ -173,10 +189,10 @@ def render_command(
         state = state_point(run_dir)
     if movie is not None:
         with movie_progress(frames) as progress:
-            render_movie(path, movie, fps=fps, color=color, state=state, progress=progress)
+            render_movie(path, movie, fps=fps, color=color, state=state, progress=progress, z=z)
         typer.echo(f"wrote {movie} ({frames} frames at {fps:g} per second)")
         return
     assert out is not None
     index = frames - 1 if frame is None else frame % frames
-    render_snapshot(path, out, frame=index, color=color, state=state)
+    render_snapshot(path, out, frame=index, color=color, state=state, z=z)
     typer.echo(f"wrote {out} (frame {index} of {frames})")
