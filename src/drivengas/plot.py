@@ -963,8 +963,6 @@ def plot_snapshot(
         With the gas collection's gid ``"gas"``, for updating it in place.
     """
     from matplotlib.collections import EllipseCollection
-    from matplotlib.patches import Rectangle
-    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
     from drivengas.trajectory import GAS_DIAMETER, intruders_of
 
@@ -977,16 +975,27 @@ def plot_snapshot(
         GAS_DIAMETER, GAS_DIAMETER, 0.0, units="xy", offsets=offsets,
         offset_transform=ax.transData, linewidths=0.0, gid="gas",
     )  # fmt: skip
-    if values is None:
-        disks.set_facecolor("tab:blue")
-    else:
-        if norm is None:
-            norm = snapshot_norm([values])
-        disks.set_array(values[index])
-        disks.set_cmap(cmap)
-        disks.set_norm(norm)
+    colour_disks(disks, values, index, norm, cmap)
     ax.add_collection(disks)
     _draw_intruders(ax, box, intruders_of(frame))
+    return finish_frame_axes(ax, box, disks, values, label)
+
+
+def colour_disks(disks: Any, values: Any, index: Any, norm: Any, cmap: str) -> None:
+    """Colour a frame's disk collection by ``values[index]`` (one colour if ``values`` is None)."""
+    if values is None:
+        disks.set_facecolor("tab:blue")
+        return
+    disks.set_array(values[index])
+    disks.set_cmap(cmap)
+    disks.set_norm(snapshot_norm([values]) if norm is None else norm)
+
+
+def finish_frame_axes(ax: Axes, box: Any, disks: Any, values: Any, label: str) -> Axes:
+    """The frame of a snapshot: the box's outline, the colour bar, a scale bar, equal axes in R."""
+    from matplotlib.patches import Rectangle
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
     ax.add_patch(Rectangle((0, 0), box.lx, box.ly, fill=False, edgecolor="k", linewidth=1.0))
     if values is not None:
         ax.figure.colorbar(disks, ax=ax, label=label, shrink=0.85, extend="max")

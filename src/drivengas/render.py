@@ -333,11 +333,10 @@ def plot_section(
     """
     from matplotlib.collections import EllipseCollection
     from matplotlib.figure import Figure
-    from matplotlib.patches import Circle, Rectangle
-    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+    from matplotlib.patches import Circle
 
     from drivengas.geometry import label
-    from drivengas.plot import _scale_length, snapshot_norm
+    from drivengas.plot import colour_disks, finish_frame_axes
 
     if ax is None:
         ax = Figure(figsize=(5.0, 3.8), layout="constrained").add_subplot()
@@ -349,14 +348,7 @@ def plot_section(
         diameters, diameters, np.zeros(len(diameters)), units="xy", offsets=offsets,
         offset_transform=ax.transData, linewidths=0.0, gid="gas",
     )  # fmt: skip
-    if values is None:
-        disks.set_facecolor("tab:blue")
-    else:
-        if norm is None:
-            norm = snapshot_norm([values])
-        disks.set_array(values[index])
-        disks.set_cmap(cmap)
-        disks.set_norm(norm)
+    colour_disks(disks, values, index, norm, cmap)
     ax.add_collection(disks)
     for i, cut in section.intruders:
         for sx in (-box.lx, 0.0, box.lx):
@@ -370,20 +362,7 @@ def plot_section(
         ax.text(cut.x, cut.y, label(i), color="white", ha="center", va="center", zorder=4)
     ax.set_xlim(0, box.lx)
     ax.set_ylim(0, box.ly)
-    ax.add_patch(Rectangle((0, 0), box.lx, box.ly, fill=False, edgecolor="k", linewidth=1.0))
-    if values is not None:
-        ax.figure.colorbar(disks, ax=ax, label=value_label, shrink=0.85, extend="max")
-    length = _scale_length(min(box.lx, box.ly))
-    ax.add_artist(
-        AnchoredSizeBar(
-            ax.transData, length, f"{length:g} $R$", "lower left", pad=0.4, borderpad=0.6,
-            sep=3, size_vertical=0.01 * box.ly, frameon=True,
-        )
-    )  # fmt: skip
-    ax.set_aspect("equal")
-    ax.set_xlabel(r"$x$ [$R$]")
-    ax.set_ylabel(r"$y$ [$R$]")
-    return ax
+    return finish_frame_axes(ax, box, disks, values, value_label)
 
 
 def figure_section(
