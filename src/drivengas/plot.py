@@ -908,10 +908,20 @@ def snapshot_title(frame: xr.Dataset) -> str:
     from drivengas.trajectory import intruders_of
 
     attrs = frame.attrs
-    n_gas = int(attrs.get("n_gas", int(np.sum(frame["typeid"].values == 0))))
     phi = attrs.get("phi_gas")
     if phi is None:
-        phi = phi_gas(n_gas, _frame_box(frame), intruders_of(frame))
+        phi = phi_gas(frame_gas_count(frame), _frame_box(frame), intruders_of(frame))
+    return frame_state_line(frame, float(phi), r"\phi")
+
+
+def frame_gas_count(frame: xr.Dataset) -> int:
+    """The number of gas particles of a trajectory frame (its attribute, else type 0's count)."""
+    return int(frame.attrs.get("n_gas", int(np.sum(frame["typeid"].values == 0))))
+
+
+def frame_state_line(frame: xr.Dataset, fraction: float, symbol: str) -> str:
+    """N, the gas's packing fraction (LaTeX ``symbol``), alpha, the time and the frame, one line."""
+    attrs = frame.attrs
     t = float(frame["time"])
     t_mf = attrs.get("t_mf")
     if t_mf is None:
@@ -919,8 +929,8 @@ def snapshot_title(frame: xr.Dataset) -> str:
     else:
         time_text = rf"$t$ = {t * math.sqrt(float(t_mf)):.4g} $R\sqrt{{m/T_{{\rm MF}}}}$"
     parts = [
-        f"$N$ = {n_gas}",
-        rf"$\phi_{{\rm gas}}$ = {float(phi):.4f}",
+        f"$N$ = {frame_gas_count(frame)}",
+        rf"${symbol}_{{\rm gas}}$ = {fraction:.4f}",
         rf"$\alpha$ = {float(attrs['alpha']):g}" if "alpha" in attrs else None,
         time_text,
         f"frame {int(frame['frame'])}" if "frame" in frame.coords else None,

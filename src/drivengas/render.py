@@ -258,32 +258,19 @@ def section_values(
 def section_title(frame: xr.Dataset, section: Section) -> str:
     """N, eta_gas, alpha, the time and the frame, then the plane and how many spheres it cuts."""
     from drivengas.geometry import Box, phi_gas
+    from drivengas.plot import frame_gas_count, frame_state_line
     from drivengas.trajectory import spheres_of
 
     attrs = frame.attrs
-    n_gas = int(attrs.get("n_gas", int(np.sum(frame["typeid"].values == 0))))
     eta = attrs.get("phi_gas")
     if eta is None:
         box = Box(*(float(s) for s in attrs["box"]))
-        eta = phi_gas(n_gas, box, spheres_of(frame))
-    t = float(frame["time"])
-    t_mf = attrs.get("t_mf")
-    if t_mf is None:
-        time_text = rf"$t$ = {t:.4g} $R\sqrt{{m/E}}$"
-    else:
-        time_text = rf"$t$ = {t * math.sqrt(float(t_mf)):.4g} $R\sqrt{{m/T_{{\rm MF}}}}$"
-    parts = [
-        f"$N$ = {n_gas}",
-        rf"$\eta_{{\rm gas}}$ = {float(eta):.4f}",
-        rf"$\alpha$ = {float(attrs['alpha']):g}" if "alpha" in attrs else None,
-        time_text,
-        f"frame {int(frame['frame'])}" if "frame" in frame.coords else None,
-    ]
+        eta = phi_gas(frame_gas_count(frame), box, spheres_of(frame))
     plane = (
         f"section at $z$ = {section.z:g} $R$ of {float(attrs['box'][2]):g}: "
         f"the {len(section.rows)} spheres it cuts, to scale"
     )
-    return ", ".join(p for p in parts if p is not None) + "\n" + plane
+    return frame_state_line(frame, float(eta), r"\eta") + "\n" + plane
 
 
 def _section_disks(section: Section) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

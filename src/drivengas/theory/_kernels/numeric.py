@@ -1,7 +1,8 @@
 """Small numerical helpers that the surface integrals in two and three dimensions share.
 
 Contract: :func:`floor_mod` and :func:`sign` are NumPy's ``%`` and
-``np.sign`` for one float; :func:`brent_advance` is one step of SciPy's
+``np.sign`` for one float; :func:`halve_unconverged` splits the pieces of
+an adaptive quadrature that have not converged; :func:`brent_advance` is one step of SciPy's
 ``brentq`` on a state the caller keeps, so that every caller roots its
 own function with the same iteration, step for step::
 
@@ -120,3 +121,24 @@ def brent_advance(state: np.ndarray) -> tuple[bool, float]:
     state[F_PRE], state[F_BLK] = fpre, fblk
     state[S_PRE], state[S_CUR] = spre, scur
     return False, xcur
+
+
+@jit
+def halve_unconverged(
+    pieces: np.ndarray, done: np.ndarray, n_pieces: int, n_left: int
+) -> np.ndarray:
+    """The halves of the ``n_left`` pieces of ``pieces[:n_pieces]`` (rows [a, b]) not ``done``.
+
+    Row m is the first half of the m-th unconverged piece, row n_left + m its
+    second half.
+    """
+    halves = np.empty((2 * n_left, 2))
+    m = 0
+    for p in range(n_pieces):
+        if not done[p]:
+            a, b = pieces[p, 0], pieces[p, 1]
+            mid = 0.5 * (a + b)
+            halves[m, 0], halves[m, 1] = a, mid
+            halves[n_left + m, 0], halves[n_left + m, 1] = mid, b
+            m += 1
+    return halves

@@ -25,6 +25,7 @@ from drivengas.theory._kernels.numeric import (
     brent_advance,
     brent_state,
     floor_mod,
+    halve_unconverged,
     sign,
 )
 from drivengas.theory._kernels.pressure import K_MAX, pressures
@@ -400,16 +401,7 @@ def axis_force(
                 n_left += 1
         if n_left == 0:
             break
-        halves = np.empty((2 * n_left, 2))
-        m = 0
-        for p in range(pieces.shape[0]):
-            if not done[p]:
-                a, b = pieces[p, 0], pieces[p, 1]
-                mid = 0.5 * (a + b)
-                halves[m, 0], halves[m, 1] = a, mid
-                halves[n_left + m, 0], halves[n_left + m, 1] = mid, b
-                m += 1
-        pieces = halves
+        pieces = halve_unconverged(pieces, done, pieces.shape[0], n_left)
         free = _evaluate(bodies, index, axis, length, image_of, shift, n_images, pieces, sin_t)
     return total
 

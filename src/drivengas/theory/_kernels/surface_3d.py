@@ -32,6 +32,7 @@ from drivengas.theory._kernels.numeric import (
     brent_advance,
     brent_state,
     floor_mod,
+    halve_unconverged,
     sign,
 )
 from drivengas.theory._kernels.pressure import K_MAX, pressures
@@ -394,15 +395,7 @@ def ray_integral(
                 n_left += 1
         if n_left == 0:
             break
-        halves = np.empty((2 * n_left, 2))
-        m = 0
-        for p in range(n_pieces):
-            if not done[p]:
-                a, b = pieces[p, 0], pieces[p, 1]
-                halves[m, 0], halves[m, 1] = a, 0.5 * (a + b)
-                halves[n_left + m, 0], halves[n_left + m, 1] = 0.5 * (a + b), b
-                m += 1
-        pieces = halves
+        pieces = halve_unconverged(pieces, done, n_pieces, n_left)
         n_pieces = 2 * n_left
         free = _ray_lengths(
             bodies, index, axis, length, image_of, shift_u, shift_v, n_images,
@@ -555,15 +548,7 @@ def axis_force(
                 n_left += 1
         if n_left == 0:
             break
-        halves = np.empty((2 * n_left, 2))
-        m = 0
-        for p in range(n_pieces):
-            if not done[p]:
-                a, b = pieces[p, 0], pieces[p, 1]
-                halves[m, 0], halves[m, 1] = a, 0.5 * (a + b)
-                halves[n_left + m, 0], halves[n_left + m, 1] = 0.5 * (a + b), b
-                m += 1
-        pieces = halves
+        pieces = halve_unconverged(pieces, done, n_pieces, n_left)
     return total
 
 
