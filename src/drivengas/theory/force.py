@@ -573,11 +573,19 @@ def _box_lengths(box: Box) -> np.ndarray:
 
 @lru_cache(maxsize=64)
 def _requests(
-    n: int, indices: tuple[int, ...] | None, axes: tuple[str, ...]
+    n: int,
+    indices: tuple[int, ...] | None,
+    axes: tuple[str, ...],
+    axis_index: Callable[[str], int] | None = None,
 ) -> tuple[np.ndarray, tuple[int, ...]]:
-    """Rows (intruder, axis) to compute, and the axes among them."""
+    """Rows (intruder, axis) to compute, and the axes among them.
+
+    ``axis_index``: the column of an axis name (default the box frame's x, y;
+    :mod:`drivengas.theory.spheres` passes its x, y, z).
+    """
     rows = range(n) if indices is None else [_checked_index(i, n) for i in indices]
-    columns = [_axis_index(axis) for axis in axes]
+    column_of = _axis_index if axis_index is None else axis_index
+    columns = [column_of(axis) for axis in axes]
     requests = np.array([(i, c) for i in rows for c in columns], dtype=np.int64).reshape(-1, 2)
     return requests, tuple(sorted(set(columns)))
 

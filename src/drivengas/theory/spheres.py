@@ -54,7 +54,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -69,7 +68,9 @@ from drivengas.theory.force import (
     QuadratureOptions,
     Structure,
     _chebyshev_nodes,
+    _checked_index,
     _ky_rule,
+    _requests,
     _surface_rule,
     check_structure,
 )
@@ -322,12 +323,6 @@ def _bodies(spheres: Sequence[Sphere]) -> np.ndarray:
     return np.array(flat, dtype=float).reshape(-1, _surface.COLUMNS)
 
 
-def _checked_index(index: int, n: int) -> int:
-    if not -n <= index < n:
-        raise IndexError(f"intruder index {index} is out of range for {n} intruders")
-    return int(index) % n
-
-
 def _check_spheres(spheres: Sequence[object]) -> None:
     for i, body in enumerate(spheres):
         if not isinstance(body, Sphere):
@@ -378,16 +373,6 @@ def free_lengths(
 
 
 # --- forces -------------------------------------------------------------------------
-
-
-@lru_cache(maxsize=64)
-def _requests(
-    n: int, indices: tuple[int, ...] | None, axes: tuple[str, ...]
-) -> tuple[np.ndarray, tuple[int, ...]]:
-    rows = range(n) if indices is None else [_checked_index(i, n) for i in indices]
-    columns = [_axis_index(a) for a in axes]
-    requests = np.array([(i, c) for i in rows for c in columns], dtype=np.int64).reshape(-1, 2)
-    return requests, tuple(sorted(set(columns)))
 
 
 class SphereForceCalculator:
@@ -457,7 +442,9 @@ class SphereForceCalculator:
         if validate:
             validate_intruders(list(spheres), self.box)
         n = len(spheres)
-        requests, columns = _requests(n, None if indices is None else tuple(indices), tuple(axes))
+        requests, columns = _requests(
+            n, None if indices is None else tuple(indices), tuple(axes), _axis_index
+        )
         if requests.shape[0] == 0:
             return np.full((n, 3), np.nan)
         tables = [self.pressure(AXES[c]).table if c in columns else _NO_TABLE for c in range(3)]
