@@ -106,24 +106,19 @@ def theory_force(
     as_json: JsonOption = False,
 ) -> None:
     """Force on intruder B of the pair A-B (positive = repulsive), in T_MF/R."""
-    if dimensions != 2 or shape == "sphere":
-        _theory_force_3d(
-            phi, alpha, box, distance, intruder_radius, shape, a, b, structure, noise,
-            collisional_noise, dimensions, as_json,
-        )  # fmt: skip
-        return
-    shape = "disk" if shape is None else shape
     with user_errors():
-        check_state(phi, alpha)
+        check_dimensions(dimensions)
+        shape, a, b = _checked_shape(shape, dimensions, a, b)
+        if dimensions == 2:
+            check_state(phi, alpha)
+        else:
+            _check_phi_3d(phi)
+            check_range("--alpha", alpha, 0.0, 1.0, False, True)
         check_structure(structure)
         if not (math.isfinite(box) and box > 0):
             raise UsageError(f"--box = {box:g} must be a positive length (in R)")
-        check_shape(shape)
-        if shape == "disk" and (a is not None or b is not None):
-            raise UsageError("--a and --b apply to --shape ellipse only")
         if shape == "ellipse":
-            a = 10.0 if a is None else a
-            b = 5.0 if b is None else b
+            assert a is not None and b is not None  # defaults set by _checked_shape
             if not b > 0:
                 raise UsageError(f"--b = {b:g} must be > 0 (in R)")
             if not a >= b:
@@ -134,131 +129,105 @@ def theory_force(
             raise UsageError(f"--distance = {distance:g} must be > 0 (in R)")
         if noise is not None and not noise > 0:
             raise UsageError(f"--noise = {noise:g} must be > 0")
-        result = _force_result(
-            phi, alpha, box, distance, intruder_radius, shape, a, b, theta_a, theta_b,
-            structure, noise, collisional_noise,
-        )  # fmt: skip
-    from drivengas.geometry import MAX_GAS_PHI
-    from drivengas.theory.transition import beyond_fluid_range
+        if dimensions == 2:
+            result = _force_result(
+                phi, alpha, box, distance, intruder_radius, shape, a, b, theta_a, theta_b,
+                structure, noise, collisional_noise,
+            )  # fmt: skip
+        else:
+            _check_sphere_pair(distance, intruder_radius, box)
+            result = _force_result_3d(
+                phi, alpha, box, distance, intruder_radius, structure, noise, collisional_noise
+            )
+    if dimensions == 2:
+        from drivengas.geometry import MAX_GAS_PHI
+        from drivengas.theory.transition import beyond_fluid_range
 
-    result["beyond_fluid_range"] = beyond_fluid_range(phi)
-    if result["beyond_fluid_range"]:
-        typer.echo(
-            f"Warning: --phi = {phi:g} lies beyond the hard-disk fluid (phi > "
-            f"{MAX_GAS_PHI:.2f}): the force is the formulas' value, not a prediction for a "
-            "granular fluid",
-            err=True,
-        )
-    result["dimensions"] = 2
+        result["beyond_fluid_range"] = beyond_fluid_range(phi)
+        if result["beyond_fluid_range"]:
+            typer.echo(
+                f"Warning: --phi = {phi:g} lies beyond the hard-disk fluid (phi > "
+                f"{MAX_GAS_PHI:.2f}): the force is the formulas' value, not a prediction for a "
+                "granular fluid",
+                err=True,
+            )
+        result["dimensions"] = 2
     if as_json:
         typer.echo(dump_json(result))
         return
-    print_table(
-        "drivengas theory force",
-        [
-            ("area fraction phi (input: the theory's gas)", result["phi"], ""),
-            (
-                "phi_gas of a run at system.phi = phi",
-                result["phi_gas"],
-                f"N = {result['n_particles_equivalent']:.6g} disks outside the intruders",
-            ),
-            ("restitution alpha", result["alpha"], ""),
-            ("box L", result["box"], "R"),
-            ("distance D_AB", result["distance"], "R"),
-            ("intruders", result["shape"], _shape_unit(result)),
-            ("structure reading", result["structure"], ""),
-            ("collisional-loss noise", "on" if result["collisional_noise"] else "off", ""),
-            ("k_max", result["k_max"], "1/R"),
-            (
-                "T_MF",
-                result["t_mf"],
-                "E (the energy unit of --noise)" if noise is not None else "T_MF",
-            ),
-            ("force on B, x (+: repulsive)", result["force_x"], "T_MF/R"),
-            ("force on B, y", result["force_y"], "T_MF/R"),
-            ("force on A, x", result["force_a_x"], "T_MF/R"),
-            ("torque on A (+: counter-clockwise)", result["torque_a"], "T_MF"),
-            ("torque on B", result["torque_b"], "T_MF"),
-        ],
-    )
+    title = "drivengas theory force" + ("" if dimensions == 2 else " --dimensions 3")
+    print_table(title, _force_rows(result, noise))
 
 
-def _theory_force_3d(
-    phi: float,
-    alpha: float,
-    box: float,
-    distance: float,
-    intruder_radius: float,
-    shape: str | None,
-    a: float | None,
-    b: float | None,
-    structure: str,
-    noise: float | None,
-    collisional_noise: bool,
-    dimensions: int,
-    as_json: bool,
-) -> None:
-    """``theory force`` for two spheres in a cube (``--dimensions 3``)."""
-    with user_errors():
-        check_dimensions(dimensions)
-        if dimensions == 2:
+def _checked_shape(
+    shape: str | None, dimensions: int, a: float | None, b: float | None
+) -> tuple[str, float | None, float | None]:
+    """The intruder shape of ``theory force`` (its default in ``dimensions``), with a and b.
+
+    An ellipse's a and b default to 10 R and 5 R; a disk's or a sphere's
+    are None and must not be given.
+    """
+    if dimensions == 2:
+        if shape == "sphere":
             raise UsageError(
                 "--shape = 'sphere' needs --dimensions 3: spheres are the intruders of a "
                 "three-dimensional box"
             )
+        shape = "disk" if shape is None else shape
+        check_shape(shape)
+    else:
         shape = "sphere" if shape is None else shape
         if shape != "sphere":
             raise UsageError(
                 f"--shape = {shape!r} is not a shape of --dimensions 3: a 3D box holds spheres "
                 "only (spheroids, the 3D ellipses, do not exist yet)"
             )
+    if shape != "ellipse":
         if a is not None or b is not None:
             raise UsageError("--a and --b apply to --shape ellipse only")
-        _check_phi_3d(phi)
-        check_range("--alpha", alpha, 0.0, 1.0, False, True)
-        check_structure(structure)
-        if not (math.isfinite(box) and box > 0):
-            raise UsageError(f"--box = {box:g} must be a positive length (in R)")
-        if not intruder_radius > 0:
-            raise UsageError(f"--intruder-radius = {intruder_radius:g} must be > 0 (in R)")
-        if not distance > 0:
-            raise UsageError(f"--distance = {distance:g} must be > 0 (in R)")
-        if noise is not None and not noise > 0:
-            raise UsageError(f"--noise = {noise:g} must be > 0")
-        _check_sphere_pair(distance, intruder_radius, box)
-        result = _force_result_3d(
-            phi, alpha, box, distance, intruder_radius, structure, noise, collisional_noise
-        )
-    if as_json:
-        typer.echo(dump_json(result))
-        return
-    print_table(
-        "drivengas theory force --dimensions 3",
-        [
-            ("volume fraction phi (input: the theory's gas)", result["phi"], ""),
-            (
-                "phi_gas of a run at system.phi = phi",
-                result["phi_gas"],
-                f"N = {result['n_particles_equivalent']:.6g} spheres outside the intruders",
-            ),
-            ("restitution alpha", result["alpha"], ""),
-            ("box L (cube)", result["box"], "R"),
-            ("distance D_AB", result["distance"], "R"),
-            ("intruders", "sphere", f"R_I = {result['intruder_radius']:g} R"),
-            ("structure reading", result["structure"], ""),
-            ("collisional-loss noise", "on" if result["collisional_noise"] else "off", ""),
-            ("k_max", result["k_max"], "1/R"),
-            (
-                "T_MF",
-                result["t_mf"],
-                "E (the energy unit of --noise)" if noise is not None else "T_MF",
-            ),
-            ("force on B, x (+: repulsive)", result["force_x"], "T_MF/R"),
-            ("force on B, y", result["force_y"], "T_MF/R"),
+        return shape, None, None
+    return shape, 10.0 if a is None else a, 5.0 if b is None else b
+
+
+def _force_rows(result: dict[str, Any], noise: float | None) -> list[tuple[str, Any, str]]:
+    """The table of ``theory force``: the state, the pair, the forces (and 2D torques)."""
+    three = result["dimensions"] == 3
+    gas = "spheres" if three else "disks"
+    rows: list[tuple[str, Any, str]] = [
+        (f"{'volume' if three else 'area'} fraction phi (input: the theory's gas)",
+         result["phi"], ""),
+        (
+            "phi_gas of a run at system.phi = phi",
+            result["phi_gas"],
+            f"N = {result['n_particles_equivalent']:.6g} {gas} outside the intruders",
+        ),
+        ("restitution alpha", result["alpha"], ""),
+        ("box L (cube)" if three else "box L", result["box"], "R"),
+        ("distance D_AB", result["distance"], "R"),
+        ("intruders", result["shape"], _shape_unit(result)),
+        ("structure reading", result["structure"], ""),
+        ("collisional-loss noise", "on" if result["collisional_noise"] else "off", ""),
+        ("k_max", result["k_max"], "1/R"),
+        (
+            "T_MF",
+            result["t_mf"],
+            "E (the energy unit of --noise)" if noise is not None else "T_MF",
+        ),
+        ("force on B, x (+: repulsive)", result["force_x"], "T_MF/R"),
+        ("force on B, y", result["force_y"], "T_MF/R"),
+    ]  # fmt: skip
+    if three:
+        rows += [
             ("force on B, z", result["force_z"], "T_MF/R"),
             ("force on A, x", result["force_a_x"], "T_MF/R"),
-        ],
-    )
+        ]
+    else:
+        rows += [
+            ("force on A, x", result["force_a_x"], "T_MF/R"),
+            ("torque on A (+: counter-clockwise)", result["torque_a"], "T_MF"),
+            ("torque on B", result["torque_b"], "T_MF"),
+        ]
+    return rows
 
 
 def _check_phi_3d(phi: float) -> None:
@@ -385,7 +354,7 @@ def _check_pair_geometry(layout: tuple[Any, Any], distance: float, box: Any) -> 
 
 
 def _shape_unit(result: dict[str, Any]) -> str:
-    if result["shape"] == "disk":
+    if result["shape"] in ("disk", "sphere"):
         return f"R_I = {result['intruder_radius']:g} R"
     return (
         f"a = {result['a']:g} R, b = {result['b']:g} R, "
