@@ -1,7 +1,9 @@
 """Small numerical helpers that the surface integrals in two and three dimensions share.
 
 Contract: :func:`floor_mod` and :func:`sign` are NumPy's ``%`` and
-``np.sign`` for one float; :func:`halve_unconverged` splits the pieces of
+``np.sign`` for one float; :func:`shorter_gaps` shortens a chord's free
+lengths to another chord on a periodic line; :func:`sort_unique` is
+``np.unique`` for a few values in place; :func:`halve_unconverged` splits the pieces of
 an adaptive quadrature that have not converged; :func:`brent_advance` is one step of SciPy's
 ``brentq`` on a state the caller keeps, so that every caller roots its
 own function with the same iteration, step for step::
@@ -142,3 +144,46 @@ def halve_unconverged(
             halves[n_left + m, 0], halves[n_left + m, 1] = mid, b
             m += 1
     return halves
+
+
+@jit
+def shorter_gaps(
+    before: float, after: float, lo: float, hi: float, other_lo: float, other_hi: float,
+    length: float,
+) -> tuple[float, float]:  # fmt: skip
+    """(before, after) shortened to the gaps from the chord [lo, hi] to [other_lo, other_hi] [R].
+
+    On a periodic line of ``length``: the gap back from ``lo`` to the other
+    chord's exit and on from ``hi`` to its entry, each the shorter of the
+    two.  An other chord of NaN ends (a line that misses) leaves both.
+    """
+    if not math.isnan(other_lo):
+        gap = floor_mod(lo - other_hi, length)
+        if gap < before:
+            before = gap
+        gap = floor_mod(other_lo - hi, length)
+        if gap < after:
+            after = gap
+    return before, after
+
+
+@jit
+def sort_unique(values: np.ndarray, n: int, tolerance: float) -> int:
+    """Sort values[:n] in place, keep values more than ``tolerance`` apart at the front; count.
+
+    np.unique for the few ends and kinks of one surface (insertion sort);
+    with ``tolerance`` 0 exactly the distinct values.
+    """
+    for i in range(1, n):
+        x = values[i]
+        j = i - 1
+        while j >= 0 and values[j] > x:
+            values[j + 1] = values[j]
+            j -= 1
+        values[j + 1] = x
+    count = min(n, 1)
+    for i in range(1, n):
+        if values[i] - values[count - 1] > tolerance:
+            values[count] = values[i]
+            count += 1
+    return count

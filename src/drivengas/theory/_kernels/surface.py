@@ -24,9 +24,10 @@ from drivengas.theory._kernels.numeric import (
     X_CUR,
     brent_advance,
     brent_state,
-    floor_mod,
     halve_unconverged,
+    shorter_gaps,
     sign,
+    sort_unique,
 )
 from drivengas.theory._kernels.pressure import K_MAX, pressures
 
@@ -121,13 +122,7 @@ def free_lengths(
     after = before
     for m in range(n_images):
         o_lo, o_hi = chord(bodies, image_of[m], coordinate - shift[m], axis)
-        if not math.isnan(o_lo):
-            gap = floor_mod(lo - o_hi, length)
-            if gap < before:
-                before = gap
-            gap = floor_mod(o_lo - hi, length)
-            if gap < after:
-                after = gap
+        before, after = shorter_gaps(before, after, lo, hi, o_lo, o_hi, length)
     return before, after
 
 
@@ -220,27 +215,6 @@ def _cutoff_crossing(
 
 
 @jit
-def _sort_unique(values: np.ndarray, n: int) -> int:
-    """Sort values[:n] in place and move its distinct values to the front; returns their count.
-
-    np.unique for the few ends and kinks of one surface (insertion sort).
-    """
-    for i in range(1, n):
-        v = values[i]
-        j = i - 1
-        while j >= 0 and values[j] > v:
-            values[j + 1] = values[j]
-            j -= 1
-        values[j + 1] = v
-    count = min(n, 1)
-    for i in range(1, n):
-        if values[i] != values[count - 1]:
-            values[count] = values[i]
-            count += 1
-    return count
-
-
-@jit
 def _pieces(edges: np.ndarray, n_edges: int) -> np.ndarray:
     """Rows [edges[p], edges[p + 1]] of consecutive edges."""
     pieces = np.empty((n_edges - 1, 2))
@@ -324,7 +298,7 @@ def axis_force(
             if centre - half < e < centre + half:
                 ends[n_ends] = e
                 n_ends += 1
-    n_unique = _sort_unique(ends, n_ends)
+    n_unique = sort_unique(ends, n_ends, 0.0)
     # Ends that coincide to round-off (mirror-image shapes) make no piece.
     edges = np.empty(n_unique)
     edges[0] = ends[0]
@@ -359,7 +333,7 @@ def axis_force(
         points = np.empty(n_edges + n_kinks)
         points[:n_edges] = edges[:n_edges]
         points[n_edges:] = kinks[:n_kinks]
-        pieces = _pieces(points, _sort_unique(points, points.size))
+        pieces = _pieces(points, sort_unique(points, points.size, 0.0))
         free = _evaluate(bodies, index, axis, length, image_of, shift, n_images, pieces, sin_t)
 
     # Gauss-Legendre with n and 2n nodes on every piece; the unconverged

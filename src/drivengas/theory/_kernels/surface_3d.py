@@ -31,9 +31,10 @@ from drivengas.theory._kernels.numeric import (
     X_CUR,
     brent_advance,
     brent_state,
-    floor_mod,
     halve_unconverged,
+    shorter_gaps,
     sign,
+    sort_unique,
 )
 from drivengas.theory._kernels.pressure import K_MAX, pressures
 
@@ -143,13 +144,7 @@ def free_lengths(
     after = before
     for m in range(n_images):
         o_lo, o_hi = chord(bodies, image_of[m], u, v, axis, shift_u[m], shift_v[m])
-        if not math.isnan(o_lo):
-            gap = floor_mod(lo - o_hi, length)
-            if gap < before:
-                before = gap
-            gap = floor_mod(o_lo - hi, length)
-            if gap < after:
-                after = gap
+        before, after = shorter_gaps(before, after, lo, hi, o_lo, o_hi, length)
     return before, after
 
 
@@ -224,24 +219,6 @@ def _cutoff_crossing(
             cu, cv, cos_t, sin_t, x, side, cutoff,
         )  # fmt: skip
     return state[X_CUR]
-
-
-@jit
-def _sort_unique(values: np.ndarray, n: int, tolerance: float) -> int:
-    """Sort values[:n] in place, keep values more than ``tolerance`` apart at the front; count."""
-    for i in range(1, n):
-        x = values[i]
-        j = i - 1
-        while j >= 0 and values[j] > x:
-            values[j + 1] = values[j]
-            j -= 1
-        values[j + 1] = x
-    count = min(n, 1)
-    for i in range(1, n):
-        if values[i] - values[count - 1] > tolerance:
-            values[count] = values[i]
-            count += 1
-    return count
 
 
 @jit
@@ -324,7 +301,7 @@ def ray_integral(
                 if 0.0 < e < r:
                     ends[n_ends] = e
                     n_ends += 1
-    n_edges = _sort_unique(ends, n_ends, 1e-12 * r)
+    n_edges = sort_unique(ends, n_ends, 1e-12 * r)
     ends[n_edges - 1] = r
     pieces = np.empty((n_edges - 1, 2))
     for p in range(n_edges - 1):
@@ -357,7 +334,7 @@ def ray_integral(
         points = np.empty(n_edges + n_kinks)
         points[:n_edges] = ends[:n_edges]
         points[n_edges:] = kinks[:n_kinks]
-        n_points = _sort_unique(points, points.size, 1e-12 * r)
+        n_points = sort_unique(points, points.size, 1e-12 * r)
         pieces = np.empty((n_points - 1, 2))
         for p in range(n_points - 1):
             pieces[p, 0], pieces[p, 1] = points[p], points[p + 1]
@@ -474,7 +451,7 @@ def event_angles(
                 if pu * pu + pv * pv < r * r and pu * pu + pv * pv > (1e-12 * r) ** 2:
                     out[count] = _angle(pu, pv)
                     count += 1
-    return _sort_unique(out, count, 1e-13)
+    return sort_unique(out, count, 1e-13)
 
 
 @jit
