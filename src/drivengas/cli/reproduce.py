@@ -41,6 +41,16 @@ def reproduce_command(
             "refused (exit code 2, nothing written), naming the shortest budget that works."
         ),
     ] = 30.0,
+    study: Annotated[
+        str,
+        typer.Option(
+            help="What to reproduce: paper (the paper's 2D studies), three_dimensions (F(D_AB) "
+            "and F(phi) of two spheres in a periodic cube, at the 3D reference state of "
+            "drivengas.reference) or finite_size (the force between two intruders in boxes of "
+            "1, 2 and 4 times a base box, in 2D and in 3D). An OUT planned for one study is "
+            "not continued with another."
+        ),
+    ] = "paper",
     scheduler: SchedulerOption = None,
     slurm: SlurmFlag = False,
     slurm_option: SlurmOptions = None,
@@ -48,7 +58,7 @@ def reproduce_command(
     collisional_noise: CollisionalNoiseOption = False,
     as_json: JsonOption = False,
 ) -> None:
-    """Reproduce the paper: simulations and theory side by side, figures, OUT/report.md.
+    """Reproduce the paper (or a 3D study): simulations and theory side by side, OUT/report.md.
 
     Runs the paper's Fig. 2 and Fig. 3 simulations, two ellipses at several
     orientations, the bath-step check and the force against the gas-intruder
@@ -58,14 +68,19 @@ def reproduce_command(
     """
     from drivengas.analysis.statistics import few_intervals_note
     from drivengas.reproduce import ReproduceError, reproduce
+    from drivengas.reproduce.plan import SUITES
     from drivengas.reproduce.report import boundary_text, phi_c_text
     from drivengas.sweep import dask_client
 
     with user_errors():
+        if study not in SUITES:
+            raise UsageError(f"--study = {study} is not one of {', '.join(SUITES)}")
         if not (math.isfinite(budget) and budget > 0):
             raise UsageError(f"--budget = {budget:g} is outside the allowed range (0, inf) [min]")
         slurm_options = cluster_options("reproduce", scheduler, slurm, slurm_option, workers, out)
     command = f"drivengas reproduce --out {out} --budget {budget:g}"
+    if study != "paper":
+        command += f" --study {study}"
     if collisional_noise:
         command += " --collisional-noise"
     name = "drivengas reproduce"
@@ -84,6 +99,7 @@ def reproduce_command(
                 log=log,
                 command=command,
                 collisional_noise=collisional_noise,
+                setup=SUITES[study](),
             )
     except ReproduceError as err:  # e.g. OUT planned for another budget
         typer.echo(f"Error: {err}", err=True)
@@ -92,6 +108,8 @@ def reproduce_command(
         interrupted(out)
     if as_json:
         typer.echo(dump_json({**numbers, "report": str(out / "report.md")}))
+    elif numbers.get("study", "paper") != "paper":
+        _print_suite(numbers, out)
     else:
         ref = numbers["reference"]
         few = few_intervals_note(ref["intervals_per_replica"])
@@ -142,3 +160,46 @@ def reproduce_command(
         if numbers.get("alpha_wall", {}).get("rows"):
             typer.echo(boundary_text(numbers["alpha_wall"]))
     report_failures(numbers["failures"])
+
+
+def _print_suite(numbers: dict[str, Any], out: Path) -> None:
+    """The console summary of ``--study three_dimensions`` or ``finite_size``."""
+    from drivengas.analysis.statistics import few_intervals_note
+    from drivengas.reproduce.three_d import size_text
+
+    rows: list[tuple[str, Any, str]] = []
+    if numbers["study"] == "three_dimensions":
+        ref = numbers["reference"]
+        few = few_intervals_note(ref["intervals_per_replica"])
+
+        def pm(key: str) -> str:
+            return f"{pm_text(ref, key)} {few}".rstrip()
+
+        rows += [
+            ("(F_B - F_A)/2 at the 3D reference", pm("force_antisymmetric"), "T_MF/R"),
+            ("F_B,x at the 3D reference", pm("force_x"), "T_MF/R"),
+        ]
+        rows += [(f"theory, {r}", v, "T_MF/R") for r, v in ref["theory"].items()]
+        rows += [
+            ("intervals at the reference",
+             f"{ref['intervals']} ({ref['replicas']} replicas x {ref['intervals_per_replica']})",
+             ""),
+            ("T_s / T_MF", pm("temperature"), ""),
+        ]  # fmt: skip
+    else:
+        for d in (2, 3):
+            for box in numbers[f"boxes_{d}d"]:
+                rows.append(
+                    (f"{d}D, L = {box['box']:g} R: (F_B - F_A)/2",
+                     pm_text(box, "force_antisymmetric"), "T_MF/R")
+                )  # fmt: skip
+    rows += [
+        ("wall time, this invocation", numbers["wall_minutes"], "min"),
+        (f"wall time, all {numbers['invocations']} invocation(s)",
+         numbers["total_wall_minutes"], "min"),
+    ]  # fmt: skip
+    print_table(f"drivengas reproduce --study {numbers['study']} -> {out / 'report.md'}", rows)
+    if numbers["study"] == "finite_size":
+        for d in (2, 3):
+            typer.echo(size_text(d, numbers[f"size_dependence_{d}d"]))
+    typer.echo(numbers["verdict"])

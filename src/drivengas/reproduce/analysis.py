@@ -70,6 +70,7 @@ from drivengas.geometry import Box
 from drivengas.sweep import OBSERVABLES, Sweep
 from drivengas.theory import force, hydro
 from drivengas.theory.force import STRUCTURES, ForceCalculator
+from drivengas.theory.spheres import SphereForceCalculator
 
 READINGS: tuple[str, ...] = tuple(STRUCTURES)
 VERDICT_SIGMAS = 3.0
@@ -127,8 +128,9 @@ def _flat(sweep: Sweep, merged: xr.Dataset) -> xr.Dataset:
 
 def _layout_coords(config: Config) -> dict[str, float]:
     a, b = config.intruders[0], config.intruders[1]
+    dz = (b.z or 0.0) - (a.z or 0.0) if config.dimensions == 3 else 0.0
     return {
-        "distance": math.hypot(b.x - a.x, b.y - a.y),
+        "distance": math.hypot(b.x - a.x, b.y - a.y, dz),
         "theta_a": a.theta if a.shape == "ellipse" else math.nan,
         "theta_b": b.theta if b.shape == "ellipse" else math.nan,
     }
@@ -143,8 +145,22 @@ def _calculator(
     return ForceCalculator(coeffs, Box(lx, ly), structure)  # type: ignore[arg-type]
 
 
+@functools.lru_cache(maxsize=64)
+def _sphere_calculator(
+    phi: float, alpha: float, sides: tuple[float, ...], structure: str, collisional_noise: bool
+) -> SphereForceCalculator:
+    """The 3D calculator of a state point (spheres in a periodic box of ``sides``)."""
+    coeffs = hydro.HydroCoefficients.from_state(
+        phi, alpha, collisional_noise=collisional_noise, dimensions=3
+    )
+    return SphereForceCalculator(coeffs, Box(*sides), structure)  # type: ignore[arg-type]
+
+
 def theory_force(config: Config, structure: str, collisional_noise: bool = False) -> float:
     """The theory's force on B along A -> B [T_MF / R] at the state of ``config``.
+
+    Disks or ellipses in 2D, spheres in 3D (:mod:`drivengas.theory.spheres`;
+    phi_gas is then the gas's volume fraction).
 
     ``collisional_noise``: with :func:`drivengas.theory.hydro.collisional_loss_noise`
     in C22 (not in the paper).
@@ -152,10 +168,16 @@ def theory_force(config: Config, structure: str, collisional_noise: bool = False
     from drivengas.md.observables import pair_axes
 
     box, shapes = config.geometry()
-    calc = _calculator(
-        gas_phi(config), config.alpha, box.lx, box.ly, structure, bool(collisional_noise)
-    )
-    forces = calc.forces(shapes, indices=[1], axes=["x", "y"])
+    if config.dimensions == 3:
+        sphere_calc = _sphere_calculator(
+            gas_phi(config), config.alpha, box.sides, structure, bool(collisional_noise)
+        )
+        forces = sphere_calc.forces(shapes, indices=[1], axes=["x", "y", "z"])
+    else:
+        calc = _calculator(
+            gas_phi(config), config.alpha, box.lx, box.ly, structure, bool(collisional_noise)
+        )
+        forces = calc.forces(shapes, indices=[1], axes=["x", "y"])
     axes = pair_axes(config)
     assert axes is not None  # two intruders
     return float(forces[1] @ axes[0])

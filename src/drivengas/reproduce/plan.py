@@ -6,6 +6,17 @@ turns a setup and a run length into the sweeps that share one store;
 :func:`plan_reproduction` chooses that run length from the budget and a
 measured throughput (:func:`calibrate`), capped at the paper's statistics.
 
+Suites.  ``--study`` chooses the setup (:data:`SUITES`): :class:`Setup`
+(``paper``), :class:`SphereSetup` (``three_dimensions``: two spheres in a
+cube) or :class:`FiniteSizeSetup` (``finite_size``: the force in boxes of
+several sizes, 2D and 3D).  Each gives the planner what it needs and
+nothing else: its studies as (base configuration, grid, replicas)
+(``sweep_specs``), ``interval``, ``equilibration``, ``reference_replicas``,
+the configuration the calibration times (``calibration_base``), the cost
+of a replica's collision relative to that one (``cost_weight``: undriven
+or 2D collisions are cheaper) and the cap on the reference state's
+intervals (``max_reference_intervals``: the paper's 10^4, or none).
+
 Run length.  Every replica of every state point measures the same number of
 collisions per particle (cpp), ``Plan.collisions_per_particle``, after
 ``Setup.equilibration`` cpp from a random start, so that a state point
@@ -18,8 +29,8 @@ state runs ``Setup.reference_replicas`` replicas, the others
 
     collisions = sum over (state point, replica) of N_p / 2 x (cpp + equilibration)
 
-(an undriven replica counted at :data:`UNDRIVEN_COST` of that, its collisions
-being cheaper)
+(each replica weighted by the setup's ``cost_weight``: the paper's undriven
+replicas at :data:`UNDRIVEN_COST`, their collisions being cheaper)
 and cpp is the largest multiple of the interval tau for which that cost fits
 into the budget at the calibrated rate (collisions per second per worker,
 measured with all workers running at once, measurement included) times the
@@ -48,7 +59,7 @@ import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -140,6 +151,11 @@ class Setup:
     equilibrium: bool = True
     extra: Mapping[str, Any] = field(default_factory=dict)
 
+    study: ClassVar[str] = "paper"
+    """The ``--study`` this setup plans (:data:`SUITES`)."""
+    max_reference_intervals: ClassVar[int | None] = PAPER_INTERVALS
+    """The run length stops at the paper's statistics at the reference state."""
+
     def __post_init__(self) -> None:
         if self.replicas < 1 or self.reference_replicas < self.replicas:
             raise ValueError(
@@ -178,6 +194,24 @@ class Setup:
     def alpha_wall_values(self) -> list[float]:
         """system.alpha_wall of the boundary study, the reference's included, ascending."""
         return sorted({self.alpha_wall, *(float(a) for a in self.alpha_walls)})
+
+    def sweep_specs(self, collisions_per_particle: float) -> dict[str, SweepSpec]:
+        """Study -> (base configuration mapping, grid, replicas) (:func:`studies`)."""
+        out = {}
+        for name, (grid, replicas, overrides) in _grids(self).items():
+            base = base_config(self, collisions_per_particle)
+            for key, value in overrides.items():
+                _set(base, key, value)
+            out[name] = (base, grid, replicas)
+        return out
+
+    def calibration_base(self, collisions_per_particle: float) -> dict[str, Any]:
+        """The configuration :func:`calibrate` times: the reference state."""
+        return base_config(self, collisions_per_particle)
+
+    def cost_weight(self, config: Any) -> float:
+        """Cost of a collision of ``config`` relative to the calibrated one (undriven: cheaper)."""
+        return 1.0 if config.noise != 0.0 else UNDRIVEN_COST
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (stored in ``plan.json``)."""
@@ -272,17 +306,22 @@ def _grids(setup: Setup) -> dict[str, tuple[dict[str, list[Any]], int, dict[str,
     return grids
 
 
-def studies(
-    setup: Setup, collisions_per_particle: float, chunk_collisions_per_particle: float
-) -> dict[str, Sweep]:
-    """The sweeps of a reproduction, by study name (:data:`STUDIES`); one store holds them all."""
+def _set(data: dict[str, Any], key: str, value: Any) -> None:
     from drivengas.config import set_key
 
+    set_key(data, key, value)
+
+
+def studies(
+    setup: AnySetup, collisions_per_particle: float, chunk_collisions_per_particle: float
+) -> dict[str, Sweep]:
+    """The sweeps of a reproduction, by study name (:data:`STUDIES` for the paper's setup).
+
+    Every suite's setup gives its studies as (base, grid, replicas)
+    (``setup.sweep_specs``); one store holds them all.
+    """
     out = {}
-    for name, (grid, replicas, overrides) in _grids(setup).items():
-        base = base_config(setup, collisions_per_particle)
-        for key, value in overrides.items():
-            set_key(base, key, value)
+    for name, (base, grid, replicas) in setup.sweep_specs(collisions_per_particle).items():
         out[name] = sweep_from_mapping(
             {
                 "base": base,
@@ -303,6 +342,17 @@ def unique_runs(sweeps: Sequence[Sweep]) -> list[tuple[int, int, bool]]:
             for r in range(sweep.replicas):
                 seen.setdefault((point.digest, r), (point.config.n_particles, driven))
     return [(n, r, driven) for (_, r), (n, driven) in seen.items()]
+
+
+def run_costs(setup: AnySetup, sweeps: Sequence[Sweep]) -> list[float]:
+    """N x ``setup.cost_weight`` of every replica the sweeps run, each shared replica once."""
+    seen: dict[tuple[str, int], float] = {}
+    for sweep in sweeps:
+        for point in sweep.unique_points():
+            cost = point.config.n_particles * setup.cost_weight(point.config)
+            for r in range(sweep.replicas):
+                seen.setdefault((point.digest, r), cost)
+    return list(seen.values())
 
 
 @dataclass(frozen=True)
@@ -368,16 +418,18 @@ class Plan:
         """JSON-ready form."""
         return asdict(self)
 
-    def describe(self, setup: Setup) -> str:
+    def describe(self, setup: AnySetup) -> str:
         """One paragraph: the run lengths and what they are worth."""
         text = (
             f"{self.runs} replicas of {self.collisions_per_particle:.0f} collisions per particle "
             f"(+ {setup.equilibration:.0f} of equilibration) each, {self.collisions:.3g} "
             f"collisions, about {self.minutes:.1f} min on {self.workers} worker(s) at "
-            f"{self.rate:.3g} collisions/s each (calibrated); the reference state gets "
-            f"{self.reference_intervals} intervals of {setup.interval:g} cpp, "
-            f"{100 * self.paper_fraction:.3g} % of the paper's 10^4"
+            f"{self.rate:.3g} collisions/s each (calibrated); "
+            + ("each box" if setup.study == "finite_size" else "the reference state")
+            + f" gets {self.reference_intervals} intervals of {setup.interval:g} cpp"
         )
+        if setup.study == "paper":
+            text += f", {100 * self.paper_fraction:.3g} % of the paper's 10^4"
         if self.short:
             shortest = (
                 f", --budget {self.shortest_budget_minutes:g} here"
@@ -390,7 +442,7 @@ class Plan:
             )
         return text + "."
 
-    def refusal(self, setup: Setup) -> str:
+    def refusal(self, setup: AnySetup) -> str:
         """Why the budget is too small and which one works (meant for a ``short`` plan)."""
         return (
             f"--budget = {self.budget_minutes:g} min is below the shortest plan at the "
@@ -405,7 +457,7 @@ class Plan:
 
 
 def plan_reproduction(
-    setup: Setup,
+    setup: AnySetup,
     budget_minutes: float,
     rate: float,
     workers: int,
@@ -425,17 +477,19 @@ def plan_reproduction(
     if not (task_seconds >= 0 and math.isfinite(task_seconds)):
         raise ValueError(f"task_seconds = {task_seconds!r} must be >= 0")
     # The cost per cpp does not depend on the run length: count it on a probe plan.
-    runs = unique_runs(list(studies(setup, setup.interval, setup.interval).values()))
-    # driven-collision equivalents per cpp, all replicas
-    per_cpp = sum(n * (1.0 if driven else UNDRIVEN_COST) for n, _, driven in runs) / 2.0
+    runs = run_costs(setup, list(studies(setup, setup.interval, setup.interval).values()))
+    # collisions of the calibrated kind per cpp, all replicas
+    per_cpp = sum(runs) / 2.0
     throughput = rate * workers * EFFICIENCY
     fixed = spent_seconds + RESERVE_SECONDS
     # at most CHUNKS_PER_REPLICA tasks per replica (the chunks are rounded up)
     overhead = CHUNKS_PER_REPLICA * len(runs) * task_seconds / workers
     fit = (budget_minutes * 60.0 - fixed - overhead) * throughput / per_cpp - setup.equilibration
-    cap = PAPER_INTERVALS * setup.interval / setup.reference_replicas
     shortest = MIN_INTERVALS * setup.interval
-    cpp = max(min(math.floor(fit / setup.interval), math.ceil(cap / setup.interval)), 0)
+    cpp = max(math.floor(fit / setup.interval), 0) if math.isfinite(fit) else 0
+    if setup.max_reference_intervals is not None:
+        cap = setup.max_reference_intervals * setup.interval / setup.reference_replicas
+        cpp = min(cpp, math.ceil(cap / setup.interval))
     cpp_value = max(cpp * setup.interval, shortest)
     total = cpp_value + setup.equilibration
     chunk = setup.interval * max(1, math.ceil(total / CHUNKS_PER_REPLICA / setup.interval))
@@ -508,22 +562,24 @@ def _calibration_run(data: Mapping[str, Any], tasks: int) -> tuple[int, float, f
     return collisions, loop, max(0.0, walls - loop) / tasks
 
 
-def calibration_configs(setup: Setup, collisions_per_particle: float) -> tuple[dict, dict]:
+def calibration_configs(setup: AnySetup, collisions_per_particle: float) -> tuple[dict, dict]:
     """(warm-up, timed) configuration mappings of :func:`calibrate`."""
-    timed = base_config(setup, collisions_per_particle)
+    timed = setup.calibration_base(collisions_per_particle)
     timed["run"]["equilibration"] = 0.0
-    warm = base_config(setup, setup.interval)
+    warm = setup.calibration_base(setup.interval)
     warm["run"]["equilibration"] = 0.0
-    warm["system"]["n_particles"] = min(setup.n_particles, 200)
+    warm["system"]["n_particles"] = min(int(warm["system"]["n_particles"]), 200)
     warm["intruders"] = []
     return warm, timed
 
 
 def calibrate(
-    setup: Setup, client: Any = None, workers: int | None = None,
+    setup: AnySetup, client: Any = None, workers: int | None = None,
     collisions_per_particle: float = 1000.0,
 ) -> Calibration:  # fmt: skip
     """The engine's rate and a task's overhead at the reference state (:class:`Calibration`).
+
+    (The reference state is ``setup.calibration_base``: a suite's own.)
 
     With a Dask ``client``, the reference configuration runs on ``workers``
     of its workers (default all) at the same time, each after a tiny warm-up
@@ -553,3 +609,297 @@ def calibrate(
         rate=float(np.mean([collisions / loop for collisions, loop, _ in runs])),
         task_seconds=float(np.mean([task for _, _, task in runs])),
     )
+
+
+# --------------------------------------------------------------------------- 3D suites
+
+SweepSpec = tuple[dict[str, Any], dict[str, list[Any]], int]
+"""A study of a suite: (base configuration mapping, grid of config keys, replicas)."""
+SPHERE_VOLUME = 4.0 / 3.0 * math.pi
+"""Volume of a gas sphere [R^3]."""
+
+
+def _gas_particles(fraction: float, free: float, volume: float) -> int:
+    """N that puts the gas at ``fraction`` of the ``free`` measure, ``volume`` per particle."""
+    return max(1, round(fraction * free / volume))
+
+
+def _run_keys(setup: Any, collisions_per_particle: float) -> dict[str, Any]:
+    return {
+        "collisions_per_particle": collisions_per_particle,
+        "equilibration": setup.equilibration,
+        "interval": setup.interval,
+        "seed": setup.seed,
+        "structure_every": 0,
+    }
+
+
+def sphere_pair_intruders(box: float, distance: float, radius: float) -> list[dict[str, Any]]:
+    """Sphere intruders A and B centred in a cube of side ``box``, ``distance`` apart along x."""
+    c = 0.5 * box
+    return [
+        {"shape": "sphere", "x": c + sign * 0.5 * distance, "y": c, "z": c, "radius": radius}
+        for sign in (-1.0, 1.0)
+    ]
+
+
+@dataclass(frozen=True)
+class SphereSetup:
+    """The 3D reproduction (``--study three_dimensions``): F(D_AB) and F(phi) of two spheres.
+
+    The reference state (:mod:`drivengas.reference`, 3D block) is two
+    spheres of radius ``intruder_radius`` [R], ``distance`` [R] apart along
+    x through the centre of a periodic cube of side ``box`` [R], in a gas at
+    volume fraction ``eta`` outside the intruders (N rounded) with
+    restitution ``alpha``.  The distance study adds ``distances``, the
+    density study ``etas`` (the reference's own values are added to each).
+    Every state point is driven at the Gamma whose T_MF is 1 there
+    (``system.temperature = 1``, no ``bath.noise``) and starts at T_MF, so
+    forces are in T_MF / R at every point.  Only F, T, a2 and Z are
+    measured (``run.structure_every = 0``).  ``extra``: further keys for
+    every state point (as for ``--set``).
+
+    With ``equilibrium`` (default), every point also runs as its
+    equilibrium partner (:data:`EQUILIBRIUM`: elastic, undriven, T = 1), as
+    in the paper's suite: within a few gas diameters of each other the
+    spheres feel the hard-sphere fluid's structural (depletion) force,
+    which at the reference state is several times the theory's
+    ``leading`` and ``nonequilibrium`` forces, and which those readings
+    leave out by construction.
+    """
+
+    box: float = reference.BOX_3D
+    eta: float = reference.ETA_3D
+    alpha: float = reference.ALPHA_3D
+    intruder_radius: float = reference.INTRUDER_RADIUS_3D
+    distance: float = reference.DISTANCE_3D
+    distances: tuple[float, ...] = (7.0, 11.0, 13.0)
+    etas: tuple[float, ...] = (0.1, 0.3)
+    replicas: int = 2
+    reference_replicas: int = 4
+    equilibration: float = 200.0
+    interval: float = 50.0
+    seed: int = 0
+    theory_points: int = 40
+    equilibrium: bool = True
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    study: ClassVar[str] = "three_dimensions"
+    max_reference_intervals: ClassVar[int | None] = None
+
+    def __post_init__(self) -> None:
+        if self.replicas < 1 or self.reference_replicas < self.replicas:
+            raise ValueError(
+                f"replicas = {self.replicas} must be >= 1 and reference_replicas = "
+                f"{self.reference_replicas} >= replicas (the reference state is one of each study)"
+            )
+
+    @property
+    def free_volume(self) -> float:
+        """Volume of the cube outside the two intruders [R^3]."""
+        return self.box**3 - 2.0 * SPHERE_VOLUME * self.intruder_radius**3
+
+    @property
+    def n_particles(self) -> int:
+        """N of the reference state."""
+        return _gas_particles(self.eta, self.free_volume, SPHERE_VOLUME)
+
+    def particle_numbers(self) -> list[int]:
+        """N of the density study, the reference's included, ascending."""
+        free = self.free_volume
+        return sorted({_gas_particles(e, free, SPHERE_VOLUME) for e in (self.eta, *self.etas)})
+
+    def distance_values(self) -> list[float]:
+        """D_AB of the distance study, the reference's included, ascending."""
+        return sorted({self.distance, *self.distances})
+
+    def intruders(self, distance: float | None = None) -> list[dict[str, Any]]:
+        """The two spheres at ``distance`` (default the reference's) as config tables."""
+        d = self.distance if distance is None else distance
+        return sphere_pair_intruders(self.box, d, self.intruder_radius)
+
+    def base(self, collisions_per_particle: float) -> dict[str, Any]:
+        """The reference state's configuration mapping with the plan's run length."""
+        data: dict[str, Any] = {
+            "system": {"dimensions": 3, "n_particles": self.n_particles, "box": self.box,
+                       "alpha": self.alpha, "temperature": 1.0},
+            "intruders": self.intruders(),
+            "run": _run_keys(self, collisions_per_particle),
+        }  # fmt: skip
+        for key, value in self.extra.items():
+            _set(data, key, value)
+        return data
+
+    def sweep_specs(self, collisions_per_particle: float) -> dict[str, SweepSpec]:
+        """Study -> (base, grid, replicas): ``reference``, ``distance``, ``phi``."""
+        base = self.base(collisions_per_particle)
+        distance: dict[str, list[Any]] = {
+            "intruders": [self.intruders(d) for d in self.distance_values()]
+        }
+        phi: dict[str, list[Any]] = {"system.n_particles": list(self.particle_numbers())}
+        specs: dict[str, SweepSpec] = {
+            "reference": (base, {}, self.reference_replicas),
+            "distance": (base, distance, self.replicas),
+            "phi": (base, phi, self.replicas),
+        }
+        if self.equilibrium:
+            partner = self.base(collisions_per_particle)
+            for key, value in EQUILIBRIUM.items():
+                _set(partner, key, value)
+            specs["equilibrium_distance"] = (partner, distance, self.replicas)
+            specs["equilibrium_phi"] = (partner, phi, self.replicas)
+        return specs
+
+    def calibration_base(self, collisions_per_particle: float) -> dict[str, Any]:
+        """The configuration :func:`calibrate` times: the reference state."""
+        return self.base(collisions_per_particle)
+
+    def cost_weight(self, config: Any) -> float:
+        """A driven 3D gas is the calibrated kind; an undriven one costs :data:`UNDRIVEN_COST`."""
+        return 1.0 if config.noise != 0.0 else UNDRIVEN_COST
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (stored in ``plan.json``)."""
+        data = asdict(self)
+        data["extra"] = dict(self.extra)
+        for key in ("distances", "etas"):
+            data[key] = list(data[key])
+        return data
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SphereSetup:
+        """Inverse of :meth:`to_dict`."""
+        values = dict(data)
+        for key in ("distances", "etas"):
+            if key in values:
+                values[key] = tuple(values[key])
+        return cls(**values)
+
+
+TWO_D_COST = 0.6
+"""Cost of a 2D collision relative to a 3D one in the finite-size plan (measured at its
+states, two processes on a shared 2-core machine: 3D 3.7e5 /s at N = 1289, 2D 9.5e5 /s
+at N = 506 and 5.7e5 /s at N = 119, whose kicks weigh more per collision)."""
+
+
+@dataclass(frozen=True)
+class FiniteSizeSetup:
+    """The force against the box size (``--study finite_size``), in 2D and in 3D.
+
+    Two intruders at fixed packing fraction ``phi`` (the gas's, outside the
+    intruders: area fraction in 2D, volume fraction in 3D), restitution
+    ``alpha`` and distance, in periodic boxes of side ``multiples`` x the
+    base box: disks of radius ``radius_2d`` at ``distance_2d`` in squares of
+    side ``box_2d`` x m, spheres of radius ``radius_3d`` at ``distance_3d``
+    in cubes of side ``box_3d`` x m [R].  One study per box,
+    ``{2d,3d}_x{m}``, each ``replicas`` replicas, driven at T_MF = 1 and
+    started there; the 3D box x 2 is the calibrated reference.
+    """
+
+    phi: float = 0.2
+    alpha: float = 0.5
+    box_2d: float = 45.0
+    radius_2d: float = 5.0
+    distance_2d: float = 15.0
+    box_3d: float = 15.0
+    radius_3d: float = 2.0
+    distance_3d: float = 5.0
+    multiples: tuple[int, ...] = (1, 2, 4)
+    replicas: int = 2
+    equilibration: float = 200.0
+    interval: float = 50.0
+    seed: int = 0
+    theory_points: int = 25
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    study: ClassVar[str] = "finite_size"
+    max_reference_intervals: ClassVar[int | None] = None
+
+    def __post_init__(self) -> None:
+        if self.replicas < 1:
+            raise ValueError(f"replicas = {self.replicas} must be >= 1")
+        if len(self.multiples) < 2 or min(self.multiples) < 1:
+            raise ValueError(f"multiples = {self.multiples} must be two or more integers >= 1")
+
+    @property
+    def reference_replicas(self) -> int:
+        """Replicas of the calibrated reference box (as of every box)."""
+        return self.replicas
+
+    def geometry(self, dimensions: int) -> tuple[float, float, float]:
+        """(base box side, intruder radius, D_AB) [R] in ``dimensions``."""
+        if dimensions == 2:
+            return self.box_2d, self.radius_2d, self.distance_2d
+        return self.box_3d, self.radius_3d, self.distance_3d
+
+    @staticmethod
+    def name(dimensions: int, multiple: int) -> str:
+        """The study of the box ``multiple`` x the base box in ``dimensions``."""
+        return f"{dimensions}d_x{multiple}"
+
+    def box_config(
+        self, dimensions: int, multiple: int, collisions_per_particle: float
+    ) -> dict[str, Any]:
+        """The configuration mapping of one box."""
+        base, radius, distance = self.geometry(dimensions)
+        side = base * multiple
+        if dimensions == 2:
+            c = 0.5 * side
+            intruders = [{"shape": "disk", "x": c + s * 0.5 * distance, "y": c, "radius": radius}
+                         for s in (-1.0, 1.0)]  # fmt: skip
+            free, volume = side**2 - 2.0 * math.pi * radius**2, math.pi
+        else:
+            intruders = sphere_pair_intruders(side, distance, radius)
+            free, volume = side**3 - 2.0 * SPHERE_VOLUME * radius**3, SPHERE_VOLUME
+        n = _gas_particles(self.phi, free, volume)
+        data: dict[str, Any] = {
+            "system": {"dimensions": dimensions, "n_particles": n, "box": side,
+                       "alpha": self.alpha, "temperature": 1.0},
+            "intruders": intruders,
+            "run": _run_keys(self, collisions_per_particle),
+        }  # fmt: skip
+        for key, value in self.extra.items():
+            _set(data, key, value)
+        return data
+
+    def sweep_specs(self, collisions_per_particle: float) -> dict[str, SweepSpec]:
+        """Study -> (base, no grid, replicas), one per dimension and box."""
+        return {
+            self.name(d, m): (self.box_config(d, m, collisions_per_particle), {}, self.replicas)
+            for d in (2, 3)
+            for m in self.multiples
+        }
+
+    def calibration_base(self, collisions_per_particle: float) -> dict[str, Any]:
+        """The configuration :func:`calibrate` times: the 3D box of the middle multiple."""
+        middle = sorted(self.multiples)[len(self.multiples) // 2]
+        return self.box_config(3, middle, collisions_per_particle)
+
+    def cost_weight(self, config: Any) -> float:
+        """A 2D collision costs :data:`TWO_D_COST` of a 3D one."""
+        return 1.0 if config.dimensions == 3 else TWO_D_COST
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (stored in ``plan.json``)."""
+        data = asdict(self)
+        data["extra"] = dict(self.extra)
+        data["multiples"] = list(data["multiples"])
+        return data
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> FiniteSizeSetup:
+        """Inverse of :meth:`to_dict`."""
+        values = dict(data)
+        if "multiples" in values:
+            values["multiples"] = tuple(values["multiples"])
+        return cls(**values)
+
+
+AnySetup = Setup | SphereSetup | FiniteSizeSetup
+"""The setup of any suite."""
+SUITES: dict[str, type[Setup] | type[SphereSetup] | type[FiniteSizeSetup]] = {
+    "paper": Setup,
+    "three_dimensions": SphereSetup,
+    "finite_size": FiniteSizeSetup,
+}
+"""``--study`` -> the setup of its suite."""

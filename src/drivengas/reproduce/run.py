@@ -23,7 +23,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from contextlib import AbstractContextManager, ExitStack
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +35,7 @@ import xarray as xr
 from drivengas import io
 from drivengas.analysis.statistics import MIN_INTERVALS_FOR_ERRORS, few_intervals_note
 from drivengas.reproduce import analysis, report
-from drivengas.reproduce.plan import Plan, Setup, calibrate, plan_reproduction, studies
+from drivengas.reproduce.plan import AnySetup, Plan, Setup, calibrate, plan_reproduction, studies
 from drivengas.sweep import (
     Sweep,
     SweepProgress,
@@ -54,11 +54,17 @@ class ReproduceError(ValueError):
     """A reproduction that cannot go on as asked (the message says why and what to do)."""
 
 
-def _load_plan(path: Path, setup: Setup, budget_minutes: float) -> Plan | None:
+def _load_plan(path: Path, setup: AnySetup, budget_minutes: float) -> Plan | None:
     if not path.exists():
         return None
     stored = json.loads(path.read_text())
-    if Setup.from_dict(stored["setup"]) != setup:
+    study = stored.get("study", "paper")  # a plan stored before the suites existed: the paper's
+    if study != setup.study:
+        raise ReproduceError(
+            f"{path.parent} was planned for --study {study}, not --study {setup.study}; "
+            f"rerun with --study {study} to continue it, or use another --out"
+        )
+    if type(setup).from_dict(stored["setup"]) != setup:
         raise ReproduceError(
             f"{path} was planned for other state points; use another --out for this setup"
         )
@@ -257,7 +263,7 @@ def reproduce(
     out: str | Path,
     budget_minutes: float,
     client: Callable[[], AbstractContextManager[Any]],
-    setup: Setup | None = None,
+    setup: AnySetup | None = None,
     workers: int | None = None,
     progress: Callable[[SweepProgress], None] | None = None,
     log: Callable[[str], None] = lambda text: None,
@@ -278,6 +284,12 @@ def reproduce(
     :class:`ReproduceError` right after the calibration, naming the shortest
     budget that works, with nothing written to ``out``; ``allow_short`` runs
     the shortest plan instead (over budget).
+
+    ``setup`` chooses the suite (``--study``): :class:`~drivengas.reproduce.plan.Setup`
+    (the paper's, default), :class:`~drivengas.reproduce.plan.SphereSetup` or
+    :class:`~drivengas.reproduce.plan.FiniteSizeSetup` (reported by
+    :mod:`drivengas.reproduce.three_d`).  An ``out`` planned for another
+    suite is refused.
     """
     start = time.perf_counter()
     setup = setup or Setup()
@@ -302,7 +314,10 @@ def reproduce(
                 raise ReproduceError(plan.refusal(setup))
             io.atomic_write_bytes(
                 out / PLAN_NAME,
-                json.dumps({"setup": setup.to_dict(), "plan": plan.to_dict()}, indent=2).encode(),
+                json.dumps(
+                    {"study": setup.study, "setup": setup.to_dict(), "plan": plan.to_dict()},
+                    indent=2,
+                ).encode(),
             )
         log(f"plan: {plan.describe(setup)}")
         sweeps = studies(setup, plan.collisions_per_particle, plan.chunk_collisions_per_particle)
@@ -313,6 +328,44 @@ def reproduce(
             failures = result.failures
     sim_seconds = time.perf_counter() - start
     log("theory, figures and report ...")
+    markdown: Callable[[Mapping[str, Any]], str]
+    if isinstance(setup, Setup):
+        numbers = _paper_outputs(setup, plan, sweeps, store, out, collisional_noise)
+        markdown = report.markdown
+    else:
+        from drivengas.reproduce import three_d
+
+        numbers = three_d.outputs(setup, plan, sweeps, store, out, collisional_noise)
+        markdown = three_d.markdown
+    numbers["study"] = setup.study
+    numbers["failures"] = failures
+    numbers["collisional_noise"] = collisional_noise
+    numbers["budget_minutes"] = budget_minutes
+    numbers["simulation_minutes"] = sim_seconds / 60.0
+    numbers["wall_minutes"] = (time.perf_counter() - start) / 60.0
+    # every invocation's wall time, so that a resumed reproduction reports its total
+    history = json.loads((out / TIMING_NAME).read_text()) if (out / TIMING_NAME).exists() else []
+    history.append(
+        {"wall_minutes": numbers["wall_minutes"], "simulation_minutes": sim_seconds / 60.0}
+    )
+    io.atomic_write_bytes(out / TIMING_NAME, json.dumps(history, indent=2).encode())
+    numbers["invocations"] = len(history)
+    numbers["total_wall_minutes"] = sum(h["wall_minutes"] for h in history)
+    numbers["command"] = command
+    io.atomic_write_bytes(out / "report.json", io.dump_json(numbers, indent=2).encode())
+    io.atomic_write_bytes(out / "report.md", markdown(numbers).encode())
+    return numbers
+
+
+def _paper_outputs(
+    setup: Setup,
+    plan: Plan,
+    sweeps: dict[str, Sweep],
+    store: Path,
+    out: Path,
+    collisional_noise: bool,
+) -> dict[str, Any]:
+    """Tables, theory curves and figures of the paper's suite; returns the report's numbers."""
     data_dir = out / "data"
     tables: dict[str, xr.Dataset] = {}
     for name, sweep in sweeps.items():
@@ -357,22 +410,6 @@ def reproduce(
     material = _Material(setup, plan, tables, theory, runs, phi_gas, recipe, profiles)
     numbers = _numbers(material)
     numbers["figures"] = _figures(material, numbers["phi_c"], out / "figures")
-    numbers["failures"] = failures
-    numbers["collisional_noise"] = collisional_noise
-    numbers["budget_minutes"] = budget_minutes
-    numbers["simulation_minutes"] = sim_seconds / 60.0
-    numbers["wall_minutes"] = (time.perf_counter() - start) / 60.0
-    # every invocation's wall time, so that a resumed reproduction reports its total
-    history = json.loads((out / TIMING_NAME).read_text()) if (out / TIMING_NAME).exists() else []
-    history.append(
-        {"wall_minutes": numbers["wall_minutes"], "simulation_minutes": sim_seconds / 60.0}
-    )
-    io.atomic_write_bytes(out / TIMING_NAME, json.dumps(history, indent=2).encode())
-    numbers["invocations"] = len(history)
-    numbers["total_wall_minutes"] = sum(h["wall_minutes"] for h in history)
-    numbers["command"] = command
-    io.atomic_write_bytes(out / "report.json", io.dump_json(numbers, indent=2).encode())
-    io.atomic_write_bytes(out / "report.md", report.markdown(numbers).encode())
     return numbers
 
 
