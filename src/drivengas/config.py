@@ -20,8 +20,9 @@ volume fraction N 4/3 pi R^3 / (Lx Ly Lz), at most
 :data:`~drivengas.geometry.MAX_GAS_ETA`.  Keys whose default differs in
 three dimensions declare it (:attr:`Key.default_3d`): the box, a cube of
 40 R (eta = 0.196 with the default 3000 spheres), no intruders, and
-``run.structure_every`` = 0, since S(k), the maps, the local a2, the
-profiles and g(r) are measured in two dimensions only.
+``run.structure_every`` = 0 (a 3D run measures S(k) and the local a2, and
+with intruders the profiles and g(r), when it is set; the density and
+temperature maps are two-dimensional only).
 """
 
 from __future__ import annotations
@@ -250,8 +251,8 @@ KEYS: tuple[Key, ...] = (
         "int",
         10,
         "steps",
-        "sample S(k) every this many steps (0: never); 0 in 3D, where S(k), the maps, the "
-        "local a2, the profiles and g(r) are not measured",
+        "sample S(k), the maps, the local a2, the profiles and g(r) every this many steps "
+        "(0: never); 0 by default in 3D, where the maps are not measured",
         0,
         10**9,
         default_3d=0,
@@ -603,14 +604,6 @@ def config_from_mapping(data: Mapping[str, Any]) -> Config:
             n = max(1, round(phi * math.prod(box) / (4.0 / 3.0 * math.pi)))
         else:
             n = max(1, round(phi * box[0] * box[1] / math.pi))
-    if dimensions == 3:
-        every = values["run.structure_every"]
-        if every != 0:
-            raise ConfigError(
-                f"run.structure_every = {every}: S(k), the maps, the local a2, the profiles "
-                "and g(r) are measured in two dimensions only; with system.dimensions = 3 it "
-                "must be 0"
-            )
     intruders = values["intruders"]
     alpha = values["system.alpha"]
     config = Config(

@@ -18,7 +18,7 @@ import xarray as xr
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from drivengas.geometry import Box, Disk, Ellipse, Intruder
+from drivengas.geometry import Box, Disk, Ellipse, Intruder, Sphere
 
 STRUCTURE_STYLE = {
     "leading": {"color": "tab:blue", "linestyle": "--", "label": "leading (1/k$^2$)"},
@@ -250,9 +250,15 @@ def _run_geometry(ds: xr.Dataset) -> tuple[Box | None, list[Intruder]]:
     side = config.get("system", {}).get("box")
     if side is None:
         return None, []
-    lx, ly = (side, side) if isinstance(side, int | float) else side
+    d = int(config.get("system", {}).get("dimensions", 2))
+    sides = [side] * d if isinstance(side, int | float) else side  # a 3D box: (lx, ly, lz)
     shapes = [IntruderSpec(**spec).to_geometry() for spec in config.get("intruders", [])]
-    return Box(float(lx), float(ly)), shapes
+    return Box(*(float(v) for v in sides)), shapes
+
+
+def _particle_measure(ds: xr.Dataset) -> float:
+    """The area pi (a disk) or the volume 4 pi / 3 (a sphere) of a gas particle [R^2 or R^3]."""
+    return 4.0 * math.pi / 3.0 if int(ds.attrs.get("dimensions", 2)) == 3 else math.pi
 
 
 def _time(ds: xr.Dataset, name: str) -> tuple[np.ndarray, str]:
@@ -507,7 +513,7 @@ def plot_surface_profiles(
     d = ds["surface_distance"].values
     scale, unit = 1.0, ds[name].attrs.get("units", "")
     if name == "density_profile" and "phi_gas" in ds.attrs:
-        scale, unit = float(ds.attrs["phi_gas"]) / math.pi, "n_gas"
+        scale, unit = float(ds.attrs["phi_gas"]) / _particle_measure(ds), "n_gas"
     for i, intruder in enumerate(ds["intruder"].values):
         value = ds[name].isel(intruder=i).values / scale
         error = ds[f"{name}_err"].isel(intruder=i).values / scale
@@ -550,20 +556,23 @@ def plot_axis_profile(
     centres = x[:cut].reshape(-1, k).mean(axis=1)
     scale, unit = 1.0, ds[name].attrs.get("units", "")
     if name == "axis_density" and "phi_gas" in ds.attrs:
-        scale, unit = float(ds.attrs["phi_gas"]) / math.pi, "n_gas"
+        scale, unit = float(ds.attrs["phi_gas"]) / _particle_measure(ds), "n_gas"
     ax.errorbar(centres, merged / scale, yerr=merged_err / scale, fmt="o-", ms=2.5, lw=0.8)
     box, intruders = _run_geometry(ds)
     view = float(np.abs(x).max())
     if box is not None and len(intruders) == 2:
         a, b = intruders
-        d = np.array([b.x - a.x, b.y - a.y])
-        d -= np.round(d / (box.lx, box.ly)) * (box.lx, box.ly)
+        d = np.array(b.center) - np.array(a.center)
+        d -= np.round(d / box.sides) * box.sides
         e = d / np.linalg.norm(d)
         half = 0.5 * float(np.linalg.norm(d))
         reaches = []
         for name_of, centre, shape in (("A", -half, a), ("B", half, b)):
-            c1, c2, c3 = shape.quadratic_form  # the shape's half-chord along e
-            reach = 1.0 / math.sqrt(c1 * e[0] ** 2 + 2 * c3 * e[0] * e[1] + c2 * e[1] ** 2)
+            if isinstance(shape, Sphere):
+                reach = shape.radius
+            else:
+                c1, c2, c3 = shape.quadratic_form  # the shape's half-chord along e
+                reach = 1.0 / math.sqrt(c1 * e[0] ** 2 + 2 * c3 * e[0] * e[1] + c2 * e[1] ** 2)
             reaches.append(reach)
             ax.axvspan(centre - reach, centre + reach, color="0.85", zorder=0)
             ax.text(centre, 0.97, name_of, transform=ax.get_xaxis_transform(), ha="center",
@@ -593,7 +602,8 @@ def plot_pair_correlation(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
     if "phi_gas" in ds.attrs:
         from drivengas.theory import enskog
 
-        chi = float(enskog.contact_value(float(ds.attrs["phi_gas"])))
+        theory = enskog.for_dimensions(int(ds.attrs.get("dimensions", 2)))
+        chi = float(theory.contact_value(float(ds.attrs["phi_gas"])))
         ax.plot([2.0], [chi], marker="*", ms=9, color="C3", ls="none",
                 label=rf"Enskog $\chi(\phi_{{\rm gas}})$ = {chi:.3f}")  # fmt: skip
     ax.axhline(1.0, color="0.6", lw=0.7, ls=":")

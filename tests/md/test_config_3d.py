@@ -75,7 +75,6 @@ def test_a_3d_configuration_round_trips_through_toml(tmp_path):
         (["system.box=[30, 40]"], ["system.box", "[Lx, Ly, Lz]", "system.dimensions = 3"]),
         (["system.phi=0.495"], ["system.phi = 0.495", "0.49", "freeze", "Hoover"]),
         (["system.n_particles=20000"], ["system.n_particles = 20000", "0.49", "at most"]),
-        (["run.structure_every=10"], ["run.structure_every = 10", "must be 0"]),
         (['intruders=[{shape="sphere", x=5, y=5, z=45, radius=2}]'], ["intruders[0].z = 45"]),
         (['intruders=[{shape="sphere", x=5, y=5, radius=2}]'], ["intruders[0].z is missing"]),
     ],
@@ -148,9 +147,9 @@ def test_a_3d_run_measures_the_homogeneous_observables_and_the_forces():
     assert np.nanmax(np.abs(ds["torque"].values)) < 1e-9  # smooth spheres: no moment
     assert s["force_z"] is not None and s["intruder_forces"][1]["fz"] is not None
     assert s["intruder_forces"][0]["torque"] is None
-    # the observables of two dimensions only are off: no S(k), maps, profiles, g(r),
-    # surface pressure
-    for name in ("structure_factor", "surface_pressure", "density_map", "profile_density"):
+    # run.structure_every = 0, the 3D default: no S(k), profiles, g(r), and no maps, which
+    # are two-dimensional only
+    for name in ("S_nn", "density_map", "density_profile", "pair_correlation"):
         assert not any(name in str(v) for v in ds.data_vars), name
 
 

@@ -256,7 +256,7 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
         ("a2 (van Noije & Ernst)", f"{per_step('a2')} ({summary['a2_theory']:.4f})", ""),
         *(
             []
-            if three  # measured in two dimensions only
+            if three and summary.get("structure_samples", 0) == 0  # 3D default: not sampled
             else [
                 (
                     f"a2 local, cells of {summary['a2_local_cell']:g} R",
@@ -319,7 +319,8 @@ def _write_simulation_figure(ds: Any, path: Path) -> None:
 
     predicted = None
     driven = float(ds.attrs.get("alpha", 1.0)) < 1.0 and float(ds.attrs.get("noise", 0.0)) > 0
-    if "k" in ds.coords and driven:
+    planar = int(ds.attrs.get("dimensions", 2)) == 2  # the curves are the 2D theory's
+    if "k" in ds.coords and driven and planar:
         k = ds["k"].values
         # The theory of the driven gas at phi_gas and alpha, in T_MF units; the figure
         # draws the measured S in the same units.

@@ -84,6 +84,39 @@ def _wave_vector_counts(config: Config) -> tuple[int, int, int, int]:
     return i_max, j_max, n_k, n_shells
 
 
+def _structure_3d(config: Config, n_samples: int) -> tuple[int, int]:
+    """(held, one sample) bytes of the S(k) accumulator of a 3D ``config``.
+
+    Per wave vector the five mode sums and i, j, l, k_vectors (3), k, shell and
+    its inverse; per sample the five fields' shell means.  One sample builds the
+    tables ex, ey, ez of MODE_BLOCK particles, the weighted ex (5 n_ix per
+    particle) and its product with one column of ez, and the (5, n_ix, n_jy,
+    n_lz) grids.
+    """
+    n = config.n_particles
+    lx, ly, lz = config.box
+    k_max = config.structure_k_max
+    n_ix, n_jy, n_lz = (
+        2 * int(k_max * lx / (2 * math.pi)) + 1,
+        2 * int(k_max * ly / (2 * math.pi)) + 1,
+        int(k_max * lz / (2 * math.pi)) + 1,
+    )
+    # half the ball |k| <= k_max, one mode per (2 pi)^3 / (Lx Ly Lz)
+    n_k = max(1, round(0.5 * 4.0 / 3.0 * math.pi * k_max**3 * lx * ly * lz / (2 * math.pi) ** 3))
+    n_shells = int(k_max / (0.25 * 2 * math.pi / max(lx, ly, lz))) + 1
+    held = n_k * (5 * _COMPLEX + 9 * _FLOAT) + n_shells * _FLOAT
+    held += n_samples * (_ARRAY_HEADER + 5 * n_shells * _FLOAT + 7 * _LIST_ENTRY)
+    block = min(n, MODE_BLOCK)
+    fourier = (
+        block * _COMPLEX * (n_ix + n_jy + n_lz + 2 * 5 * n_ix)
+        + n * (5 * _FLOAT + 3 * _COMPLEX)
+        + 5 * n_ix * n_jy * n_lz * _COMPLEX
+        + 4 * 5 * n_k * _COMPLEX
+        + _UFUNC_BUFFERS
+    )
+    return held, 6 * n * 3 * _FLOAT + fourier
+
+
 def _steps(config: Config) -> tuple[int, int, int]:
     """(equilibration steps, measured steps, measured intervals) as the run loop counts them."""
     equilibration = round(config.equilibration / config.sample_every)
@@ -157,7 +190,10 @@ def memory_breakdown(config: Config) -> dict[str, int]:
     per_interval = n_intruders * ((1 if d == 2 else 3) + k.N_SURFACE_BINS) * _FLOAT
     series += n_intervals * (2 * (_ARRAY_HEADER + _LIST_ENTRY) + per_interval)
     structure = maps = sample = 0
-    if config.structure_every > 0:
+    if config.structure_every > 0 and d == 3:  # S(k) without maps
+        n_samples = total_steps // config.structure_every - n_equil // config.structure_every
+        structure, sample = _structure_3d(config, n_samples)
+    elif config.structure_every > 0:
         n_samples = total_steps // config.structure_every - n_equil // config.structure_every
         i_max, j_max, n_k, n_shells = _wave_vector_counts(config)
         n_ix, n_jy = 2 * i_max + 1, j_max + 1

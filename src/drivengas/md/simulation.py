@@ -124,8 +124,8 @@ class RunResult:
         dimensions (K, 3), the moment's vector.
     surface_impulse : numpy.ndarray
         (K, N_SURFACE_BINS) its normal part, sum of |J| binned by the polar
-        angle of the contact point (``_kernels.layout``) [m R / time];
-        (K, 0) in three dimensions.
+        angle of the contact point (``_kernels.layout``) [m R / time]; in
+        three dimensions by the polar angle from the box's x-axis.
     cpu_seconds : float
         Process CPU time of the call (time.process_time) [s].
     n_particles : int

@@ -142,7 +142,8 @@ class State:
     surface_impulse : numpy.ndarray
         (K, ``layout.N_SURFACE_BINS``) its normal part, binned by the polar
         angle of the contact point (from an ellipse's major axis, a disk's
-        from x) [m R / time]; (K, 0) in three dimensions.
+        from x) [m R / time]; in three dimensions (K, 36), by the polar angle
+        from the box's x-axis.
     counters, accum, clock : numpy.ndarray
         Event counts, energy and virial sums, local time.
     heads : numpy.ndarray

@@ -323,6 +323,27 @@ def surface_bin(cu, cw):
 
 
 @jit
+def polar_bin(cx, cy, cz):
+    """The bin of ``surface_impulse`` of a contact point on a sphere, by its polar angle.
+
+    Parameters
+    ----------
+    cx, cy, cz : float
+        The contact point's direction from the sphere's centre, any length [R].
+
+    Returns
+    -------
+    int
+        m in 0 .. N_SURFACE_BINS - 1: the angle from the box's x-axis,
+        atan2(sqrt(cy^2 + cz^2), cx) in [0, pi], lies in [m, m + 1) x pi /
+        N_SURFACE_BINS.
+    """
+    angle = math.atan2(math.sqrt(cy * cy + cz * cz), cx)
+    m = int(angle * (N_SURFACE_BINS / math.pi))
+    return m if m < N_SURFACE_BINS else N_SURFACE_BINS - 1
+
+
+@jit
 def ellipse_distance(u, w, a, b):
     """Distance from a point to an ellipse, in the ellipse's own frame.
 

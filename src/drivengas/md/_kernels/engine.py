@@ -71,6 +71,7 @@ from .collision import (
     ellipse_distance,
     pair_impulse,
     pair_rule,
+    polar_bin,
     surface_bin,
     wall_impulse,
     wall_rule,
@@ -202,7 +203,8 @@ def run_events(arrays, rng_words, target_pp, t_end):
         :mod:`.calendar`, as ``iparams[QUEUE]`` says), the impulse given to
         each intruder [m R / time], its moment about the intruder's centre
         [m R^2 / time] and its normal part by contact angle [m R / time]
-        (``surface_impulse``, :func:`.collision.surface_bin`), the counters, sums and clock, the
+        (``surface_impulse``, :func:`.collision.surface_bin`, on a sphere
+        :func:`.collision.polar_bin`), the counters, sums and clock, the
         look-ahead cursor ``la`` (:mod:`.hints`; on when ``la[LA_ON]`` is 1,
         calendar queue only; its hints change no result), and the work
         space.  Read only: the box and cells, the parameters, the intruders
@@ -481,6 +483,9 @@ def run_events(arrays, rng_words, target_pp, t_end):
                         angular_impulse[k, 0] += dz * dvy - dy * dvz
                         angular_impulse[k, 1] += dx * dvz - dz * dvx
                         angular_impulse[k, 2] += dy * dvx - dx * dvy
+                        surface_impulse[k, polar_bin(dx, dy, dz)] += math.sqrt(
+                            dvx * dvx + dvy * dvy + dvz * dvz
+                        )
                     accum[A_LOST_WALL] += loss
                     counters[C_WALL] += 1
                 else:

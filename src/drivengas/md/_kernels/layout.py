@@ -167,9 +167,10 @@ N_HEADS = 2 * OWNERS
 # the normal impulse each intruder receives, binned by the polar angle of the
 # contact point about its centre: for an ellipse from its major axis, for a disk
 # from the box's x-axis; counter-clockwise, bin m covers [m, m + 1) x 2 pi /
-# N_SURFACE_BINS (5 degrees).  No bins in 3D (the surface pressure is
-# measured in two dimensions)
-N_SURFACE_BINS = 72 if DIMENSIONS == 2 else 0
+# N_SURFACE_BINS (5 degrees).  In 3D by the polar angle from the box's x-axis
+# of the contact point on a sphere, bin m covering [m, m + 1) x pi /
+# N_SURFACE_BINS (5 degrees)
+N_SURFACE_BINS = 72 if DIMENSIONS == 2 else 36
 
 # -- rng_words (uint64): a PCG64 state (pcg64.py) ----------------------------
 N_RNG_WORDS = 4

@@ -30,6 +30,16 @@ linear functional of g, so the per-sample values give its block error.
 The theory's value is the Henderson chi(phi_gas) = (1 - 7 phi/16) / (1 - phi)^2
 (:func:`drivengas.theory.enskog.contact_value`), the chi of the Enskog
 collision frequency, pressure and transport coefficients the theory uses.
+
+Three dimensions (hard spheres, sphere intruders): the same bins, with
+P_bin = 4 pi (r_2^3 - r_1^3) / (3 V_F) (1 - L(r) / V_F), V_F the free
+volume and L(r) [R^3] the integral over the free points near the
+intruders of the fraction of the sphere of radius r about the point inside
+one, which for a sphere of radius a at distance D from its centre is the
+cap (a^2 - (D - r)^2) / (4 D r) (clipped to [0, 1]):
+:func:`excluded_sphere_integral`, exact for a lone intruder.  The theory's
+contact value is then Carnahan-Starling's chi(eta_gas) = (1 - eta/2) /
+(1 - eta)^3 (:func:`drivengas.theory.hard_spheres.contact_value`).
 """
 
 from __future__ import annotations
@@ -44,7 +54,7 @@ from scipy.spatial import cKDTree
 
 from drivengas.analysis.statistics import block_average, column_means
 from drivengas.md.observables.base import Observable, Quantity, RunContext, Step, as_array
-from drivengas.md.observables.profiles import inside_any, shell_points
+from drivengas.md.observables.profiles import inside_any, shell_points, sphere_directions
 from drivengas.theory import enskog
 
 BIN = 0.02
@@ -97,6 +107,43 @@ def excluded_circle_integral(
     return loss
 
 
+def excluded_sphere_integral(
+    shapes: Any, box: Any, radii: np.ndarray, polar: int = 32, azimuth: int = 64, steps: int = 8
+) -> np.ndarray:
+    """L(r) [R^3] of sphere intruders: the free volume's loss at pair distance r (module docstring).
+
+    For each intruder j (radius a) the points at distance D from its centre
+    with max(a, r - a) < D < a + r (``steps`` Gauss-Legendre nodes; beyond
+    that range the sphere of radius r about the point misses j or encloses
+    it), in the directions of
+    :func:`~drivengas.md.observables.profiles.sphere_directions` (``polar``
+    x ``azimuth``), weighted by D^2, the cap fraction (a^2 - (D - r)^2) /
+    (4 D r) and whether the point is free (outside every intruder and
+    image).  For a lone sphere the integrand D (a^2 - (D - r)^2) / (4 r) is a
+    cubic in D and the quadrature is exact.
+    """
+    radii = np.asarray(radii, dtype=float)
+    loss = np.zeros(radii.size)
+    if not shapes:
+        return loss
+    nodes, node_weights = np.polynomial.legendre.leggauss(steps)
+    directions, solid = sphere_directions(polar, azimuth)
+    for k, r in enumerate(radii):
+        if r <= 0:
+            continue
+        for shape in shapes:
+            a = shape.radius
+            lo, hi = max(a, r - a), a + r
+            distance = 0.5 * (hi - lo) * nodes + 0.5 * (hi + lo)
+            weight = 0.5 * (hi - lo) * node_weights * distance**2
+            fraction = np.clip((a * a - (distance - r) ** 2) / (4.0 * distance * r), 0.0, 1.0)
+            centre = np.array(shape.center)
+            for d, w, f in zip(distance, weight, fraction, strict=True):
+                free = ~inside_any(centre + d * directions, shapes, box)
+                loss[k] += w * f * float(np.sum(solid * free))
+    return loss
+
+
 def contact_weights(centres: np.ndarray) -> np.ndarray:
     """Weights w with g(2R) = sum_k w_k g_k: the intercept at 2R of a line through the fit bins."""
     fit = (centres > CONTACT) & (centres < CONTACT + CONTACT_FIT)
@@ -109,7 +156,7 @@ def contact_weights(centres: np.ndarray) -> np.ndarray:
 
 
 class PairCorrelation(Observable):
-    """g(r) of the gas disks and its contact value (module docstring), with block errors."""
+    """g(r) of the gas disks (or spheres) and its contact value (module docstring), with errors."""
 
     name: ClassVar[str] = "pair_correlation"
     history_optional: ClassVar[bool] = True  # checkpoints written before it lack its state
@@ -123,7 +170,8 @@ class PairCorrelation(Observable):
         Quantity(
             "contact_value_enskog",
             "1",
-            "Henderson chi(phi_gas) = (1 - 7 phi/16) / (1 - phi)^2, the theory's g(2R)",
+            "the theory's g(2R): Henderson chi(phi_gas) = (1 - 7 phi/16) / (1 - phi)^2 "
+            "(disks), Carnahan-Starling (1 - eta/2) / (1 - eta)^3 (spheres)",
         ),
     )
 
@@ -134,19 +182,27 @@ class PairCorrelation(Observable):
         self.box, self.shapes = config.geometry()
         self.every = config.structure_every if self.shapes else 0
         self.active = self.every > 0
-        r_max = min(R_MAX, 0.5 * min(self.box.lx, self.box.ly) - BIN)
+        self.three = config.dimensions == 3
+        r_max = min(R_MAX, 0.5 * min(self.box.sides) - BIN)
         n_bins = max(int(math.floor(r_max / BIN + 1e-9)), 0)
         self.edges = BIN * np.arange(n_bins + 1)
         self.centres = 0.5 * (self.edges[:-1] + self.edges[1:])
         self.counts: list[np.ndarray] = []
         if not self.active:
             return
-        free_area = self.box.area - sum(shape.area for shape in self.shapes)
         coarse = np.linspace(0.0, self.edges[-1], 11)  # L(r) is smooth: about P r / pi
-        loss = np.interp(self.centres, coarse, excluded_circle_integral(self.shapes, self.box,
-                                                                       coarse))  # fmt: skip
         n = config.n_particles
-        probability = math.pi * np.diff(self.edges**2) / free_area * (1.0 - loss / free_area)
+        if self.three:
+            free = self.box.volume - sum(shape.volume for shape in self.shapes)
+            loss = np.interp(self.centres, coarse, excluded_sphere_integral(self.shapes, self.box,
+                                                                           coarse))  # fmt: skip
+            shell = 4.0 * math.pi / 3.0 * np.diff(self.edges**3)
+        else:
+            free = self.box.area - sum(shape.area for shape in self.shapes)
+            loss = np.interp(self.centres, coarse, excluded_circle_integral(self.shapes, self.box,
+                                                                           coarse))  # fmt: skip
+            shell = math.pi * np.diff(self.edges**2)
+        probability = shell / free * (1.0 - loss / free)
         self.expected = 0.5 * n * (n - 1) * probability  # pairs per bin of the uniform gas
         self.weights = contact_weights(self.centres)
 
@@ -156,13 +212,13 @@ class PairCorrelation(Observable):
 
     def add(self, positions: np.ndarray) -> None:
         """Add one configuration of positions [R] (any image: they are wrapped here)."""
-        sides = np.array([self.box.lx, self.box.ly])
+        sides = np.array(self.box.sides)
         r = np.mod(np.asarray(positions, dtype=float), sides)
         r[r >= sides] = 0.0  # mod can round up to the side itself
         pairs = cKDTree(r, boxsize=sides).query_pairs(self.edges[-1], output_type="ndarray")
         d = r[pairs[:, 0]] - r[pairs[:, 1]]
         d -= np.round(d / sides) * sides
-        distance = np.hypot(d[:, 0], d[:, 1])
+        distance = np.hypot(d[:, 0], d[:, 1]) if sides.size == 2 else np.linalg.norm(d, axis=1)
         index = np.minimum((distance / BIN).astype(np.int64), self.centres.size)
         self.counts.append(np.bincount(index, minlength=self.centres.size + 1)[:-1].astype(float))
 
@@ -195,23 +251,25 @@ class PairCorrelation(Observable):
             return xr.Dataset()
         g, g_err = column_means(self.per_sample())
         note = f"; {self.n_samples} samples"
+        gas, measure = ("spheres", "volume") if self.three else ("disks", "area")
         return xr.Dataset(
             {
                 "pair_correlation": ("r", g, {"units": "1", "long_name":
-                    "pair correlation g(r) of the gas disks' centres, normalised by the "
-                    "uniform gas in the free area" + note}),
+                    f"pair correlation g(r) of the gas {gas}' centres, normalised by the "
+                    f"uniform gas in the free {measure}" + note}),
                 "pair_correlation_err": ("r", g_err, {"units": "1", "long_name":
                     "standard error of pair_correlation (block averages over the samples)"}),
             },
             coords={"r": ("r", self.centres, {"units": "R", "long_name":
-                "distance between two gas disks' centres (bin centre; contact at 2 R)"})},
+                f"distance between two gas {gas}' centres (bin centre; contact at 2 R)"})},
         )  # fmt: skip
 
     def summary(self) -> dict[str, Any]:
         """``contact_value`` with its error, and ``contact_value_enskog`` beside it."""
         if not self.shapes:
             return {}
-        enskog_chi = float(enskog.contact_value(self.context.phi_gas))
+        theory = enskog.for_dimensions(self.context.config.dimensions)
+        enskog_chi = float(theory.contact_value(self.context.phi_gas))
         values = self.per_sample() @ self.weights if self.active else np.empty(0)
         if values.size == 0 or not self.weights.any():
             value, error = math.nan, math.nan

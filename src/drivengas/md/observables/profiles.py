@@ -36,6 +36,16 @@ Conventions (lengths in R, the gas-disk radius):
   (:func:`~drivengas.analysis.statistics.block_average`), of the
   per-sample densities, and of the linearised ratio
   (e_s - T c_s) / <c> for the temperatures.
+
+Three dimensions (sphere intruders, hard-sphere gas): the same variables and
+bins, with volumes for areas.  ``surface_distance`` is |r - c| - R_I; the
+bins' free volumes (in ``surface_bin_area``, the 2D name, in R^3) come from
+a quadrature in the shell's own spherical coordinates
+(:func:`shell_volumes`): Gauss-Legendre in the radius and in cos(theta),
+the midpoint rule in the azimuth, exact for a lone sphere; the axis strip
+is a cylinder of radius :data:`AXIS_HALF_WIDTH` about the axis (free
+volumes in ``axis_bin_area``, :func:`axis_volumes`), and a temperature is
+m |c|^2 / 3 per sphere.  Densities are then per R^3.
 """
 
 from __future__ import annotations
@@ -48,7 +58,8 @@ import numpy as np
 import xarray as xr
 
 from drivengas.analysis.statistics import column_means, column_ratios
-from drivengas.geometry import Box, Disk, Ellipse, Intruder, label
+from drivengas.analysis.structure import transverse_basis
+from drivengas.geometry import AnyIntruder, Box, Disk, Ellipse, Intruder, Sphere, label
 from drivengas.md.observables.base import Observable, RunContext, Step, as_array
 
 CONTACT = 1.0
@@ -69,6 +80,9 @@ AXIS_BIN = 0.5
 _ANGLES = 4096  # points along the boundary in the shell-area quadrature
 _SUBSHELLS = 8  # points across each bin in the shell-area quadrature
 _BISECTIONS = 64  # halvings of Eberly's bracket: double precision is reached before
+_POLAR = 256  # Gauss-Legendre nodes in cos(theta) of the shell-volume quadrature
+_AZIMUTH = 512  # azimuths of the shell-volume quadrature
+_RADIAL = 4  # Gauss-Legendre nodes across each bin of the shell-volume quadrature
 
 
 # -- geometry
@@ -116,27 +130,27 @@ def ellipse_distance(u: np.ndarray, v: np.ndarray, a: float, b: float) -> np.nda
     return np.where(inside, -distance, distance)
 
 
-def _semi_axes(shape: Intruder) -> tuple[float, float, float]:
-    """(a, b, theta) of a shape: a disk is an ellipse with a = b = its radius."""
-    if isinstance(shape, Disk):
+def _semi_axes(shape: AnyIntruder) -> tuple[float, float, float]:
+    """(a, b, theta) of a shape: a disk (or a sphere) is an ellipse with a = b = its radius."""
+    if isinstance(shape, Disk | Sphere):
         return shape.radius, shape.radius, 0.0
     assert isinstance(shape, Ellipse)
     return shape.a, shape.b, shape.theta
 
 
 def _minimum_image(offsets: np.ndarray, box: Box) -> np.ndarray:
-    sides = np.array([box.lx, box.ly])
+    sides = np.array(box.sides)
     return offsets - np.round(offsets / sides) * sides
 
 
-def surface_distance(points: np.ndarray, shape: Intruder, box: Box) -> np.ndarray:
+def surface_distance(points: np.ndarray, shape: AnyIntruder, box: Box) -> np.ndarray:
     """Distance [R] of points from a shape's surface, minimum image (negative inside).
 
     Parameters
     ----------
     points : numpy.ndarray
-        (n, 2) positions [R].
-    shape : Disk or Ellipse
+        (n, 2) positions [R] ((n, 3) for a sphere).
+    shape : Disk, Ellipse or Sphere
         The intruder.
     box : Box
         The periodic box.
@@ -144,10 +158,12 @@ def surface_distance(points: np.ndarray, shape: Intruder, box: Box) -> np.ndarra
     Returns
     -------
     numpy.ndarray
-        (n,) distances [R]: |r - c| - R_I for a disk, :func:`ellipse_distance`
-        for an ellipse.
+        (n,) distances [R]: |r - c| - R_I for a disk or a sphere,
+        :func:`ellipse_distance` for an ellipse.
     """
     d = _minimum_image(np.asarray(points, dtype=float) - np.array(shape.center), box)
+    if isinstance(shape, Sphere):
+        return np.sqrt(np.sum(d * d, axis=1)) - shape.radius
     if isinstance(shape, Disk):
         return np.hypot(d[:, 0], d[:, 1]) - shape.radius
     a, b, theta = _semi_axes(shape)
@@ -155,11 +171,14 @@ def surface_distance(points: np.ndarray, shape: Intruder, box: Box) -> np.ndarra
     return ellipse_distance(c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], a, b)
 
 
-def inside_any(points: np.ndarray, shapes: Sequence[Intruder], box: Box) -> np.ndarray:
-    """Whether points (n, 2) [R] lie inside any shape or a periodic image of one."""
+def inside_any(points: np.ndarray, shapes: Sequence[AnyIntruder], box: Box) -> np.ndarray:
+    """Whether points (n, 2) [R] ((n, 3) among spheres) lie inside any shape or a periodic image."""
     inside = np.zeros(len(points), dtype=bool)
     for shape in shapes:
         d = _minimum_image(points - np.array(shape.center), box)
+        if isinstance(shape, Sphere):
+            inside |= np.sum(d * d, axis=1) < shape.radius**2
+            continue
         c1, c2, c3 = shape.quadratic_form
         inside |= c1 * d[:, 0] ** 2 + 2 * c3 * d[:, 0] * d[:, 1] + c2 * d[:, 1] ** 2 < 1.0
     return inside
@@ -216,10 +235,86 @@ def shell_areas(shapes: Sequence[Intruder], box: Box, index: int, edges: np.ndar
     return areas
 
 
-def surface_edges(shapes: Sequence[Intruder], box: Box) -> np.ndarray:
+def sphere_directions(
+    polar: int = _POLAR, azimuth: int = _AZIMUTH
+) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors (polar x azimuth, 3) and their solid angles [sr] on a product grid.
+
+    Gauss-Legendre nodes in cos(theta) and the midpoint rule in phi: the
+    weights sum to 4 pi to round-off, and a polynomial of degree up to
+    2 polar - 1 in cos(theta) (times any trigonometric polynomial in phi of
+    degree below ``azimuth``) is integrated exactly.
+    """
+    u, weight = np.polynomial.legendre.leggauss(polar)
+    phi = (np.arange(azimuth) + 0.5) * (2.0 * math.pi / azimuth)
+    sine = np.sqrt(1.0 - u * u)
+    directions = np.stack(
+        [
+            sine[:, None] * np.cos(phi)[None, :],
+            sine[:, None] * np.sin(phi)[None, :],
+            np.broadcast_to(u[:, None], (polar, azimuth)),
+        ],
+        axis=-1,
+    ).reshape(-1, 3)
+    solid = np.repeat(weight * (2.0 * math.pi / azimuth), azimuth)
+    return directions, solid
+
+
+def shell_volumes(
+    shapes: Sequence[Sphere],
+    box: Box,
+    index: int,
+    edges: np.ndarray,
+    polar: int = _POLAR,
+    azimuth: int = _AZIMUTH,
+) -> np.ndarray:
+    """Free volume [R^3] of each surface-distance bin around the sphere ``shapes[index]``.
+
+    The volume of {x : edges[k] <= |x - c| - R_I < edges[k+1]} outside every
+    other sphere and its periodic images, as the integral over the shell's
+    own spherical coordinates: :data:`_RADIAL` Gauss-Legendre nodes in the
+    radius rho per bin (weight rho^2 drho), :func:`sphere_directions` in
+    the angles, and the indicator of the free points.  The point c + rho u
+    lies inside a sphere of radius R_j centred at c + d (an image of
+    another intruder) when u . d / |d| > (rho^2 + |d|^2 - R_j^2) / (2 rho |d|),
+    tested for every image of the 27 nearest that a sphere of radius rho
+    reaches.  Exact (to round-off) for the sphere alone, since the integrand
+    is then rho^2; where another sphere cuts the shell, to the angular
+    grid's resolution (the cut cap's rim is resolved by 256 x 512
+    directions: about 1e-3 of the cut volume).  The edges must stay below
+    ``min(Lx, Ly, Lz)/2 - R_I``, where the shell does not meet its own
+    periodic images.
+    """
+    shape = shapes[index]
+    centre = np.array(shape.center)
+    directions, solid = sphere_directions(polar, azimuth)
+    nodes, node_weights = np.polynomial.legendre.leggauss(_RADIAL)
+    sides = np.array(box.sides)
+    shifts = np.array(np.meshgrid(*[[-1, 0, 1]] * 3, indexing="ij")).reshape(3, -1).T * sides
+    images = []  # (offset from the centre, its length, the radius) of each other image
+    for j, other in enumerate(shapes):
+        if j != index:
+            for offset in _minimum_image(np.array(other.center) - centre, box) + shifts:
+                images.append((offset, float(np.linalg.norm(offset)), other.radius))
+    volumes = np.zeros(len(edges) - 1)
+    for k in range(len(edges) - 1):
+        lo, hi = shape.radius + edges[k], shape.radius + edges[k + 1]
+        rho = 0.5 * (hi - lo) * nodes + 0.5 * (hi + lo)
+        rho_weight = 0.5 * (hi - lo) * node_weights * rho * rho
+        for radius, weight in zip(rho, rho_weight, strict=True):
+            inside = np.zeros(solid.size, dtype=bool)
+            for offset, distance, r_j in images:
+                if abs(radius - distance) < r_j:
+                    bound = (radius**2 + distance**2 - r_j**2) / (2.0 * radius * distance)
+                    inside |= directions @ (offset / distance) > bound
+            volumes[k] += weight * float(np.sum(solid[~inside]))
+    return volumes
+
+
+def surface_edges(shapes: Sequence[AnyIntruder], box: Box) -> np.ndarray:
     """Bin edges of ``surface_distance`` [R] (module docstring); empty when none fit."""
     reach = max(_semi_axes(shape)[0] for shape in shapes)
-    far = 0.5 * min(box.lx, box.ly) - reach
+    far = 0.5 * min(box.sides) - reach
     fine_end = min(CONTACT + FINE_RANGE, far)
     n_fine = int(math.floor((fine_end - CONTACT) / FINE_BIN + 1e-9))
     edges = list(CONTACT + FINE_BIN * np.arange(n_fine + 1))
@@ -229,13 +324,16 @@ def surface_edges(shapes: Sequence[Intruder], box: Box) -> np.ndarray:
     return np.array(edges if len(edges) >= 2 else [], dtype=float)
 
 
-def axis_frame(shapes: Sequence[Intruder], box: Box) -> tuple[np.ndarray, np.ndarray, float]:
+def axis_frame(shapes: Sequence[AnyIntruder], box: Box) -> tuple[np.ndarray, np.ndarray, float]:
     """(origin, unit vector A -> B, half-length [R]) of the axis profiles of a pair."""
     a, b = shapes[0], shapes[1]
     d = _minimum_image(np.array(b.center) - np.array(a.center), box)
     e = d / np.linalg.norm(d)
     origin = np.array(a.center) + 0.5 * d
-    if abs(e[1]) < 1e-12:
+    if e.size == 3:
+        along = [k for k in range(3) if abs(e[k]) > 1.0 - 1e-12]
+        half = 0.5 * (box.sides[along[0]] if along else min(box.sides))
+    elif abs(e[1]) < 1e-12:
         half = 0.5 * box.lx
     elif abs(e[0]) < 1e-12:
         half = 0.5 * box.ly
@@ -247,9 +345,16 @@ def axis_frame(shapes: Sequence[Intruder], box: Box) -> tuple[np.ndarray, np.nda
 def axis_coordinates(
     points: np.ndarray, origin: np.ndarray, e: np.ndarray, box: Box
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Position along the axis and distance across it [R] of points, minimum image from origin."""
+    """Position along the axis and distance across it [R] of points, minimum image from origin.
+
+    In 2D the distance across is signed (positive to the left of A -> B),
+    in 3D it is the distance from the axis.
+    """
     d = _minimum_image(np.asarray(points, dtype=float) - origin, box)
-    return d @ e, d @ np.array([-e[1], e[0]])
+    along = d @ e
+    if e.size == 3:
+        return along, np.sqrt(np.maximum(np.sum(d * d, axis=1) - along * along, 0.0))
+    return along, d @ np.array([-e[1], e[0]])
 
 
 def axis_areas(
@@ -281,6 +386,41 @@ def axis_areas(
     return counts * (width / n_along * (2 * AXIS_HALF_WIDTH / n_across))
 
 
+def axis_volumes(
+    shapes: Sequence[Sphere], box: Box, origin: np.ndarray, e: np.ndarray, edges: np.ndarray
+) -> np.ndarray:
+    """Free volume [R^3] of each axis bin: its part of the cylinder outside the intruders.
+
+    The cylinder of radius :data:`AXIS_HALF_WIDTH` about the axis, in its own
+    cylindrical coordinates: 40 midpoints along each bin, 16 Gauss-Legendre
+    nodes in the distance rho from the axis (weight rho drho) and 64
+    azimuths; mapped back through the same minimum image as the spheres, as
+    :func:`axis_areas`.  Exact for a bin clear of the intruders.
+    """
+    n_along, n_azimuth = 40, 64
+    nodes, node_weights = np.polynomial.legendre.leggauss(16)
+    rho = 0.5 * AXIS_HALF_WIDTH * (nodes + 1.0)
+    rho_weight = 0.5 * AXIS_HALF_WIDTH * node_weights * rho
+    psi = (np.arange(n_azimuth) + 0.5) * (2.0 * math.pi / n_azimuth)
+    e1, e2 = (v[0] for v in transverse_basis(e[None, :]))
+    # offsets across the axis, (rho x psi, 3), and their area weights [R^2]
+    across = (rho[:, None, None] * (np.cos(psi)[None, :, None] * e1
+                                    + np.sin(psi)[None, :, None] * e2)).reshape(-1, 3)  # fmt: skip
+    area = np.repeat(rho_weight * (2.0 * math.pi / n_azimuth), n_azimuth)
+    width = np.diff(edges)
+    volumes = np.zeros(len(width))
+    for k in range(len(width)):
+        along = edges[k] + (np.arange(n_along) + 0.5) * (width[k] / n_along)
+        x = along[:, None, None] * e + across[None, :, :]  # (n_along, across, 3)
+        points = (x + origin).reshape(-1, 3)
+        px, pr = axis_coordinates(points, origin, e, box)
+        same = np.isclose(px, np.repeat(along, across.shape[0]), atol=1e-9)
+        same &= pr <= AXIS_HALF_WIDTH
+        free = (same & ~inside_any(points, shapes, box)).reshape(n_along, -1)
+        volumes[k] = float(np.sum(free * area[None, :])) * (width[k] / n_along)
+    return volumes
+
+
 # -- the observable
 
 
@@ -288,7 +428,8 @@ class IntruderProfiles(Observable):
     """n and T against the distance from each intruder's surface, and along a pair's axis.
 
     Samples every ``run.structure_every`` measured steps, in runs with
-    intruders only (a run without any measures and writes nothing of it).
+    intruders only (a run without any measures and writes nothing of it),
+    in two dimensions and, around spheres, in three (module docstring).
     Per sample it keeps the counts and the peculiar kinetic energies per
     bin, from which ``density_profile`` [1/R^2], ``temperature_profile``
     [T_MF] and, for two intruders, ``axis_density`` and
@@ -321,16 +462,21 @@ class IntruderProfiles(Observable):
         self.axis_edges = np.empty(0)
         self.axis_counts: list[np.ndarray] = []
         self.axis_energy: list[np.ndarray] = []
+        self.three = config.dimensions == 3
         if not self.active:
             return
         for i in range(n_shapes):
-            self.areas[i] = shell_areas(self.shapes, self.box, i, self.edges)
+            if self.three:  # free volumes [R^3], kept under the same attribute
+                self.areas[i] = shell_volumes(self.shapes, self.box, i, self.edges)
+            else:
+                self.areas[i] = shell_areas(self.shapes, self.box, i, self.edges)
         if self.has_axis:
             self.origin, self.axis, half = axis_frame(self.shapes, self.box)
             n_axis = int(math.floor(2 * half / AXIS_BIN + 1e-9))
             self.axis_edges = -0.5 * n_axis * AXIS_BIN + AXIS_BIN * np.arange(n_axis + 1)
-            self.axis_area = axis_areas(self.shapes, self.box, self.origin, self.axis,
-                                        self.axis_edges)  # fmt: skip
+            measure = axis_volumes if self.three else axis_areas
+            self.axis_area = measure(self.shapes, self.box, self.origin, self.axis,
+                                     self.axis_edges)  # fmt: skip
 
     def sample(self, sim: Any, step: Step) -> None:
         """Bin the step's disks by surface distance (and axis position)."""
@@ -341,7 +487,8 @@ class IntruderProfiles(Observable):
         r = np.asarray(positions, dtype=float)
         v = np.asarray(velocities, dtype=float)
         c = v - v.mean(axis=0)
-        e = 0.5 * m * np.sum(c * c, axis=1)
+        # the kinetic temperature of each particle, m |c|^2 / D
+        e = 0.5 * m * np.sum(c * c, axis=1) if c.shape[1] == 2 else m * np.sum(c * c, axis=1) / 3
         counts = np.zeros((len(self.shapes), self.n_bins))
         energy = np.zeros_like(counts)
         for i, shape in enumerate(self.shapes):
@@ -412,25 +559,29 @@ class IntruderProfiles(Observable):
         dims = ("intruder", "surface_distance")
         centre = 0.5 * (self.edges[:-1] + self.edges[1:])
         note = f"; {self.n_samples} samples"
+        per, gas, measure = (
+            ("1/R^3", "sphere", "volume") if self.three else ("1/R^2", "disk", "area")
+        )
         data: dict[str, Any] = {
-            "density_profile": (dims, density, {"units": "1/R^2", "long_name":
-                "number density of gas-disk centres against the distance from each "
-                "intruder's surface (counts / free bin area / samples)" + note}),
-            "density_profile_err": (dims, density_err, {"units": "1/R^2", "long_name":
+            "density_profile": (dims, density, {"units": per, "long_name":
+                f"number density of gas-{gas} centres against the distance from each "
+                f"intruder's surface (counts / free bin {measure} / samples)" + note}),
+            "density_profile_err": (dims, density_err, {"units": per, "long_name":
                 "standard error of density_profile (block averages over the samples)"}),
             "temperature_profile": (dims, temperature / t_mf, {"units": "T_MF", "long_name":
-                "kinetic temperature of the peculiar velocities of the disks at each "
+                f"kinetic temperature of the peculiar velocities of the {gas}s at each "
                 "distance from each intruder's surface" + note}),
             "temperature_profile_err": (dims, temperature_err / t_mf, {"units": "T_MF",
                 "long_name": "standard error of temperature_profile (block averages)"}),
-            "surface_bin_area": (dims, self.areas, {"units": "R^2", "long_name":
-                "free area of each surface-distance bin: its shell outside every intruder "
-                "and periodic image"}),
+            # the 2D name, the same for every consumer; units and long_name say volume in 3D
+            "surface_bin_area": (dims, self.areas, {"units": per.replace("1/", ""),
+                "long_name": f"free {measure} of each surface-distance bin: its shell outside "
+                "every intruder and periodic image"}),
         }  # fmt: skip
         coords: dict[str, Any] = {
             "intruder": ("intruder", [label(i) for i in range(len(self.shapes))]),
             "surface_distance": ("surface_distance", centre, {"units": "R", "long_name":
-                "distance of a gas disk's centre from the intruder's surface (bin centre; "
+                f"distance of a gas {gas}'s centre from the intruder's surface (bin centre; "
                 "contact at 1 R)"}),
             "surface_distance_lower": ("surface_distance", self.edges[:-1], {"units": "R",
                 "long_name": "lower edge of the surface-distance bin"}),
@@ -442,7 +593,7 @@ class IntruderProfiles(Observable):
             axis_centre = 0.5 * (self.axis_edges[:-1] + self.axis_edges[1:])
             coords["axis_position"] = ("axis_position", axis_centre, {"units": "R",
                 "long_name": "position along the axis A -> B (minimum image) from the "
-                f"midpoint of A and B, of disks within {AXIS_HALF_WIDTH:g} R of the axis "
+                f"midpoint of A and B, of {gas}s within {AXIS_HALF_WIDTH:g} R of the axis "
                 "(bin centre)"})  # fmt: skip
         return xr.Dataset(data, coords=coords)
 
@@ -454,15 +605,20 @@ class IntruderProfiles(Observable):
         temperature, temperature_err = column_ratios(energy, counts)
         dims = ("axis_position",)
         strip = f"within {AXIS_HALF_WIDTH:g} R of the axis through the centres of A and B"
+        per, gas, measure = (
+            ("1/R^3", "sphere", "volume") if self.three else ("1/R^2", "disk", "area")
+        )
+        region = "cylinder" if self.three else "strip"
         return {
-            "axis_density": (dims, density, {"units": "1/R^2", "long_name":
-                f"number density of gas-disk centres {strip}" + note}),
-            "axis_density_err": (dims, density_err, {"units": "1/R^2", "long_name":
+            "axis_density": (dims, density, {"units": per, "long_name":
+                f"number density of gas-{gas} centres {strip}" + note}),
+            "axis_density_err": (dims, density_err, {"units": per, "long_name":
                 "standard error of axis_density (block averages over the samples)"}),
             "axis_temperature": (dims, temperature / t_mf, {"units": "T_MF", "long_name":
-                f"kinetic temperature of the peculiar velocities of the disks {strip}" + note}),
+                f"kinetic temperature of the peculiar velocities of the {gas}s {strip}" + note}),
             "axis_temperature_err": (dims, temperature_err / t_mf, {"units": "T_MF",
                 "long_name": "standard error of axis_temperature (block averages)"}),
-            "axis_bin_area": (dims, self.axis_area, {"units": "R^2", "long_name":
-                "free area of each axis bin: its part of the strip outside the intruders"}),
+            "axis_bin_area": (dims, self.axis_area, {"units": per.replace("1/", ""),
+                "long_name": f"free {measure} of each axis bin: its part of the {region} "
+                "outside the intruders"}),
         }  # fmt: skip

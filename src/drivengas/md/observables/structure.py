@@ -18,7 +18,10 @@ class StructureFactors(Observable):
     Samples every ``run.structure_every`` measured steps (0: never) with
     :class:`~drivengas.analysis.structure.StructureFactorAccumulator` up to
     ``run.structure_k_max``; the result variables ``S_*`` (with ``_err`` and
-    ``_static``) over ``k``.
+    ``_static``) over ``k``.  In three dimensions on the wave vectors
+    2 pi (i/Lx, j/Ly, l/Lz), S_tt per transverse component and the units
+    per R^3; the density and temperature maps (:class:`DensityTemperatureMaps`)
+    are two-dimensional only, and a 3D run has none.
     """
 
     name: ClassVar[str] = "structure"
@@ -33,8 +36,10 @@ class StructureFactors(Observable):
         self.every = config.structure_every
         self.accumulator: StructureFactorAccumulator | None = None
         if self.every > 0:
-            lx, ly = config.box
-            self.accumulator = StructureFactorAccumulator(lx, ly, config.structure_k_max)
+            lx, ly, *lz = config.box
+            self.accumulator = StructureFactorAccumulator(
+                lx, ly, config.structure_k_max, lz=lz[0] if lz else None
+            )
 
     def sample(self, sim: Any, step: Step) -> None:
         """Add the step's configuration."""
@@ -83,16 +88,17 @@ class DensityTemperatureMaps(Observable):
     """n(r) and T(r) on bins of about 2R x 2R, every ``run.structure_every`` measured steps.
 
     :class:`~drivengas.analysis.maps.FieldMaps`: ``density_map`` [1/R^2] and
-    ``temperature_map`` [T_MF] over ``(y, x)``.
+    ``temperature_map`` [T_MF] over ``(y, x)``.  Two-dimensional runs only:
+    a run of ``system.dimensions`` = 3 measures no maps.
     """
 
     name: ClassVar[str] = "maps"
 
     def prepare(self, context: RunContext) -> None:
-        """Empty maps (none when run.structure_every = 0)."""
+        """Empty maps (none when run.structure_every = 0 or in three dimensions)."""
         self.context = context
         config = context.config
-        self.every = config.structure_every
+        self.every = config.structure_every if config.dimensions == 2 else 0
         self.maps = FieldMaps(*config.box) if self.every > 0 else None
 
     def sample(self, sim: Any, step: Step) -> None:

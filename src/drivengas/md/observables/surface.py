@@ -23,6 +23,13 @@ Conventions (lengths in R, the gas-disk radius):
   integral of p n ds (n the outward normal), up to the bins' width.
 - Errors: block averages over the intervals
   (:func:`~drivengas.analysis.statistics.block_average`).
+
+Three dimensions (sphere intruders): ``surface_angle`` is the polar angle
+of the contact point from the box's x-axis, in 36 bins of 5 degrees from 0
+to 180; p(bin) = (sum of |J|) / (duration x area of the band), the band's
+area on the sphere 2 pi R_I^2 (cos theta_1 - cos theta_2)
+(``surface_band_area``, :func:`band_areas`), in T_MF/R^3.  The force's
+x component is minus the integral of p cos(theta) dA.
 """
 
 from __future__ import annotations
@@ -39,8 +46,10 @@ from drivengas.config import IntruderSpec
 from drivengas.geometry import label
 from drivengas.md._kernels.layout import N_SURFACE_BINS
 from drivengas.md.observables.base import Observable, RunContext, Step, as_array
+from drivengas.md.state import layout_of
 
 PRESSURE_UNITS = "T_MF/R^2"
+PRESSURE_UNITS_3D = "T_MF/R^3"
 _GAUSS_NODES = 32  # Gauss-Legendre nodes per bin: double precision for a/b up to ~10
 MIN_BLOCKS = 4
 """Fewest blocks an error rests on (as the forces': tens of intervals)."""
@@ -49,6 +58,16 @@ MIN_BLOCKS = 4
 def bin_edges() -> np.ndarray:
     """The N_SURFACE_BINS + 1 edges of the surface-angle bins [radians], 0 to 2 pi."""
     return np.linspace(0.0, 2.0 * math.pi, N_SURFACE_BINS + 1)
+
+
+def polar_bin_edges() -> np.ndarray:
+    """The edges of the 3D surface-angle bins [radians], 0 to pi (the 3D engine's bins)."""
+    return np.linspace(0.0, math.pi, layout_of(3).N_SURFACE_BINS + 1)
+
+
+def band_areas(radius: float) -> np.ndarray:
+    """Area [R^2] of each polar-angle band of a sphere: 2 pi R_I^2 (cos theta_1 - cos theta_2)."""
+    return 2.0 * math.pi * radius**2 * -np.diff(np.cos(polar_bin_edges()))
 
 
 def bin_arc_lengths(a: float, b: float) -> np.ndarray:
@@ -79,8 +98,9 @@ def semi_axes(spec: IntruderSpec) -> tuple[float, float]:
 class SurfacePressure(Observable):
     """Pressure on each intruder's surface against the angle of the contact point, per interval.
 
-    Measured in two-dimensional runs with intruders (a run without any, or
-    of spheres, measures and writes nothing of it).  The intervals are the
+    Measured in runs with intruders (a run without any measures and writes
+    nothing of it), of disks and ellipses by the contact angle, of spheres
+    by the polar angle from x (module docstring).  The intervals are the
     force intervals: they close after
     every ``run.interval`` collisions per particle of the measurement, as
     :class:`~drivengas.md.observables.forces.IntruderForces`' do.
@@ -90,15 +110,19 @@ class SurfacePressure(Observable):
     history_optional: ClassVar[bool] = True  # checkpoints written before it lack its state
 
     def prepare(self, context: RunContext) -> None:
-        """The bins' arc lengths and an empty first interval."""
+        """The bins' arc lengths (band areas in 3D) and an empty first interval."""
         self.context = context
-        # the engine bins the contact angle of disks and ellipses only
-        intruders = context.config.intruders if context.config.dimensions == 2 else ()
+        intruders = context.config.intruders
+        self.three = context.config.dimensions == 3
+        self.n_bins = layout_of(3).N_SURFACE_BINS if self.three else N_SURFACE_BINS
         self.n_intruders = len(intruders)
         self.every = 1 if self.n_intruders else 0
-        self.arc = np.array([bin_arc_lengths(*semi_axes(spec)) for spec in intruders])
-        self.arc = self.arc.reshape(self.n_intruders, N_SURFACE_BINS)
-        self.interval_impulse = np.zeros((self.n_intruders, N_SURFACE_BINS))
+        if self.three:
+            self.arc = np.array([band_areas(float(spec.radius)) for spec in intruders])  # type: ignore[arg-type]
+        else:
+            self.arc = np.array([bin_arc_lengths(*semi_axes(spec)) for spec in intruders])
+        self.arc = self.arc.reshape(self.n_intruders, self.n_bins)
+        self.interval_impulse = np.zeros((self.n_intruders, self.n_bins))
         self.interval_duration = 0.0
         self.pressures: list[np.ndarray] = []  # per interval, (intruders, bins) [E / R^2]
         self.start_step = context.equilibration_steps  # steps done when the sums began
@@ -121,7 +145,7 @@ class SurfacePressure(Observable):
             "interval_impulse": self.interval_impulse.copy(),
             "interval_duration": self.interval_duration,
             "pressures": np.array(self.pressures, dtype=float).reshape(
-                len(self.pressures), self.n_intruders, N_SURFACE_BINS
+                len(self.pressures), self.n_intruders, self.n_bins
             ),
             "start_step": self.start_step,
         }
@@ -130,17 +154,17 @@ class SurfacePressure(Observable):
         """Continue from :meth:`state`."""
         k = self.n_intruders
         self.interval_impulse = as_array(
-            state["interval_impulse"], "interval_impulse", self.name, (k, N_SURFACE_BINS)
+            state["interval_impulse"], "interval_impulse", self.name, (k, self.n_bins)
         )
         self.interval_duration = float(state["interval_duration"])
-        pressures = as_array(state["pressures"], "pressures", self.name, (None, k, N_SURFACE_BINS))
+        pressures = as_array(state["pressures"], "pressures", self.name, (None, k, self.n_bins))
         self.pressures = list(pressures)
         self.start_step = int(state["start_step"])
         return self
 
     def mean_and_error(self) -> tuple[np.ndarray, np.ndarray]:
-        """(intruders, bins) mean pressure and block error [T_MF/R^2]; NaN: too few intervals."""
-        shape = (self.n_intruders, N_SURFACE_BINS)
+        """(intruders, bins) mean pressure and block error [T_MF/R^2, in 3D /R^3]; NaN: too few."""
+        shape = (self.n_intruders, self.n_bins)
         series = np.array(self.pressures, dtype=float).reshape(-1, *shape) / self.context.t_mf
         mean = np.full(shape, np.nan)
         err = np.full(shape, np.nan)
@@ -159,13 +183,23 @@ class SurfacePressure(Observable):
         if self.n_intruders == 0:
             return xr.Dataset()
         mean, err = self.mean_and_error()
-        centres = np.degrees(0.5 * (bin_edges()[1:] + bin_edges()[:-1]))
+        edges = polar_bin_edges() if self.three else bin_edges()
+        centres = np.degrees(0.5 * (edges[1:] + edges[:-1]))
         covers = "the measurement"
         if self.start_step > self.context.equilibration_steps:
             covers = f"the measured steps after step {self.start_step} (a resumed run)"
+        per = "area" if self.three else "arc length"
         long_name = (
-            "pressure of the gas on the intruder's surface (normal impulse per time and "
-            f"arc length) at the contact angle; over {len(self.pressures)} intervals of {covers}"
+            f"pressure of the gas on the intruder's surface (normal impulse per time and {per}) "
+            f"at the contact angle; over {len(self.pressures)} intervals of {covers}"
+        )
+        angle = (
+            "polar angle of the contact point from the box's x-axis, about the sphere's centre; "
+            "bin centre"
+            if self.three
+            else "polar angle of the contact point about the intruder's centre, "
+            "counter-clockwise from an ellipse's major axis (a disk's: the box's x-axis); "
+            "bin centre"
         )
         coords = {
             "intruder": ("intruder", [label(i) for i in range(self.n_intruders)]),
@@ -174,35 +208,37 @@ class SurfacePressure(Observable):
                 centres,
                 {
                     "units": "degree",
-                    "long_name": "polar angle of the contact point about the intruder's "
-                    "centre, counter-clockwise from an ellipse's major axis (a disk's: "
-                    "the box's x-axis); bin centre",
-                    "bin_width": 360.0 / N_SURFACE_BINS,
+                    "long_name": angle,
+                    "bin_width": (180.0 if self.three else 360.0) / self.n_bins,
                 },
             ),
         }
+        units = PRESSURE_UNITS_3D if self.three else PRESSURE_UNITS
+        arc_name = "surface_band_area" if self.three else "surface_arc_length"
         arc = (
             ("intruder", "surface_angle"),
             self.arc,
-            {"units": "R", "long_name": "arc length of the intruder's surface in the bin"},
+            {"units": "R^2", "long_name": "area of the sphere's surface in the band"}
+            if self.three
+            else {"units": "R", "long_name": "arc length of the intruder's surface in the bin"},
         )
         return xr.Dataset(
             {
                 "surface_pressure": (
                     ("intruder", "surface_angle"),
                     mean,
-                    {"units": PRESSURE_UNITS, "long_name": long_name},
+                    {"units": units, "long_name": long_name},
                 ),
                 "surface_pressure_err": (
                     ("intruder", "surface_angle"),
                     err,
                     {
-                        "units": PRESSURE_UNITS,
+                        "units": units,
                         "long_name": "standard error of surface_pressure (block averages "
                         "over the intervals)",
                     },
                 ),
-                "surface_arc_length": arc,
+                arc_name: arc,
             },
             coords=coords,
         )
