@@ -6,8 +6,10 @@ Each case prints ``case``, ``median_seconds`` (wall clock, median over the
 repeats, after one warm-up call), ``min_seconds`` and ``repeats``.  The force
 cases start from a new state point each call (Enskog coefficients, pressure
 table, surface integrals) and report their ``relative_error`` against a run
-at far higher resolution.  On a shared machine, compare cases within one
-run, and rerun before trusting a single number.
+at far higher resolution; ``coefficients`` is the first of these steps alone
+(:meth:`HydroCoefficients.from_state` at the reference state).  On a shared
+machine, compare cases within one run, and rerun before trusting a single
+number.
 """
 
 from __future__ import annotations
@@ -56,6 +58,14 @@ def main() -> None:
         reference = two_disk_force(structure, FINE)
         extra = {"force_x": value, "relative_error": abs(value / reference - 1.0)}
         cases.append((f"force_{structure}", lambda s=structure: two_disk_force(s), 200, extra))
+    cases.append(
+        (
+            "coefficients",
+            lambda: hydro.HydroCoefficients.from_state(F.REFERENCE_PHI, F.REFERENCE_ALPHA),
+            2000,
+            {},
+        )
+    )
     cases.append(("map_fig7", lambda: orientation_map(91), 3, {}))
     cases.append(
         (

@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 import sys
 from types import ModuleType
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -482,3 +483,219 @@ def for_dimensions(dimensions: int) -> ModuleType:
 
         return hard_spheres
     raise ValueError(f"dimensions = {dimensions!r} must be 2 or 3")
+
+
+# --- every coefficient of a state, in one pass -----------------------------------
+
+
+class StateCoefficients(NamedTuple):
+    """The Enskog quantities of one state, as :func:`state_coefficients` returns them.
+
+    Each field bears the name of the function of the dimension's module
+    (:func:`for_dimensions`) that computes it alone, and is that function's
+    float, in 2D and in 3D.  Units: a density is per length^D, D the
+    dimension; k_B = 1.
+
+    Attributes
+    ----------
+    number_density : float
+        n = phi / v_D(R), v_D(R) the volume of a disk (sphere) [1/length^D].
+    contact_value : float
+        chi(phi), the pair correlation at contact (dimensionless).
+    compressibility_factor : float
+        Z = p / (n T) (dimensionless).
+    pressure : float
+        p = n Z T [energy/length^D].
+    df_dn, dg_dn : float
+        f'(n) = d(n chi)/dn and g'(n) = d(n Z)/dn (dimensionless).
+    d2g_dn2 : float
+        g''(n) [length^D].
+    dlnf_dn : float
+        f'(n) / (n chi) [length^D].
+    dp_drho : float
+        (dp/drho)_T = T g'(n) / m [velocity^2].
+    collision_frequency : float
+        omega [1/time].
+    mean_free_path : float
+        l* = <|v|> / omega [length].
+    cooling_rate : float
+        zeta = (1 - alpha^2) omega / D [1/time].
+    noise_for_temperature : float
+        Gamma = m zeta T / 2, the noise whose mean-field steady temperature
+        is T [mass^2 length^2 / time^3].
+    shear_viscosity, bulk_viscosity : float
+        eta_s and eta_b [mass/(length^(D-2) time)].
+    thermal_conductivity : float
+        kappa [1/(length^(D-2) time)].
+    kinematic_viscosity : float
+        nu = eta_s / rho [length^2/time].
+    longitudinal_kinematic_viscosity : float
+        nu_l = (2 (1 - 1/D) eta_s + eta_b) / rho [length^2/time].
+    """
+
+    number_density: float
+    contact_value: float
+    compressibility_factor: float
+    pressure: float
+    df_dn: float
+    dg_dn: float
+    d2g_dn2: float
+    dlnf_dn: float
+    dp_drho: float
+    collision_frequency: float
+    mean_free_path: float
+    cooling_rate: float
+    noise_for_temperature: float
+    shear_viscosity: float
+    bulk_viscosity: float
+    thermal_conductivity: float
+    kinematic_viscosity: float
+    longitudinal_kinematic_viscosity: float
+
+
+class _DimensionConstants(NamedTuple):
+    # The numbers of the d-dimensional Enskog formulas, each computed as the
+    # dimension's single-quantity function computes it (hard_spheres' *_in
+    # ones for omega, V_d and gamma; the closed forms of this module and of
+    # hard_spheres for l* and the transport), so that the one pass gives
+    # their floats in 2D and in 3D.
+    ball_pi: float  # pi^(d/2): V_d(R) = pi^(d/2) R^d / Gamma(d/2 + 1)
+    ball_gamma: float  # Gamma(d/2 + 1)
+    collision: float  # 2 pi^((d-1)/2) / Gamma(d/2): omega / (n sigma^(d-1) chi sqrt(T/m))
+    loss: float  # pi^((d-1)/2) / Gamma(d/2): gamma sqrt(m) / sigma^(d-1)
+    free_path: float  # sqrt(2) pi^((d-1)/2) / Gamma((d+1)/2): 1 / (l* n sigma^(d-1) chi)
+    viscosity: float  # (d+2)/8 Gamma(d/2) pi^((2-d)/2): eta_0 sigma^(d-1) / sqrt(m T / pi)
+    bulk: float  # 2^(2d+2) / (pi (d+2)): eta_b / (eta_0 phi^2 chi)
+    shear_1: float  # 2^(d+1) / (d+2): the phi term of eta_s / eta_0
+    shear_2: float  # (2^d / (d+2))^2 (1 + 4d/pi): its phi^2 chi term
+    conductivity: float  # d (d+2) / (2 (d-1)): kappa_0 m / eta_0
+    conductivity_1: float  # 3 2^d / (d+2): the phi term of kappa / kappa_0
+    conductivity_2: float  # (3 2^(d-1) / (d+2))^2 + 2^(2d+2) (d-1) / (pi (d+2)^2)
+    longitudinal: float  # 2 (d-1) / d: of eta_s in the longitudinal viscosity
+
+    @classmethod
+    def of(cls, d: int) -> _DimensionConstants:
+        # Gamma(d/2) pi^((2-d)/2), exactly: 1 in 2D, 1/2 in 3D (math.gamma
+        # and pi^(1/2) would leave the last bit of 1/2 to chance).
+        reduced_gamma = {2: 1.0, 3: 0.5}[d]
+        return cls(
+            ball_pi=math.pi ** (d / 2.0),
+            ball_gamma=math.gamma(d / 2.0 + 1.0),
+            collision=2.0 * math.pi ** ((d - 1) / 2.0) / math.gamma(d / 2.0),
+            loss=math.pi ** ((d - 1) / 2.0) / math.gamma(d / 2.0),
+            free_path=_SQRT_2 * math.pi ** ((d - 1) / 2.0) / math.gamma((d + 1) / 2.0),
+            viscosity=(d + 2) / 8.0 * reduced_gamma,
+            bulk=2.0 ** (2 * d + 2) / (math.pi * (d + 2)),
+            shear_1=2.0 ** (d + 1) / (d + 2),
+            shear_2=2.0 ** (2 * d) / (d + 2) ** 2 * (1.0 + 4.0 * d / math.pi),
+            conductivity=d * (d + 2) / (2.0 * (d - 1)),
+            conductivity_1=3.0 * 2.0**d / (d + 2),
+            conductivity_2=9.0 * 2.0 ** (2 * d - 2) / (d + 2) ** 2
+            + 2.0 ** (2 * d + 2) * (d - 1) / (math.pi * (d + 2) ** 2),
+            longitudinal=2.0 * (d - 1) / d,
+        )
+
+
+_CONSTANTS = {d: _DimensionConstants.of(d) for d in (2, 3)}
+
+
+def state_coefficients(
+    phi: ArrayLike,
+    alpha: ArrayLike,
+    T: ArrayLike = 1.0,
+    R: float = 1.0,
+    m: float = 1.0,
+    dimensions: int = DIMENSION,
+) -> StateCoefficients:
+    """Every Enskog quantity of a state, in one pass, in 2D (hard disks) or 3D (hard spheres).
+
+    The equation of state (n, chi, Z, f', g', g'') comes from the
+    dimension's module, :func:`for_dimensions`; the collision frequency, the
+    transport coefficients and the cooling are the d-dimensional Enskog
+    formulas of :mod:`~drivengas.theory.hard_spheres` (``*_in``, the elastic
+    limit of Garzo & Dufty, PRE 59, 5895, 1999), expanded in powers of phi
+    and evaluated with chi, eta_0 and sigma^(d-1) computed once::
+
+        omega  = (2 pi^((d-1)/2) / Gamma(d/2)) n sigma^(d-1) chi sqrt(T/m),  n = phi / V_d(R),
+        l*     = <|v|> / omega,   <|v|> = sqrt(2T/m) Gamma((d+1)/2) / Gamma(d/2),
+        eta_0  = ((d+2)/8) Gamma(d/2) pi^(-(d-1)/2) sigma^(1-d) sqrt(m T),
+        eta_b  = eta_0 2^(2d+2) phi^2 chi / (pi (d+2)),
+        eta_s  = eta_0 [1/chi + 2^(d+1) phi / (d+2) + (2^d/(d+2))^2 phi^2 chi]
+                 + d eta_b / (d+2),
+        kappa  = (d (d+2) eta_0 / (2 (d-1) m)) [1/chi + 3 2^d phi / (d+2)
+                 + ((3 2^(d-1)/(d+2))^2 + 2^(2d+2) (d-1)/(pi (d+2)^2)) phi^2 chi],
+        zeta   = (1 - alpha^2) omega / d,     Gamma = m gamma (1 - alpha^2) n chi T^(3/2) / d,
+
+    gamma = pi^((d-1)/2) sigma^(d-1) / (Gamma(d/2) sqrt(m)) (``Eq:EnergyLoss``).
+    The heat-flux coefficient mu of Garzo & Dufty vanishes in this elastic
+    limit and is not part of the theory.  The single-quantity functions of
+    each module stay the readable reference: every field is the float its
+    namesake returns, in 2D and in 3D, and the d-dimensional ``*_in``
+    formulas to round-off (tests/theory/test_state_coefficients.py).
+
+    Parameters
+    ----------
+    phi : array_like
+        Area (2D) or volume (3D) fraction of the homogeneous gas.
+    alpha : array_like
+        Normal restitution coefficient.
+    T : array_like, default 1
+        Temperature [energy].
+    R, m : float, default 1
+        Disk (sphere) radius [length] and mass [mass].
+    dimensions : {2, 3}, default 2
+        Spatial dimension D.
+
+    Returns
+    -------
+    StateCoefficients
+        Floats for a single state, arrays broadcast over the inputs otherwise.
+
+    Raises
+    ------
+    ValueError
+        When ``dimensions`` is not 2 or 3.
+    """
+    eos = for_dimensions(dimensions)
+    c = _CONSTANTS[dimensions]
+    phi, alpha, T = _phi(phi), _value(alpha), _value(T)
+    n = eos.number_density(phi, R)
+    chi = eos.contact_value(phi)
+    z = eos.compressibility_factor(phi)
+    fp = eos.df_dn(phi)
+    gp = eos.dg_dn(phi)
+    rho = n * m
+    sigma = 2.0 * R
+    surface = sigma ** (dimensions - 1)
+    inelasticity = 1.0 - alpha * alpha
+    # omega counts the pairs with n = phi / V_d(R), V_d the volume of the d-ball
+    omega = c.collision * (phi / (c.ball_pi * R**dimensions / c.ball_gamma)) * surface
+    omega = omega * chi * _sqrt(T / m)
+    eta_0 = c.viscosity * _sqrt(m * T / np.pi) / surface
+    pp = phi * phi
+    eta_b = eta_0 * c.bulk * pp * chi
+    inverse_chi = 1.0 / chi
+    eta_s = eta_0 * (inverse_chi + c.shear_1 * phi + c.shear_2 * pp * chi)
+    kappa_0 = c.conductivity * eta_0 / m
+    kappa = kappa_0 * (inverse_chi + c.conductivity_1 * phi + c.conductivity_2 * pp * chi)
+    gamma = c.loss * surface / _sqrt(m)
+    return StateCoefficients(
+        number_density=n,
+        contact_value=chi,
+        compressibility_factor=z,
+        pressure=n * z * T,
+        df_dn=fp,
+        dg_dn=gp,
+        d2g_dn2=eos.d2g_dn2(phi, R),
+        dlnf_dn=fp / (n * chi),
+        dp_drho=T * gp / m,
+        collision_frequency=omega,
+        mean_free_path=1.0 / (c.free_path * n * surface * chi),
+        cooling_rate=inelasticity * omega / dimensions,
+        noise_for_temperature=m * gamma * inelasticity * (n * chi) * T**1.5 / dimensions,
+        shear_viscosity=eta_s,
+        bulk_viscosity=eta_b,
+        thermal_conductivity=kappa,
+        kinematic_viscosity=eta_s / rho,
+        longitudinal_kinematic_viscosity=(c.longitudinal * eta_s + eta_b) / rho,
+    )

@@ -7,8 +7,10 @@ radius ``R`` [length] and mass ``m`` [mass], and returns a float for single
 numbers, a NumPy array broadcast over its inputs otherwise.
 :func:`drivengas.theory.enskog.for_dimensions` returns this module for
 d = 3.  Below them, the d-dimensional Enskog formulas (``*_in`` functions,
-argument ``dimensions``) that the three-dimensional ones evaluate at d = 3,
-and that equal :mod:`~drivengas.theory.enskog`'s at d = 2 (tested).
+argument ``dimensions``): the three-dimensional collision frequency and
+cooling evaluate them at d = 3, the transport coefficients and the mean
+free path are their closed forms at d = 3 (as :mod:`~drivengas.theory.enskog`'s
+at d = 2), equal to them to round-off (tested).
 
 Conventions (``docs/physics/three-dimensions.md``): k_B = 1, dimension
 D = 3, diameter sigma = 2R, number density n = phi / (4/3 pi R^3), mass
@@ -41,7 +43,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from drivengas.theory import enskog as _enskog
 from drivengas.theory.enskog import (
+    StateCoefficients,
     _sqrt,
     _value,
     scaled_temperature_evolution,
@@ -448,10 +452,11 @@ def collision_frequency_ratio() -> float:
 def mean_free_path(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
     """Enskog mean free path l* = 1 / (sqrt(2) pi n sigma^2 chi) [length].
 
-    Equal to the mean speed sqrt(8 T / (pi m)) over ``collision_frequency``;
-    independent of temperature.
+    Equal to the mean speed sqrt(8 T / (pi m)) over ``collision_frequency``
+    (:func:`mean_free_path_in` at d = 3); independent of temperature.
     """
-    return mean_free_path_in(phi, contact_value(phi), R, DIMENSION)
+    sigma = 2.0 * R
+    return 1.0 / (_SQRT_2 * np.pi * number_density(phi, R) * sigma**2 * contact_value(phi))
 
 
 def mean_free_time(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
@@ -459,19 +464,28 @@ def mean_free_time(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0)
     return 1.0 / collision_frequency(phi, T, R, m)
 
 
+def _eta0(T: ArrayLike, R: float, m: float) -> np.ndarray:
+    # Dilute hard-sphere shear viscosity (Chapman & Cowling), dilute_shear_viscosity_in at d = 3.
+    return 5.0 / 16.0 * _sqrt(m * _value(T) / np.pi) / (2.0 * R) ** 2
+
+
 def shear_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
     """Enskog shear viscosity eta_s = eta_0 [1/chi + 16 phi/5 + (64/25)(1 + 12/pi) phi^2 chi].
 
     eta_0 = (5 / (16 sigma^2)) sqrt(m T / pi) [mass/(length time)];
-    :func:`shear_viscosity_in` at d = 3.  The dynamic viscosity; the
-    hydrodynamics takes the kinematic one (:func:`kinematic_viscosity`).
+    :func:`shear_viscosity_in` at d = 3, expanded in phi.  The dynamic
+    viscosity; the hydrodynamics takes the kinematic one (:func:`kinematic_viscosity`).
     """
-    return shear_viscosity_in(phi, contact_value(phi), T, R, m, DIMENSION)
+    phi = _phi(phi)
+    chi = contact_value(phi)
+    bracket = 1.0 / chi + 16.0 / 5.0 * phi + 64.0 / 25.0 * (1.0 + 12.0 / np.pi) * (phi * phi) * chi
+    return _eta0(T, R, m) * bracket
 
 
 def bulk_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
     """Enskog bulk viscosity eta_b = eta_0 (256 / (5 pi)) phi^2 chi [mass/(length time)]."""
-    return bulk_viscosity_in(phi, contact_value(phi), T, R, m, DIMENSION)
+    phi = _phi(phi)
+    return _eta0(T, R, m) * (256.0 / (5.0 * np.pi)) * (phi * phi) * contact_value(phi)
 
 
 def thermal_conductivity(
@@ -480,10 +494,17 @@ def thermal_conductivity(
     """Enskog thermal conductivity kappa of hard spheres [1/(length time)].
 
     kappa = kappa_0 [1/chi + 24 phi/5 + (144/25)(1 + 32/(9 pi)) phi^2 chi],
-    kappa_0 = (75 / (64 sigma^2)) sqrt(T / (pi m)) [1/(length time)] with
-    k_B = 1; :func:`thermal_conductivity_in` at d = 3.  The paper's "c".
+    kappa_0 = (15/4) eta_0 / m = (75 / (64 sigma^2)) sqrt(T / (pi m))
+    [1/(length time)] with k_B = 1; :func:`thermal_conductivity_in` at
+    d = 3, expanded in phi (the phi^2 chi coefficient written
+    144/25 + 512/(25 pi)).  The paper's "c".
     """
-    return thermal_conductivity_in(phi, contact_value(phi), T, R, m, DIMENSION)
+    phi = _phi(phi)
+    chi = contact_value(phi)
+    kappa0 = 15.0 / 4.0 * _eta0(T, R, m) / m
+    return kappa0 * (
+        1.0 / chi + 24.0 / 5.0 * phi + (144.0 / 25.0 + 512.0 / (25.0 * np.pi)) * (phi * phi) * chi
+    )
 
 
 def kinematic_viscosity(phi: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0) -> np.ndarray:
@@ -500,7 +521,7 @@ def longitudinal_kinematic_viscosity(
     The paper's "eta_l" in 3D (:func:`longitudinal_viscosity_in`).
     """
     rho = number_density(phi, R) * m
-    return longitudinal_viscosity_in(phi, contact_value(phi), T, R, m, DIMENSION) / rho
+    return (4.0 / 3.0 * shear_viscosity(phi, T, R, m) + bulk_viscosity(phi, T, R, m)) / rho
 
 
 def gamma_loss(R: float = 1.0, m: float = 1.0) -> float:
@@ -592,3 +613,14 @@ def sonine_a2(alpha: ArrayLike, driving: str = "white_noise") -> np.ndarray:
     or ``"free_cooling"`` (:func:`drivengas.theory.enskog.sonine_a2_in`).
     """
     return sonine_a2_in(alpha, driving, DIMENSION)
+
+
+def state_coefficients(
+    phi: ArrayLike, alpha: ArrayLike, T: ArrayLike = 1.0, R: float = 1.0, m: float = 1.0
+) -> StateCoefficients:
+    """Every Enskog quantity of the hard-sphere gas in one pass.
+
+    :func:`drivengas.theory.enskog.state_coefficients` at d = 3: each field
+    is the float of the function of this module that bears its name.
+    """
+    return _enskog.state_coefficients(phi, alpha, T, R, m, DIMENSION)

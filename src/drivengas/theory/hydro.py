@@ -93,6 +93,12 @@ class HydroCoefficients:
         Kinematic shear and longitudinal viscosities [length^2/time].
     kappa : float
         Thermal conductivity [1/(length^(D-2) time)].
+    dg_dn : float
+        g'(n) = (dp/dn)_T / T of the equation of state (dimensionless).
+    d2g_dn2 : float
+        g''(n) [length^D].
+    mean_free_path : float
+        Enskog mean free path l* [length].
     collisional_noise : bool
         Whether C22 includes the shot noise of the collisional energy losses
         (:func:`collisional_loss_noise`); False is the paper's theory.
@@ -115,6 +121,9 @@ class HydroCoefficients:
     nu: float
     nu_l: float
     kappa: float
+    dg_dn: float
+    d2g_dn2: float
+    mean_free_path: float
     collisional_noise: bool = False
     dimensions: int = 2
 
@@ -172,6 +181,12 @@ class HydroCoefficients:
         ------
         ValueError
             For ``dimensions`` other than 2 or 3, or an argument out of its range.
+
+        Notes
+        -----
+        The Enskog quantities come from one pass,
+        :func:`drivengas.theory.enskog.state_coefficients`, each the float of
+        the single-quantity function of the dimension's module.
         """
         phi = phi_gas_argument(phi_gas, phi)
         if alpha is None:
@@ -183,30 +198,42 @@ class HydroCoefficients:
             raise ValueError(f"alpha = {alpha} is outside the allowed range (0, 1]")
         if not temperature > 0.0:
             raise ValueError(f"temperature = {temperature} must be > 0")
-        if noise is None:
-            noise = float(eos.noise_for_temperature(phi, alpha, temperature, R, m))
-        elif noise < 0.0:
+        if noise is not None and noise < 0.0:
             raise ValueError(f"noise = {noise} must be >= 0")
-        n = float(eos.number_density(phi, R))
-        return cls(
-            phi_gas=float(phi),
-            alpha=float(alpha),
-            temperature=float(temperature),
-            noise=float(noise),
-            R=float(R),
-            m=float(m),
-            n=n,
-            rho=n * m,
-            pressure=float(eos.pressure(phi, temperature, R)),
-            dp_drho=float(eos.dp_drho(phi, temperature, m)),
-            omega=float(eos.collision_frequency(phi, temperature, R, m)),
-            dlnf_dn=float(eos.dlnf_dn(phi, R)),
-            nu=float(eos.kinematic_viscosity(phi, temperature, R, m)),
-            nu_l=float(eos.longitudinal_kinematic_viscosity(phi, temperature, R, m)),
-            kappa=float(eos.thermal_conductivity(phi, temperature, R, m)),
-            collisional_noise=bool(collisional_noise),
-            dimensions=int(dimensions),
-        )
+        phi, alpha, temperature = float(phi), float(alpha), float(temperature)
+        R, m = float(R), float(m)
+        s = enskog.state_coefficients(phi, alpha, temperature, R, m, dimensions)
+        n = s.number_density
+        fields = {
+            "phi_gas": phi,
+            "alpha": alpha,
+            "temperature": temperature,
+            "noise": s.noise_for_temperature if noise is None else float(noise),
+            "R": R,
+            "m": m,
+            "n": n,
+            "rho": n * m,
+            "pressure": s.pressure,
+            "dp_drho": s.dp_drho,
+            "omega": s.collision_frequency,
+            "dlnf_dn": s.dlnf_dn,
+            "nu": s.kinematic_viscosity,
+            "nu_l": s.longitudinal_kinematic_viscosity,
+            "kappa": s.thermal_conductivity,
+            "dg_dn": s.dg_dn,
+            "d2g_dn2": s.d2g_dn2,
+            "mean_free_path": s.mean_free_path,
+            "collisional_noise": bool(collisional_noise),
+            "dimensions": int(dimensions),
+        }
+        # The generated __init__ of a frozen dataclass sets its 20 fields one
+        # object.__setattr__ at a time, a tenth of the time of a leading-order
+        # force at one state; every field is given here and there is no
+        # __post_init__, so filling the instance's dict at once builds the
+        # same instance (tests/theory/test_state_coefficients.py).
+        coeffs = object.__new__(cls)
+        coeffs.__dict__.update(fields)
+        return coeffs
 
 
 def phi_gas_argument(
@@ -385,37 +412,44 @@ def snt_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
     return closed_form_structure_factors(k, coeffs)[1]
 
 
-def _leading_bracket(c: HydroCoefficients) -> float:
-    # The common denominator bracket of Eq:SnnApp and Eq:SnTApp.
+def _leading_coefficients(c: HydroCoefficients) -> tuple[float, float]:
+    # (A_nn, A_nT) of Eq:SnnApp and Eq:SnTApp, their common bracket and
+    # factors computed once (each product in the order of the formula).
     n, p, T, rho, D = c.n, c.pressure, c.temperature, c.rho, c.dimensions
+    inelasticity = 1.0 - c.alpha**2
     first = 2.0 * n * p * c.dlnf_dn - 3.0 * rho * c.dp_drho
     second = (
         6.0 * p**2
         + 2.0 * D * n**2 * p * T * c.dlnf_dn
-        + 9.0 * (1.0 - c.alpha**2) * n * c.nu_l * c.omega * rho * T / 2.0
+        + 9.0 * inelasticity * n * c.nu_l * c.omega * rho * T / 2.0
     )
-    return first * second
+    bracket = first * second
+    omega_2, n_3, inelasticity_2 = c.omega**2, n**3, inelasticity**2
+    a_nn = -27.0 * omega_2 * T**2 * n_3 * rho * inelasticity_2
+    a_nt = 9.0 * omega_2 * T**3 * n_3 * rho * inelasticity_2 * c.dlnf_dn
+    return a_nn / (4.0 * D * bracket), a_nt / (2.0 * D * bracket)
 
 
 def snn_leading_coefficient(coeffs: HydroCoefficients) -> float:
     """A_nn = lim_{k->0} k^2 S_nn(k), the coefficient of ``Eq:SnnApp`` [1/length^4].
 
+    A_nn = -27 omega^2 T^2 n^3 rho (1 - alpha^2)^2 / (4 D B), with B the
+    bracket common to A_nn and A_nT (``Eq:SnnApp``).
     Independent of Gamma at fixed T_MF-scaled state, as the paper notes.
     The paper's form holds in any dimension D (:attr:`HydroCoefficients.dimensions`):
     the k -> 0 limit of the closed form with D wherever M and C hold it and
     the steady Gamma = m zeta T / 2, zeta = (1 - alpha^2) omega / D
     (``docs/physics/three-dimensions.md``).
     """
-    c = coeffs
-    num = -27.0 * c.omega**2 * c.temperature**2 * c.n**3 * c.rho * (1.0 - c.alpha**2) ** 2
-    return num / (4.0 * c.dimensions * _leading_bracket(c))
+    return _leading_coefficients(coeffs)[0]
 
 
 def snt_leading_coefficient(coeffs: HydroCoefficients) -> float:
-    """A_nT = lim_{k->0} k^2 S_nT(k), the coefficient of ``Eq:SnTApp`` [energy/length^2]."""
-    c = coeffs
-    num = 9.0 * c.omega**2 * c.temperature**3 * c.n**3 * c.rho * (1.0 - c.alpha**2) ** 2 * c.dlnf_dn
-    return num / (2.0 * c.dimensions * _leading_bracket(c))
+    """A_nT = lim_{k->0} k^2 S_nT(k), the coefficient of ``Eq:SnTApp`` [energy/length^2].
+
+    A_nT = 9 omega^2 T^3 n^3 rho (1 - alpha^2)^2 (d ln f / dn) / (2 D B).
+    """
+    return _leading_coefficients(coeffs)[1]
 
 
 def snn_leading(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
@@ -436,7 +470,7 @@ def equilibrium_structure_factors(coeffs: HydroCoefficients) -> dict[str, float]
     """
     c = coeffs
     return {
-        "nn": c.n / float(c.eos.dg_dn(c.phi_gas)),
+        "nn": c.n / c.dg_dn,
         "TT": 2.0 * c.temperature**2 / (c.dimensions * c.n),
         "ll": c.temperature / c.rho,
         "tt": c.temperature / c.rho,
@@ -462,10 +496,7 @@ def integrand_weights(coeffs: HydroCoefficients) -> tuple[float, float]:
     g' is dimensionless, T g'' / 2 in [energy length^D]; g is Henderson's
     (2D) or Carnahan-Starling's (3D), :attr:`HydroCoefficients.eos`.
     """
-    eos = coeffs.eos
-    gp = float(eos.dg_dn(coeffs.phi_gas))
-    gpp = float(eos.d2g_dn2(coeffs.phi_gas, coeffs.R))
-    return gp, 0.5 * coeffs.temperature * gpp
+    return coeffs.dg_dn, 0.5 * coeffs.temperature * coeffs.d2g_dn2
 
 
 def pressure_integrand_full(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
@@ -492,7 +523,8 @@ def leading_amplitude(
     ``weights``: :func:`integrand_weights`, if already computed.
     """
     gp, half_t_gpp = integrand_weights(coeffs) if weights is None else weights
-    return gp * snt_leading_coefficient(coeffs) + half_t_gpp * (snn_leading_coefficient(coeffs))
+    a_nn, a_nt = _leading_coefficients(coeffs)
+    return gp * a_nt + half_t_gpp * a_nn
 
 
 def large_k_integrand(
@@ -513,5 +545,4 @@ def hydrodynamic_cutoff(coeffs: HydroCoefficients) -> float:
     in 2D, 1 / (sqrt(2) pi n sigma^2 chi) in 3D; the same number as
     :func:`drivengas.theory.force.k_max` in 2D.
     """
-    mean_free_path = float(coeffs.eos.mean_free_path(coeffs.phi_gas, coeffs.R))
-    return 2.0 * np.pi / max(mean_free_path, 2.0 * coeffs.R)
+    return 2.0 * np.pi / max(coeffs.mean_free_path, 2.0 * coeffs.R)
