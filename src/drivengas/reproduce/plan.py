@@ -613,8 +613,8 @@ def calibrate(
 
 # --------------------------------------------------------------------------- 3D suites
 
+# a study of a suite: (base configuration mapping, grid of config keys, replicas)
 SweepSpec = tuple[dict[str, Any], dict[str, list[Any]], int]
-"""A study of a suite: (base configuration mapping, grid of config keys, replicas)."""
 SPHERE_VOLUME = 4.0 / 3.0 * math.pi
 """Volume of a gas sphere [R^3]."""
 
