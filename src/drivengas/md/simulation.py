@@ -212,6 +212,25 @@ class RunResult:
         return self.impulse / self.duration
 
 
+def contact_surface(body: Disk | Ellipse | Sphere) -> float:
+    """The surface a gas particle's centre touches body on: its R-offset shape's [R or R^2].
+
+    The perimeter 2 pi (r + R) of a disk, 4 pi (r + R)^2 of a sphere, and
+    for an ellipse its own perimeter (Ramanujan's second approximation,
+    1.2e-5 below the exact one at b/a = 0.1) plus 2 pi R, exactly that of
+    the offset curve.  The rate of gas-intruder collisions per particle of an
+    ideal gas at T = 1 is n S sqrt(1/(2 pi)) / N = S / (V_free sqrt(2 pi))
+    (m = 1): the collapse check's share of the intruders.
+    """
+    if isinstance(body, Sphere):
+        return 4.0 * math.pi * (body.radius + R) ** 2
+    if isinstance(body, Disk):
+        return 2.0 * math.pi * (body.radius + R)
+    h = ((body.a - body.b) / (body.a + body.b)) ** 2
+    ramanujan = math.pi * (body.a + body.b) * (1.0 + 3.0 * h / (10.0 + math.sqrt(4.0 - 3.0 * h)))
+    return ramanujan + 2.0 * math.pi * R
+
+
 def _intruder_table(intruders, k=k) -> np.ndarray:
     """The intruder rows of the layout ``k`` (2D: disks and ellipses; 3D: spheres)."""
     table = np.zeros((max(len(intruders), 0), k.N_INTR))
@@ -500,7 +519,11 @@ class Simulation:
         params[k.KICK_SIGMA] = math.sqrt(2.0 * noise * self.dt) if driven else 0.0
         iparams[k.REMOVE_MEAN] = int(bool(remove_mean_kick))
         params[k.COLLAPSE_FACTOR] = collapse_factor
-        params[k.OMEGA_COEF] = float(theory.collision_frequency(self.phi_gas, 1.0))
+        # collisions per particle per unit time at T = 1, as the collapse check
+        # counts them (a gas-gas one for both particles)
+        params[k.OMEGA_COEF] = float(theory.collision_frequency(self.phi_gas, 1.0)) + sum(
+            contact_surface(body) for body in intruders
+        ) / (free * math.sqrt(2.0 * math.pi))
         iparams[k.CHECK_EVERY] = max(4 * n_particles, 1000)
         if queue not in ("calendar", "heap"):
             raise ValueError(f"queue = {queue!r} must be 'calendar' or 'heap'")
@@ -771,10 +794,11 @@ class Simulation:
         if status == k.COLLAPSE:
             raise InelasticCollapseError(
                 f"inelastic collapse at t = {s.time:.6g}: the collision rate per "
-                "particle "
-                f"exceeded {s.params[k.COLLAPSE_FACTOR]:g} x Enskog's; raise the "
-                "elastic "
-                "threshold, alpha, or the noise (the state is kept for inspection)"
+                f"particle exceeded {s.params[k.COLLAPSE_FACTOR]:g} x the expected one "
+                "(Enskog's, and an ideal gas's on the intruders); raise the elastic "
+                "threshold, alpha, or the noise, or move intruders whose surfaces are "
+                "about one gas diameter (2R) apart, where a particle caught between "
+                "them collides without end (the state is kept for inspection)"
             )
         if status == k.NO_EVENTS:
             raise RuntimeError("no event will ever happen (all particles at rest?)")

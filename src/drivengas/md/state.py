@@ -313,11 +313,13 @@ class State:
         """Inverse of :meth:`to_arrays` (the bit generator rebuilt from its state).
 
         Also reads the arrays of an older drivengas: a ``params`` of
-        :data:`LEGACY_PARAMS` without ``iparams`` is split into the two, and
+        :data:`LEGACY_PARAMS` without ``iparams`` is split into the two;
         ``accum`` without the later sums gets them as zeros, and so do the
         arrays of :data:`LATER_FIELDS` that it lacks (their sums then cover
-        the resumed part only).  Raises
-        ValueError if an array is missing or of the wrong shape or dtype.
+        the resumed part only); ``counters`` without the count of
+        gas-intruder collisions at the last collapse check gets the current
+        count.  Raises ValueError if an array is missing or of the wrong
+        shape or dtype.
         """
         rng_state = arrays["rng_state"]
         bitgen = getattr(np.random, rng_state["bit_generator"])()
@@ -337,6 +339,10 @@ class State:
         short = layout.N_ACCUM - fields["accum"].size
         if short > 0:
             fields["accum"] = np.concatenate([fields["accum"], np.zeros(short)])
+        # and the collapse check counts the intruder collisions from the resumption on
+        if fields["counters"].size == layout.C_WALL_CHECK:
+            counters = fields["counters"]
+            fields["counters"] = np.append(counters, counters[layout.C_WALL])
         return cls(**fields, rng=np.random.Generator(bitgen))
 
 

@@ -97,6 +97,7 @@ from .layout import (
     C_STEP_INDEX,
     C_STEPS,
     C_WALL,
+    C_WALL_CHECK,
     CHECK_EVERY,
     COLLAPSE,
     COLLAPSE_FACTOR,
@@ -162,16 +163,30 @@ def _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, cold):
 
 
 @jit
-def _collapse_check(arrays, t_abs):
-    """Check whether the collision rate per particle is far above Enskog's at this T.
+def _check_due(counters, check_every):
+    """Whether ``check_every`` collisions, gas-gas and gas-intruder, followed the last check."""
+    done = counters[C_PP] - counters[C_CHECK_COUNT] + counters[C_WALL] - counters[C_WALL_CHECK]
+    return done >= check_every
 
-    ``t_abs``: the absolute time [time]; the check's count and time are
+
+@jit
+def _collapse_check(arrays, t_abs):
+    """Check whether the collision rate per particle is far above the expected one at this T.
+
+    The rate counts a gas-gas collision for both particles and a
+    gas-intruder one for its particle, against ``params[OMEGA_COEF]``
+    sqrt(T), which counts them the same way: a particle caught in a cusp
+    between two intruders (their surfaces one gas diameter apart) collides
+    without end in a finite time, as a collapsing cluster does.
+    ``t_abs``: the absolute time [time]; the check's counts and time are
     updated in ``arrays.counters``, ``arrays.clock``.
     """
     pf = fixed_rows(arrays.pf, PF_COLS)
     params, counters, clock = arrays.params, arrays.counters, arrays.clock
     n = pf.shape[0]
-    ncoll = counters[C_PP] - counters[C_CHECK_COUNT]
+    ncoll = 2 * (counters[C_PP] - counters[C_CHECK_COUNT]) + (
+        counters[C_WALL] - counters[C_WALL_CHECK]
+    )
     elapsed = t_abs - clock[K_CHECK_TIME]
     ke = 0.0
     for i in range(n):
@@ -182,10 +197,11 @@ def _collapse_check(arrays, t_abs):
     # m = 1: the kinetic energy per particle is T (2D), 3 T / 2 (3D)
     T_kin = 0.5 * ke / n if DIMENSIONS == 2 else ke / (3.0 * n)
     counters[C_CHECK_COUNT] = counters[C_PP]
+    counters[C_WALL_CHECK] = counters[C_WALL]
     clock[K_CHECK_TIME] = t_abs
     if elapsed <= 0.0:
         return True
-    rate = 2.0 * ncoll / (n * elapsed)
+    rate = ncoll / (n * elapsed)
     return rate > params[COLLAPSE_FACTOR] * params[OMEGA_COEF] * math.sqrt(T_kin)
 
 
@@ -426,7 +442,7 @@ def run_events(arrays, rng_words, target_pp, t_end):
                     _q_update(i, key_i, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, warm)
                 # j's bucket is a random one: at large N (the cursor on), not cached
                 _q_update(j, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, hinting)
-                if counters[C_PP] - counters[C_CHECK_COUNT] >= check_every:
+                if _check_due(counters, check_every):
                     if _collapse_check(arrays, t + t_off):
                         status = COLLAPSE
                         break
@@ -512,6 +528,10 @@ def run_events(arrays, rng_words, target_pp, t_end):
                     hinting,
                 )
                 _q_update(i, key, use_cq, heap, hkey, hpos, qhead, pint, pf, inv_w, warm)
+                if _check_due(counters, check_every):
+                    if _collapse_check(arrays, t + t_off):
+                        status = COLLAPSE
+                        break
             else:  # no candidate and no crossing before the horizon: cannot pop
                 status = NO_EVENTS
                 break

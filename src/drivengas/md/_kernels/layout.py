@@ -103,9 +103,10 @@ else:
 
 # -- params (float64): the physical parameters ------------------------------
 # restitution (disk-disk, disk-intruder), elastic threshold [R / time], bath
-# step [time] (inf: none), kick sigma [R / time], collapse factor, Enskog's
-# collision frequency per particle at T = 1 [1 / time], 1 / calendar bin width
-# [1 / time]
+# step [time] (inf: none), kick sigma [R / time], collapse factor, the
+# collisions per particle expected at T = 1 (Enskog's frequency, plus the
+# ideal-gas rate on the intruders' surfaces) [1 / time], 1 / calendar bin
+# width [1 / time]
 ALPHA, ALPHA_W, V_THR, DT, KICK_SIGMA, COLLAPSE_FACTOR, OMEGA_COEF, Q_INV_W = range(8)
 N_PARAMS = 8
 
@@ -131,8 +132,9 @@ DISK, ELLIPSE = 0.0, 1.0
 
 # -- counters (int64) -------------------------------------------------------
 C_PP, C_WALL, C_CROSS, C_STEPS, C_INVALID, C_STEP_INDEX, C_NULL, C_ELLIPSE, C_EVENTS = range(9)
-C_REBUILDS, C_CHECK_COUNT, C_READY, C_SORTS = 9, 10, 11, 12
-N_COUNTERS = 13
+# C_CHECK_COUNT, C_WALL_CHECK: C_PP and C_WALL at the last collapse check
+C_REBUILDS, C_CHECK_COUNT, C_READY, C_SORTS, C_WALL_CHECK = 9, 10, 11, 12, 13
+N_COUNTERS = 14
 
 # -- accum (float64) --------------------------------------------------------
 # virial sum, energy injected, lost disk-disk, lost to intruders, and the sum
@@ -195,7 +197,8 @@ INDEX_GROUPS: dict[str, tuple[tuple[str, ...], str]] = {
     "intr": (("IX", "IY", "IKIND", "IA", "IB", "ICOS", "ISIN", *("I" + z for z in _Z)), "N_INTR"),
     "counters": (
         ("C_PP", "C_WALL", "C_CROSS", "C_STEPS", "C_INVALID", "C_STEP_INDEX", "C_NULL")
-        + ("C_ELLIPSE", "C_EVENTS", "C_REBUILDS", "C_CHECK_COUNT", "C_READY", "C_SORTS"),
+        + ("C_ELLIPSE", "C_EVENTS", "C_REBUILDS", "C_CHECK_COUNT", "C_READY", "C_SORTS")
+        + ("C_WALL_CHECK",),
         "N_COUNTERS",
     ),
     "accum": (("A_VIRIAL", "A_INJECTED", "A_LOST_PP", "A_LOST_WALL", "A_APPROACH"), "N_ACCUM"),
