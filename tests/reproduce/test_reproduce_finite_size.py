@@ -13,8 +13,8 @@ from typer.testing import CliRunner
 from drivengas.cli import app
 from drivengas.md.runner import RESULT_NAME
 from drivengas.reproduce import ReproduceError, analysis, plan, reproduce
+from drivengas.reproduce.outlook import size_dependence, size_text
 from drivengas.reproduce.plan import FiniteSizeSetup, SphereSetup, plan_reproduction, studies
-from drivengas.reproduce.three_d import size_dependence, size_text
 from drivengas.sweep import replica_dir
 
 TINY = FiniteSizeSetup(

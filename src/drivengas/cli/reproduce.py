@@ -165,7 +165,7 @@ def reproduce_command(
 def _print_suite(numbers: dict[str, Any], out: Path) -> None:
     """The console summary of ``--study three_dimensions`` or ``finite_size``."""
     from drivengas.analysis.statistics import few_intervals_note
-    from drivengas.reproduce.three_d import size_text
+    from drivengas.reproduce.outlook import size_text
 
     rows: list[tuple[str, Any, str]] = []
     if numbers["study"] == "three_dimensions":

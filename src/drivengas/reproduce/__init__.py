@@ -7,7 +7,7 @@ them state point by state point with the theory (:mod:`.analysis`) and
 writes the figures and a Markdown report (:mod:`.report`, :mod:`.run`).
 ``--study three_dimensions`` and ``--study finite_size`` run the suites of
 :class:`SphereSetup` and :class:`FiniteSizeSetup` through the same plan and
-store, reported by :mod:`.three_d`.
+store, reported by :mod:`.outlook`.
 """
 
 from drivengas.reproduce.plan import (

@@ -288,7 +288,7 @@ def reproduce(
     ``setup`` chooses the suite (``--study``): :class:`~drivengas.reproduce.plan.Setup`
     (the paper's, default), :class:`~drivengas.reproduce.plan.SphereSetup` or
     :class:`~drivengas.reproduce.plan.FiniteSizeSetup` (reported by
-    :mod:`drivengas.reproduce.three_d`).  An ``out`` planned for another
+    :mod:`drivengas.reproduce.outlook`).  An ``out`` planned for another
     suite is refused.
     """
     start = time.perf_counter()
@@ -333,10 +333,10 @@ def reproduce(
         numbers = _paper_outputs(setup, plan, sweeps, store, out, collisional_noise)
         markdown = report.markdown
     else:
-        from drivengas.reproduce import three_d
+        from drivengas.reproduce import outlook
 
-        numbers = three_d.outputs(setup, plan, sweeps, store, out, collisional_noise)
-        markdown = three_d.markdown
+        numbers = outlook.outputs(setup, plan, sweeps, store, out, collisional_noise)
+        markdown = outlook.markdown
     numbers["study"] = setup.study
     numbers["failures"] = failures
     numbers["collisional_noise"] = collisional_noise

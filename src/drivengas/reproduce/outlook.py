@@ -1,4 +1,4 @@
-"""The suites beyond the paper: two spheres in 3D, and the force against the box size.
+"""The suites of the paper's outlook: two spheres in 3D, and the force against the box size.
 
 Contract: :func:`outputs` turns the finished studies of a
 :class:`~drivengas.reproduce.plan.SphereSetup` (``--study three_dimensions``)
