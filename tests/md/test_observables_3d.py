@@ -7,11 +7,11 @@ import pytest
 from scipy import integrate
 
 from drivengas.analysis.structure import StructureFactorAccumulator
+from drivengas.analysis.velocity import local_sonine_moments
 from drivengas.config import load_config
 from drivengas.geometry import Box, Sphere
 from drivengas.md import Simulation, memory
 from drivengas.md.observables import IntruderProfiles, PairCorrelation
-from drivengas.md.observables.local_a2 import local_sonine_moments_3d
 from drivengas.md.observables.pair_correlation import excluded_sphere_integral
 from drivengas.md.observables.profiles import (
     AXIS_HALF_WIDTH,
@@ -244,7 +244,7 @@ def test_the_3d_local_a2_is_unbiased_in_small_cells(kind, a2):
         v = rng.standard_normal((4000, 3))
         if kind == "shell":  # |c| = 1: <c^4> / <c^2>^2 = 1, a2 = 3 / 5 - 1
             v /= np.linalg.norm(v, axis=1)[:, None]
-        a, b, used = local_sonine_moments_3d(r, v, box, 4.0)
+        a, b, used = local_sonine_moments(r, v, box, 4.0)
         m4, m2sq = m4 + a, m2sq + b
         assert used > 0.7 * 4000
     assert 3 * m4 / (5 * m2sq) - 1 == pytest.approx(a2, abs=0.02)
@@ -257,8 +257,8 @@ def test_the_3d_local_a2_ignores_each_cells_flow():
     v = rng.standard_normal((3000, 3))
     cell = (np.floor(r / np.array([5.0, 5.5, 6.0]))).astype(int) @ np.array([16, 4, 1])
     flow = rng.standard_normal((64, 3))[cell]  # one velocity per cell of the 4 x 4 x 4
-    still = local_sonine_moments_3d(r, v, box, 5.5)
-    moving = local_sonine_moments_3d(r, v + flow, box, 5.5)
+    still = local_sonine_moments(r, v, box, 5.5)
+    moving = local_sonine_moments(r, v + flow, box, 5.5)
     assert moving[2] == still[2]
     np.testing.assert_allclose(moving[:2], still[:2], rtol=1e-10)
 

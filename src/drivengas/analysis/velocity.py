@@ -15,6 +15,8 @@ velocity and temperature instead.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -62,40 +64,41 @@ def velocity_histogram(
     return 0.5 * (edges[:-1] + edges[1:]), density
 
 
-def cells_per_side(box: tuple[float, float], cell_size: float) -> tuple[int, int]:
-    """Cells along x and y of the local a2: round(L / cell_size) per side, at least 1."""
-    lx, ly = box
-    return max(1, round(lx / cell_size)), max(1, round(ly / cell_size))
+def cells_per_side(box: tuple[float, ...], cell_size: float) -> tuple[int, ...]:
+    """Cells along each side of the local a2: round(L / cell_size) per side, at least 1."""
+    return tuple(max(1, round(side / cell_size)) for side in box)
 
 
 def local_sonine_moments(
-    positions: ArrayLike, velocities: ArrayLike, box: tuple[float, float], cell_size: float
+    positions: ArrayLike, velocities: ArrayLike, box: tuple[float, ...], cell_size: float
 ) -> tuple[float, float, int]:
     """Unbiased cell estimates of <|c|^4> and <|c|^2>^2 about each cell's own mean velocity.
 
-    The box is cut into equal cells of side about ``cell_size``
-    (:func:`cells_per_side`).  In a cell with n
-    particles, velocities relative to the cell's mean give
-    S2 = sum |w|^2 and S4 = sum |w|^4, whose expectations for n independent
-    draws from one isotropic 2D distribution (moments mu2 = <|c|^2>,
+    The box (D = 2 or 3 sides) is cut into equal cells of side about
+    ``cell_size`` (:func:`cells_per_side`).  In a cell with n particles,
+    velocities relative to the cell's mean give S2 = sum |w|^2 and
+    S4 = sum |w|^4, whose expectations for n independent draws from one
+    isotropic distribution in D dimensions (moments mu2 = <|c|^2>,
     mu4 = <|c|^4>, any shape) are, exactly::
 
-        E S4   = (n-1)/n^2 [(n^2 - 3n + 3) mu4 + 2 (2n - 3) mu2^2]
-        E S2^2 = (n-1)/n   [(n - 1) mu4 + (n^2 - 2n + 2) mu2^2]
+        E S4   = (n-1)/n^2 [(n^2 - 3n + 3) mu4 + (1 + 2/D) (2n - 3) mu2^2]
+        E S2^2 = (n-1)/n   [(n - 1) mu4 + ((n - 1)^2 + 2/D) mu2^2]
 
-    (derived in the tests' reference; the 2D analogue of the h-statistics).
-    Solving this 2 x 2 system per cell gives unbiased estimates of mu4 and
-    mu2^2 for n >= 3 (at n = 2 it is singular; such cells are skipped).  The
-    sums over cells, each weighted by n, are returned: the local Sonine
-    coefficient is ``m4 / (2 m2sq) - 1``, free of the cell's flow and of
-    temperature differences between cells, where the global a2 of a gas
-    whose temperature varies in space is raised by var(T) / <T>^2.
+    (derived in the tests' reference; D = 1 gives the h-statistics, and
+    the cross terms carry <(c_i . c_j)^2> = mu2^2 / D).  Solving this 2 x 2
+    system per cell gives unbiased estimates of mu4 and mu2^2 for n >= 3
+    (at n = 2 it is singular; such cells are skipped).  The sums over
+    cells, each weighted by n, are returned: the local Sonine coefficient
+    is ``D m4 / ((D + 2) m2sq) - 1`` (``m4 / (2 m2sq) - 1`` for disks), free
+    of the cell's flow and of temperature differences between cells, where
+    the global a2 of a gas whose temperature varies in space is raised by
+    var(T) / <T>^2.
 
     Parameters
     ----------
-    positions : array (N, 2) [R]
-    velocities : array (N, 2) [sqrt(E/m)]
-    box : (Lx, Ly) [R]
+    positions : array (N, D) [R]
+    velocities : array (N, D) [sqrt(E/m)]
+    box : (Lx, Ly) or (Lx, Ly, Lz) [R]
     cell_size : float
         Wanted side of a cell [R].
 
@@ -110,25 +113,26 @@ def local_sonine_moments(
     """
     x = np.asarray(positions, dtype=float)
     v = np.asarray(velocities, dtype=float)
-    lx, ly = box
-    cx, cy = cells_per_side(box, cell_size)
-    ix = np.minimum((np.mod(x[:, 0], lx) * (cx / lx)).astype(np.int64), cx - 1)
-    iy = np.minimum((np.mod(x[:, 1], ly) * (cy / ly)).astype(np.int64), cy - 1)
-    cell = ix * cy + iy
-    size = cx * cy
+    d = len(box)
+    counts = cells_per_side(box, cell_size)
+    cell = np.zeros(len(x), dtype=np.int64)  # x-major: (ix * cy + iy) * cz + iz
+    for axis, (side, count) in enumerate(zip(box, counts, strict=True)):
+        index = np.minimum((np.mod(x[:, axis], side) * (count / side)).astype(np.int64), count - 1)
+        cell = cell * count + index
+    size = math.prod(counts)
     n = np.bincount(cell, minlength=size).astype(float)
     ok = n >= 3
     safe_n = np.where(n > 0, n, 1.0)
-    mean = np.stack([np.bincount(cell, v[:, d], size) / safe_n for d in (0, 1)], axis=1)
+    mean = np.stack([np.bincount(cell, v[:, axis], size) / safe_n for axis in range(d)], axis=1)
     w = v - mean[cell]
     w2 = np.sum(w * w, axis=1)
     s2 = np.bincount(cell, w2, size)[ok]
     s4 = np.bincount(cell, w2 * w2, size)[ok]
     n = n[ok]
     p4 = (n - 1) * (n * n - 3 * n + 3) / n**2
-    q4 = 2 * (n - 1) * (2 * n - 3) / n**2
+    q4 = (1.0 + 2.0 / d) * (n - 1) * (2 * n - 3) / n**2
     p2 = (n - 1) ** 2 / n
-    q2 = (n - 1) * (n * n - 2 * n + 2) / n
+    q2 = (n - 1) * ((n - 1) ** 2 + 2.0 / d) / n
     det = p4 * q2 - q4 * p2
     mu4 = (q2 * s4 - q4 * s2 * s2) / det
     mu2sq = (p4 * s2 * s2 - p2 * s4) / det

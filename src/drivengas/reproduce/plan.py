@@ -57,7 +57,7 @@ from __future__ import annotations
 import math
 import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -98,6 +98,39 @@ EQUILIBRIUM: dict[str, Any] = {"system.alpha": 1.0, "bath.noise": 0.0, "system.t
 UNDRIVEN_COST = 0.5
 """Cost of an undriven collision relative to a driven one in the plan (no bath steps: the
 engine benchmark measures about 3x the driven rate, so this is conservative)."""
+
+
+def _check_replicas(replicas: int, reference_replicas: int) -> None:
+    """Raise ValueError unless 1 <= replicas <= reference_replicas."""
+    if replicas < 1 or reference_replicas < replicas:
+        raise ValueError(
+            f"replicas = {replicas} must be >= 1 and reference_replicas = "
+            f"{reference_replicas} >= replicas (the reference state is one of each study)"
+        )
+
+
+def _json_form(setup: Any) -> dict[str, Any]:
+    """A setup's fields for ``plan.json``: tuples (nested ones too) as lists, ``extra`` a dict."""
+
+    def plain(value: Any) -> Any:
+        return [plain(v) for v in value] if isinstance(value, tuple) else value
+
+    data = {f.name: plain(getattr(setup, f.name)) for f in fields(setup)}
+    data["extra"] = dict(setup.extra)
+    return data
+
+
+def _from_json_form(cls: Any, data: Mapping[str, Any]) -> Any:
+    """Inverse of :func:`_json_form`: the lists of the tuple fields back to tuples.
+
+    A field that ``data`` lacks (a setup stored before it existed) takes its default.
+    """
+    tuples = {f.name for f in fields(cls) if isinstance(f.default, tuple)}
+
+    def frozen(value: Any) -> Any:
+        return tuple(frozen(v) for v in value) if isinstance(value, list) else value
+
+    return cls(**{k: frozen(v) if k in tuples else v for k, v in data.items()})
 
 
 @dataclass(frozen=True)
@@ -157,11 +190,7 @@ class Setup:
     """The run length stops at the paper's statistics at the reference state."""
 
     def __post_init__(self) -> None:
-        if self.replicas < 1 or self.reference_replicas < self.replicas:
-            raise ValueError(
-                f"replicas = {self.replicas} must be >= 1 and reference_replicas = "
-                f"{self.reference_replicas} >= replicas (the reference state is one of each study)"
-            )
+        _check_replicas(self.replicas, self.reference_replicas)
 
     @property
     def dt(self) -> float:
@@ -215,22 +244,12 @@ class Setup:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (stored in ``plan.json``)."""
-        data = asdict(self)
-        data["extra"] = dict(self.extra)
-        data["orientations"] = [list(o) for o in self.orientations]
-        for key in ("distances", "phis", "dts", "alpha_walls"):
-            data[key] = list(data[key])
-        return data
+        return _json_form(self)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Setup:
-        """Inverse of :meth:`to_dict`."""
-        values = dict(data)
-        values["orientations"] = tuple(tuple(o) for o in values["orientations"])
-        for key in ("distances", "phis", "dts", "alpha_walls"):
-            if key in values:  # a setup stored before a study existed takes its default
-                values[key] = tuple(values[key])
-        return cls(**values)
+        """Inverse of :meth:`to_dict` (a setup stored before a study existed takes its default)."""
+        return _from_json_form(cls, data)
 
 
 def pair_intruders(
@@ -688,11 +707,7 @@ class SphereSetup:
     max_reference_intervals: ClassVar[int | None] = None
 
     def __post_init__(self) -> None:
-        if self.replicas < 1 or self.reference_replicas < self.replicas:
-            raise ValueError(
-                f"replicas = {self.replicas} must be >= 1 and reference_replicas = "
-                f"{self.reference_replicas} >= replicas (the reference state is one of each study)"
-            )
+        _check_replicas(self.replicas, self.reference_replicas)
 
     @property
     def free_volume(self) -> float:
@@ -760,20 +775,12 @@ class SphereSetup:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (stored in ``plan.json``)."""
-        data = asdict(self)
-        data["extra"] = dict(self.extra)
-        for key in ("distances", "etas"):
-            data[key] = list(data[key])
-        return data
+        return _json_form(self)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SphereSetup:
         """Inverse of :meth:`to_dict`."""
-        values = dict(data)
-        for key in ("distances", "etas"):
-            if key in values:
-                values[key] = tuple(values[key])
-        return cls(**values)
+        return _from_json_form(cls, data)
 
 
 TWO_D_COST = 0.6
@@ -881,18 +888,12 @@ class FiniteSizeSetup:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (stored in ``plan.json``)."""
-        data = asdict(self)
-        data["extra"] = dict(self.extra)
-        data["multiples"] = list(data["multiples"])
-        return data
+        return _json_form(self)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> FiniteSizeSetup:
         """Inverse of :meth:`to_dict`."""
-        values = dict(data)
-        if "multiples" in values:
-            values["multiples"] = tuple(values["multiples"])
-        return cls(**values)
+        return _from_json_form(cls, data)
 
 
 AnySetup = Setup | SphereSetup | FiniteSizeSetup

@@ -8,7 +8,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 import xarray as xr
-from numpy.typing import ArrayLike
 
 from drivengas.analysis.statistics import block_average
 from drivengas.analysis.velocity import cells_per_side, local_sonine_moments
@@ -22,71 +21,6 @@ At the reference density a cell of 10 R holds ~7.5 disks and is ~7 mean free
 paths across; sizes above half the shorter box side are skipped."""
 LOCAL_A2_MIN_OCCUPANCY = 10
 """Mean disks per cell of the local a2 that the summary quotes (``a2_local``)."""
-
-
-def local_sonine_moments_3d(
-    positions: ArrayLike,
-    velocities: ArrayLike,
-    box: tuple[float, float, float],
-    cell_size: float,
-) -> tuple[float, float, int]:
-    """:func:`~drivengas.analysis.velocity.local_sonine_moments` of spheres in a 3D box.
-
-    The box is cut into round(L / cell_size) cells per side.  For n independent
-    draws from one isotropic distribution in D dimensions, velocities w about
-    their cell's mean give S2 = sum |w|^2 and S4 = sum |w|^4 with, exactly::
-
-        E S4   = (n-1)/n^2 [(n^2 - 3n + 3) mu4 + (1 + 2/D) (2n - 3) mu2^2]
-        E S2^2 = (n-1)/n   [(n - 1) mu4 + ((n - 1)^2 + 2/D) mu2^2]
-
-    (D = 1: the h-statistics; D = 2: the 2D function's coefficients; the
-    cross terms carry <(c_i . c_j)^2> = mu2^2 / D).  Solved per cell with
-    n >= 3 and summed weighted by n, as in 2D; the local a2 is then
-    3 m4 / (5 m2sq) - 1.
-
-    Parameters
-    ----------
-    positions : array (N, 3) [R]
-    velocities : array (N, 3) [sqrt(E/m)]
-    box : (Lx, Ly, Lz) [R]
-    cell_size : float
-        Wanted side of a cell [R].
-
-    Returns
-    -------
-    m4 : float
-        sum over cells of n * mu4_hat [E^2/m^2].
-    m2sq : float
-        sum over cells of n * (mu2^2)_hat [E^2/m^2].
-    used : int
-        Particles in the cells used (n >= 3).
-    """
-    x = np.asarray(positions, dtype=float)
-    v = np.asarray(velocities, dtype=float)
-    counts = [max(1, round(side / cell_size)) for side in box]
-    cell = np.zeros(len(x), dtype=np.int64)
-    for axis, (side, count) in enumerate(zip(box, counts, strict=True)):
-        index = np.minimum((np.mod(x[:, axis], side) * (count / side)).astype(np.int64), count - 1)
-        cell = cell * count + index
-    size = math.prod(counts)
-    n = np.bincount(cell, minlength=size).astype(float)
-    ok = n >= 3
-    safe_n = np.where(n > 0, n, 1.0)
-    mean = np.stack([np.bincount(cell, v[:, d], size) / safe_n for d in range(3)], axis=1)
-    w = v - mean[cell]
-    w2 = np.sum(w * w, axis=1)
-    s2 = np.bincount(cell, w2, size)[ok]
-    s4 = np.bincount(cell, w2 * w2, size)[ok]
-    n = n[ok]
-    cross = 1.0 + 2.0 / 3.0
-    p4 = (n - 1) * (n * n - 3 * n + 3) / n**2
-    q4 = cross * (n - 1) * (2 * n - 3) / n**2
-    p2 = (n - 1) ** 2 / n
-    q2 = (n - 1) * ((n - 1) ** 2 + 2.0 / 3.0) / n
-    det = p4 * q2 - q4 * p2
-    mu4 = (q2 * s4 - q4 * s2 * s2) / det
-    mu2sq = (p4 * s2 * s2 - p2 * s4) / det
-    return float(np.sum(n * mu4)), float(np.sum(n * mu2sq)), int(n.sum())
 
 
 def local_cell_sizes(config: Config) -> list[float]:
@@ -103,11 +37,7 @@ def quoted_cell(config: Config, available: int) -> int:
     """
     sizes = local_cell_sizes(config)[:available]
     for index, size in enumerate(sizes):
-        if config.dimensions == 3:
-            cells = math.prod(max(1, round(side / size)) for side in config.box)
-        else:
-            cx, cy = cells_per_side((config.box[0], config.box[1]), size)
-            cells = cx * cy
+        cells = math.prod(cells_per_side(config.box, size))
         if config.n_particles / cells >= LOCAL_A2_MIN_OCCUPANCY:
             return index
     return len(sizes) - 1
@@ -118,9 +48,8 @@ class LocalSonine(Observable):
 
     Per sample and cell size, the sums of
     :func:`~drivengas.analysis.velocity.local_sonine_moments`; the result
-    pools them, a2 = sum m4 / (2 sum m2sq) - 1, with the block-averaged error
-    of the per-sample ratios.  In three dimensions the sums of
-    :func:`local_sonine_moments_3d` and a2 = 3 sum m4 / (5 sum m2sq) - 1.
+    pools them, a2 = D sum m4 / ((D + 2) sum m2sq) - 1 (D = 2: disks, 3:
+    spheres), with the block-averaged error of the per-sample ratios.
     """
 
     name: ClassVar[str] = "local_a2"
@@ -148,16 +77,10 @@ class LocalSonine(Observable):
     def sample(self, sim: Any, step: Step) -> None:
         """Add the moments at every cell size."""
         box = self.context.config.box
-        if len(box) == 3:
-            moments = [
-                local_sonine_moments_3d(step.positions, step.velocities, box, size)[:2]  # type: ignore[arg-type]
-                for size in self.sizes
-            ]
-        else:
-            moments = [
-                local_sonine_moments(step.positions, step.velocities, (box[0], box[1]), size)[:2]
-                for size in self.sizes
-            ]
+        moments = [
+            local_sonine_moments(step.positions, step.velocities, box, size)[:2]
+            for size in self.sizes
+        ]
         self.local_m4.append([m[0] for m in moments])
         self.local_m2sq.append([m[1] for m in moments])
 
