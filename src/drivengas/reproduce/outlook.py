@@ -54,7 +54,7 @@ from drivengas.analysis.statistics import (
 )
 from drivengas.reproduce import analysis, report
 from drivengas.reproduce.plan import FiniteSizeSetup, Plan, SphereSetup
-from drivengas.sweep import Sweep, merge_sweep
+from drivengas.sweep import Sweep
 
 REFERENCE_KEYS = ("force_x", "force_x_err", "force_antisymmetric", "force_antisymmetric_err",
                   "temperature", "temperature_err", "collision_temperature",
@@ -68,26 +68,6 @@ ROW_KEYS = ("force_antisymmetric", "force_antisymmetric_err", "force_x", "force_
 def _finite(value: Any) -> float | None:
     value = float(value)
     return value if math.isfinite(value) else None
-
-
-def _tables(
-    sweeps: Mapping[str, Sweep], store: Path, data_dir: Path, collisional_noise: bool
-) -> dict[str, xr.Dataset]:
-    """Each study merged and tabled (:func:`drivengas.reproduce.analysis.study_table`)."""
-    tables = {}
-    for name, sweep in sweeps.items():
-        merged = merge_sweep(sweep, store, write=False)
-        io.write_dataset(merged, data_dir / f"sim_{name}.nc", config={"study": name})
-        tables[name] = analysis.study_table(sweep, merged, collisional_noise=collisional_noise)
-    return tables
-
-
-def _write_tables(tables: Mapping[str, xr.Dataset], data_dir: Path, noise: bool) -> None:
-    for name, table in tables.items():
-        io.write_dataset(
-            table, data_dir / f"table_{name}.nc",
-            config={"study": name, "collisional_noise": noise},
-        )  # fmt: skip
 
 
 def _save(figures: Mapping[str, Figure], directory: Path) -> dict[str, str]:
@@ -181,19 +161,19 @@ def _spheres(
     out: Path,
     noise: bool,
 ) -> dict[str, Any]:
-    from drivengas.reproduce.run import _replica_runs, _rows
+    from drivengas.reproduce.run import (
+        _replica_runs,
+        _rows,
+        pair_with_reference,
+        study_tables,
+        write_tables,
+    )
     from drivengas.theory import figures, hard_spheres
 
     data_dir = out / "data"
-    tables = _tables(sweeps, store, data_dir, noise)
-    for name in ("distance", "phi"):  # the reference with all its replicas
-        tables[name] = analysis.share_reference(tables[name], tables["reference"])
-    if setup.equilibrium:  # each driven force beside that of its equilibrium partner
-        for name, key, partner in (("reference", "distance", "equilibrium_distance"),
-                                   ("distance", "distance", "equilibrium_distance"),
-                                   ("phi", "n_particles", "equilibrium_phi")):  # fmt: skip
-            tables[name] = analysis.subtract_equilibrium(tables[name], tables[partner], key)
-    _write_tables(tables, data_dir, noise)
+    tables = study_tables(sweeps, store, data_dir, noise)
+    pair_with_reference(tables, ("distance", "phi"), setup.equilibrium)
+    write_tables(tables, data_dir, noise)
     ref = tables["reference"]
     eta_gas = float(ref["phi_gas"].values[0])
     n = setup.theory_points
@@ -379,11 +359,11 @@ def _finite_size(
     out: Path,
     noise: bool,
 ) -> dict[str, Any]:
-    from drivengas.reproduce.run import _rows
+    from drivengas.reproduce.run import _rows, study_tables, write_tables
 
     data_dir = out / "data"
-    tables = _tables(sweeps, store, data_dir, noise)
-    _write_tables(tables, data_dir, noise)
+    tables = study_tables(sweeps, store, data_dir, noise)
+    write_tables(tables, data_dir, noise)
     readings = _readings(next(iter(tables.values())))
     numbers: dict[str, Any] = {
         "setup": setup.to_dict(),

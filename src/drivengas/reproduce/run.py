@@ -357,6 +357,52 @@ def reproduce(
     return numbers
 
 
+def study_tables(
+    sweeps: dict[str, Sweep], store: Path, data_dir: Path, collisional_noise: bool
+) -> dict[str, xr.Dataset]:
+    """Each study merged (written as ``sim_<study>.nc``) and tabled (``analysis.study_table``)."""
+    tables = {}
+    for name, sweep in sweeps.items():
+        merged = merge_sweep(sweep, store, write=False)
+        io.write_dataset(merged, data_dir / f"sim_{name}.nc", config={"study": name})
+        tables[name] = analysis.study_table(sweep, merged, collisional_noise=collisional_noise)
+    return tables
+
+
+EQUILIBRIUM_PARTNERS = (
+    ("reference", "distance", "equilibrium_distance"),
+    ("distance", "distance", "equilibrium_distance"),
+    ("phi", "n_particles", "equilibrium_phi"),
+)
+"""(driven study, the coordinate its points are matched on, its equilibrium partner)."""
+
+
+def pair_with_reference(
+    tables: dict[str, xr.Dataset], sharing: tuple[str, ...], equilibrium: bool
+) -> None:
+    """The reference state's replicas shared, and the equilibrium partners subtracted, in place.
+
+    The studies ``sharing`` the reference state get all its replicas there;
+    with ``equilibrium``, each driven force of :data:`EQUILIBRIUM_PARTNERS` is
+    set beside its equilibrium partner's (``analysis.subtract_equilibrium``).
+    """
+    for name in sharing:
+        tables[name] = analysis.share_reference(tables[name], tables["reference"])
+    if equilibrium:
+        for name, key, partner in EQUILIBRIUM_PARTNERS:
+            tables[name] = analysis.subtract_equilibrium(tables[name], tables[partner], key)
+
+
+def write_tables(tables: dict[str, xr.Dataset], data_dir: Path, collisional_noise: bool) -> None:
+    """Each study's table as ``table_<study>.nc``."""
+    for name, table in tables.items():
+        io.write_dataset(
+            table,
+            data_dir / f"table_{name}.nc",
+            config={"study": name, "collisional_noise": collisional_noise},
+        )
+
+
 def _paper_outputs(
     setup: Setup,
     plan: Plan,
@@ -367,28 +413,13 @@ def _paper_outputs(
 ) -> dict[str, Any]:
     """Tables, theory curves and figures of the paper's suite; returns the report's numbers."""
     data_dir = out / "data"
-    tables: dict[str, xr.Dataset] = {}
-    for name, sweep in sweeps.items():
-        merged = merge_sweep(sweep, store, write=False)
-        io.write_dataset(merged, data_dir / f"sim_{name}.nc", config={"study": name})
-        tables[name] = analysis.study_table(sweep, merged, collisional_noise=collisional_noise)
-    for name in ("distance", "phi", "dt", "alpha_wall"):  # the reference with all its replicas
-        tables[name] = analysis.share_reference(tables[name], tables["reference"])
-    if setup.equilibrium:  # each driven force beside that of its equilibrium partner
-        for name, key, partner in (("reference", "distance", "equilibrium_distance"),
-                                   ("distance", "distance", "equilibrium_distance"),
-                                   ("phi", "n_particles", "equilibrium_phi")):  # fmt: skip
-            tables[name] = analysis.subtract_equilibrium(tables[name], tables[partner], key)
+    tables = study_tables(sweeps, store, data_dir, collisional_noise)
+    pair_with_reference(tables, ("distance", "phi", "dt", "alpha_wall"), setup.equilibrium)
     # the gas at each intruder's surface, from the profiles of every replica
     tables["alpha_wall"] = analysis.add_contact_profiles(
         tables["alpha_wall"], _boundary_runs(sweeps["alpha_wall"], store, sweeps["reference"])
     )
-    for name, table in tables.items():
-        io.write_dataset(
-            table,
-            data_dir / f"table_{name}.nc",
-            config={"study": name, "collisional_noise": collisional_noise},
-        )
+    write_tables(tables, data_dir, collisional_noise)
     reference_config = sweeps["reference"].points[0].config
     phi_gas = analysis.gas_phi(reference_config)
     theory = _theory(setup, phi_gas, collisional_noise)
