@@ -319,14 +319,13 @@ def _write_simulation_figure(ds: Any, path: Path) -> None:
 
     predicted = None
     driven = float(ds.attrs.get("alpha", 1.0)) < 1.0 and float(ds.attrs.get("noise", 0.0)) > 0
-    planar = int(ds.attrs.get("dimensions", 2)) == 2  # the curves are the 2D theory's
-    if "k" in ds.coords and driven and planar:
+    if "k" in ds.coords and driven:
         k = ds["k"].values
         # The theory of the driven gas at phi_gas and alpha, in T_MF units; the figure
         # draws the measured S in the same units.
         predicted = structure_factor_curves(
             k=np.geomspace(k.min(), k.max(), 100), phi=float(ds.attrs["phi_gas"]),
-            alpha=float(ds.attrs["alpha"]),
+            alpha=float(ds.attrs["alpha"]), dimensions=int(ds.attrs.get("dimensions", 2)),
         )  # fmt: skip
     fig = plot.figure_simulation(ds, predicted)
     with io.atomic_path(path) as tmp:

@@ -90,27 +90,34 @@ def structure_factor_curves(
     collisional_noise: bool = False,
     *,
     phi: float | None = None,
+    dimensions: int = 2,
 ) -> xr.Dataset:
     """S_nn, S_nT, S_TT, S_ll (longitudinal) and S_tt (transverse velocity) against k.
 
     ``full`` is the Lyapunov solution, ``leading`` the 1/k^2 forms of
     ``Eq:SnnApp``/``Eq:SnTApp`` (NaN for the other components), and
     ``equilibrium`` the k -> infinity limit.  Default k: from 2 pi / L to 2 pi / R.
+    With ``dimensions`` = 3 those of hard spheres (phi the volume fraction,
+    S per R^3, S_tt per transverse component), in a cube of side ``box_side``.
     """
     phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
-    coeffs = hydro.HydroCoefficients.from_state(phi_gas, alpha, collisional_noise=collisional_noise)
+    box, _, _ = _pair_geometry(dimensions, box_side)
+    coeffs = hydro.HydroCoefficients.from_state(
+        phi_gas, alpha, collisional_noise=collisional_noise, dimensions=dimensions
+    )
     if k is None:
         k = np.geomspace(2.0 * np.pi / box_side, 2.0 * np.pi, 200)
     k = np.asarray(k, dtype=float)
     S = hydro.structure_factors(k, coeffs).real
     eq = hydro.equilibrium_structure_factors(coeffs)
     names = {"nn": (0, 0), "nT": (0, 1), "TT": (1, 1), "ll": (2, 2), "tt": (3, 3)}
+    d = dimensions
     units = {
-        "nn": "1/R^2",
+        "nn": f"1/R^{d}",
         "nT": "T_MF",
-        "TT": "T_MF^2 R^2",
-        "ll": "T_MF R^2/m",
-        "tt": "T_MF R^2/m",
+        "TT": f"T_MF^2 R^{d}",
+        "ll": f"T_MF R^{d}/m",
+        "tt": f"T_MF R^{d}/m",
     }
     long_names = {
         "nn": "density-density S_nn",
@@ -143,8 +150,10 @@ def structure_factor_curves(
             "model": ("model", ["full", "leading", "equilibrium"]),
             "k": ("k", k, {"units": "1/R", "long_name": "wave number |k|"}),
         },
-        attrs=_state_attrs(
-            phi_gas, alpha, Box.square(box_side), collisional_noise, figure="S(k)", t_mf=1.0
+        attrs=_dimension_attrs(
+            _state_attrs(phi_gas, alpha, box, collisional_noise, figure="S(k)", t_mf=1.0),
+            dimensions,
+            box_side,
         ),
     )
 
