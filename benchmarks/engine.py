@@ -3,7 +3,7 @@
     PYTHONPATH=src python benchmarks/engine.py [--cases elastic_n3000,reference_driven]
         [--seconds 3] [--dt DT] [--large]
     PYTHONPATH=src python benchmarks/engine.py --cases elastic_3d_n4000,reference_driven_3d
-    PYTHONPATH=src python benchmarks/engine.py --size-ratio [elastic_n1e6]
+    PYTHONPATH=src python benchmarks/engine.py --size-ratio [CASE, default elastic_n1e6]
         [--slices 12] [--slice-seconds 1.5] [--processes 1]
 
 Each case is built, warmed up (compilation and the first rebuild excluded),
@@ -26,12 +26,13 @@ N (rows, queue, cells, work space).
 The cases are measured one after the other, and a shared machine's speed
 can move by 20 % between them, so ``ratio_to_n3000`` moves with it.
 ``--size-ratio CASE`` (default elastic_n1e6) measures that ratio side by
-side instead: elastic_n3000 and CASE are built, warmed up, and run in
+side instead: elastic_n3000 (for a 3D CASE, ``elastic_3d_n<N>`` or
+``reference_driven_3d``, elastic_3d_n4000) and CASE are built, warmed up, and run in
 ``--slices`` alternating slices of about ``--slice-seconds`` CPU-seconds
 each, the order swapped every slice, so that the machine's load falls on
 both alike.  It prints one line (``case`` = ``size_ratio``): the median
 rate of each [collisions / CPU-s] and the median and quartiles of the
-per-slice ratios CASE / elastic_n3000.  ``--processes K`` runs that in K
+per-slice ratios CASE / base.  ``--processes K`` runs that in K
 fresh processes, one after the other, and ends with a line
 (``size_ratio_summary``) with the median of their ratios: processes
 differ by more than the slices within one, so quote that line.
@@ -265,27 +266,34 @@ def measure(case: str, sim: Simulation, seconds: float) -> dict:
     return out
 
 
-SMALL = "elastic_n3000"  # the case --size-ratio compares a large one with
+SMALL = "elastic_n3000"  # the case --size-ratio compares a 2D case with
+SMALL_3D = "elastic_3d_n4000"  # and a 3D case with
+
+
+def small_case(case: str) -> str:
+    """The case ``--size-ratio`` measures ``case`` against: the elastic base of its dimension."""
+    return SMALL_3D if "_3d" in case else SMALL
 
 
 def size_ratio(large_case: str, slices: int, slice_seconds: float) -> dict:
-    """elastic_n3000 and ``large_case`` side by side in alternating slices: their rates and ratio.
+    """:func:`small_case` and ``large_case`` side by side in alternating slices: rates and ratio.
 
     Each slice runs about ``slice_seconds`` CPU-seconds of each, sized from
     its warm-up rate.  Returns the JSON line of ``--size-ratio``: the
     median rates [collisions / CPU-s] and the median and quartiles of the
     per-slice ratios large / small.
     """
-    sims = {name: build(name) for name in (SMALL, large_case)}
+    small = small_case(large_case)
+    sims = {name: build(name) for name in (small, large_case)}
     chunk = {name: max(int(slice_seconds * warm_up(sim)), 1000) for name, sim in sims.items()}
     rates = alternate(sims, chunk, slices)
-    ratios = [b / a for a, b in zip(rates[SMALL], rates[large_case], strict=True)]
+    ratios = [b / a for a, b in zip(rates[small], rates[large_case], strict=True)]
     median, q1, q3 = ratio_quartiles(ratios)
     return {
         "case": "size_ratio",
-        "small_case": SMALL,
+        "small_case": small,
         "large_case": large_case,
-        "collisions_per_cpu_second_small": round(statistics.median(rates[SMALL])),
+        "collisions_per_cpu_second_small": round(statistics.median(rates[small])),
         "collisions_per_cpu_second_large": round(statistics.median(rates[large_case])),
         "ratio_large_over_small": median,
         "ratio_q1": q1,
@@ -306,10 +314,15 @@ def _main_size_ratio(args: argparse.Namespace, default_cases: str) -> None:
     slices = 12 if args.slices is None else args.slices
     slice_seconds = 1.5 if args.slice_seconds is None else args.slice_seconds
     processes = 1 if args.processes is None else args.processes
-    if not re.fullmatch(r"elastic_n(\d+|\de\d+)", args.size_ratio):
-        _error(f"--size-ratio {args.size_ratio!r}: the large case must be elastic_n<N>")
+    if not re.fullmatch(
+        r"elastic_(3d_)?n(\d+|\de\d+)|reference_driven_3d", args.size_ratio
+    ) or args.size_ratio in (SMALL, SMALL_3D):
+        _error(
+            f"--size-ratio {args.size_ratio!r}: the case must be elastic_n<N>, "
+            f"elastic_3d_n<N> or reference_driven_3d, other than {SMALL} and {SMALL_3D}"
+        )
     if args.cases != default_cases or args.large:
-        _error("--size-ratio measures elastic_n3000 against its own case: drop --cases and --large")
+        _error("--size-ratio measures its case against an elastic base: drop --cases and --large")
     if slices < 2:
         _error(f"--slices {slices}: must be at least 2")
     if not slice_seconds > 0:
@@ -324,7 +337,7 @@ def _main_size_ratio(args: argparse.Namespace, default_cases: str) -> None:
     ratios = in_fresh_processes(__file__, child, processes, "ratio_large_over_small")
     summary = {
         "case": "size_ratio_summary",
-        "small_case": SMALL,
+        "small_case": small_case(args.size_ratio),
         "large_case": args.size_ratio,
         "processes": processes,
         "ratios_large_over_small": ratios,
@@ -350,7 +363,8 @@ def main(argv: list[str] | None = None) -> None:
         const="elastic_n1e6",
         default=None,
         metavar="CASE",
-        help="instead: CASE's rate over elastic_n3000's, side by side (default CASE elastic_n1e6)",
+        help="instead: CASE's rate over elastic_n3000's (elastic_3d_n4000's for a 3D CASE), "
+        "side by side (default CASE elastic_n1e6)",
     )
     p.add_argument("--slices", type=int, default=None, help="--size-ratio: slices of each (12)")
     p.add_argument(

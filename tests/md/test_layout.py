@@ -19,7 +19,8 @@ from drivengas.md.state import ARRAY_FIELDS, LEGACY_PARAMS
 
 # module constants of layout that are neither an index nor a size nor a named value
 OTHER_CONSTANTS = {
-    "PF_OWN", "N_PINT_OWN", "REBUILD_BLOCK", "OWNERS", "N_HEADS", "N_RNG_WORDS", "N_SURFACE_BINS"
+    "PF_OWN", "N_PINT_OWN", "REBUILD_BLOCK", "OWNERS", "N_HEADS", "N_RNG_WORDS", "N_SURFACE_BINS",
+    "PAIR_BLOCK",
 }  # fmt: skip
 
 

@@ -13,7 +13,8 @@ C ~ Lx Ly / 4 cells) and n_k ~ k_max^2 Lx Ly / (8 pi) wave vectors of S(k):
 
 - particle rows and queue: ~160 bytes per disk, ~230 from
   :data:`~drivengas.md.simulation.SORT_MIN_PARTICLES` disks on (the
-  spatial sort's work space);
+  spatial sort's work space; spheres from
+  :data:`~drivengas.md.simulation.SORT_MIN_SPHERES` on);
 - cell lists (heads and intruder lists): 8 C bytes, and 12 C more while
   they are built;
 - one S(k) sample: the phase tables exp(-i k_x x_j) and their products with
@@ -51,7 +52,7 @@ from pathlib import Path
 
 from drivengas.analysis.structure import MODE_BLOCK
 from drivengas.config import Config
-from drivengas.md.simulation import SIGMA, SORT_MIN_PARTICLES
+from drivengas.md.simulation import SIGMA, sorts_by_default
 from drivengas.md.state import layout_of
 
 GB = 1e9
@@ -164,7 +165,7 @@ def memory_breakdown(config: Config) -> dict[str, int]:
     n_buckets = 1 << max((n - 1).bit_length(), 4)
     rows = n * (k.PF_COLS * _FLOAT + k.PINT_COLS * _INT32 + _INT64)  # pf, pint, pid
     scratch = n * d * _FLOAT  # the kicks
-    sorting = n >= SORT_MIN_PARTICLES
+    sorting = sorts_by_default(n, d)
     sort = n * (k.PF_OWN * _FLOAT + k.N_PINT_OWN * _INT32 + _INT64) if sorting else 0
     queue = n * (_INT32 + _FLOAT + _INT32) + n_buckets * _INT32  # heap, hkey, hpos; qhead
     # intruder lists: the cells of each intruder's bounding box, offset by R
@@ -174,9 +175,11 @@ def memory_breakdown(config: Config) -> dict[str, int]:
         reach = (spec.radius if spec.shape in ("disk", "sphere") else spec.a) or 0.0
         listed += (int(2 * (reach + 1.0) / width) + 2) ** d
     cells = (2 * n_cells + 1 + listed) * _INT32  # heads, cstart, clist
-    # tables, counters, heads; per intruder its row, impulse, moment and surface bins
+    # tables, counters, heads, the spheres' pair rows; per intruder its row,
+    # impulse, moment and surface bins
     per_intruder = k.N_INTR + 2 * d - (1 if d == 2 else 0) + k.N_SURFACE_BINS
     cells += 1024 + n_intruders * per_intruder * _FLOAT + k.N_HEADS * _INT32
+    cells += k.N_PAIR_COLS * k.PAIR_BLOCK * _FLOAT
 
     n_equil, n_measure, n_intervals = _steps(config)
     total_steps = n_equil + n_measure

@@ -78,7 +78,20 @@ DEFAULT_CALENDAR_WIDTH = 4.0
 
 
 SORT_MIN_PARTICLES = 20_000
-"""From this N on, particles are renumbered in cell order (cache locality)."""
+"""From this N on, disks are renumbered in cell order (cache locality)."""
+
+SORT_MIN_SPHERES = 3_000
+"""From this N on, spheres are renumbered in cell order: a rebuild's pair search
+meets 5-6 spheres per sphere at eta = 0.2, whose rows are then near in memory
+(driven spheres at N = 4000: 1.05-1.08 times as fast; ``docs/developer/engine.md``)."""
+
+
+def sorts_by_default(n_particles: int, dimensions: int) -> bool:
+    """Whether a run of ``n_particles`` renumbers them in cell order unless told.
+
+    From :data:`SORT_MIN_PARTICLES` disks or :data:`SORT_MIN_SPHERES` spheres on.
+    """
+    return n_particles >= (SORT_MIN_PARTICLES if dimensions == 2 else SORT_MIN_SPHERES)
 
 SORT_INTERVAL = 20.0
 """Spatial re-sort interval [mean free times] (rounded to resynchronisations)."""
@@ -361,8 +374,9 @@ class Simulation:
         Both give exact event order; ties break differently, so the two
         give different (equally valid) trajectories.
     sort_particles : bool, optional
-        Renumber particles in cell order now and then (default: when N >=
-        :data:`SORT_MIN_PARTICLES`); speed only, readers keep the original order.
+        Renumber particles in cell order now and then (default: from
+        :data:`SORT_MIN_PARTICLES` disks or :data:`SORT_MIN_SPHERES` spheres on,
+        :func:`sorts_by_default`); speed only, readers keep the original order.
     calendar_width : float
         Calendar bin width in units of t_mf / N (about the mean time between
         events of the whole system); affects speed only.
@@ -531,7 +545,7 @@ class Simulation:
         params[k.Q_INV_W] = n_particles / (calendar_width * self.mean_free_time)
         n_buckets = 1 << max(int(n_particles - 1).bit_length(), 4)
         if sort_particles is None:
-            sort_particles = n_particles >= SORT_MIN_PARTICLES
+            sort_particles = sorts_by_default(n_particles, d)
         if sort_particles:
             # every ~SORT_INTERVAL mean free times, at a resynchronisation
             iparams[k.SORT_EVERY] = max(1, round(SORT_INTERVAL * self.mean_free_time / self.dt))

@@ -191,6 +191,7 @@ class State:
     work_f: np.ndarray = field(init=False, repr=False)
     work_i: np.ndarray = field(init=False, repr=False)
     work_pid: np.ndarray = field(init=False, repr=False)
+    pair_rows: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         # the kernels address the arrays without bounds checks, the rows with

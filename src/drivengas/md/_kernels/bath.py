@@ -21,7 +21,7 @@ import numpy as np
 from ._jit import fixed_rows, jit
 from .calendar import cq_fill
 from .cells import crossing_time, gather_owned, layers, list_head, neighbourhood, wrap
-from .collision import may_meet, pair_time
+from .collision import may_meet, pair_time, pair_time_of_lanes
 from .heap import heapify
 from .layout import (
     A_INJECTED,
@@ -44,6 +44,7 @@ from .layout import (
     NCZ,
     NEXT,
     OWNERS,
+    PAIR_BLOCK,
     PARTICLE,
     PARTNER,
     PCOUNT,
@@ -52,6 +53,15 @@ from .layout import (
     Q_INV_W,
     QUEUE,
     QUEUE_CALENDAR,
+    R_DVX,
+    R_DVY,
+    R_DVZ,
+    R_DX,
+    R_DY,
+    R_DZ,
+    R_OWNER,
+    R_PARTNER,
+    R_TIME,
     REBUILD_BLOCK,
     SIG2,
     VX,
@@ -70,16 +80,16 @@ INF = np.inf
 
 
 @jit(inline="always")
-def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo, zi, vzi):
-    """Offer the collisions of i with j and the rest of j's cell list to both.
+def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo):
+    """Offer the collisions of disk i with j and the rest of j's cell list to both.
 
     All particles are at the same time (a rebuild has just advanced them),
     so positions are read as stored.  ``window``: time left before the
     horizon.  Since |r + v s|^2 >= r^2 + 2 b s (b = r . v), a pair with
     r^2 - sigma^2 > -2 b window cannot touch before the horizon: rejected
     without the square root (most pairs when the window is a short bath
-    step).  Times are local: 0 is the rebuild's time.  (zi, vzi: i's z and
-    vz, three dimensions only.)
+    step).  Times are local: 0 is the rebuild's time.  (Spheres:
+    :func:`_offer_block`.)
     """
     sigma2 = geo[SIG2]
     while j >= 0:
@@ -87,17 +97,12 @@ def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo, zi, vzi):
         dy = wrap(pf[j, Y] - yi, geo[LY])
         dvx = pf[j, VX] - vxi
         dvy = pf[j, VY] - vyi
-        dz = dvz = 0.0
-        if DIMENSIONS == 2:
-            b = dx * dvx + dy * dvy
-            c = dx * dx + dy * dy - sigma2
-        else:
-            dz = wrap(pf[j, Z] - zi, geo[LZ])
-            dvz = pf[j, VZ] - vzi
-            b = dx * dvx + dy * dvy + dz * dvz
-            c = dx * dx + dy * dy + dz * dz - sigma2
+        b = dx * dvx + dy * dvy
+        c = dx * dx + dy * dy - sigma2
         if may_meet(b, c, window):
-            tc = pair_time(dx, dy, dvx, dvy, sigma2, dz, dvz)
+            tc = pair_time(
+                dx, dy, dvx, dvy, sigma2, 0.0, 0.0
+            )  # (one signature: see scan_intruders)
             if tc < pf[i, CT]:
                 pf[i, CT] = tc
                 pint[i, PARTNER] = j
@@ -105,6 +110,58 @@ def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo, zi, vzi):
                 pf[j, CT] = tc
                 pint[j, PARTNER] = i
         j = pint[j, NEXT]
+
+
+@jit(inline="always")
+def _offer_block(rows, k, window, pf, pint, geo):
+    """Offer the ``k`` pairs in ``rows`` to both of their spheres (3D: :func:`_pair_candidates`).
+
+    ``rows``: per pair, the separation and relative velocity of the
+    partner from the owner, unwrapped, and both indices (``R_DX`` ...
+    ``R_OWNER``).  The pair times are computed first, without a branch (a
+    loop the compiler vectorises), inf unless :func:`may_meet` lets the
+    pair by; then the pairs are offered in their order, only those that
+    meet within the window: the same offers, in the same order, as
+    :func:`_pair_candidates` makes (those it makes beyond the window
+    change nothing).
+    """
+    sigma2 = geo[SIG2]
+    Lx = geo[LX]
+    Ly = geo[LY]
+    Lz = geo[LZ]
+    padded = (k + 3) & ~3  # whole vectors of four, padded with resting pairs
+    for q in range(k, padded):
+        rows[R_DVX * PAIR_BLOCK + q] = 0.0
+        rows[R_DVY * PAIR_BLOCK + q] = 0.0
+        rows[R_DVZ * PAIR_BLOCK + q] = 0.0
+    for q in range(padded):
+        dx = wrap(rows[R_DX * PAIR_BLOCK + q], Lx)
+        dy = wrap(rows[R_DY * PAIR_BLOCK + q], Ly)
+        dz = wrap(rows[R_DZ * PAIR_BLOCK + q], Lz)
+        dvx = rows[R_DVX * PAIR_BLOCK + q]
+        dvy = rows[R_DVY * PAIR_BLOCK + q]
+        dvz = rows[R_DVZ * PAIR_BLOCK + q]
+        b = dx * dvx + dy * dvy + dz * dvz
+        c = dx * dx + dy * dy + dz * dz - sigma2
+        rows[R_DX * PAIR_BLOCK + q] = dx
+        rows[R_DY * PAIR_BLOCK + q] = dy
+        rows[R_DZ * PAIR_BLOCK + q] = dz
+        rows[R_TIME * PAIR_BLOCK + q] = 1.0 if may_meet(b, c, window) else 0.0
+    for q in range(k):
+        if rows[R_TIME * PAIR_BLOCK + q] != 0.0:
+            tc = pair_time(
+                rows[R_DX * PAIR_BLOCK + q], rows[R_DY * PAIR_BLOCK + q],
+                rows[R_DVX * PAIR_BLOCK + q], rows[R_DVY * PAIR_BLOCK + q], sigma2,
+                rows[R_DZ * PAIR_BLOCK + q], rows[R_DVZ * PAIR_BLOCK + q],
+            )  # fmt: skip
+            i = np.int64(rows[R_OWNER * PAIR_BLOCK + q])
+            j = np.int64(rows[R_PARTNER * PAIR_BLOCK + q])
+            if tc < pf[i, CT]:
+                pf[i, CT] = tc
+                pint[i, PARTNER] = j
+            if tc < pf[j, CT]:
+                pf[j, CT] = tc
+                pint[j, PARTNER] = i
 
 
 @jit
@@ -135,9 +192,14 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
     pair is offered with the same orientation as a loop over cells would,
     so candidate times are the same bits.  The
     result is the same candidate set as :func:`predict` for every
-    particle.  ``arrays.heads``: the work space of the pair search
-    (:data:`~drivengas.md._kernels.layout.N_HEADS` entries), ``arrays.hkey``
-    that of the queue's keys.
+    particle.  Spheres meet about 5 pairs per half shell at eta = 0.2,
+    against 1-2 for disks: their pairs are timed in blocks, without a
+    branch (:func:`_offer_block`; 1.0x-1.2x on the driven 3D reference's
+    rebuild, where the pair rows' cache misses dominate).
+    ``arrays.heads``: the work space of the pair search
+    (:data:`~drivengas.md._kernels.layout.N_HEADS` entries),
+    ``arrays.pair_rows`` that of the spheres' blocks, ``arrays.hkey`` that
+    of the queue's keys.
 
     Parameters
     ----------
@@ -159,7 +221,7 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
     qhead, qmeta, cell_head = arrays.qhead, arrays.qmeta, arrays.cell_head
     geo, gi, params, intr = arrays.geo, arrays.gi, arrays.params, arrays.intr
     cstart, clist, counters = arrays.cstart, arrays.clist, arrays.counters
-    accum, heads = arrays.accum, arrays.heads
+    accum, heads, rows = arrays.accum, arrays.heads, arrays.pair_rows
     ncx = gi[NCX]
     ncy = gi[NCY]
     window = horizon - t
@@ -215,17 +277,35 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
                     m = gather_owned(list_head(cell_head, up + row + xw), i, heads, m)
                     m = gather_owned(list_head(cell_head, up + row + cx), i, heads, m)
                     m = gather_owned(list_head(cell_head, up + row + xe), i, heads, m)
+        if DIMENSIONS == 3:
+            # spheres: the pairs copied into rows and timed in blocks (_offer_block)
+            k = np.int64(0)
+            for q in range(m):
+                i = np.int64(heads[OWNERS + q])
+                j = heads[q]
+                while j >= 0:
+                    if k == PAIR_BLOCK:
+                        _offer_block(rows, k, window, pf, pint, geo)
+                        k = np.int64(0)
+                    rows[R_DX * PAIR_BLOCK + k] = pf[j, X] - pf[i, X]
+                    rows[R_DY * PAIR_BLOCK + k] = pf[j, Y] - pf[i, Y]
+                    rows[R_DZ * PAIR_BLOCK + k] = pf[j, Z] - pf[i, Z]
+                    rows[R_DVX * PAIR_BLOCK + k] = pf[j, VX] - pf[i, VX]
+                    rows[R_DVY * PAIR_BLOCK + k] = pf[j, VY] - pf[i, VY]
+                    rows[R_DVZ * PAIR_BLOCK + k] = pf[j, VZ] - pf[i, VZ]
+                    rows[R_PARTNER * PAIR_BLOCK + k] = j
+                    rows[R_OWNER * PAIR_BLOCK + k] = i
+                    k += 1
+                    j = pint[j, NEXT]
+            _offer_block(rows, k, window, pf, pint, geo)
+            continue
         for q in range(m):
             i = np.int64(heads[OWNERS + q])
             xi = pf[i, X]
             yi = pf[i, Y]
             vxi = pf[i, VX]
             vyi = pf[i, VY]
-            zi = vzi = 0.0
-            if DIMENSIONS == 3:
-                zi = pf[i, Z]
-                vzi = pf[i, VZ]
-            _pair_candidates(i, heads[q], window, xi, yi, vxi, vyi, pf, pint, geo, zi, vzi)
+            _pair_candidates(i, heads[q], window, xi, yi, vxi, vyi, pf, pint, geo)
     for i in range(n):
         # whether a particle found a partner in the step is a coin flip
         # weighted 15:85 at the reference state.  As conditional expressions

@@ -84,6 +84,27 @@ def pair_time(dx, dy, dvx, dvy, sigma2, dz=0.0, dvz=0.0):
 
 
 @jit(inline="always")
+def pair_time_of_lanes(dx, dy, dz, dvx, dvy, dvz, sigma2):
+    """:func:`pair_time` of two spheres without a branch: (b, c, time), for a vectorised loop.
+
+    The same time, to the bit, as ``pair_time(dx, dy, dvx, dvy, sigma2, dz,
+    dvz)``, each case a select: inf for a receding pair (b >= 0) or one
+    that misses (b^2 - v^2 c <= 0), 0 for an overlap (c <= 0), else the
+    root.  The square root and the division are computed for every pair,
+    which costs nothing in a lane of a vector that other pairs need; b =
+    r . v [R^2 / time] and c = r^2 - sigma^2 [R^2] are returned for the
+    callers' window tests.
+    """
+    b = dx * dvx + dy * dvy + dz * dvz
+    c = dx * dx + dy * dy + dz * dz - sigma2
+    disc = b * b - (dvx * dvx + dvy * dvy + dvz * dvz) * c
+    root = c / (-b + math.sqrt(disc if disc > 0.0 else 0.0))
+    time = root if disc > 0.0 else INF
+    time = 0.0 if c <= 0.0 else time
+    return b, c, (time if b < 0.0 else INF)
+
+
+@jit(inline="always")
 def may_meet(b, c, window):
     """The rebuild's pair filter: True for every pair that can touch within ``window`` [time].
 

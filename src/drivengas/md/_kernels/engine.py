@@ -250,6 +250,10 @@ def run_events(arrays, rng_words, target_pp, t_end):
     angular_impulse, surface_impulse = arrays.angular_impulse, arrays.surface_impulse
     counters, accum, clock = arrays.counters, arrays.accum, arrays.clock
     heads, la = arrays.heads, arrays.la
+    if DIMENSIONS == 3:
+        rows = arrays.pair_rows
+    else:
+        rows = hkey  # (the disks' scans take no rows: any float64 vector will do)
     dt = params[DT]
     bath = dt < INF
     horizon = dt if bath else INF
@@ -339,6 +343,7 @@ def run_events(arrays, rng_words, target_pp, t_end):
                         clist,
                         counters,
                         heads,
+                        rows,
                         qhead,
                         inv_w,
                         hinting,
@@ -405,6 +410,7 @@ def run_events(arrays, rng_words, target_pp, t_end):
                     clist,
                     counters,
                     heads,
+                    rows,
                     qhead,
                     inv_w,
                     hinting,
@@ -434,6 +440,7 @@ def run_events(arrays, rng_words, target_pp, t_end):
                     clist,
                     counters,
                     heads,
+                    rows,
                     qhead,
                     inv_w,
                     hinting,
@@ -523,6 +530,7 @@ def run_events(arrays, rng_words, target_pp, t_end):
                     clist,
                     counters,
                     heads,
+                    rows,
                     qhead,
                     inv_w,
                     hinting,
@@ -551,6 +559,7 @@ def run_events(arrays, rng_words, target_pp, t_end):
                 clist,
                 counters,
                 heads,
+                rows,
                 qhead,
                 inv_w,
                 hinting,

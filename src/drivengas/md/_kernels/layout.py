@@ -165,6 +165,16 @@ REBUILD_BLOCK = 64
 OWNERS = (5 if DIMENSIONS == 2 else 14) * REBUILD_BLOCK
 N_HEADS = 2 * OWNERS
 
+# -- pair_rows (float64): the candidates of one scan, three dimensions only ---
+# a sphere's scan (predict.scan_lists) copies its candidates' separations and
+# relative velocities here, PAIR_BLOCK at a time, one block of PAIR_BLOCK
+# entries per column, and computes their pair times in one loop without
+# branches, which the compiler vectorises; empty in two dimensions
+# (R_OWNER: the sphere whose candidate a row is, in the rebuild's search)
+R_DX, R_DY, R_DZ, R_DVX, R_DVY, R_DVZ, R_PARTNER, R_TIME, R_C, R_REACH, R_OWNER = range(11)
+N_PAIR_COLS = 11
+PAIR_BLOCK = 64 if DIMENSIONS == 3 else 0
+
 # -- surface_impulse (float64, K x N_SURFACE_BINS) ---------------------------
 # the normal impulse each intruder receives, binned by the polar angle of the
 # contact point about its centre: for an ellipse from its major axis, for a disk
@@ -205,6 +215,11 @@ INDEX_GROUPS: dict[str, tuple[tuple[str, ...], str]] = {
     "clock": (("K_TIME", "K_CHECK_TIME"), "N_CLOCK"),
     "qmeta": (("Q_BIN",), "N_QMETA"),
     "la": (("LA_CUR", "LA_BIN", "LA_ON", "LA_PREV", "LA_PREV2"), "N_LA"),
+    "pair_rows": (
+        ("R_DX", "R_DY", "R_DZ", "R_DVX", "R_DVY", "R_DVZ", "R_PARTNER", "R_TIME", "R_C")
+        + ("R_REACH", "R_OWNER"),
+        "N_PAIR_COLS",
+    ),
 }
 """Which indices address which array, and the constant that is its size."""
 
@@ -265,6 +280,7 @@ FIELDS: tuple[Field, ...] = (
     Field("work_f", np.float64, ("sorted", PF_OWN), False),
     Field("work_i", np.int32, ("sorted", N_PINT_OWN), False),
     Field("work_pid", np.int64, ("sorted",), False),
+    Field("pair_rows", np.float64, (N_PAIR_COLS * PAIR_BLOCK,), False),
 )
 """Every array of the engine, in the order of :class:`EngineArrays`."""
 

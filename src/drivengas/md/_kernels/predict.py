@@ -35,6 +35,7 @@ from .collision import (
     ellipse_time,
     pair_time,
     pair_time_before,
+    pair_time_of_lanes,
 )
 from .layout import (
     C_ELLIPSE,
@@ -64,10 +65,21 @@ from .layout import (
     NCZ,
     NEXT,
     NONE,
+    PAIR_BLOCK,
     PARTICLE,
     PARTNER,
     PCOUNT,
     PREV,
+    R_C,
+    R_DVX,
+    R_DVY,
+    R_DVZ,
+    R_DX,
+    R_DY,
+    R_DZ,
+    R_PARTNER,
+    R_REACH,
+    R_TIME,
     RAD,
     SIG2,
     VX,
@@ -89,7 +101,7 @@ NO_PARTNER = np.int64(-1)
 
 
 @jit(inline="always")
-def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo, zi, vzi):
+def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo, zi, vzi, rows):
     """Earliest collision before ``best`` of a particle i with the lists at ``heads[:m]``.
 
     i is at (xi, yi, zi) with velocity (vxi, vyi, vzi) at time t (zi, vzi:
@@ -101,6 +113,13 @@ def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo, zi, vzi
     branch predictor cannot learn; measured 1.01-1.03x): its separation
     and relative velocity are exactly zero, so its pair time is inf.  The
     partner to exclude (``excl``) is masked at the comparison instead.
+
+    Spheres (``rows``: the work space ``pair_rows``, unused for disks): a
+    scan meets about 15 candidates in 27 cells at eta = 0.3, against 3-4
+    for disks, most of them rejected by the tests whose outcome is a coin
+    flip to the branch predictor.  Their separations are therefore copied
+    into ``rows`` and timed in blocks (:func:`earliest_of_block`), which
+    gives the same partner and time (the same tests, in the same order).
     """
     partner = -1
     Lx = geo[LX]
@@ -108,6 +127,27 @@ def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo, zi, vzi
     if DIMENSIONS == 3:
         Lz = geo[LZ]
     sigma2 = geo[SIG2]
+    if DIMENSIONS == 3:
+        k = np.int64(0)
+        for q in range(m):
+            j = heads[q]
+            while j >= 0:
+                if k == PAIR_BLOCK:  # (never at eta <= 0.49 and cells of 2R)
+                    best, partner = earliest_of_block(
+                        rows, k, t, excl, best, partner, Lx, Ly, Lz, sigma2
+                    )
+                    k = np.int64(0)
+                s = t - pf[j, T]
+                rows[R_DX * PAIR_BLOCK + k] = pf[j, X] + pf[j, VX] * s - xi
+                rows[R_DY * PAIR_BLOCK + k] = pf[j, Y] + pf[j, VY] * s - yi
+                rows[R_DZ * PAIR_BLOCK + k] = pf[j, Z] + pf[j, VZ] * s - zi
+                rows[R_DVX * PAIR_BLOCK + k] = pf[j, VX] - vxi
+                rows[R_DVY * PAIR_BLOCK + k] = pf[j, VY] - vyi
+                rows[R_DVZ * PAIR_BLOCK + k] = pf[j, VZ] - vzi
+                rows[R_PARTNER * PAIR_BLOCK + k] = j
+                k += 1
+                j = pint[j, NEXT]
+        return earliest_of_block(rows, k, t, excl, best, partner, Lx, Ly, Lz, sigma2)
     for q in range(m):
         j = heads[q]
         while j >= 0:
@@ -116,19 +156,69 @@ def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo, zi, vzi
             dy = wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
             # (the disks' call without the z arguments: their machine code is
             # that of the two-dimensional engine, 1.01x on elastic disks)
-            if DIMENSIONS == 2:
-                dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
-            else:
-                dz = wrap(pf[j, Z] + pf[j, VZ] * s - zi, Lz)
-                dvz = pf[j, VZ] - vzi
-                dt = pair_time_before(
-                    dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t, dz, dvz
-                )
+            dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
             tc = t + dt
             if (tc < best) & (j != excl):
                 best = tc
                 partner = j
             j = pint[j, NEXT]
+    return best, partner
+
+
+@jit(inline="always")
+def earliest_of_block(rows, k, t, excl, best, partner, Lx, Ly, Lz, sigma2):
+    """The earliest collision before ``best`` among the ``k`` candidates in ``rows`` (3D).
+
+    ``rows`` holds, per candidate, its separation from the sphere i and
+    their relative velocity at time t, unwrapped, and its index
+    (``R_DX`` ... ``R_PARTNER``).  Returns (time, partner): ``best`` and
+    ``partner`` if none is earlier.
+
+    Two loops.  The first computes every pair time without a branch, so
+    that the compiler vectorises it: the nearest image, b = r . v,
+    c = r^2 - sigma^2 and the root c / (-b + sqrt(b^2 - v^2 c)) of
+    :func:`~.collision.pair_time_before`; inf for a receding pair or one
+    that misses, 0 for an overlap.  The second takes the earliest in the
+    order of the scan, with :func:`~.collision.pair_time_before`'s tests
+    against the window ``best - t`` as it narrows, and the excluded
+    partner masked: the partner and the time are the scalar scan's, to the
+    bit.
+    """
+    window = best - t
+    # padded with resting pairs (inf) to whole vectors of four: no scalar
+    # remainder loop, whose square roots and divisions do not overlap
+    padded = (k + 3) & ~3
+    for q in range(k, padded):
+        rows[R_DVX * PAIR_BLOCK + q] = 0.0
+        rows[R_DVY * PAIR_BLOCK + q] = 0.0
+        rows[R_DVZ * PAIR_BLOCK + q] = 0.0
+    for q in range(padded):
+        dx = wrap(rows[R_DX * PAIR_BLOCK + q], Lx)
+        dy = wrap(rows[R_DY * PAIR_BLOCK + q], Ly)
+        dz = wrap(rows[R_DZ * PAIR_BLOCK + q], Lz)
+        dvx = rows[R_DVX * PAIR_BLOCK + q]
+        dvy = rows[R_DVY * PAIR_BLOCK + q]
+        dvz = rows[R_DVZ * PAIR_BLOCK + q]
+        b, c, time = pair_time_of_lanes(dx, dy, dz, dvx, dvy, dvz, sigma2)
+        reach = -2.0 * b
+        # the window tests at the block's window, which only narrows later
+        meets = (time < window) & ((c <= 0.0) | (c < reach * window))
+        rows[R_TIME * PAIR_BLOCK + q] = time if meets else INF
+        rows[R_C * PAIR_BLOCK + q] = c
+        rows[R_REACH * PAIR_BLOCK + q] = reach
+    for q in range(k):
+        dt = rows[R_TIME * PAIR_BLOCK + q]
+        tc = t + dt
+        if tc < best:  # rare once a candidate is known: the exact tests only then
+            c = rows[R_C * PAIR_BLOCK + q]
+            window = best - t
+            if (
+                (dt < window)
+                & ((c <= 0.0) | (c < rows[R_REACH * PAIR_BLOCK + q] * window))
+                & (rows[R_PARTNER * PAIR_BLOCK + q] != excl)
+            ):
+                best = tc
+                partner = np.int64(rows[R_PARTNER * PAIR_BLOCK + q])
     return best, partner
 
 
@@ -216,6 +306,7 @@ def predict(
     clist,
     counters,
     heads,
+    rows,
     qhead,
     inv_w,
     hint,
@@ -224,6 +315,7 @@ def predict(
 
     ``excl_p`` / ``excl_w``: the partner / intruder i has just collided with
     (a pair that just collided cannot meet again before another event).
+    ``rows``: the spheres' candidate rows (:func:`scan_lists`).
     ``qhead``, ``inv_w``, ``hint``: the calendar, for the prefetch of the
     bucket of the crossing time (``hint`` True).
     Returns the new heap key.
@@ -259,7 +351,7 @@ def predict(
     if DIMENSIONS == 3:
         m = gather_layer(cell_head, above, xw, cx, xe, rs, rc, rn, heads, m)
     best, partner = scan_lists(
-        heads, m, t, xi, yi, vxi, vyi, excl_p, horizon, pf, pint, geo, zi, vzi
+        heads, m, t, xi, yi, vxi, vyi, excl_p, horizon, pf, pint, geo, zi, vzi, rows
     )
     kind = NONE
     if partner >= 0:
@@ -321,8 +413,8 @@ def entered_row(p, bx, by, bz, ax, ay, az, ncx, ncy, ncz, cell_head, heads, m):
 
 @jit(inline="always")
 def cross(
-    i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, counters, heads, qhead, inv_w,
-    hint,
+    i, t, horizon, pf, pint, cell_head, geo, gi, intr, cstart, clist, counters, heads, rows, qhead,
+    inv_w, hint,
 ):  # fmt: skip
     """Move i into the next cell, scan only the newly entered cells; return the key."""
     s = t - pf[i, T]
@@ -383,7 +475,7 @@ def cross(
         m = entered_row(np.int64(-1), bx, by, bz, ax, ay, az, ncx, ncy, ncz, cell_head, heads, m)
         m = entered_row(np.int64(1), bx, by, bz, ax, ay, az, ncx, ncy, ncz, cell_head, heads, m)
     best, partner = scan_lists(
-        heads, m, t, xi, yi, vxi, vyi, NO_PARTNER, best, pf, pint, geo, zi, vzi
+        heads, m, t, xi, yi, vxi, vyi, NO_PARTNER, best, pf, pint, geo, zi, vzi, rows
     )
     if partner >= 0:
         pint[i, KIND] = PARTICLE

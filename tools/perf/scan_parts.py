@@ -1,0 +1,131 @@
+"""What a sphere's prediction costs, part by part: cell heads, list walk, copy, pair times.
+
+    PYTHONPATH=src python tools/perf/scan_parts.py [--n 4000] [--predictions 400000] [--rounds 6]
+
+Builds ``elastic_3d_n<N>`` of ``benchmarks/engine.py`` (elastic spheres at
+eta = 0.3), relaxes it with the same warm-up, and then times, for random
+spheres of the relaxed state at one time, four loops that each do a little
+more of :func:`drivengas.md._kernels.predict.scan_lists`' work:
+
+- ``heads``: gather the non-empty list heads of the 27 cells;
+- ``walk``: and walk the lists (the chain of ``pint[j, NEXT]`` loads);
+- ``copy``: and copy every candidate's separation and relative velocity
+  into the rows, as the scan does;
+- ``scan``: the whole scan, the pair times computed in blocks
+  (:func:`~drivengas.md._kernels.predict.earliest_of_block`).
+
+Prints one JSON line: the median over ``--rounds`` rounds (the first
+dropped) of the time per prediction of each [ns], and the mean number of
+candidates per prediction.  The spheres are drawn at random, so their rows
+are as cold in the caches as in the event loop's predictions, which follow
+the collisions around the box.  Each difference between neighbouring
+columns is what one part costs; the machine is shared, so compare them
+within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from drivengas.md._kernels_3d import cells, predict
+from drivengas.md._kernels_3d import layout as K
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+from engine import elastic_3d, warm_up  # noqa: E402  (benchmarks/engine.py)
+
+
+@numba.njit(inline="always")
+def _heads(i, pint, cell_head, gi, heads):
+    ncx = gi[K.NCX]
+    ncy = gi[K.NCY]
+    cx = pint[i, K.CX]
+    xw, xe, rs, rc, rn = cells.neighbourhood(cx, pint[i, K.CY], ncx, ncy)
+    below, layer, above = cells.layers(np.int64(pint[i, K.CZ]), gi[K.NCZ], ncx * ncy)
+    m = predict.gather_layer(cell_head, below, xw, cx, xe, rs, rc, rn, heads, np.int64(0))
+    m = predict.gather_layer(cell_head, layer, xw, cx, xe, rs, rc, rn, heads, m)
+    return predict.gather_layer(cell_head, above, xw, cx, xe, rs, rc, rn, heads, m)
+
+
+@numba.njit(error_model="numpy")  # as the kernels (drivengas.md._kernels._jit)
+def _time_parts(part, spheres, t, pf, pint, cell_head, geo, gi, heads, rows):
+    """Do ``part`` (0 heads, 1 walk, 2 copy, 3 scan) for every sphere; returns a sum to check."""
+    total = 0.0
+    for i in spheres:
+        m = _heads(i, pint, cell_head, gi, heads)
+        if part == 0:
+            total += m
+            continue
+        s = t - pf[i, K.T]
+        vxi, vyi, vzi = pf[i, K.VX], pf[i, K.VY], pf[i, K.VZ]
+        xi = pf[i, K.X] + vxi * s
+        yi = pf[i, K.Y] + vyi * s
+        zi = pf[i, K.Z] + vzi * s
+        if part == 3:
+            best, partner = predict.scan_lists(
+                heads, m, t, xi, yi, vxi, vyi, np.int64(-1), np.inf, pf, pint, geo, zi, vzi,
+                rows,
+            )  # fmt: skip
+            total += partner
+            continue
+        k = np.int64(0)
+        for q in range(m):
+            j = heads[q]
+            while j >= 0:
+                if part == 2:
+                    sj = t - pf[j, K.T]
+                    o = k % K.PAIR_BLOCK
+                    rows[K.R_DX * K.PAIR_BLOCK + o] = pf[j, K.X] + pf[j, K.VX] * sj - xi
+                    rows[K.R_DY * K.PAIR_BLOCK + o] = pf[j, K.Y] + pf[j, K.VY] * sj - yi
+                    rows[K.R_DZ * K.PAIR_BLOCK + o] = pf[j, K.Z] + pf[j, K.VZ] * sj - zi
+                    rows[K.R_DVX * K.PAIR_BLOCK + o] = pf[j, K.VX] - vxi
+                    rows[K.R_DVY * K.PAIR_BLOCK + o] = pf[j, K.VY] - vyi
+                    rows[K.R_DVZ * K.PAIR_BLOCK + o] = pf[j, K.VZ] - vzi
+                    rows[K.R_PARTNER * K.PAIR_BLOCK + o] = j
+                k += 1
+                j = pint[j, K.NEXT]
+        total += k
+    return total
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Time the four parts and print their medians."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--n", type=int, default=4000, help="spheres (elastic_3d_n<N>)")
+    p.add_argument("--predictions", type=int, default=400_000, help="per part and round")
+    p.add_argument("--rounds", type=int, default=6)
+    args = p.parse_args(argv)
+    sim = elastic_3d(args.n)
+    warm_up(sim)
+    s = sim.state
+    t = float(s.pf[:, K.T].max())  # every sphere's clock is at most the event time
+    spheres = np.random.default_rng(0).integers(0, args.n, args.predictions)
+    heads = np.zeros(K.N_HEADS, dtype=np.int32)
+    arrays = (t, s.pf, s.pint, s.cell_head, s.geo, s.gi, heads, s.pair_rows)
+    names = ("heads", "walk", "copy", "scan")
+    times: dict[str, list[float]] = {name: [] for name in names}
+    for part in range(4):
+        _time_parts(part, spheres[:100], *arrays)  # compile
+    for _ in range(args.rounds):
+        for part, name in enumerate(names):
+            start = time.perf_counter()
+            _time_parts(part, spheres, *arrays)
+            times[name].append((time.perf_counter() - start) / args.predictions * 1e9)
+    heads_total = _time_parts(0, spheres, *arrays)  # non-empty lists
+    walked = _time_parts(1, spheres, *arrays)
+    line = {"case": f"elastic_3d_n{args.n}", "predictions": args.predictions}
+    line |= {f"{name}_ns": round(statistics.median(v[1:]), 1) for name, v in times.items()}
+    line["lists_per_prediction"] = round(heads_total / args.predictions, 2)
+    line["candidates_per_prediction"] = round(walked / args.predictions, 2)
+    print(json.dumps(line))
+
+
+if __name__ == "__main__":
+    main()
