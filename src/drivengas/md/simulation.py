@@ -93,6 +93,7 @@ def sorts_by_default(n_particles: int, dimensions: int) -> bool:
     """
     return n_particles >= (SORT_MIN_PARTICLES if dimensions == 2 else SORT_MIN_SPHERES)
 
+
 SORT_INTERVAL = 20.0
 """Spatial re-sort interval [mean free times] (rounded to resynchronisations)."""
 

@@ -21,7 +21,7 @@ import numpy as np
 from ._jit import fixed_rows, jit
 from .calendar import cq_fill
 from .cells import crossing_time, gather_owned, layers, list_head, neighbourhood, wrap
-from .collision import may_meet, pair_time, pair_time_of_lanes
+from .collision import may_meet, pair_time
 from .heap import heapify
 from .layout import (
     A_INJECTED,
@@ -118,12 +118,14 @@ def _offer_block(rows, k, window, pf, pint, geo):
 
     ``rows``: per pair, the separation and relative velocity of the
     partner from the owner, unwrapped, and both indices (``R_DX`` ...
-    ``R_OWNER``).  The pair times are computed first, without a branch (a
-    loop the compiler vectorises), inf unless :func:`may_meet` lets the
-    pair by; then the pairs are offered in their order, only those that
-    meet within the window: the same offers, in the same order, as
-    :func:`_pair_candidates` makes (those it makes beyond the window
-    change nothing).
+    ``R_OWNER``).  A first loop without a branch, which the compiler
+    vectorises, takes the nearest images and :func:`may_meet`'s filter;
+    then the pairs it lets by are timed (:func:`pair_time`) and offered in
+    their order: the same offers, in the same order, as
+    :func:`_pair_candidates` makes.  (Computing every pair's time in the
+    first loop instead, as :func:`~.predict.earliest_of_block` does, ran
+    the driven 3D reference at 0.98 of the rate: at a bath step's window
+    few pairs pass the filter.)
     """
     sigma2 = geo[SIG2]
     Lx = geo[LX]
@@ -192,10 +194,9 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
     pair is offered with the same orientation as a loop over cells would,
     so candidate times are the same bits.  The
     result is the same candidate set as :func:`predict` for every
-    particle.  Spheres meet about 5 pairs per half shell at eta = 0.2,
-    against 1-2 for disks: their pairs are timed in blocks, without a
-    branch (:func:`_offer_block`; 1.0x-1.2x on the driven 3D reference's
-    rebuild, where the pair rows' cache misses dominate).
+    particle.  Spheres meet about 6 pairs per half shell at eta = 0.2,
+    against 1-2 for disks: their pairs are filtered in blocks, without a
+    branch (:func:`_offer_block`).
     ``arrays.heads``: the work space of the pair search
     (:data:`~drivengas.md._kernels.layout.N_HEADS` entries),
     ``arrays.pair_rows`` that of the spheres' blocks, ``arrays.hkey`` that
