@@ -74,9 +74,20 @@ from .layout import (
     Z,
 )
 from .pcg64 import standard_normal
-from .predict import NO_PARTNER, scan_intruders
+from .predict import NO_PARTNER, padded_block, row_motion, scan_intruders
 
 INF = np.inf
+
+
+@jit(inline="always")
+def _offer(i, j, tc, pf, pint):
+    """Offer the pair time ``tc`` of i and j to both: each keeps the earlier candidate."""
+    if tc < pf[i, CT]:
+        pf[i, CT] = tc
+        pint[i, PARTNER] = j
+    if tc < pf[j, CT]:
+        pf[j, CT] = tc
+        pint[j, PARTNER] = i
 
 
 @jit(inline="always")
@@ -100,15 +111,9 @@ def _pair_candidates(i, j, window, xi, yi, vxi, vyi, pf, pint, geo):
         b = dx * dvx + dy * dvy
         c = dx * dx + dy * dy - sigma2
         if may_meet(b, c, window):
-            tc = pair_time(
-                dx, dy, dvx, dvy, sigma2, 0.0, 0.0
-            )  # (one signature: see scan_intruders)
-            if tc < pf[i, CT]:
-                pf[i, CT] = tc
-                pint[i, PARTNER] = j
-            if tc < pf[j, CT]:
-                pf[j, CT] = tc
-                pint[j, PARTNER] = i
+            # (the z arguments given: one signature, that of scan_intruders' call)
+            tc = pair_time(dx, dy, dvx, dvy, sigma2, 0.0, 0.0)
+            _offer(i, j, tc, pf, pint)
         j = pint[j, NEXT]
 
 
@@ -131,18 +136,8 @@ def _offer_block(rows, k, window, pf, pint, geo):
     Lx = geo[LX]
     Ly = geo[LY]
     Lz = geo[LZ]
-    padded = (k + 3) & ~3  # whole vectors of four, padded with resting pairs
-    for q in range(k, padded):
-        rows[R_DVX * PAIR_BLOCK + q] = 0.0
-        rows[R_DVY * PAIR_BLOCK + q] = 0.0
-        rows[R_DVZ * PAIR_BLOCK + q] = 0.0
-    for q in range(padded):
-        dx = wrap(rows[R_DX * PAIR_BLOCK + q], Lx)
-        dy = wrap(rows[R_DY * PAIR_BLOCK + q], Ly)
-        dz = wrap(rows[R_DZ * PAIR_BLOCK + q], Lz)
-        dvx = rows[R_DVX * PAIR_BLOCK + q]
-        dvy = rows[R_DVY * PAIR_BLOCK + q]
-        dvz = rows[R_DVZ * PAIR_BLOCK + q]
+    for q in range(padded_block(rows, k)):
+        dx, dy, dz, dvx, dvy, dvz = row_motion(rows, q, Lx, Ly, Lz)
         b = dx * dvx + dy * dvy + dz * dvz
         c = dx * dx + dy * dy + dz * dz - sigma2
         rows[R_DX * PAIR_BLOCK + q] = dx
@@ -158,12 +153,7 @@ def _offer_block(rows, k, window, pf, pint, geo):
             )  # fmt: skip
             i = np.int64(rows[R_OWNER * PAIR_BLOCK + q])
             j = np.int64(rows[R_PARTNER * PAIR_BLOCK + q])
-            if tc < pf[i, CT]:
-                pf[i, CT] = tc
-                pint[i, PARTNER] = j
-            if tc < pf[j, CT]:
-                pf[j, CT] = tc
-                pint[j, PARTNER] = i
+            _offer(i, j, tc, pf, pint)
 
 
 @jit

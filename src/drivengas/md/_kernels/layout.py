@@ -170,7 +170,7 @@ N_HEADS = 2 * OWNERS
 # relative velocities here, PAIR_BLOCK at a time, one block of PAIR_BLOCK
 # entries per column, and computes their pair times in one loop without
 # branches, which the compiler vectorises; empty in two dimensions
-# (R_OWNER: the sphere whose candidate a row is, in the rebuild's search)
+# (the rebuild's search: R_OWNER the sphere whose pair a row is, R_TIME its filter)
 R_DX, R_DY, R_DZ, R_DVX, R_DVY, R_DVZ, R_PARTNER, R_TIME, R_C, R_REACH, R_OWNER = range(11)
 N_PAIR_COLS = 11
 PAIR_BLOCK = 64 if DIMENSIONS == 3 else 0

@@ -171,6 +171,35 @@ def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo, zi, vzi
 
 
 @jit(inline="always")
+def padded_block(rows, k):
+    """Pad the ``k`` candidates in ``rows`` with resting pairs to whole vectors of four.
+
+    Returns the padded length, so that a vectorised loop over the block
+    has no scalar remainder, whose square roots and divisions would not
+    overlap.  A resting pair (no relative velocity) never meets.
+    """
+    padded = (k + 3) & ~3
+    for q in range(k, padded):
+        rows[R_DVX * PAIR_BLOCK + q] = 0.0
+        rows[R_DVY * PAIR_BLOCK + q] = 0.0
+        rows[R_DVZ * PAIR_BLOCK + q] = 0.0
+    return padded
+
+
+@jit(inline="always")
+def row_motion(rows, q, Lx, Ly, Lz):
+    """Row q's separation (the nearest image) and relative velocity: dx, dy, dz, dvx, dvy, dvz."""
+    return (
+        wrap(rows[R_DX * PAIR_BLOCK + q], Lx),
+        wrap(rows[R_DY * PAIR_BLOCK + q], Ly),
+        wrap(rows[R_DZ * PAIR_BLOCK + q], Lz),
+        rows[R_DVX * PAIR_BLOCK + q],
+        rows[R_DVY * PAIR_BLOCK + q],
+        rows[R_DVZ * PAIR_BLOCK + q],
+    )
+
+
+@jit(inline="always")
 def earliest_of_block(rows, k, t, excl, best, partner, Lx, Ly, Lz, sigma2):
     """The earliest collision before ``best`` among the ``k`` candidates in ``rows`` (3D).
 
@@ -190,20 +219,8 @@ def earliest_of_block(rows, k, t, excl, best, partner, Lx, Ly, Lz, sigma2):
     bit.
     """
     window = best - t
-    # padded with resting pairs (inf) to whole vectors of four: no scalar
-    # remainder loop, whose square roots and divisions do not overlap
-    padded = (k + 3) & ~3
-    for q in range(k, padded):
-        rows[R_DVX * PAIR_BLOCK + q] = 0.0
-        rows[R_DVY * PAIR_BLOCK + q] = 0.0
-        rows[R_DVZ * PAIR_BLOCK + q] = 0.0
-    for q in range(padded):
-        dx = wrap(rows[R_DX * PAIR_BLOCK + q], Lx)
-        dy = wrap(rows[R_DY * PAIR_BLOCK + q], Ly)
-        dz = wrap(rows[R_DZ * PAIR_BLOCK + q], Lz)
-        dvx = rows[R_DVX * PAIR_BLOCK + q]
-        dvy = rows[R_DVY * PAIR_BLOCK + q]
-        dvz = rows[R_DVZ * PAIR_BLOCK + q]
+    for q in range(padded_block(rows, k)):
+        dx, dy, dz, dvx, dvy, dvz = row_motion(rows, q, Lx, Ly, Lz)
         b, c, time = pair_time_of_lanes(dx, dy, dz, dvx, dvy, dvz, sigma2)
         reach = -2.0 * b
         # the window tests at the block's window, which only narrows later
