@@ -129,8 +129,8 @@ def may_meet(b, c, window):
 
 
 @jit(inline="always")
-def pair_time_before(dx, dy, dvx, dvy, sigma2, window, dz=0.0, dvz=0.0):
-    """:func:`pair_time` if it is shorter than ``window`` [time], else ``inf``.
+def pair_time_before(dx, dy, dvx, dvy, sigma2, window):
+    """:func:`pair_time` of two disks if it is shorter than ``window`` [time], else ``inf``.
 
     The cheap tests come first: receding (b = r . v >= 0); then, since the
     root c / (-b + sqrt(b^2 - v^2 c)) >= c / (-2 b), a pair with
@@ -143,23 +143,17 @@ def pair_time_before(dx, dy, dvx, dvy, sigma2, window, dz=0.0, dvz=0.0):
     discriminant in the same compare; 0.985x on the driven reference):
     until a first candidate is found the window is infinite, the combined
     test is the same coin flip, and it is resolved later, after c and the
-    product are known (``docs/developer/engine.md``).  ``dz``, ``dvz``:
-    as in :func:`pair_time`.
+    product are known (``docs/developer/engine.md``).  Spheres are timed
+    in blocks instead (:func:`pair_time_of_lanes`,
+    :func:`~.predict.earliest_of_block`), with these tests.
     """
-    if DIMENSIONS == 2:  # (each sum whole, as in pair_time)
-        b = dx * dvx + dy * dvy
-        c = dx * dx + dy * dy - sigma2
-    else:
-        b = dx * dvx + dy * dvy + dz * dvz
-        c = dx * dx + dy * dy + dz * dz - sigma2
+    b = dx * dvx + dy * dvy
+    c = dx * dx + dy * dy - sigma2
     if not ((b < 0.0) & ((c <= 0.0) | (c < -2.0 * b * window))):
         return INF
     if c <= 0.0:
         return 0.0 if window > 0.0 else INF
-    if DIMENSIONS == 2:
-        disc = b * b - (dvx * dvx + dvy * dvy) * c
-    else:
-        disc = b * b - (dvx * dvx + dvy * dvy + dvz * dvz) * c
+    disc = b * b - (dvx * dvx + dvy * dvy) * c
     if disc <= 0.0:
         return INF
     t = c / (-b + math.sqrt(disc))

@@ -159,8 +159,7 @@ def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo, zi, vzi
             s = t - pf[j, T]
             dx = wrap(pf[j, X] + pf[j, VX] * s - xi, Lx)
             dy = wrap(pf[j, Y] + pf[j, VY] * s - yi, Ly)
-            # (the disks' call without the z arguments: their machine code is
-            # that of the two-dimensional engine, 1.01x on elastic disks)
+            # (disks only: the spheres' scan is the block above)
             dt = pair_time_before(dx, dy, pf[j, VX] - vxi, pf[j, VY] - vyi, sigma2, best - t)
             tc = t + dt
             if (tc < best) & (j != excl):
