@@ -18,8 +18,8 @@ an elastic case measured after elastic_n3000 in the same run also prints
 Hard spheres: ``elastic_3d_n<N>`` (N elastic spheres at volume fraction 0.3
 in a cube; ``elastic_3d_n4000`` is the case the 3D engine's speed is quoted
 at, beside the public C event-driven code's 0.6 M collisions per CPU-second
-there) and ``reference_driven_3d``, the driven spheres of
-:data:`REFERENCE_3D`; a 3D elastic case after elastic_3d_n4000 prints
+there) and ``reference_driven_3d``, the driven spheres of the 3D reference
+state (:mod:`drivengas.reference`, N = 1278); a 3D elastic case after elastic_3d_n4000 prints
 ``ratio_to_n4000``.  ``bytes_per_particle`` counts the arrays that grow with
 N (rows, queue, cells, work space).
 
@@ -52,6 +52,7 @@ import time
 
 from drivengas.config import KEY_BY_PATH
 from drivengas.md import Simulation
+from drivengas.reproduce.plan import SphereSetup
 
 
 def _bytes_per_particle(sim: Simulation) -> float:
@@ -94,36 +95,29 @@ def elastic_3d(n: int, package: str = "drivengas") -> Simulation:
     return simulation(geometry.Box.cube(side), n, seed=1)
 
 
-REFERENCE_3D = {
-    "n_particles": 4000,
-    "eta_gas": 0.2,
-    "alpha": 0.9,
-    "intruder_radius": 3.0,
-    "distance": 9.0,
-}
-"""The driven spheres of ``reference_driven_3d``: N spheres at volume fraction
-eta_gas outside two sphere intruders of ``intruder_radius`` [R], ``distance``
-[R] apart along x in the middle of a cube, restitution alpha, T_MF = 1."""
+def reference_driven_3d(dt: float = DEFAULT_DT, package: str = "drivengas") -> Simulation:
+    """The 3D reference state (:mod:`drivengas.reference`, that of ``reproduce``), bath step ``dt``.
 
-
-def reference_driven_3d(
-    dt: float = DEFAULT_DT, package: str = "drivengas", state: dict | None = None
-) -> Simulation:
-    """The driven spheres of :data:`REFERENCE_3D` (or ``state``), bath step ``dt`` [t_mf]."""
-    s = REFERENCE_3D if state is None else state
+    Two sphere intruders of radius ``INTRUDER_RADIUS_3D`` [R], ``DISTANCE_3D``
+    [R] apart along x through the centre of a periodic cube of side
+    ``BOX_3D`` [R], the gas at volume fraction ``ETA_3D`` outside them (N =
+    1278, rounded as the reproduction rounds it), restitution ``ALPHA_3D``,
+    driven at the noise whose T_MF is 1.  The state is the working tree's
+    (``tools/perf/ab.py`` builds it with an older ``package`` alike).
+    """
     geometry = importlib.import_module(f"{package}.geometry")
     spheres = importlib.import_module(f"{package}.theory.hard_spheres")
-    n, eta, radius = s["n_particles"], s["eta_gas"], s["intruder_radius"]
-    free = n * 4.0 / 3.0 * math.pi / eta
-    side = (free + 2 * 4.0 / 3.0 * math.pi * radius**3) ** (1.0 / 3.0)
-    c = 0.5 * side
-    intruders = [geometry.Sphere(c + sign * 0.5 * s["distance"], c, c, radius) for sign in (-1, 1)]
-    noise = float(spheres.noise_for_temperature(eta, s["alpha"], 1.0))  # T_MF = 1
+    plan = SphereSetup()
+    box = geometry.Box.cube(plan.box)
+    intruders = [
+        geometry.Sphere(body["x"], body["y"], body["z"], body["radius"])
+        for body in plan.intruders()
+    ]
+    n = plan.n_particles
+    eta_gas = n * 4.0 / 3.0 * math.pi / plan.free_volume  # as md.runner.phi_gas
+    noise = float(spheres.noise_for_temperature(eta_gas, plan.alpha, 1.0))  # T_MF = 1
     simulation = importlib.import_module(f"{package}.md").Simulation
-    return simulation(
-        geometry.Box.cube(side), n, alpha=s["alpha"], noise=noise, dt=dt, intruders=intruders,
-        seed=1,
-    )  # fmt: skip
+    return simulation(box, n, alpha=plan.alpha, noise=noise, dt=dt, intruders=intruders, seed=1)
 
 
 def reference_driven(dt: float = DEFAULT_DT, package: str = "drivengas") -> Simulation:

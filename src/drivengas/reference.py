@@ -79,7 +79,7 @@ BOX_3D = 30.0
 far from the midway point L = 2 D_AB where the force vanishes by symmetry)."""
 ETA_3D = 0.2
 """Volume fraction of the gas outside the intruders, N 4/3 pi R^3 / (L^3 - 2 x 4/3 pi R_I^3)
-(N = 1289 spheres)."""
+(N = 1278 spheres)."""
 ALPHA_3D = 0.5
 """Restitution of the 3D reference state: the force grows as the driving is more
 inelastic (3.6 x the leading force of alpha = 0.8 at the same geometry) while its

@@ -785,7 +785,7 @@ class SphereSetup:
 
 TWO_D_COST = 0.6
 """Cost of a 2D collision relative to a 3D one in the finite-size plan (measured at its
-states, two processes on a shared 2-core machine: 3D 3.7e5 /s at N = 1289, 2D 9.5e5 /s
+states, two processes on a shared 2-core machine: 3D 3.7e5 /s at N = 1278, 2D 9.5e5 /s
 at N = 506 and 5.7e5 /s at N = 119, whose kicks weigh more per collision)."""
 
 
