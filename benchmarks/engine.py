@@ -114,7 +114,7 @@ def reference_driven_3d(dt: float = DEFAULT_DT, package: str = "drivengas") -> S
         for body in plan.intruders()
     ]
     n = plan.n_particles
-    eta_gas = n * 4.0 / 3.0 * math.pi / plan.free_volume  # as md.runner.phi_gas
+    eta_gas = geometry.phi_gas(n, box, intruders)  # as md.runner.phi_gas
     noise = float(spheres.noise_for_temperature(eta_gas, plan.alpha, 1.0))  # T_MF = 1
     simulation = importlib.import_module(f"{package}.md").Simulation
     return simulation(box, n, alpha=plan.alpha, noise=noise, dt=dt, intruders=intruders, seed=1)

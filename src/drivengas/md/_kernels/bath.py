@@ -74,7 +74,7 @@ from .layout import (
     Z,
 )
 from .pcg64 import standard_normal
-from .predict import NO_PARTNER, padded_block, row_motion, scan_intruders
+from .predict import NO_PARTNER, padded_block, put_row, row_motion, scan_intruders
 
 INF = np.inf
 
@@ -278,13 +278,12 @@ def rebuild(t_adv, t, kick, horizon, arrays, rng_words):
                     if k == PAIR_BLOCK:
                         _offer_block(rows, k, window, pf, pint, geo)
                         k = np.int64(0)
-                    rows[R_DX * PAIR_BLOCK + k] = pf[j, X] - pf[i, X]
-                    rows[R_DY * PAIR_BLOCK + k] = pf[j, Y] - pf[i, Y]
-                    rows[R_DZ * PAIR_BLOCK + k] = pf[j, Z] - pf[i, Z]
-                    rows[R_DVX * PAIR_BLOCK + k] = pf[j, VX] - pf[i, VX]
-                    rows[R_DVY * PAIR_BLOCK + k] = pf[j, VY] - pf[i, VY]
-                    rows[R_DVZ * PAIR_BLOCK + k] = pf[j, VZ] - pf[i, VZ]
-                    rows[R_PARTNER * PAIR_BLOCK + k] = j
+                    put_row(
+                        rows, k,
+                        pf[j, X] - pf[i, X], pf[j, Y] - pf[i, Y], pf[j, Z] - pf[i, Z],
+                        pf[j, VX] - pf[i, VX], pf[j, VY] - pf[i, VY], pf[j, VZ] - pf[i, VZ],
+                        j,
+                    )  # fmt: skip
                     rows[R_OWNER * PAIR_BLOCK + k] = i
                     k += 1
                     j = pint[j, NEXT]

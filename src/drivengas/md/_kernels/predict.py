@@ -143,13 +143,14 @@ def scan_lists(heads, m, t, xi, yi, vxi, vyi, excl, best, pf, pint, geo, zi, vzi
                     )
                     k = np.int64(0)
                 s = t - pf[j, T]
-                rows[R_DX * PAIR_BLOCK + k] = pf[j, X] + pf[j, VX] * s - xi
-                rows[R_DY * PAIR_BLOCK + k] = pf[j, Y] + pf[j, VY] * s - yi
-                rows[R_DZ * PAIR_BLOCK + k] = pf[j, Z] + pf[j, VZ] * s - zi
-                rows[R_DVX * PAIR_BLOCK + k] = pf[j, VX] - vxi
-                rows[R_DVY * PAIR_BLOCK + k] = pf[j, VY] - vyi
-                rows[R_DVZ * PAIR_BLOCK + k] = pf[j, VZ] - vzi
-                rows[R_PARTNER * PAIR_BLOCK + k] = j
+                put_row(
+                    rows, k,
+                    pf[j, X] + pf[j, VX] * s - xi,
+                    pf[j, Y] + pf[j, VY] * s - yi,
+                    pf[j, Z] + pf[j, VZ] * s - zi,
+                    pf[j, VX] - vxi, pf[j, VY] - vyi, pf[j, VZ] - vzi,
+                    j,
+                )  # fmt: skip
                 k += 1
                 j = pint[j, NEXT]
         return earliest_of_block(rows, k, t, excl, best, partner, Lx, Ly, Lz, sigma2)
@@ -183,6 +184,18 @@ def padded_block(rows, k):
         rows[R_DVY * PAIR_BLOCK + q] = 0.0
         rows[R_DVZ * PAIR_BLOCK + q] = 0.0
     return padded
+
+
+@jit(inline="always")
+def put_row(rows, k, dx, dy, dz, dvx, dvy, dvz, j):
+    """Write candidate j's separation and relative velocity (unwrapped) as row k of ``rows``."""
+    rows[R_DX * PAIR_BLOCK + k] = dx
+    rows[R_DY * PAIR_BLOCK + k] = dy
+    rows[R_DZ * PAIR_BLOCK + k] = dz
+    rows[R_DVX * PAIR_BLOCK + k] = dvx
+    rows[R_DVY * PAIR_BLOCK + k] = dvy
+    rows[R_DVZ * PAIR_BLOCK + k] = dvz
+    rows[R_PARTNER * PAIR_BLOCK + k] = j
 
 
 @jit(inline="always")
