@@ -1,6 +1,7 @@
 """What a sphere's prediction costs, part by part: cell heads, list walk, copy, pair times.
 
     PYTHONPATH=src python tools/perf/scan_parts.py [--n 4000] [--predictions 400000] [--rounds 6]
+        [--instructions]
 
 Builds ``elastic_3d_n<N>`` of ``benchmarks/engine.py`` (elastic spheres at
 eta = 0.3), relaxes it with the same warm-up, and then times, for random
@@ -21,28 +22,45 @@ are as cold in the caches as in the event loop's predictions, which follow
 the collisions around the box.  Each difference between neighbouring
 columns is what one part costs; the machine is shared, so compare them
 within one run.
+
+With ``--instructions`` the four loops are counted instead of timed: each
+runs under valgrind's callgrind (``--branch-sim=yes``) in two child
+processes that differ only in the number of predictions (``--predictions``
+and twice that), and the difference of their counts in numba's machine
+code, as :mod:`instructions` takes it, gives per prediction the
+instructions, conditional branches and simulated mispredictions of each
+loop (keys ``<part>_instructions``, ``<part>_branches``,
+``<part>_mispredicted``).  The children relax the state by 20 N
+collisions, as the timed run does.  Needs valgrind; about 10 minutes at the
+default ``--predictions 20000`` of this mode.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import shutil
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
-import numba
 import numpy as np
 
-from drivengas.md._kernels_3d import cells, predict
+from drivengas.md._kernels_3d import _jit, cells, predict
 from drivengas.md._kernels_3d import layout as K
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 from engine import elastic_3d, warm_up  # noqa: E402  (benchmarks/engine.py)
+from instructions import jit_totals  # noqa: E402  (tools/perf/instructions.py)
+
+PARTS = ("heads", "walk", "copy", "scan")
 
 
-@numba.njit(inline="always")
+@_jit.jit(inline="always")
 def _heads(i, pint, cell_head, gi, heads):
     ncx = gi[K.NCX]
     ncy = gi[K.NCY]
@@ -54,7 +72,7 @@ def _heads(i, pint, cell_head, gi, heads):
     return predict.gather_layer(cell_head, above, xw, cx, xe, rs, rc, rn, heads, m)
 
 
-@numba.njit(error_model="numpy")  # as the kernels (drivengas.md._kernels._jit)
+@_jit.jit  # the kernels' options: no reference counting, cached for the children
 def _time_parts(part, spheres, t, pf, pint, cell_head, geo, gi, heads, rows):
     """Do ``part`` (0 heads, 1 walk, 2 copy, 3 scan) for every sphere; returns a sum to check."""
     total = 0.0
@@ -95,21 +113,87 @@ def _time_parts(part, spheres, t, pf, pint, cell_head, geo, gi, heads, rows):
     return total
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Time the four parts and print their medians."""
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--n", type=int, default=4000, help="spheres (elastic_3d_n<N>)")
-    p.add_argument("--predictions", type=int, default=400_000, help="per part and round")
-    p.add_argument("--rounds", type=int, default=6)
-    args = p.parse_args(argv)
-    sim = elastic_3d(args.n)
+def _relaxed(n: int):
+    """The relaxed ``elastic_3d_n<N>`` and the kernels' arrays of its state at one time."""
+    sim = elastic_3d(n)
     warm_up(sim)
     s = sim.state
     t = float(s.pf[:, K.T].max())  # every sphere's clock is at most the event time
-    spheres = np.random.default_rng(0).integers(0, args.n, args.predictions)
     heads = np.zeros(K.N_HEADS, dtype=np.int32)
-    arrays = (t, s.pf, s.pint, s.cell_head, s.geo, s.gi, heads, s.pair_rows)
-    names = ("heads", "walk", "copy", "scan")
+    return (t, s.pf, s.pint, s.cell_head, s.geo, s.gi, heads, s.pair_rows)
+
+
+def _child(n: int, part: int, predictions: int) -> None:
+    """Under valgrind: relax, then run loop ``part`` for ``predictions`` random spheres."""
+    arrays = _relaxed(n)
+    spheres = np.random.default_rng(0).integers(0, n, predictions)
+    _time_parts(part, spheres, *arrays)
+
+
+def _count(args: argparse.Namespace) -> dict:
+    """Instructions, branches and simulated mispredictions per prediction of each loop."""
+    from llvmlite import binding
+
+    if shutil.which("valgrind") is None:
+        sys.exit("valgrind not found (Debian: apt-get install valgrind)")
+    arrays = _relaxed(args.n)  # compiles (or loads) the kernels here, for the children
+    for part in range(len(PARTS)):
+        _time_parts(part, np.arange(10), *arrays)
+    env = dict(os.environ, PYTHONHASHSEED="0")
+    env["NUMBA_CPU_NAME"] = binding.get_host_cpu_name()  # load this machine code
+    env["NUMBA_CPU_FEATURES"] = binding.get_host_cpu_features().flatten()
+    line: dict = {"case": f"elastic_3d_n{args.n}", "predictions": args.predictions}
+    with tempfile.TemporaryDirectory() as tmp:
+        for part, name in enumerate(PARTS):
+            totals = []
+            for predictions in (args.predictions, 2 * args.predictions):
+                out = Path(tmp) / f"callgrind.{part}.{predictions}.out"
+                command = [
+                    "valgrind", "--tool=callgrind", "--branch-sim=yes",
+                    "--smc-check=all-non-file", f"--callgrind-out-file={out}",
+                    sys.executable, str(Path(__file__).resolve()), "--n", str(args.n),
+                    "--child", str(part), "--predictions", str(predictions),
+                ]  # fmt: skip
+                run = subprocess.run(command, capture_output=True, text=True, env=env, check=False)
+                if run.returncode != 0:
+                    sys.exit(f"valgrind exited with {run.returncode}:\n{run.stderr[-3000:]}")
+                totals.append(jit_totals(out))
+            per = {key: (totals[1][key] - totals[0][key]) / args.predictions for key in totals[0]}
+            line[f"{name}_instructions"] = round(per["Ir"], 1)
+            line[f"{name}_branches"] = round(per["Bc"], 1)
+            line[f"{name}_mispredicted"] = round(per["Bcm"], 2)
+    return line
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Time (or count) the four parts and print their medians (counts)."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--n", type=int, default=4000, help="spheres (elastic_3d_n<N>)")
+    p.add_argument(
+        "--predictions",
+        type=int,
+        default=None,
+        help="per part and round (default 400000; counted: 20000)",
+    )
+    p.add_argument("--rounds", type=int, default=6)
+    p.add_argument(
+        "--instructions", action="store_true", help="count under valgrind instead of timing"
+    )
+    p.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.predictions is None:
+        args.predictions = 20_000 if args.instructions else 400_000
+    if args.predictions <= 0:
+        p.error("--predictions must be positive")
+    if args.child is not None:
+        _child(args.n, args.child, args.predictions)
+        return
+    if args.instructions:
+        print(json.dumps(_count(args)))
+        return
+    arrays = _relaxed(args.n)
+    spheres = np.random.default_rng(0).integers(0, args.n, args.predictions)
+    names = PARTS
     times: dict[str, list[float]] = {name: [] for name in names}
     for part in range(4):
         _time_parts(part, spheres[:100], *arrays)  # compile
