@@ -105,15 +105,20 @@ def jit_totals(callgrind_out: Path) -> dict[str, int]:
     return found
 
 
-def under_valgrind(args: argparse.Namespace, collisions: int, where: Path) -> tuple[dict, dict]:
-    """One child under callgrind; returns (its event counts, its instruction totals)."""
+def callgrind(child_args: list[str], out: Path) -> tuple[str, dict[str, int]]:
+    """Run this interpreter on ``child_args`` under callgrind; its stdout and JIT totals.
+
+    The child is given the host's CPU name and features, so that numba
+    loads the machine code compiled (or cached) outside valgrind instead
+    of compiling for valgrind's emulated CPU.  Exits with valgrind's
+    stderr if the child fails.
+    """
     from llvmlite import binding
 
     env = dict(os.environ)
     env["NUMBA_CPU_NAME"] = binding.get_host_cpu_name()
     env["NUMBA_CPU_FEATURES"] = binding.get_host_cpu_features().flatten()
     env["PYTHONHASHSEED"] = "0"
-    out = where / f"callgrind.{collisions}.out"
     command = [
         "valgrind",
         "--tool=callgrind",
@@ -121,21 +126,31 @@ def under_valgrind(args: argparse.Namespace, collisions: int, where: Path) -> tu
         "--smc-check=all-non-file",  # numba's code is written to anonymous memory
         f"--callgrind-out-file={out}",
         sys.executable,
-        str(Path(__file__).resolve()),
-        "--case",
-        args.case,
-        "--dt",
-        repr(args.dt),
-        *([] if args.warm is None else ["--warm", str(args.warm)]),
-        "--collisions",
-        str(collisions),
-        "--child",
+        *child_args,
     ]
     run = subprocess.run(command, capture_output=True, text=True, env=env, check=False)
     if run.returncode != 0:
         sys.exit(f"valgrind exited with {run.returncode}:\n{run.stderr[-3000:]}")
-    counts = json.loads(run.stdout.strip().splitlines()[-1])
-    return counts, jit_totals(out)
+    return run.stdout, jit_totals(out)
+
+
+def under_valgrind(args: argparse.Namespace, collisions: int, where: Path) -> tuple[dict, dict]:
+    """One child under callgrind; returns (its event counts, its instruction totals)."""
+    stdout, totals = callgrind(
+        [
+            str(Path(__file__).resolve()),
+            "--case",
+            args.case,
+            "--dt",
+            repr(args.dt),
+            *([] if args.warm is None else ["--warm", str(args.warm)]),
+            "--collisions",
+            str(collisions),
+            "--child",
+        ],
+        where / f"callgrind.{collisions}.out",
+    )
+    return json.loads(stdout.strip().splitlines()[-1]), totals
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -39,10 +39,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -55,7 +53,7 @@ from drivengas.md._kernels_3d import layout as K
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 from engine import elastic_3d, warm_up  # noqa: E402  (benchmarks/engine.py)
-from instructions import jit_totals  # noqa: E402  (tools/perf/instructions.py)
+from instructions import callgrind  # noqa: E402  (tools/perf/instructions.py)
 
 PARTS = ("heads", "walk", "copy", "scan")
 
@@ -132,32 +130,21 @@ def _child(n: int, part: int, predictions: int) -> None:
 
 def _count(args: argparse.Namespace) -> dict:
     """Instructions, branches and simulated mispredictions per prediction of each loop."""
-    from llvmlite import binding
-
     if shutil.which("valgrind") is None:
         sys.exit("valgrind not found (Debian: apt-get install valgrind)")
-    arrays = _relaxed(args.n)  # compiles (or loads) the kernels here, for the children
-    for part in range(len(PARTS)):
-        _time_parts(part, np.arange(10), *arrays)
-    env = dict(os.environ, PYTHONHASHSEED="0")
-    env["NUMBA_CPU_NAME"] = binding.get_host_cpu_name()  # load this machine code
-    env["NUMBA_CPU_FEATURES"] = binding.get_host_cpu_features().flatten()
+    arrays = _relaxed(args.n)
+    _time_parts(0, np.arange(10), *arrays)  # compiles (or loads) the loops here, for the children
     line: dict = {"case": f"elastic_3d_n{args.n}", "predictions": args.predictions}
     with tempfile.TemporaryDirectory() as tmp:
         for part, name in enumerate(PARTS):
-            totals = []
-            for predictions in (args.predictions, 2 * args.predictions):
-                out = Path(tmp) / f"callgrind.{part}.{predictions}.out"
-                command = [
-                    "valgrind", "--tool=callgrind", "--branch-sim=yes",
-                    "--smc-check=all-non-file", f"--callgrind-out-file={out}",
-                    sys.executable, str(Path(__file__).resolve()), "--n", str(args.n),
-                    "--child", str(part), "--predictions", str(predictions),
-                ]  # fmt: skip
-                run = subprocess.run(command, capture_output=True, text=True, env=env, check=False)
-                if run.returncode != 0:
-                    sys.exit(f"valgrind exited with {run.returncode}:\n{run.stderr[-3000:]}")
-                totals.append(jit_totals(out))
+            totals = [
+                callgrind(
+                    [str(Path(__file__).resolve()), "--n", str(args.n), "--child", str(part),
+                     "--predictions", str(predictions)],
+                    Path(tmp) / f"callgrind.{part}.{predictions}.out",
+                )[1]
+                for predictions in (args.predictions, 2 * args.predictions)
+            ]  # fmt: skip
             per = {key: (totals[1][key] - totals[0][key]) / args.predictions for key in totals[0]}
             line[f"{name}_instructions"] = round(per["Ir"], 1)
             line[f"{name}_branches"] = round(per["Bc"], 1)
@@ -193,12 +180,11 @@ def main(argv: list[str] | None = None) -> None:
         return
     arrays = _relaxed(args.n)
     spheres = np.random.default_rng(0).integers(0, args.n, args.predictions)
-    names = PARTS
-    times: dict[str, list[float]] = {name: [] for name in names}
-    for part in range(4):
+    times: dict[str, list[float]] = {name: [] for name in PARTS}
+    for part in range(len(PARTS)):
         _time_parts(part, spheres[:100], *arrays)  # compile
     for _ in range(args.rounds):
-        for part, name in enumerate(names):
+        for part, name in enumerate(PARTS):
             start = time.perf_counter()
             _time_parts(part, spheres, *arrays)
             times[name].append((time.perf_counter() - start) / args.predictions * 1e9)
