@@ -1,6 +1,6 @@
 """What a sphere's prediction costs, part by part: cell heads, list walk, copy, pair times.
 
-    PYTHONPATH=src python tools/perf/scan_parts.py [--n 4000] [--predictions 400000] [--rounds 6]
+    PYTHONPATH=src python tools/perf/scan_parts.py [--n 4000] [--predictions P] [--rounds 6]
         [--instructions]
 
 Builds ``elastic_3d_n<N>`` of ``benchmarks/engine.py`` (elastic spheres at
