@@ -249,3 +249,23 @@ def test_structure_modes_summed_over_particle_blocks_match_one_block(monkeypatch
     for name, value in whole.items():
         scale = np.abs(value).max()
         np.testing.assert_allclose(blocked[name], value, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("dimensions", [2, 3])
+def test_fourier_sums_do_not_depend_on_the_blas_threads(dimensions):
+    """The modes' bits are the same whatever OPENBLAS_NUM_THREADS: resumes stay bit for bit."""
+    from threadpoolctl import threadpool_limits
+
+    from drivengas.analysis.structure import StructureFactorAccumulator
+
+    rng = np.random.default_rng(7)
+    side, n = (200.0, 3000) if dimensions == 2 else (40.0, 3000)
+    acc = StructureFactorAccumulator(side, side, 1.0, lz=side if dimensions == 3 else None)
+    r = rng.uniform(0.0, side, (n, dimensions))
+    v = rng.normal(size=(n, dimensions))
+    modes = []
+    for threads in (1, 2):
+        with threadpool_limits(threads, "blas"):
+            modes.append(acc.modes(r, v))
+    for key in modes[0]:
+        np.testing.assert_array_equal(modes[0][key], modes[1][key])

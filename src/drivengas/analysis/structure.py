@@ -30,15 +30,38 @@ of the homogeneous gas does not describe (it is stored as ``*_static``).
 
 from __future__ import annotations
 
+import functools
+from typing import Any
+
 import numpy as np
 import xarray as xr
 from numpy.typing import ArrayLike
+from threadpoolctl import ThreadpoolController
 
 from drivengas.analysis.statistics import block_average
 
 FIELDS = ("nn", "nT", "TT", "ll", "tt")
 MODE_BLOCK = 8192
 """Particles per block of the Fourier sums in :meth:`StructureFactorAccumulator.modes`."""
+
+
+@functools.cache
+def _blas() -> ThreadpoolController:
+    """The process's BLAS libraries, found once (threadpoolctl inspects the loaded libraries)."""
+    return ThreadpoolController()
+
+
+def _one_blas_thread() -> Any:
+    """A context in which BLAS runs on one thread: the Fourier sums' bits must not depend on it.
+
+    A matrix product summed over the particles on two threads adds them in
+    another order than on one (OpenBLAS splits the work by thread count),
+    so the last bits of every S(k) would depend on ``OPENBLAS_NUM_THREADS``:
+    a run checkpointed in one environment and resumed in another (a laptop,
+    then a sweep's worker, which runs on one) would not continue bit for
+    bit.  On one thread the sums are the same in every environment.
+    """
+    return _blas().limit(limits=1, user_api="blas")
 
 
 def box_wave_vectors(lx: float, ly: float, k_max: float) -> tuple[np.ndarray, np.ndarray]:
@@ -183,8 +206,13 @@ class StructureFactorAccumulator:
             raise ValueError(
                 f"positions {r.shape} and velocities {v.shape} must both be (N, {self.dimensions})"
             )
-        if self.dimensions == 3:
-            return self._modes_3d(r, v)
+        with _one_blas_thread():
+            if self.dimensions == 3:
+                return self._modes_3d(r, v)
+            return self._modes_2d(r, v)
+
+    def _modes_2d(self, r: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`modes` of a 2D sample: exp(-i k.r) = e_x e_y, one matrix product."""
         N = r.shape[0]
         n = N / (self.lx * self.ly)
         c = v - v.mean(axis=0)
