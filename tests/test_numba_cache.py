@@ -28,3 +28,16 @@ def test_the_digest_changes_with_any_source(tmp_path):
     _numba_cache.sources_digest.cache_clear()
     (tmp_path / "b.py").write_text("y = 3\n")
     assert _numba_cache.sources_digest(tmp_path) != before
+
+
+def test_compiled_before_reads_the_cache_index(tmp_path, monkeypatch):
+    """The commands' first-compilation note: an index file of each module means compiled."""
+    from drivengas.theory._kernels import _jit
+
+    monkeypatch.setattr(_jit, "_cache_dirs", {str(tmp_path)})
+    assert not _jit.compiled_before("pressure", "surface_3d")
+    (tmp_path / "pressure.pressure_integrand-40.py311.nbi").write_bytes(b"")
+    assert _jit.compiled_before("pressure")
+    assert not _jit.compiled_before("pressure", "surface_3d")
+    (tmp_path / "surface_3d.sphere_forces-12.py311.nbi").write_bytes(b"")
+    assert _jit.compiled_before("pressure", "surface_3d")

@@ -86,7 +86,7 @@ class Key:
         if self.choices:
             return "one of " + ", ".join(self.choices)
         if self.low is None and self.high is None:
-            return "any"
+            return "(-inf, inf): a finite number"
         lo = "-inf" if self.low is None else f"{self.low:g}"
         hi = "inf" if self.high is None else f"{self.high:g}"
         right = "]" if self.closed_high and self.high is not None else ")"
@@ -116,8 +116,9 @@ KEYS: tuple[Key, ...] = (
         "float",
         None,
         "1",
-        "area fraction N pi R^2 / (Lx Ly), instead of n_particles (N rounded); in 3D the "
-        f"volume fraction N 4/3 pi R^3 / (Lx Ly Lz), at most {MAX_GAS_ETA:g}",
+        "area fraction N pi R^2 / (Lx Ly), instead of n_particles (N rounded; a file gives "
+        "one of the two, and with --set the later one wins); in 3D the volume fraction "
+        f"N 4/3 pi R^3 / (Lx Ly Lz), at most {MAX_GAS_ETA:g}",
         0.0,
         MAX_GAS_PHI,
         closed_low=False,
@@ -484,7 +485,9 @@ def _parse_box(key: Key, value: Any, dimensions: int) -> tuple[float, ...]:
         raise ConfigError(
             f"{key.path} = {value!r} must be L or [Lx, Ly, Lz] (in R) for system.dimensions = 3"
         )
-    return tuple(_check_number(key, s) for s in sides)
+    if not isinstance(value, list | tuple):
+        return tuple(_check_number(key, s) for s in sides)
+    return tuple(_check_number(key, s, f"{key.path}[{i}]") for i, s in enumerate(sides))
 
 
 _INTRUDER_FIELDS = {
@@ -493,12 +496,21 @@ _INTRUDER_FIELDS = {
     "sphere": {"shape", "x", "y", "z", "radius"},
 }
 _POSITIVE = Key("", "float", None, "R", "", 0.0, None, closed_low=False)
-_ANY = Key("", "float", None, "", "")
+_ANY = Key("", "float", None, "R", "")
+_ANGLE = Key("", "float", None, "degrees", "")
 
 
 def _parse_intruders(value: Any, dimensions: int = 2) -> tuple[IntruderSpec, ...]:
+    if isinstance(value, Mapping):
+        raise ConfigError(
+            f"intruders = {value!r} is one table: intruders are an array of tables, one per "
+            "intruder ([[intruders]] in a file, intruders=[{...}] with --set)"
+        )
     if not isinstance(value, list | tuple):
-        raise ConfigError(f"intruders = {value!r} must be an array of tables")
+        raise ConfigError(
+            f"intruders = {value!r} must be an array of tables, one per intruder "
+            "([[intruders]] in a file, intruders=[{...}] with --set)"
+        )
     allowed = shapes_for(dimensions)
     specs = []
     for i, table in enumerate(value):
@@ -544,7 +556,7 @@ def _parse_intruders(value: Any, dimensions: int = 2) -> tuple[IntruderSpec, ...
                 raise ConfigError(
                     f"{where}.b = {b:g} must be <= a = {a:g} (a is the semi-major axis)"
                 )
-            theta = _check_number(_ANY, table.get("theta", 0.0), f"{where}.theta")
+            theta = _check_number(_ANGLE, table.get("theta", 0.0), f"{where}.theta")
             specs.append(IntruderSpec("ellipse", x, y, a=a, b=b, theta=theta))
     return tuple(specs)
 
@@ -585,7 +597,7 @@ def config_from_mapping(data: Mapping[str, Any]) -> Config:
         elif key.kind == "box":
             values[key.path] = _parse_box(key, raw, dimensions)
         elif key.kind == "intruders":
-            values[key.path] = _parse_intruders(list(raw), dimensions)
+            values[key.path] = _parse_intruders(raw, dimensions)
         else:
             values[key.path] = _parse_value(key, raw)
     box = values["system.box"]
@@ -752,16 +764,35 @@ def apply_assignments(data: Mapping[str, Any], assignments: Sequence[str]) -> di
     return out
 
 
+def read_toml(path: str | Path, what: str = "configuration file") -> dict[str, Any]:
+    """The tables of the TOML file ``path``.
+
+    Raises :class:`ConfigError` naming ``what``, the path and the reason
+    when the file is missing, a directory, unreadable, not UTF-8 text
+    (TOML's encoding) or not valid TOML.
+    """
+    name = f"{what} {str(path)!r}"
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{name} does not exist") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{name} is a directory, not a TOML file") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(
+            f"{name} is not a TOML file: byte {err.start} is not UTF-8 text"
+        ) from None
+    except OSError as err:
+        raise ConfigError(f"{name} cannot be read ({err.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{name} is not valid TOML: {err}") from None
+
+
 def load_config(path: str | Path | None = None, assignments: Sequence[str] = ()) -> Config:
     """Read a TOML file (or the defaults, the paper's reference state), apply ``--set`` items."""
-    data: dict[str, Any] = {}
-    if path is not None:
-        try:
-            data = tomllib.loads(Path(path).read_text())
-        except FileNotFoundError:
-            raise ConfigError(f"configuration file {str(path)!r} does not exist") from None
-        except tomllib.TOMLDecodeError as err:
-            raise ConfigError(f"{path}: not valid TOML: {err}") from None
+    data = {} if path is None else read_toml(path)
     return config_from_mapping(apply_assignments(data, assignments))
 
 

@@ -28,6 +28,32 @@ STRUCTURE_STYLE = {
 FORCE_LABEL = r"$F_B$ [$T_{\rm MF}/R$]"
 
 
+def plain_log_ticks(axis: Any, values: np.ndarray) -> None:
+    """Label a log axis at 1, 2, 3 and 5 times powers of ten within ``values``' range, plainly.
+
+    Over less than a decade a log axis labels one tick or none, and its
+    minor labels (3 x 10^0, 4 x 10^0, ...) run into each other.
+    """
+    from matplotlib.ticker import FixedLocator, FormatStrFormatter, NullFormatter
+
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v) & (v > 0)]
+    if v.size == 0:
+        return
+    low, high = float(v.min()), float(v.max())
+    ticks = [
+        m * 10.0**e
+        for e in range(math.floor(math.log10(low)), math.ceil(math.log10(high)) + 1)
+        for m in (1.0, 2.0, 3.0, 5.0)
+        if low <= m * 10.0**e * (1 + 1e-9) and m * 10.0**e <= high * (1 + 1e-9)
+    ]
+    if len(ticks) < 2:
+        ticks = [low, high]
+    axis.set_major_locator(FixedLocator(ticks))
+    axis.set_major_formatter(FormatStrFormatter("%.3g"))
+    axis.set_minor_formatter(NullFormatter())
+
+
 def _axes(ax: Axes | None) -> Axes:
     if ax is not None:
         return ax
@@ -82,7 +108,7 @@ def plot_force_vs_distance(
             sub.text(ref[-1], f0 * (ref[-1] / ref[0]) ** -2, r"$D^{-2}$", fontsize="x-small")
         from matplotlib.ticker import NullFormatter
 
-        sub.xaxis.set_minor_formatter(NullFormatter())
+        plain_log_ticks(sub.xaxis, d[(d > 0) & (d < 0.9 * d.max())])
         sub.yaxis.set_minor_formatter(NullFormatter())
         sub.tick_params(labelsize="x-small")
         sub.set_xlabel(r"$D_{AB}$", fontsize="x-small")
@@ -182,16 +208,20 @@ def plot_transition_diagram(
                 linestyle=STRUCTURE_STYLE.get(s, {}).get("linestyle", "-"),
                 label=f"{s}" if j == 0 else None,
             )
+    ax.set_xlabel(r"restitution coefficient $\alpha$")
+    ax.set_ylabel(r"$\phi_c$")
+    if not np.isfinite(ds["phi_c"].values).any():
+        # spheres: neither reading changes sign in the fluid; no lines, so no key to them
+        ax.set_xlim(ds["alpha"].values.min(), ds["alpha"].values.max())
+        ax.set_ylim(0.0, 0.5 if ds.attrs.get("dimensions") == 3 else 0.75)
+        readings = ", ".join(_structures(ds, structures))
+        d_range = f"{distances.min():g}-{distances.max():g}"
+        ax.text(0.5, 0.5, f"no sign change in the fluid\n({readings};\n$D_{{AB}}$ = {d_range} $R$)",
+                transform=ax.transAxes, ha="center", va="center")  # fmt: skip
+        return ax
     norm = mpl.colors.Normalize(distances.min(), distances.max())
     cbar = ax.figure.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax)
     cbar.set_label(r"$D_{AB}$ [$R$]")
-    if not np.isfinite(ds["phi_c"].values).any():
-        # spheres: neither reading changes sign in the fluid
-        ax.set_xlim(ds["alpha"].values.min(), ds["alpha"].values.max())
-        ax.set_ylim(0.0, 0.5 if ds.attrs.get("dimensions") == 3 else 0.75)
-        ax.text(0.5, 0.5, "no sign change in the fluid", transform=ax.transAxes, ha="center")
-    ax.set_xlabel(r"restitution coefficient $\alpha$")
-    ax.set_ylabel(r"$\phi_c$")
     ax.legend(fontsize="small")
     return ax
 
@@ -362,6 +392,71 @@ def plot_force_distribution(ds: xr.Dataset, ax: Axes | None = None, intruder: in
     return ax
 
 
+def sonine_component(u: np.ndarray) -> np.ndarray:
+    """The second Sonine polynomial of one velocity component u [sqrt(T/m)]: u^4/8 - 3u^2/4 + 3/8.
+
+    A d-dimensional distribution G(c) [1 + a2 S2(c^2)] has, for each
+    component, the one-dimensional marginal G(u) [1 + a2 S2_1(u^2 / 2)]
+    with the same a2 (its kurtosis is 3 (1 + a2) in every dimension), and
+    S2_1(x) = x^2/2 - 3x/2 + 3/8 in x = u^2/2 is this polynomial.
+    """
+    return u**4 / 8.0 - 0.75 * u**2 + 0.375
+
+
+def plot_velocity_distribution(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
+    """The distribution of a velocity component against the Gaussian, on a log scale.
+
+    ``velocity_pdf`` of the run (components in units of their thermal speed
+    sqrt(T/m)), the unit Gaussian, and the Gaussian with the first Sonine
+    correction of the measured a2 (:func:`sonine_component`).
+    """
+    ax = _axes(ax)
+    u = ds["velocity"].values
+    pdf = ds["velocity_pdf"].values
+    gauss = np.exp(-0.5 * u**2) / math.sqrt(2.0 * math.pi)
+    seen = pdf > 0
+    ax.semilogy(u[seen], pdf[seen], "o", ms=2.5, color="tab:blue", label="measured")
+    ax.semilogy(u, gauss, "k--", lw=0.9, label="Gaussian")
+    a2 = float(ds.attrs.get("a2", math.nan))
+    if math.isfinite(a2):
+        ax.semilogy(u, gauss * (1.0 + a2 * sonine_component(u)), color="tab:red", lw=0.9,
+                    label=rf"Sonine, $a_2$ = {a2:.4f}")  # fmt: skip
+    ax.set_ylim(max(float(pdf[seen].min()) if seen.any() else 1e-6, 1e-7) / 2, 1.0)
+    ax.set_xlabel(r"velocity component $c_i$ [$\sqrt{T/m}$]")
+    ax.set_ylabel("probability density")
+    ax.legend(fontsize="x-small")
+    return ax
+
+
+def plot_velocity_deviation(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
+    """The velocity distribution's deviation from the Gaussian, P(c_i) / G(c_i) - 1.
+
+    Against a2 S2(c_i) (:func:`sonine_component`) of the measured a2 and of
+    van Noije & Ernst's (``a2_theory``), in the bins of at least 400 counts
+    (a Poisson error of 5 % or less; ``velocity_counts``).
+    """
+    ax = _axes(ax)
+    u = ds["velocity"].values
+    pdf = ds["velocity_pdf"].values
+    counts = ds["velocity_counts"].values
+    gauss = np.exp(-0.5 * u**2) / math.sqrt(2.0 * math.pi)
+    keep = counts >= 400
+    ratio = pdf[keep] / gauss[keep]
+    ax.errorbar(u[keep], ratio - 1.0, yerr=ratio / np.sqrt(counts[keep]), fmt="o", ms=2.5,
+                color="tab:blue", label="measured")  # fmt: skip
+    grid = np.linspace(float(u[keep].min()), float(u[keep].max()), 200) if keep.any() else u
+    for key, style, name in (("a2", "-", "measured"), ("a2_theory", ":", "van Noije & Ernst")):
+        a2 = float(ds.attrs.get(key, math.nan))
+        if math.isfinite(a2):
+            ax.plot(grid, a2 * sonine_component(grid), style, color="tab:red", lw=0.9,
+                    label=rf"$a_2 S_2$, {name} $a_2$ = {a2:.4f}")  # fmt: skip
+    ax.axhline(0.0, color="0.6", lw=0.7)
+    ax.set_xlabel(r"velocity component $c_i$ [$\sqrt{T/m}$]")
+    ax.set_ylabel(r"$P(c_i)\,/\,G(c_i) - 1$")
+    ax.legend(fontsize="x-small")
+    return ax
+
+
 def _energy_power(units: str) -> int:
     """Power of the energy unit in a units string: 'E^2 R^2' -> 2, 'E R^2/m' -> 1, '1/R^2' -> 0."""
     if "E^2" in units or "T_MF^2" in units:
@@ -414,11 +509,9 @@ def plot_structure_comparison(
                 np.abs(predicted[var].sel(model="full").values),
                 color=cmap(c),
             )
-    from matplotlib.ticker import NullFormatter
-
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.xaxis.set_minor_formatter(NullFormatter())  # k spans less than a decade: labels collide
+    plain_log_ticks(ax.xaxis, measured["k"].values)  # k spans less than a decade
     shown_values = np.concatenate(significant) if significant else np.empty(0)
     if shown_values.size:
         ax.set_ylim(bottom=0.3 * float(shown_values.min()))
@@ -522,6 +615,7 @@ def plot_surface_profiles(
     steady = float(ds.attrs.get("temperature", 1.0)) if unit != "n_gas" else 1.0
     ax.axhline(steady, color="0.6", lw=0.7, ls=":")  # n_gas, or the steady T_s
     ax.set_xscale("log")
+    plain_log_ticks(ax.xaxis, d)
     ax.set_xlabel(r"distance of the centre from the surface $d$ [$R$] (contact: 1)")
     label = r"$n(d)\,/\,n_{\rm gas}$" if unit == "n_gas" else rf"$T(d)$ [{unit}]"
     ax.set_ylabel(label)
@@ -640,31 +734,41 @@ def figure_simulation(ds: xr.Dataset, predicted: xr.Dataset | None = None) -> Fi
 
     The force panels show B along A -> B with two intruders, else A along
     the box's x axis; ``predicted`` (:func:`~drivengas.theory.figures.structure_factor_curves`)
-    adds the theory's S(k) to the measured one.
+    adds the theory's S(k) to the measured one.  The velocity distribution
+    and its deviation from the Gaussian take the first two panels left
+    free (no intruders, no S(k), no maps: three dimensions); a run with
+    neither intruders nor S(k) gets one row.
     """
-    fig = Figure(figsize=(13.0, 7.8), layout="constrained")
-    fig.suptitle(_simulation_title(ds), fontsize="medium")
-    axes = fig.subplots(2, 3)
-    plot_temperature_series(ds, ax=axes[0, 0])
     n_intruders = ds["force"].sizes.get("intruder", 0)
+    two_rows = bool(n_intruders) or "S_nn" in ds or "density_map" in ds
+    fig = Figure(figsize=(13.0, 7.8 if two_rows else 4.2), layout="constrained")
+    fig.suptitle(_simulation_title(ds), fontsize="medium")
+    axes = fig.subplots(2 if two_rows else 1, 3, squeeze=False)
+    plot_temperature_series(ds, ax=axes[0, 0])
+    free = []  # panels with nothing of their own, in reading order
     intruder = 1 if n_intruders == 2 else 0
     if n_intruders:
         plot_force_series(ds, ax=axes[0, 1], intruder=intruder)
         plot_force_distribution(ds, ax=axes[0, 2], intruder=intruder)
     else:
-        for ax in axes[0, 1:]:
+        free += [axes[0, 1], axes[0, 2]]
+    if two_rows:
+        if "S_nn" in ds:
+            plot_structure_comparison(ds, predicted, ax=axes[1, 0])
+        else:
+            free.append(axes[1, 0])
+        if "density_map" in ds:
+            plot_field_map(ds, "density_map", ax=axes[1, 1])
+            plot_field_map(ds, "temperature_map", ax=axes[1, 2])
+        else:
+            free += [axes[1, 1], axes[1, 2]]
+    if "velocity_counts" in ds and len(free) >= 2:
+        plot_velocity_distribution(ds, ax=free.pop(0))
+        plot_velocity_deviation(ds, ax=free.pop(0))
+    for ax in free:
+        if not n_intruders and ax in axes[0, 1:]:
             ax.text(0.5, 0.5, "no intruders: no force", ha="center", va="center")
-            ax.set_axis_off()
-    if "S_nn" in ds:
-        plot_structure_comparison(ds, predicted, ax=axes[1, 0])
-    else:
-        axes[1, 0].set_axis_off()
-    if "density_map" in ds:
-        plot_field_map(ds, "density_map", ax=axes[1, 1])
-        plot_field_map(ds, "temperature_map", ax=axes[1, 2])
-    else:
-        for ax in axes[1, 1:]:
-            ax.set_axis_off()
+        ax.set_axis_off()
     return fig
 
 

@@ -17,6 +17,7 @@ A sweep file (TOML)::
     n_particles = 3000
 
     [grid]                                # config keys as in --set; every combination runs
+                                          # (none: the base alone)
     "system.phi" = [0.2, 0.3]
     "system.alpha" = [0.7, 0.8, 0.9]
     "intruders" = [[{shape = "disk", x = 85.0, y = 100.0, radius = 10.0},
@@ -61,7 +62,14 @@ import xarray as xr
 
 from drivengas import io
 from drivengas.analysis.statistics import combine_replicas
-from drivengas.config import KEY_BY_PATH, Config, ConfigError, config_from_mapping, set_key
+from drivengas.config import (
+    KEY_BY_PATH,
+    Config,
+    ConfigError,
+    config_from_mapping,
+    read_toml,
+    set_key,
+)
 from drivengas.md.observables import describe
 
 DEFAULT_CHUNK = 10000.0
@@ -103,10 +111,11 @@ REPLICA_SCALARS = describe("collision_frequency", "measured_collisions_per_parti
 """Summary quantities kept per replica, not merged."""
 POINT_SCALARS = describe("n_particles", "phi_gas", "t_mf", "noise", "z_enskog")
 """Summary quantities of the state point (the same in every replica)."""
-REPLICA_ERROR = "scatter"
+REPLICA_ERROR = "larger"
 """The error of a merged observable (:func:`drivengas.analysis.statistics.combine_replicas`):
-the replicas' scatter, since a sweep's replicas may be short chunks of a grid whose
-block errors are lower bounds."""
+the larger of the replicas' scatter over sqrt(R) and their propagated block errors.  A
+sweep's replicas may be short, with block errors that are lower bounds, and few, with a
+scatter that two replicas which happen to agree make arbitrarily small."""
 
 
 class SweepError(ValueError):
@@ -259,13 +268,9 @@ def sweep_from_mapping(data: Mapping[str, Any], root: Path | None = None) -> Swe
         if not path.is_absolute() and root is not None:
             path = root / path
         try:
-            base = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise SweepError(
-                f"base = {base_raw!r}: the file {str(path)!r} does not exist"
-            ) from None
-        except tomllib.TOMLDecodeError as err:
-            raise SweepError(f"base = {base_raw!r}: not valid TOML: {err}") from None
+            base = read_toml(path, "the file")
+        except ConfigError as err:
+            raise SweepError(f"base = {base_raw!r}: {err}") from None
     elif isinstance(base_raw, Mapping):
         base = dict(base_raw)
     else:
@@ -314,11 +319,9 @@ def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file (raises :class:`SweepError` naming the key)."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise SweepError(f"sweep file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as err:
-        raise SweepError(f"{path}: not valid TOML: {err}") from None
+        data = read_toml(path, "sweep file")
+    except ConfigError as err:
+        raise SweepError(str(err)) from None
     return sweep_from_mapping(data, path.parent)
 
 
@@ -696,9 +699,10 @@ def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset
     Per replica: each observable's mean over the run (``name_replica``) and
     its block-averaged standard error (``name_replica_err``, correlation in
     time).  Merged: the mean of the replica means (``name``) and its standard
-    error (``name_err``): the scatter of the replica means over sqrt(R) when
-    R >= 2 replicas finished (correlations across replicas are then counted
-    through the replicas' own scatter), else the one replica's block error.
+    error (``name_err``): when R >= 2 replicas finished, the larger of the
+    scatter of the replica means over sqrt(R) and the propagated error
+    sqrt(sum sigma_r^2) / R (:data:`REPLICA_ERROR`), else the one replica's
+    block error.
     Missing replicas are NaN; ``n_replicas`` counts the finished ones.
     """
     from drivengas.md.runner import RESULT_NAME
@@ -743,8 +747,9 @@ def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset
             err,
             {
                 "units": units,
-                "long_name": f"standard error of {name}: replica scatter / sqrt(R) "
-                "(R >= 2), else the block-averaged error of the one replica",
+                "long_name": f"standard error of {name}: the larger of replica scatter / "
+                "sqrt(R) and sqrt(sum of the replicas' squared errors) / R (R >= 2), else "
+                "the block-averaged error of the one replica",
             },
         )
         data[f"{name}_replica"] = (rdims, values, {"units": units, "long_name": long_name})
@@ -816,7 +821,12 @@ def dask_client(
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler)
+        except (OSError, TimeoutError) as err:  # no scheduler there, or none answering
+            raise SweepError(
+                f"--scheduler = {scheduler!r}: no Dask scheduler answers ({err})"
+            ) from None
         try:
             yield client
         finally:

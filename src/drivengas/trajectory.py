@@ -315,7 +315,8 @@ def _application() -> str:
     return f"drivengas {__version__}"
 
 
-def _open(path: Path, mode: str) -> Any:
+def _open(path: Path, mode: str, hint: str = "; move it away to start a new one") -> Any:
+    """The GSD file at ``path`` opened in ``mode``; ``hint`` ends the message if it is not one."""
     import gsd.fl
 
     try:
@@ -329,9 +330,7 @@ def _open(path: Path, mode: str) -> Any:
     except FileNotFoundError:
         raise
     except (RuntimeError, OSError, ValueError) as err:
-        raise TrajectoryError(
-            f"{str(path)!r} is not a readable GSD file ({err}); move it away to start a new one"
-        ) from None
+        raise TrajectoryError(f"{str(path)!r} is not a readable GSD file ({err}){hint}") from None
 
 
 def complete_frames(handle: Any) -> int:
@@ -810,7 +809,7 @@ class TrajectoryReader:
         self.path = path / TRAJECTORY_NAME if path.is_dir() else path
         if not self.path.exists():
             raise TrajectoryError(f"there is no trajectory at {str(self.path)!r}")
-        self._handle = _open(self.path, "r")
+        self._handle = _open(self.path, "r", hint="")
         try:
             self._read_first_frame()
         except BaseException:

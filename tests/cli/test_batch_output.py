@@ -283,8 +283,11 @@ def test_sweep_table_shows_the_physics_per_state_point(sweep_run):
         assert entry["intervals"] == sum(a["intervals"] for a in attrs)
         for name in ("temperature", "z", "force_antisymmetric"):
             values = np.array([a[name] for a in attrs])
+            errors = np.array([a[f"{name}_err"] for a in attrs])
             assert entry[name] == pytest.approx(values.mean(), rel=1e-12)
-            assert entry[f"{name}_err"] == pytest.approx(values.std(ddof=1) / np.sqrt(2))
+            # the larger of the scatter / sqrt(R) and the propagated errors
+            larger = max(values.std(ddof=1) / np.sqrt(2), np.sqrt((errors**2).sum()) / 2)
+            assert entry[f"{name}_err"] == pytest.approx(larger)
             assert entry[f"{name}_err"] > 0
             # the table prints the same numbers
             assert pm_text(entry, name) in first.stdout
@@ -304,3 +307,27 @@ def test_sweep_table_shows_the_physics_per_state_point(sweep_run):
     header = next(l for l in out_lines if "state point" in l and "T_s" in l)
     for heading in ("T_s/T_MF", " Z ", "(F_B - F_A)/2", "intervals"):
         assert heading in header
+
+
+def test_sweep_table_in_a_pipe_is_as_wide_as_the_others(capsys, monkeypatch):
+    """Piped, the per-point table gets the 120 columns of every table, not rich's 80."""
+    from drivengas.cli.common import PIPED_TABLE_WIDTH
+    from drivengas.cli.sweep import _print_points
+
+    monkeypatch.delenv("COLUMNS", raising=False)
+    point = {
+        "point": {"intruders": "2 disks, D_AB = 30", "system.alpha": "0.8"},
+        "replicas": 2,
+        "intervals": 40,
+    }
+    for name, value, error in (
+        ("temperature", 0.9172, 0.0011),
+        ("z", 1.9251, 0.0009),
+        ("force_antisymmetric", -0.0061, 0.0341),
+    ):
+        point[name], point[f"{name}_err"] = value, error
+    _print_points([point])
+    lines = capsys.readouterr().out.splitlines()
+    assert max(map(len, lines)) <= PIPED_TABLE_WIDTH
+    assert any("(F_B - F_A)/2" in line for line in lines)
+    assert any(pm_text(point, "force_antisymmetric") in line for line in lines)

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from drivengas.cli import app
 from drivengas.config import load_config
-from drivengas.geometry import MAX_GAS_PHI, SHAPES, Box
+from drivengas.geometry import MAX_GAS_PHI, SHAPES, SHAPES_3D, Box
 from drivengas.theory import hydro
 from drivengas.theory.force import REFERENCE_PHI, STRUCTURES, intruder_forces, pair_layout
 from drivengas.theory.transition import beyond_fluid_range, transition_densities
@@ -222,7 +222,7 @@ def test_help_prints_no_long_floats(command):
 
 def test_help_lists_shape_and_structure_choices():
     force_help = run("theory", "force", "--help").stdout
-    assert f"[{'|'.join(SHAPES)}]" in force_help
+    assert f"[{'|'.join((*SHAPES, *SHAPES_3D))}]" in force_help
     assert f"[{'|'.join(STRUCTURES)}]" in force_help
     assert f"[{'|'.join(STRUCTURES)}]" in run("theory", "transition", "--help").stdout
 

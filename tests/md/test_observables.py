@@ -251,6 +251,7 @@ def test_combine_replicas_against_a_loop():
     errors[3, :] = np.nan  # no errors at all
     propagated = combine_replicas(values, errors)
     scatter = combine_replicas(values, errors, error="scatter")
+    larger = combine_replicas(values, errors, error="larger")
     for i in range(values.shape[0]):
         with_error = [j for j in range(4) if np.isfinite(values[i, j] + errors[i, j])]
         finite = [j for j in range(4) if np.isfinite(values[i, j])]
@@ -271,6 +272,12 @@ def test_combine_replicas_against_a_loop():
             assert scatter.error[i] == pytest.approx(s / math.sqrt(len(finite)))
         else:
             assert scatter.error[i] == errors[i, finite[0]] or math.isnan(errors[i, finite[0]])
+        assert larger.mean[i] == pytest.approx(m) and larger.n_replicas[i] == len(finite)
+        if len(finite) >= 2 and with_error:
+            e = math.sqrt(sum(errors[i, j] ** 2 for j in with_error)) / len(with_error)
+            assert larger.error[i] == pytest.approx(max(e, s / math.sqrt(len(finite))))
+        else:
+            np.testing.assert_equal(larger.error[i], scatter.error[i])
     with pytest.raises(ValueError, match="error = 'median'"):
         combine_replicas(values, errors, error="median")
 
@@ -285,4 +292,19 @@ def test_sweep_and_reproduce_use_the_one_rule():
     np.testing.assert_array_equal(mean, expected.mean)
     np.testing.assert_array_equal(err, expected.error)
     np.testing.assert_array_equal(chi2, expected.chi2)
-    assert sweep.REPLICA_ERROR == "scatter"
+    assert sweep.REPLICA_ERROR == "larger"
+
+
+def test_two_replicas_that_agree_keep_their_own_errors():
+    """The scatter of two close replicas is no error bar: the larger rule keeps theirs."""
+    values = np.array([0.0180, 0.0165])
+    errors = np.array([0.037, 0.059])
+    scatter = combine_replicas(values, errors, error="scatter").error
+    larger = combine_replicas(values, errors, error="larger").error
+    assert scatter == pytest.approx(0.00075)  # |x1 - x2| / 2: 40 times too small
+    assert larger == pytest.approx(math.hypot(0.037, 0.059) / 2)
+    # many replicas whose errors are too small: the scatter wins
+    rng = np.random.default_rng(5)
+    values = rng.normal(0.0, 1.0, 40)
+    many = combine_replicas(values, np.full(40, 0.1), error="larger")
+    assert many.error == pytest.approx(np.std(values, ddof=1) / math.sqrt(40))

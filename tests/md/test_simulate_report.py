@@ -137,6 +137,15 @@ def test_pair_keys_are_null_without_exactly_two_intruders(name, request):
 def test_force_convention_follows_the_intruders(pair):
     convention = pair[2].attrs["force_convention"]
     assert "force on B along A->B" in convention and "box" in convention
+    assert "force_z" not in convention and "x and y axes" in convention
+
+
+def test_force_convention_names_the_third_component_in_3d():
+    from drivengas.md.observables.forces import force_convention
+
+    pair = force_convention(2, dimensions=3)
+    assert "force_y, force_z: across it" in pair and "x, y and z axes" in pair
+    assert "force_z" in force_convention(3, dimensions=3)
 
 
 def test_dataset_frames_times_and_energy_unit(pair):
@@ -253,3 +262,52 @@ def test_structure_panel_in_t_mf_units(tmp_path_factory):
     np.testing.assert_allclose(drawn[0], np.abs(ds["S_nn"].values))
     np.testing.assert_allclose(drawn[1], np.abs(ds["S_nT"].values) / t_mf)
     np.testing.assert_allclose(drawn[2], np.abs(ds["S_TT"].values) / t_mf**2)
+
+
+def test_sonine_component_has_the_moments_of_a2():
+    """G (1 + a2 S2) keeps its norm and variance and has the kurtosis 3 (1 + a2)."""
+    u = np.linspace(-12.0, 12.0, 24001)
+    gauss = np.exp(-0.5 * u**2) / np.sqrt(2.0 * np.pi)
+    du = u[1] - u[0]
+    s2 = plot.sonine_component(u)
+    for power, moment in ((0, 0.0), (2, 0.0), (4, 3.0)):
+        assert np.sum(u**power * gauss * s2) * du == pytest.approx(moment, abs=1e-9)
+
+
+def test_figure_without_intruders_or_structure_is_one_row_with_the_velocities(tmp_path_factory):
+    from drivengas.md.runner import run_steps
+
+    config, output, ds = _run(tmp_path_factory, "intruders=[]", LONG, "run.structure_every=0")
+    # every component of every disk at every measured step, but the few beyond 5 sqrt(T/m)
+    components = config.n_particles * 2 * run_steps(config)[3]
+    assert 0.9999 * components <= ds["velocity_counts"].sum() <= components
+    fig = plot.figure_simulation(ds)
+    assert len(fig.axes) == 3 and fig.get_size_inches()[1] < 5.0
+    ax_t, ax_pdf, ax_dev = fig.axes
+    assert ax_pdf.get_yscale() == "log"
+    labels = [t.get_text() for t in ax_dev.get_legend().get_texts()]
+    assert any(f"{output.summary['a2']:.4f}" in label for label in labels)
+    assert any("van Noije" in label for label in labels)
+    # the deviation plotted is the histogram's, bin by bin
+    counts = ds["velocity_counts"].values
+    u = ds["velocity"].values[counts >= 400]
+    gauss = np.exp(-0.5 * u**2) / np.sqrt(2.0 * np.pi)
+    pdf = ds["velocity_pdf"].values[counts >= 400]
+    points = ax_dev.containers[0].lines[0]
+    np.testing.assert_allclose(points.get_ydata(), pdf / gauss - 1.0)
+
+
+@pytest.mark.parametrize(
+    ("low", "high", "ticks"),
+    [(0.209, 0.982, [0.3, 0.5]), (1.0, 12.0, [1, 2, 3, 5, 10]), (20.5, 89.9, [30, 50])],
+)
+def test_log_axes_under_a_decade_get_plain_labels(low, high, ticks):
+    from matplotlib.figure import Figure
+
+    ax = Figure().add_subplot()
+    ax.set_xscale("log")
+    ax.set_xlim(low, high)
+    plot.plain_log_ticks(ax.xaxis, np.array([low, high]))
+    np.testing.assert_allclose(ax.get_xticks(), ticks)
+    labels = [ax.xaxis.get_major_formatter()(t) for t in ticks]
+    assert labels == [f"{t:g}" for t in ticks]

@@ -182,6 +182,16 @@ def test_told_apart_but_favouring_neither_is_no_verdict():
     assert "favour neither" in text and "supports" not in text
 
 
+def test_readings_that_all_miss_the_data_are_said_to_miss_it():
+    # both predictions 5-7 errors from a simulation with too few intervals to decide
+    tables = {"s": table([-0.075, -0.05], 0.019, [[0.030, 0.05], [0.066, 0.08]], per_replica=4)}
+    support, separation, decision = _decide(tables)
+    assert not decision["decided"] and support[decision["best"]]["p_value"] < 0.01
+    text = run._verdict(support, separation, decision)
+    assert text.startswith("No reading is consistent with the simulation at p > 0.01")
+    assert "`a`" in text and "`b`" in text and "Not enough statistics" in text
+
+
 def test_no_points_no_verdict():
     tables = {"s": table([np.nan], np.nan, [[1.0], [0.0]])}
     support, separation, decision = _decide(tables)

@@ -223,8 +223,8 @@ def few_intervals_note(n_intervals: int, what: str = "intervals") -> str:
     return f"(only {n_intervals} {what}: error unreliable below {MIN_INTERVALS_FOR_ERRORS})"
 
 
-REPLICA_ERRORS = ("propagated", "scatter")
-"""The two errors :func:`combine_replicas` can quote for a mean over replicas."""
+REPLICA_ERRORS = ("propagated", "scatter", "larger")
+"""The errors :func:`combine_replicas` can quote for a mean over replicas."""
 
 
 @dataclass(frozen=True)
@@ -279,6 +279,17 @@ def combine_replicas(
     becomes the better estimate as R grows (R of about 10 or more).
     Replicas enter when their value is finite.
 
+    ``"larger"``: the larger of the two, for replicas whose errors may be
+    too small and whose number may be too small for their scatter: two
+    replicas that happen to agree have a scatter far below either one's
+    error, and block errors that miss a correlation are too small however
+    many replicas there are.  For replicas with equal errors this is the
+    propagated error scaled by the Birge ratio sqrt(chi2 / (R - 1)) when
+    that exceeds 1, the rule of the Particle Data Group's averages
+    (Review of Particle Physics, "Introduction: Procedures").  Replicas
+    enter when their value is finite; the propagated part uses those with
+    an error too (the scatter alone where none has one).
+
     Parameters
     ----------
     values : array_like
@@ -286,7 +297,7 @@ def combine_replicas(
         replica not finished, or without that observable).
     errors : array_like
         Their standard errors, same shape and units.
-    error : {"propagated", "scatter"}
+    error : {"propagated", "scatter", "larger"}
         Which error to quote (see above).
 
     Returns
@@ -312,6 +323,10 @@ def combine_replicas(
             scatter = np.sqrt((dev**2).sum(axis=-1) / np.maximum(n - 1, 1) / n)
             single = np.where(ok, sigma, 0.0).sum(axis=-1)
             err = np.where(n >= 2, scatter, np.where(n == 1, single, np.nan))
+            if error == "larger":
+                n_err = with_error.sum(axis=-1)
+                propagated = np.sqrt(np.where(with_error, sigma**2, 0.0).sum(axis=-1)) / n_err
+                err = np.where(n_err > 0, np.fmax(err, propagated), err)
         checked = with_error.sum(axis=-1)
         checked_mean = np.where(with_error, x, 0.0).sum(axis=-1) / checked
         pulls = np.where(with_error, (x - checked_mean[..., None]) / sigma, 0.0)

@@ -50,6 +50,12 @@ def check_range(
         raise UsageError(f"{option} = {value:g} is outside the allowed range {interval}")
 
 
+def check_length(option: str, value: float, what: str = "length (in R)") -> None:
+    """Raise UsageError unless ``value`` is positive and finite."""
+    if not (math.isfinite(value) and value > 0):
+        raise UsageError(f"{option} = {value:g} must be a positive, finite {what}")
+
+
 def check_structure(structure: str) -> None:
     """Raise UsageError unless ``structure`` is one of the theory's readings."""
     if structure not in STRUCTURES:
@@ -70,6 +76,32 @@ def check_state(phi: float, alpha: float) -> None:
     check_range("--alpha", alpha, 0.0, 1.0, False, True)
 
 
+def check_out_dir(out: Path, option: str = "--out") -> None:
+    """Raise UsageError unless ``out`` is, or can be made, a writable directory.
+
+    Checked before any work, so that a long run is not lost at its first
+    write: ``out`` must be a directory or not exist, and the nearest of its
+    ancestors that exists must be a directory this process may write to.
+    """
+    if out.exists():
+        if not out.is_dir():
+            raise UsageError(f"{option} = {str(out)!r} exists and is not a directory")
+        if not os.access(out, os.W_OK | os.X_OK):
+            raise UsageError(f"{option} = {str(out)!r} is a directory this user cannot write to")
+        return
+    parent = out.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise UsageError(
+            f"{option} = {str(out)!r} cannot be made: {str(parent)!r} is a file, not a directory"
+        )
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(
+            f"{option} = {str(out)!r} cannot be made: this user cannot write to {str(parent)!r}"
+        )
+
+
 def _reference_phi_gas() -> float:
     """phi_gas of the reference run: its N disks over the box minus the two intruders."""
     from drivengas import reference
@@ -80,9 +112,26 @@ def _reference_phi_gas() -> float:
     return gas_area_fraction(reference.N_PARTICLES, Box.square(reference.BOX), disks)
 
 
+def parse_number(text: str) -> float:
+    """An option's number, or Click's usage error naming the text that is not one."""
+    try:
+        return float(text)
+    except ValueError:
+        raise typer.BadParameter(f"{text!r} is not a number") from None
+
+
+def parse_integer(text: str) -> int:
+    """An option's integer, or Click's usage error naming the text that is not one."""
+    try:
+        return int(text)
+    except ValueError:
+        raise typer.BadParameter(f"{text!r} is not an integer") from None
+
+
 PhiOption = Annotated[
     float,
     typer.Option(
+        parser=parse_number,
         help="Area fraction phi of the homogeneous gas whose structure factors, pressure "
         "and T_MF the theory uses; the intruders take no area from it (default: "
         f"{round(REFERENCE_PHI * REFERENCE_BOX**2 / math.pi)} disks in L = {REFERENCE_BOX:g} "
@@ -95,16 +144,28 @@ PhiOption = Annotated[
         show_default=False,
     ),
 ]
-AlphaOption = Annotated[float, typer.Option(help="Normal restitution coefficient, in (0, 1].")]
+AlphaOption = Annotated[
+    float, typer.Option(parser=parse_number, help="Normal restitution coefficient, in (0, 1].")
+]
 BoxOption = Annotated[
-    float, typer.Option(help="Side L of the square (--dimensions 3: cubic) periodic box [R].")
+    float,
+    typer.Option(
+        parser=parse_number, help="Side L of the square (--dimensions 3: cubic) periodic box [R]."
+    ),
 ]
 DistanceOption = Annotated[
-    float, typer.Option(help="Centre-to-centre distance D_AB of intruders A and B [R].")
+    float,
+    typer.Option(
+        parser=parse_number, help="Centre-to-centre distance D_AB of intruders A and B [R]."
+    ),
 ]
 RadiusOption = Annotated[
     float,
-    typer.Option("--intruder-radius", help="Radius R_I of disk (or sphere) intruders [R]."),
+    typer.Option(
+        "--intruder-radius",
+        parser=parse_number,
+        help="Radius R_I of disk (or sphere) intruders [R].",
+    ),
 ]
 StructureOption = Annotated[
     str,
@@ -145,7 +206,10 @@ SlurmOptions = Annotated[
 ]
 WorkersOption = Annotated[
     int | None,
-    typer.Option(help="Worker processes (local: default one per core; --slurm: jobs)."),
+    typer.Option(
+        parser=parse_integer,
+        help="Worker processes (local: default one per core; --slurm: jobs).",
+    ),
 ]
 
 
@@ -165,7 +229,6 @@ PIPED_TABLE_WIDTH = 120
 
 def print_table(title: str, rows: list[tuple[str, Any, str]]) -> None:
     """Print (quantity, value, unit) rows as a rich table on stdout."""
-    from rich.console import Console
     from rich.table import Table
 
     table = Table(title=title)
@@ -175,10 +238,19 @@ def print_table(title: str, rows: list[tuple[str, Any, str]]) -> None:
     for name, value, unit in rows:
         text = f"{value:.6g}" if isinstance(value, float) else str(value)
         table.add_row(name, text, unit)
-    # A log or a pipe gets 120 columns (rich would assume 80 and wrap every row);
-    # a terminal, or COLUMNS, sets its own width.
+    table_console().print(table)
+
+
+def table_console() -> Any:
+    """The rich Console tables go to: stdout, 120 columns wide in a log or a pipe.
+
+    Off a terminal rich would assume 80 columns and wrap every row; a
+    terminal, or ``COLUMNS``, sets its own width.
+    """
+    from rich.console import Console
+
     piped = not sys.stdout.isatty() and "COLUMNS" not in os.environ
-    Console(width=PIPED_TABLE_WIDTH if piped else None).print(table)
+    return Console(width=PIPED_TABLE_WIDTH if piped else None)
 
 
 def pm_text(values: dict[str, Any], key: str) -> str:
@@ -236,8 +308,8 @@ def cluster_options(
         raise UsageError("--workers applies to the local cluster and --slurm, not --scheduler")
     if workers is not None and workers < 1:
         raise UsageError(f"--workers = {workers} is outside the allowed range [1, inf)")
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out = {str(out)!r} exists and is not a directory")
+    check_out_dir(out)
+    _check_store(command, out)
     try:
         slurm_options = parse_slurm_options(slurm_option or []) if slurm else None
     except SweepError as err:
@@ -250,12 +322,54 @@ def cluster_options(
                 "--slurm needs dask-jobqueue: pip install 'drivengas[slurm]'"
             ) from None
     try:
-        import distributed  # noqa: F401
+        from distributed.comm.addressing import get_address_host_port
     except ImportError:
         raise UsageError(
             f"drivengas {command} needs Dask: pip install 'drivengas[sweep]'"
         ) from None
+    if scheduler is not None:
+        try:
+            get_address_host_port(scheduler)
+        except ValueError as err:
+            raise UsageError(
+                f"--scheduler = {scheduler!r} is not a scheduler's address ({err}): give the "
+                "address the running scheduler prints, such as tcp://10.0.0.5:8786"
+            ) from None
     return slurm_options
+
+
+def _check_store(command: str, out: Path) -> None:
+    """Raise UsageError if ``out`` holds the files of another command's output.
+
+    A sweep's store (``points/``, ``sweep.nc``), a reproduction
+    (``plan.json``, ``store/``) and a single run (``checkpoint.npz``,
+    ``result.nc``) each need a directory of their own: written into another
+    one's, the merge would replace a ``sweep.nc`` it did not make, or files
+    of different runs would mix.
+    """
+    from drivengas.md.runner import CHECKPOINT_NAME, RESULT_NAME
+    from drivengas.reproduce.run import PLAN_NAME, STORE_NAME
+    from drivengas.sweep import MERGED_NAME
+
+    owners = {
+        "simulate": (CHECKPOINT_NAME, RESULT_NAME),
+        "reproduce": (PLAN_NAME, STORE_NAME),
+        "sweep": ("points", MERGED_NAME),
+    }
+    for owner, names in owners.items():
+        found = [name for name in names if (out / name).exists()]
+        if owner == command:
+            if command == "sweep" and found == [MERGED_NAME]:
+                raise UsageError(
+                    f"--out = {str(out)!r} holds a {MERGED_NAME} but no points/: it is not "
+                    "a sweep's store, and the merge would replace that file; choose another --out"
+                )
+            continue
+        if found:
+            raise UsageError(
+                f"--out = {str(out)!r} holds {', '.join(found)} of a `drivengas {owner}` "
+                f"output: `drivengas {command}` needs a directory of its own"
+            )
 
 
 PROGRESS_EVERY_FRACTION = 0.1

@@ -17,6 +17,8 @@ from drivengas.cli.common import (
     UsageError,
     check_range,
     duration_text,
+    parse_integer,
+    parse_number,
     user_errors,
 )
 
@@ -101,6 +103,7 @@ def render_command(
         int | None,
         typer.Option(
             "--frame",
+            parser=parse_integer,
             help="Frame to draw, 0 the first; negative counts from the end.  [default: the last]",
             show_default=False,
         ),
@@ -131,11 +134,14 @@ def render_command(
             "imageio-ffmpeg: pip install 'drivengas[movie]').",
         ),
     ] = None,
-    fps: Annotated[float, typer.Option("--fps", help="Frames per second of --movie.")] = 20.0,
+    fps: Annotated[
+        float, typer.Option("--fps", parser=parse_number, help="Frames per second of --movie.")
+    ] = 20.0,
     z: Annotated[
         float | None,
         typer.Option(
             "--z",
+            parser=parse_number,
             help="A 3D trajectory is drawn as its section by the plane at this height z "
             "[R], in [0, Lz]: the spheres it cuts, as the disks it cuts them in.  "
             "[default: Lz/2, the box's middle]",

@@ -19,6 +19,7 @@ from drivengas.cli.common import (
     cluster_options,
     dump_json,
     interrupted,
+    parse_number,
     pm_text,
     print_table,
     report_failures,
@@ -34,11 +35,12 @@ def reproduce_command(
     budget: Annotated[
         float,
         typer.Option(
+            parser=parse_number,
             help="Wall-time budget in minutes, everything included: the simulations are "
             "sized to fit it, up to the paper's statistics. Checked right after a short "
             "calibration of the engine on the workers, before any study runs: a budget "
             "below the shortest plan (4 intervals per replica, with the fixed costs) is "
-            "refused (exit code 2, nothing written), naming the shortest budget that works."
+            "refused (exit code 2, nothing written), naming the shortest budget that works.",
         ),
     ] = 30.0,
     study: Annotated[
@@ -70,7 +72,7 @@ def reproduce_command(
     from drivengas.reproduce import ReproduceError, reproduce
     from drivengas.reproduce.plan import SUITES
     from drivengas.reproduce.report import boundary_text, phi_c_text
-    from drivengas.sweep import dask_client
+    from drivengas.sweep import SweepError, dask_client
 
     with user_errors():
         if study not in SUITES:
@@ -101,7 +103,7 @@ def reproduce_command(
                 collisional_noise=collisional_noise,
                 setup=SUITES[study](),
             )
-    except ReproduceError as err:  # e.g. OUT planned for another budget
+    except (ReproduceError, SweepError) as err:  # OUT planned for another budget, no scheduler
         typer.echo(f"Error: {err}", err=True)
         raise typer.Exit(2) from None
     except KeyboardInterrupt:

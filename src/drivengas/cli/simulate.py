@@ -11,12 +11,18 @@ import typer
 from drivengas.cli.common import (
     JsonOption,
     UsageError,
+    check_out_dir,
     dump_json,
     pm_text,
     print_table,
     simulation_progress,
     user_errors,
 )
+
+RESULT_FIGURE = "result.png"
+"""The figure of a run's results, beside ``result.nc``."""
+PROFILES_FIGURE = "profiles.png"
+"""The figure of the gas around the intruders (runs with intruders)."""
 
 
 def config_command(
@@ -59,7 +65,12 @@ def simulate(
         ),
     ] = False,
     overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="Start afresh even if --out holds a run.")
+        bool,
+        typer.Option(
+            "--overwrite",
+            help="Start afresh even if --out holds a run: its checkpoint, results, "
+            "trajectory and figures are deleted first.",
+        ),
     ] = False,
     trust_legacy_checkpoint: Annotated[
         bool,
@@ -89,6 +100,7 @@ def simulate(
         checkpoint_status,
         run_simulation,
     )
+    from drivengas.trajectory import TRAJECTORY_NAME
 
     with user_errors():
         if resume and overwrite:
@@ -105,9 +117,16 @@ def simulate(
             config = load_config(config_file, set_values or [])
         except ConfigError as err:
             raise UsageError(str(err)) from None
-        if out.exists() and not out.is_dir():
-            raise UsageError(f"--out = {str(out)!r} exists and is not a directory")
-        names = (CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME, RESULT_NAME)
+        check_out_dir(out)
+        # every file a run leaves in --out: a new run must not mix with the old one's
+        names = (
+            CHECKPOINT_NAME,
+            LEGACY_CHECKPOINT_NAME,
+            RESULT_NAME,
+            TRAJECTORY_NAME,
+            RESULT_FIGURE,
+            PROFILES_FIGURE,
+        )
         existing = [n for n in names if (out / n).exists()]
         if existing and not (resume or overwrite):
             raise UsageError(
@@ -127,16 +146,30 @@ def simulate(
                     f"Nothing to add: {str(out)!r} holds a finished run with all {intervals} "
                     f"intervals of run.interval = {config.interval:g} that "
                     f"run.collisions_per_particle = {config.collisions_per_particle:g} asks "
-                    f"for; {RESULT_NAME}, result.png and {kept} are unchanged "
+                    f"for; {RESULT_NAME}, {RESULT_FIGURE} and {kept} are unchanged "
                     "(a larger run.collisions_per_particle extends it)",
                     err=True,
                 )
                 raise typer.Exit(0)
         # before anything is allocated: a run that cannot fit is refused, not killed
         estimate = check_memory(config)
+    if overwrite:
+        # the old run's files go, so that none of them (a trajectory, a figure) is
+        # left beside results it does not belong to
+        for name in existing:
+            (out / name).unlink()
+    intervals = int(config.collisions_per_particle // config.interval)
+    measured = intervals * config.interval
+    if measured != config.collisions_per_particle:
+        typer.echo(
+            f"Note: run.collisions_per_particle = {config.collisions_per_particle:g} is "
+            f"{intervals} whole interval{'s' if intervals != 1 else ''} of run.interval = "
+            f"{config.interval:g}: the run measures {measured:g} collisions per particle",
+            err=True,
+        )
     start = (
         f"N = {config.n_particles}, "
-        f"{config.equilibration:g} + {config.collisions_per_particle:g} collisions per "
+        f"{config.equilibration:g} + {measured:g} collisions per "
         "particle (the very first run also compiles the engine, about 25 s)"
     )
     try:
@@ -168,9 +201,16 @@ def simulate(
         )
         raise typer.Exit(1) from None
     summary = output.summary
-    _write_simulation_figure(output.dataset, out / "result.png")
-    if "density_profile" in output.dataset:
-        _write_profiles_figure(output.dataset, out / "profiles.png")
+    profiles = "density_profile" in output.dataset
+    # a few seconds (the theory's S(k) beside the measured one, matplotlib): said, not silent
+    typer.echo(
+        f"drivengas simulate: drawing {RESULT_FIGURE}"
+        + (f" and {PROFILES_FIGURE}" if profiles else ""),
+        err=True,
+    )
+    _write_simulation_figure(output.dataset, out / RESULT_FIGURE)
+    if profiles:
+        _write_profiles_figure(output.dataset, out / PROFILES_FIGURE)
     if as_json:
         typer.echo(dump_json(summary))
         return
@@ -239,7 +279,11 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
             summary["measured_collisions_per_particle"],
             "",
         ),
-        ("force intervals measured", summary["intervals"], ""),
+        (
+            "force intervals measured",
+            summary["intervals"] if summary.get("intruder_forces") else "none: no intruders",
+            "",
+        ),
         ("steady temperature T_s", per_step("temperature"), units("temperature")),
         ("mean-field temperature T_MF", summary["t_mf"], energy),
         ("Z = p / (n T) (Enskog)", f"{per_step('z')} ({summary['z_enskog']:.4f})", ""),
@@ -275,8 +319,8 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
         for name, key in (
             ("force on B along A->B (x-axis of the pair; +: repulsive)", "force_x"),
             ("force on B across A->B (y-axis of the pair)", "force_y"),
-            ("(F_B - F_A)/2 along A->B: the force to quote", "force_antisymmetric"),
             *([("force on B across A->B (z-axis of the pair)", "force_z")] if three else []),
+            ("(F_B - F_A)/2 along A->B: the force to quote", "force_antisymmetric"),
         ):
             rows.append((name, _with_note(pm_text(summary, key), force_note), units(key)))
     else:

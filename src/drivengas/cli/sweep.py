@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -21,6 +22,7 @@ from drivengas.cli.common import (
     print_table,
     report_failures,
     sweep_progress,
+    table_console,
     user_errors,
 )
 
@@ -81,6 +83,9 @@ def sweep_command(
     )
     try:
         report, merged = _run_sweep(sweep, out, scheduler, workers, slurm_options)
+    except SweepError as err:  # e.g. no scheduler at --scheduler
+        typer.echo(f"Error: {err}", err=True)
+        raise typer.Exit(2) from None
     except KeyboardInterrupt:
         interrupted(out)
     points = point_summaries(sweep, merged)
@@ -98,7 +103,13 @@ def sweep_command(
             ("replicas already done (skipped)", report.skipped, ""),
             ("replicas finished now", report.finished, ""),
             ("tasks (chunks) run", report.tasks, ""),
-            ("collisions per second, all workers", report.collisions_per_second, "1/s"),
+            (
+                "collisions per second, all workers",
+                "n/a (nothing ran)"
+                if math.isnan(report.collisions_per_second)
+                else report.collisions_per_second,
+                "1/s",
+            ),
             ("wall time", report.wall_seconds, "s"),
             ("failed replicas", len(report.failures), ""),
         ]
@@ -124,8 +135,9 @@ def point_summaries(sweep: Any, merged: Any) -> list[dict[str, Any]]:
         The sweep.
     merged : xarray.Dataset
         Its :func:`drivengas.sweep.merge_sweep` Dataset: each value is the mean
-        over the finished replicas, its error the replicas' scatter / sqrt(R)
-        (R >= 2), else the one replica's block-averaged error.
+        over the finished replicas, its error the larger of the replicas'
+        scatter / sqrt(R) and their propagated errors (R >= 2), else the one
+        replica's block-averaged error.
 
     Returns
     -------
@@ -164,15 +176,15 @@ def _print_points(points: list[dict[str, Any]]) -> None:
     ``*``, explained under the table (a column would not fit 80 characters).
     """
     from rich import box
-    from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
     from drivengas.analysis.statistics import few_intervals_note
 
     table = Table(
-        title="per state point: mean over the R replicas +- their scatter / sqrt(R) "
-        "(R = 1: its block error); T_s in T_MF, (F_B - F_A)/2 along A->B in T_MF/R",
+        title="per state point: mean over the R replicas +- the larger of their scatter / "
+        "sqrt(R) and their errors propagated (R = 1: its block error); T_s in T_MF, "
+        "(F_B - F_A)/2 along A->B in T_MF/R",
         # no column rules, one space between columns: the numbers fit 80 characters
         box=box.SIMPLE_HEAD,
         collapse_padding=True,
@@ -194,7 +206,7 @@ def _print_points(points: list[dict[str, Any]]) -> None:
         if note and any("+-" in cell for cell in cells):
             footnotes.append(f"* {where}: {note.strip('()')}")
         table.add_row(*(Text(cell) for cell in cells))  # grid values are not markup
-    console = Console()
+    console = table_console()
     console.print(table)
     for line in footnotes:
         console.print(Text(line), soft_wrap=True)

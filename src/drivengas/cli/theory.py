@@ -22,15 +22,19 @@ from drivengas.cli.common import (
     RadiusOption,
     StructureOption,
     UsageError,
+    check_length,
+    check_out_dir,
     check_range,
     check_shape,
     check_state,
     check_structure,
     dump_json,
+    parse_integer,
+    parse_number,
     print_table,
     user_errors,
 )
-from drivengas.geometry import SHAPES
+from drivengas.geometry import SHAPES, SHAPES_3D
 from drivengas.theory.force import (
     REFERENCE_ALPHA,
     REFERENCE_BOX,
@@ -43,11 +47,12 @@ DimensionsOption = Annotated[
     int,
     typer.Option(
         "--dimensions",
+        parser=parse_integer,
         help="Spatial dimension: 2 (disks and ellipses, the paper's) or 3 (spheres in a "
         "cube; --phi is then the volume fraction).",
     ),
 ]
-SHAPE_CHOICES = f"[{'|'.join(SHAPES)}]|sphere"
+SHAPE_CHOICES = f"[{'|'.join((*SHAPES, *SHAPES_3D))}]"
 TheoryShapeOption = Annotated[
     str | None,
     typer.Option(
@@ -82,23 +87,32 @@ def theory_force(
     intruder_radius: RadiusOption = REFERENCE_INTRUDER_RADIUS,
     shape: TheoryShapeOption = None,
     a: Annotated[
-        float | None, typer.Option("--a", help="Ellipse semi-major axis [R] (default 10).")
+        float | None,
+        typer.Option("--a", parser=parse_number, help="Ellipse semi-major axis [R] (default 10)."),
     ] = None,
     b: Annotated[
-        float | None, typer.Option("--b", help="Ellipse semi-minor axis [R] (default 5).")
+        float | None,
+        typer.Option("--b", parser=parse_number, help="Ellipse semi-minor axis [R] (default 5)."),
     ] = None,
     theta_a: Annotated[
-        float, typer.Option(help="Orientation of A's major axis from x [degrees].")
-    ] = 0.0,
+        float | None,
+        typer.Option(
+            parser=parse_number, help="Orientation of A's major axis from x [degrees] (default 0)."
+        ),
+    ] = None,
     theta_b: Annotated[
-        float, typer.Option(help="Orientation of B's major axis from x [degrees].")
-    ] = 0.0,
+        float | None,
+        typer.Option(
+            parser=parse_number, help="Orientation of B's major axis from x [degrees] (default 0)."
+        ),
+    ] = None,
     structure: StructureOption = "nonequilibrium",
     noise: Annotated[
         float | None,
         typer.Option(
+            parser=parse_number,
             help="Noise strength Gamma [m^(1/2) E^(3/2)/R] in your energy unit E; "
-            "sets t_mf. Default: the Gamma for which T_MF = 1."
+            "sets t_mf. Default: the Gamma for which T_MF = 1.",
         ),
     ] = None,
     collisional_noise: CollisionalNoiseOption = False,
@@ -108,27 +122,26 @@ def theory_force(
     """Force on intruder B of the pair A-B (positive = repulsive), in T_MF/R."""
     with user_errors():
         check_dimensions(dimensions)
-        shape, a, b = _checked_shape(shape, dimensions, a, b)
+        shape, a, b, theta_a, theta_b = _checked_shape(shape, dimensions, a, b, theta_a, theta_b)
         if dimensions == 2:
             check_state(phi, alpha)
         else:
             _check_phi_3d(phi)
             check_range("--alpha", alpha, 0.0, 1.0, False, True)
         check_structure(structure)
-        if not (math.isfinite(box) and box > 0):
-            raise UsageError(f"--box = {box:g} must be a positive length (in R)")
+        check_length("--box", box)
         if shape == "ellipse":
             assert a is not None and b is not None  # defaults set by _checked_shape
-            if not b > 0:
-                raise UsageError(f"--b = {b:g} must be > 0 (in R)")
+            check_length("--b", b)
+            check_length("--a", a)
             if not a >= b:
                 raise UsageError(f"--a = {a:g} must be >= --b = {b:g} (a is the semi-major axis)")
-        elif not intruder_radius > 0:
-            raise UsageError(f"--intruder-radius = {intruder_radius:g} must be > 0 (in R)")
-        if not distance > 0:
-            raise UsageError(f"--distance = {distance:g} must be > 0 (in R)")
-        if noise is not None and not noise > 0:
-            raise UsageError(f"--noise = {noise:g} must be > 0")
+        else:
+            check_length("--intruder-radius", intruder_radius)
+        check_length("--distance", distance)
+        if noise is not None:
+            check_length("--noise", noise, "strength (in m^(1/2) E^(3/2)/R)")
+        note_first_compilation(dimensions)
         if dimensions == 2:
             result = _force_result(
                 phi, alpha, box, distance, intruder_radius, shape, a, b, theta_a, theta_b,
@@ -159,13 +172,36 @@ def theory_force(
     print_table(title, _force_rows(result, noise))
 
 
-def _checked_shape(
-    shape: str | None, dimensions: int, a: float | None, b: float | None
-) -> tuple[str, float | None, float | None]:
-    """The intruder shape of ``theory force`` (its default in ``dimensions``), with a and b.
+def note_first_compilation(dimensions: int) -> None:
+    """Say on stderr that the theory's kernels compile now, if this machine has not compiled them.
 
-    An ellipse's a and b default to 10 R and 5 R; a disk's or a sphere's
-    are None and must not be given.
+    The first force after an installation compiles them (about half a minute
+    for disks, 20 s more for spheres); later calls load them from numba's
+    cache in a fraction of a second.
+    """
+    from drivengas.theory._kernels._jit import compiled_before
+
+    surface = "surface" if dimensions == 2 else "surface_3d"
+    if not compiled_before("numeric", "pressure", "structure", surface):
+        typer.echo(
+            "drivengas theory: compiling the theory's kernels for this machine, once "
+            "(about half a minute)",
+            err=True,
+        )
+
+
+def _checked_shape(
+    shape: str | None,
+    dimensions: int,
+    a: float | None,
+    b: float | None,
+    theta_a: float | None,
+    theta_b: float | None,
+) -> tuple[str, float | None, float | None, float, float]:
+    """The intruder shape of ``theory force`` (its default in ``dimensions``), a, b and the angles.
+
+    An ellipse's a and b default to 10 R and 5 R, its angles to 0 degrees;
+    a disk or a sphere has none of them, and they must not be given.
     """
     if dimensions == 2:
         if shape == "sphere":
@@ -185,8 +221,15 @@ def _checked_shape(
     if shape != "ellipse":
         if a is not None or b is not None:
             raise UsageError("--a and --b apply to --shape ellipse only")
-        return shape, None, None
-    return shape, 10.0 if a is None else a, 5.0 if b is None else b
+        if theta_a is not None or theta_b is not None:
+            raise UsageError("--theta-a and --theta-b apply to --shape ellipse only")
+        return shape, None, None, 0.0, 0.0
+    angles = []
+    for option, theta in (("--theta-a", theta_a), ("--theta-b", theta_b)):
+        if theta is not None and not math.isfinite(theta):
+            raise UsageError(f"{option} = {theta:g} must be a finite angle (in degrees)")
+        angles.append(0.0 if theta is None else theta)
+    return shape, 10.0 if a is None else a, 5.0 if b is None else b, angles[0], angles[1]
 
 
 def _force_rows(result: dict[str, Any], noise: float | None) -> list[tuple[str, Any, str]]:
@@ -471,12 +514,9 @@ def theory_transition(
         check_dimensions(dimensions)
         check_range("--alpha", alpha, 0.0, 1.0, False, True)
         check_structure(structure)
-        if not (math.isfinite(box) and box > 0):
-            raise UsageError(f"--box = {box:g} must be a positive length (in R)")
-        if not distance > 0:
-            raise UsageError(f"--distance = {distance:g} must be > 0 (in R)")
-        if not intruder_radius > 0:
-            raise UsageError(f"--intruder-radius = {intruder_radius:g} must be > 0 (in R)")
+        check_length("--box", box)
+        check_length("--distance", distance)
+        check_length("--intruder-radius", intruder_radius)
         if dimensions == 2:
             the_box = Box.square(box)
             layout: Any = pair_layout(distance, the_box, radius=intruder_radius)
@@ -485,6 +525,7 @@ def theory_transition(
             _check_sphere_pair(distance, intruder_radius, box)
             the_box = Box.cube(box)
             layout = sphere_pair(distance, the_box, intruder_radius)
+        note_first_compilation(dimensions)
         start = time.perf_counter()
         roots = transition_densities(
             alpha, distance, structure, the_box, layout,  # type: ignore[arg-type]
@@ -609,8 +650,7 @@ def theory_figures(
                 f"--only = {unknown[0]!r} is not one of {', '.join(table)}"
                 + ("" if dimensions == 2 else " (the figures of --dimensions 3)")
             )
-        if out.exists() and not out.is_dir():
-            raise UsageError(f"--out = {str(out)!r} exists and is not a directory")
+        check_out_dir(out)
         existing = [
             f"{name}.{ext}"
             for name in names
@@ -622,6 +662,7 @@ def theory_figures(
                 f"--out = {str(out)!r} already holds {', '.join(existing)}: "
                 "pass --overwrite to replace them, or choose another --out"
             )
+    note_first_compilation(dimensions)
     written = []
     with _progress(len(names)) as advance:
         for name in names:

@@ -347,13 +347,17 @@ def check_memory(config: Config, available: int | None = None) -> int:
             "run.structure_k_max avoids it)",
             "particles": "the particles (system.n_particles)",
             "cells": "the cell lists (system.box)",
-            "structure": "the S(k) modes (run.structure_k_max, system.box)",
+            "structure": "the S(k) modes and samples (run.structure_k_max, system.box, "
+            "run.structure_every, run.sample_every)",
             "maps": "the density and temperature maps (system.box)",
             "series": "the per-step series (run.sample_every)",
             "checkpoint": "writing a checkpoint (a copy of the state and the observables)",
         }
         largest = max(hints, key=part.__getitem__)
         hint = hints[largest]
+        if largest == "checkpoint":  # a copy of the rest: name what makes it large
+            others = [key for key in hints if key not in ("checkpoint", "sample")]
+            hint += f", most of it {hints[max(others, key=part.__getitem__)]}"
         raise MemoryLimitError(
             f"the run needs about {estimate / GB:.3g} GB of memory, more than the "
             f"{available / GB:.3g} GB available; the largest part is {hint}"

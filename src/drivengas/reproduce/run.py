@@ -256,6 +256,13 @@ def _verdict(
             + "; ".join(f"{apart(r)}, {fit(r)}" for r in told)
             + f" (`{best}`: {fit(best)})."
         )
+    if s["p_value"] < 0.01:  # undecided between readings that all miss the data
+        also = "".join(f"; `{r}` {fit(r)}" for r in others)
+        parts.insert(
+            0,
+            "No reading is consistent with the simulation at p > 0.01: the closest, "
+            f"`{best}`, has {fit(best)} over {s['points']} state points{also}.",
+        )
     return " ".join(parts)
 
 

@@ -89,21 +89,29 @@ def mean_and_error(series: np.ndarray) -> tuple[float | None, float | None]:
     return stats.mean, stats.error
 
 
-def force_convention(n_intruders: int) -> str:
+def force_convention(n_intruders: int, dimensions: int = 2) -> str:
     """The ``force_convention`` attribute of a result with ``n_intruders`` intruders."""
     frame = (
         "variable force and summary intruder_forces: the force on each intruder, "
-        "components along the box's x and y axes, in T_MF/R"
+        f"components along the box's {'x and y' if dimensions == 2 else 'x, y and z'} axes, "
+        "in T_MF/R"
     )
     if n_intruders == 0:
         return "no intruders: no forces"
     if n_intruders == 2:
-        return (
-            "force_x, force_y: force on B along A->B (minimum image; the x-axis of the "
-            "pair) and across it (the y-axis of the pair), positive force_x: repulsive; "
-            "force_antisymmetric: (F_B - F_A)/2 along A->B; " + frame
+        across = (
+            "force_y: across it (the y-axis of the pair)"
+            if dimensions == 2
+            else "force_y, force_z: across it (the pair's y-axis, z x (A->B) normalised, or "
+            "x x (A->B) if A->B lies along z, and z-axis, completing a right-handed frame)"
         )
-    return f"{frame} (force_x, force_y, force_antisymmetric need exactly two intruders)"
+        return (
+            "force_x: force on B along A->B (minimum image; the x-axis of the pair), "
+            f"positive: repulsive; {across}; force_antisymmetric: (F_B - F_A)/2 along A->B; "
+            + frame
+        )
+    names = "force_x, force_y" + ("" if dimensions == 2 else ", force_z")
+    return f"{frame} ({names}, force_antisymmetric need exactly two intruders)"
 
 
 class IntruderForces(Observable):
@@ -303,7 +311,9 @@ class IntruderForces(Observable):
                     "round-off)",
                 },
             )
-        attrs: dict[str, Any] = {"force_convention": force_convention(self.n_intruders)}
+        attrs: dict[str, Any] = {
+            "force_convention": force_convention(self.n_intruders, config.dimensions)
+        }
         axes = pair_axes(config) if self.n_intruders == 2 else None
         if axes is not None:
             attrs["pair_axis"] = axes[0]  # the unit vector A -> B that force_x is along

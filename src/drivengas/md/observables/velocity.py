@@ -82,7 +82,16 @@ class VelocityDistribution(Observable):
                         "long_name": "distribution of c_x, c_y (and c_z in 3D) in units of "
                         "sqrt(T/m)",
                     },
-                )
+                ),
+                "velocity_counts": (
+                    "velocity",
+                    counts,
+                    {
+                        "units": "1",
+                        "long_name": "components counted in each bin of velocity_pdf (its "
+                        "error is velocity_pdf / sqrt(counts))",
+                    },
+                ),
             },
             coords={
                 "velocity": (

@@ -37,7 +37,29 @@ class TheoryKernelCache(SourcesCache):
     sources = Path(__file__).resolve().parent
 
 
+_cache_dirs: set[str] = set()
+"""Where numba keeps the kernels' cache (beside the sources, or NUMBA_CACHE_DIR's mirror)."""
+
+
 def jit(func: Any) -> Any:
     """``numba.njit`` with drivengas's fixed options; use as ``@jit``."""
     kernel = numba.njit(error_model="numpy", fastmath=False, nogil=True)(func)
-    return cached(kernel, TheoryKernelCache)
+    kernel = cached(kernel, TheoryKernelCache)
+    cache = getattr(kernel, "_cache", None)  # (none under NUMBA_DISABLE_JIT)
+    if cache is not None:
+        _cache_dirs.add(cache._cache_path)
+    return kernel
+
+
+def compiled_before(*modules: str) -> bool:
+    """Whether the kernels of ``modules`` (``"surface_3d"``) were compiled on this machine.
+
+    True when numba's cache holds an index of some kernel of each, so that
+    the commands can say, before a first call compiles for half a minute,
+    why it takes that long.  (An index whose sources have changed since
+    counts too: that recompilation is a developer's.)
+    """
+    return (
+        all(any(any(Path(d).glob(f"{module}.*.nbi")) for d in _cache_dirs) for module in modules)
+        or not _cache_dirs
+    )
