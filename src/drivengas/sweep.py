@@ -48,6 +48,7 @@ import hashlib
 import itertools
 import math
 import os
+import signal
 import time
 import tomllib
 import uuid
@@ -803,6 +804,29 @@ def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset
 
 
 @contextmanager
+def _workers_ignore_interrupts() -> Iterator[None]:
+    """Start processes that ignore SIGINT: Ctrl-C is the parent's to handle.
+
+    A terminal sends Ctrl-C's SIGINT to every process of the foreground group,
+    the local cluster's workers too, and each would die printing a traceback while
+    the parent checkpoints and closes the cluster.  A signal ignored when a
+    process is spawned stays ignored in it (Python installs its own SIGINT
+    handler only where SIGINT is not ignored), so the workers are started with
+    SIGINT ignored and the parent's handler is put back at once.  Outside the
+    main thread, where no handler can be set, nothing changes.
+    """
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
 def dask_client(
     scheduler: str | None = None,
     workers: int | None = None,
@@ -851,7 +875,7 @@ def dask_client(
         cluster.scale(jobs=workers or 1)
     else:
         n = workers or len(os.sched_getaffinity(0))
-        with dask.config.set(WORKER_DASK_CONFIG):
+        with dask.config.set(WORKER_DASK_CONFIG), _workers_ignore_interrupts():
             cluster = LocalCluster(
                 n_workers=n,
                 threads_per_worker=1,

@@ -349,3 +349,13 @@ def test_cli_on_slurm_through_dask_jobqueue(clean_run, sweep_file, tmp_path, mon
     assert "#SBATCH -p test" in script and "#SBATCH -t 00:10:00" in script
     assert "export OPENBLAS_NUM_THREADS=1" in script  # the workers' environment
     assert (bin_dir / "cancelled").read_text().split() == ["101"]  # the job is ended
+
+
+def test_local_workers_leave_ctrl_c_to_the_parent():
+    """The local cluster's workers ignore SIGINT (no traceback each); the parent keeps its own."""
+    import signal
+
+    before = signal.getsignal(signal.SIGINT)
+    with dask_client(workers=1) as c:  # (the dashboard on a free port)
+        assert signal.getsignal(signal.SIGINT) is before
+        assert c.submit(signal.getsignal, signal.SIGINT, pure=False).result() == signal.SIG_IGN
