@@ -384,6 +384,11 @@ class Config:
         """The same as :attr:`phi_box` (the name of the configuration key ``system.phi``)."""
         return self.phi_box
 
+    @property
+    def intervals(self) -> int:
+        """Whole intervals of ``run.interval`` in ``run.collisions_per_particle`` (measured)."""
+        return int(self.collisions_per_particle // self.interval)
+
     def geometry(self) -> tuple[Any, Any]:
         """(Box, tuple of intruder shapes) of :mod:`drivengas.geometry`."""
         return Box(*self.box), tuple(spec.to_geometry() for spec in self.intruders)
@@ -485,9 +490,10 @@ def _parse_box(key: Key, value: Any, dimensions: int) -> tuple[float, ...]:
         raise ConfigError(
             f"{key.path} = {value!r} must be L or [Lx, Ly, Lz] (in R) for system.dimensions = 3"
         )
-    if not isinstance(value, list | tuple):
-        return tuple(_check_number(key, s) for s in sides)
-    return tuple(_check_number(key, s, f"{key.path}[{i}]") for i, s in enumerate(sides))
+    indexed = isinstance(value, list | tuple)  # a side of a list is named by its index
+    return tuple(
+        _check_number(key, s, f"{key.path}[{i}]" if indexed else None) for i, s in enumerate(sides)
+    )
 
 
 _INTRUDER_FIELDS = {
@@ -498,19 +504,17 @@ _INTRUDER_FIELDS = {
 _POSITIVE = Key("", "float", None, "R", "", 0.0, None, closed_low=False)
 _ANY = Key("", "float", None, "R", "")
 _ANGLE = Key("", "float", None, "degrees", "")
+_INTRUDERS_FORM = "one per intruder ([[intruders]] in a file, intruders=[{...}] with --set)"
 
 
 def _parse_intruders(value: Any, dimensions: int = 2) -> tuple[IntruderSpec, ...]:
     if isinstance(value, Mapping):
         raise ConfigError(
-            f"intruders = {value!r} is one table: intruders are an array of tables, one per "
-            "intruder ([[intruders]] in a file, intruders=[{...}] with --set)"
+            f"intruders = {value!r} is one table: intruders are an array of tables, "
+            + _INTRUDERS_FORM
         )
     if not isinstance(value, list | tuple):
-        raise ConfigError(
-            f"intruders = {value!r} must be an array of tables, one per intruder "
-            "([[intruders]] in a file, intruders=[{...}] with --set)"
-        )
+        raise ConfigError(f"intruders = {value!r} must be an array of tables, {_INTRUDERS_FORM}")
     allowed = shapes_for(dimensions)
     specs = []
     for i, table in enumerate(value):

@@ -403,6 +403,11 @@ def sonine_component(u: np.ndarray) -> np.ndarray:
     return u**4 / 8.0 - 0.75 * u**2 + 0.375
 
 
+def _unit_gaussian(u: np.ndarray) -> np.ndarray:
+    """The density of a component of unit variance, exp(-u^2/2) / sqrt(2 pi)."""
+    return np.exp(-0.5 * u**2) / math.sqrt(2.0 * math.pi)
+
+
 def plot_velocity_distribution(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
     """The distribution of a velocity component against the Gaussian, on a log scale.
 
@@ -413,7 +418,7 @@ def plot_velocity_distribution(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
     ax = _axes(ax)
     u = ds["velocity"].values
     pdf = ds["velocity_pdf"].values
-    gauss = np.exp(-0.5 * u**2) / math.sqrt(2.0 * math.pi)
+    gauss = _unit_gaussian(u)
     seen = pdf > 0
     ax.semilogy(u[seen], pdf[seen], "o", ms=2.5, color="tab:blue", label="measured")
     ax.semilogy(u, gauss, "k--", lw=0.9, label="Gaussian")
@@ -439,7 +444,7 @@ def plot_velocity_deviation(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
     u = ds["velocity"].values
     pdf = ds["velocity_pdf"].values
     counts = ds["velocity_counts"].values
-    gauss = np.exp(-0.5 * u**2) / math.sqrt(2.0 * math.pi)
+    gauss = _unit_gaussian(u)
     keep = counts >= 400
     ratio = pdf[keep] / gauss[keep]
     ax.errorbar(u[keep], ratio - 1.0, yerr=ratio / np.sqrt(counts[keep]), fmt="o", ms=2.5,

@@ -313,21 +313,21 @@ def combine_replicas(
     with_error = np.isfinite(x) & np.isfinite(sigma)
     ok = with_error if error == "propagated" else np.isfinite(x)
     n = ok.sum(axis=-1)
+    checked = with_error.sum(axis=-1)  # the replicas with an error
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(n > 0, np.where(ok, x, 0.0).sum(axis=-1) / np.maximum(n, 1), np.nan)
+        propagated = np.where(
+            checked > 0, np.sqrt(np.where(with_error, sigma**2, 0.0).sum(axis=-1)) / checked, np.nan
+        )
         if error == "propagated":
-            err = np.sqrt(np.where(ok, sigma**2, 0.0).sum(axis=-1)) / n
-            err = np.where(n > 0, err, np.nan)
+            err = propagated
         else:
             dev = np.where(ok, x - mean[..., None], 0.0)
             scatter = np.sqrt((dev**2).sum(axis=-1) / np.maximum(n - 1, 1) / n)
             single = np.where(ok, sigma, 0.0).sum(axis=-1)
             err = np.where(n >= 2, scatter, np.where(n == 1, single, np.nan))
-            if error == "larger":
-                n_err = with_error.sum(axis=-1)
-                propagated = np.sqrt(np.where(with_error, sigma**2, 0.0).sum(axis=-1)) / n_err
-                err = np.where(n_err > 0, np.fmax(err, propagated), err)
-        checked = with_error.sum(axis=-1)
+            if error == "larger":  # (fmax: the scatter alone where no replica has an error)
+                err = np.fmax(err, propagated)
         checked_mean = np.where(with_error, x, 0.0).sum(axis=-1) / checked
         pulls = np.where(with_error, (x - checked_mean[..., None]) / sigma, 0.0)
         chi2 = np.where(checked >= 2, (pulls**2).sum(axis=-1), np.nan)

@@ -141,9 +141,9 @@ def simulate(
             done, total = checkpoint_status(config, out, trust_legacy_checkpoint)
             if done == total and (out / RESULT_NAME).exists():
                 kept = next(n for n in names if (out / n).exists())
-                intervals = int(config.collisions_per_particle // config.interval)
                 typer.echo(
-                    f"Nothing to add: {str(out)!r} holds a finished run with all {intervals} "
+                    f"Nothing to add: {str(out)!r} holds a finished run with all "
+                    f"{config.intervals} "
                     f"intervals of run.interval = {config.interval:g} that "
                     f"run.collisions_per_particle = {config.collisions_per_particle:g} asks "
                     f"for; {RESULT_NAME}, {RESULT_FIGURE} and {kept} are unchanged "
@@ -158,7 +158,7 @@ def simulate(
         # left beside results it does not belong to
         for name in existing:
             (out / name).unlink()
-    intervals = int(config.collisions_per_particle // config.interval)
+    intervals = config.intervals
     measured = intervals * config.interval
     if measured != config.collisions_per_particle:
         typer.echo(

@@ -122,8 +122,7 @@ def _steps(config: Config) -> tuple[int, int, int]:
     """(equilibration steps, measured steps, measured intervals) as the run loop counts them."""
     equilibration = round(config.equilibration / config.sample_every)
     per_interval = max(1, round(config.interval / config.sample_every))
-    intervals = int(config.collisions_per_particle // config.interval)
-    return equilibration, intervals * per_interval, intervals
+    return equilibration, config.intervals * per_interval, config.intervals
 
 
 HELD = ("particles", "queue", "cells", "series", "structure", "maps")

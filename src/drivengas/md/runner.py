@@ -243,8 +243,7 @@ def run_steps(config: Config) -> tuple[int, int, int, int]:
     per_step = max(1, round(config.sample_every * config.n_particles / 2))
     equilibration = round(config.equilibration / config.sample_every)
     per_interval = max(1, round(config.interval / config.sample_every))
-    intervals = int(config.collisions_per_particle // config.interval)
-    return per_step, equilibration, per_interval, intervals * per_interval
+    return per_step, equilibration, per_interval, config.intervals * per_interval
 
 
 def run_context(config: Config) -> RunContext:
