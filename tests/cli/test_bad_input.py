@@ -12,7 +12,7 @@ from drivengas.config import ConfigError, load_config
 from drivengas.md.memory import check_memory
 
 runner = CliRunner()
-TINY = [  # a run of a few seconds, with a trajectory
+TINY = [  # a run of a few seconds (tests add run.snapshot_every for a trajectory)
     "system.n_particles=100",
     "system.box=30.0",
     "intruders=[]",
