@@ -121,6 +121,22 @@ def test_every_key_is_documented():
         assert key.unit is not None
 
 
+def test_keys_show_their_defaults_in_both_dimensions_and_what_is_allowed():
+    """``drivengas config`` and the reference table share one text of each default and range."""
+    keys = {key.path: key for key in C.KEYS}
+    assert keys["system.box"].default_text() == "200.0 (3D: 40.0)"
+    assert keys["intruders"].default_text().endswith("(3D: none)")
+    assert "disk of radius 10.0 at (85.0, 100.0)" in keys["intruders"].default_text()
+    assert keys["run.structure_every"].default_text() == "10 (3D: 0)"
+    assert keys["system.phi"].default_text() == "unset"
+    assert keys["bath.remove_mean_kick"].allowed_text() == "true, false"
+    assert keys["intruders"].allowed_text().startswith("an array of tables")
+    assert keys["run.seed"].allowed_text() == "[0, 2^63 - 1]"
+    text = C.describe_keys()
+    assert "a finite number" not in text  # every key has a range or a kind of its own
+    assert "default 200.0 (3D: 40.0)  allowed (0, inf)" in text
+
+
 def test_config_of_result_reads_the_stored_toml():
     config = C.load_config(assignments=["system.alpha=0.9", "intruders=[]"])
     assert C.config_of_result({"config_toml": config.to_toml()}) == config

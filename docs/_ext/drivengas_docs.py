@@ -34,52 +34,9 @@ _KIND = {
     "float": "number",
     "bool": "boolean",
     "str": "string",
-    "box": "number or [Lx, Ly]",
+    "box": "number, [Lx, Ly] or [Lx, Ly, Lz]",
     "intruders": "array of tables",
 }
-
-
-def _number(value: Any) -> str:
-    if isinstance(value, float) and value.is_integer():
-        return f"{value:.1f}"
-    return f"{value:g}" if isinstance(value, float) else str(value)
-
-
-def _intruder_text(table: Any) -> str:
-    shape = table.get("shape", "?")
-    where = f"({_number(table.get('x'))}, {_number(table.get('y'))})"
-    if shape == "disk":
-        return f"disk of radius {_number(table.get('radius'))} at {where}"
-    return (
-        f"ellipse a = {_number(table.get('a'))}, b = {_number(table.get('b'))}, "
-        f"theta = {_number(table.get('theta', 0.0))} at {where}"
-    )
-
-
-def default_text(key: Any) -> str:
-    """The default of one key as the table shows it."""
-    if key.follows:
-        return f"follows {key.follows}"
-    if key.default is None:
-        return "unset"
-    if key.kind == "intruders":
-        if not key.default:
-            return "none"
-        return "; ".join(_intruder_text(t) for t in key.default)
-    if key.kind == "bool":
-        return "true" if key.default else "false"
-    if key.kind == "str":
-        return f'"{key.default}"'
-    return _number(key.default)
-
-
-def range_text(key: Any) -> str:
-    """The allowed values of one key as the table shows them."""
-    if key.kind == "bool":
-        return "true, false"
-    if key.kind == "intruders":
-        return "see meaning"
-    return key.range_text()
 
 
 def _table(header: list[str], rows: list[list[str]], widths: list[int]) -> nodes.table:
@@ -118,8 +75,8 @@ class ConfigKeys(Directive):
                 key.path,
                 _KIND.get(key.kind, key.kind),
                 key.unit or "-",
-                default_text(key),
-                range_text(key),
+                key.default_text(),
+                key.allowed_text(),
                 key.doc,
             ]
             for key in config.KEYS

@@ -81,16 +81,70 @@ class Key:
         """``<alpha>``: the value a following key takes by default, in the TOML template."""
         return f"<{self.follow_rule or self.follows.rsplit('.', 1)[-1]}>"
 
+    def default_text(self) -> str:
+        """The default as ``drivengas config`` and the reference table show it, 3D's beside it."""
+        text = _value_text(self, self.default)
+        if self.default_3d is not None:
+            text += f" (3D: {_value_text(self, self.default_3d)})"
+        return text
+
+    def allowed_text(self) -> str:
+        """The allowed values as ``drivengas config`` and the reference table show them."""
+        if self.kind == "bool":
+            return "true, false"
+        if self.kind == "intruders":
+            return "an array of tables (see the meaning)"
+        if self.kind == "str" and not self.choices:
+            return "any text"
+        return self.range_text()
+
     def range_text(self) -> str:
         """The allowed range, as it appears in error messages."""
         if self.choices:
             return "one of " + ", ".join(self.choices)
         if self.low is None and self.high is None:
             return "(-inf, inf): a finite number"
-        lo = "-inf" if self.low is None else f"{self.low:g}"
-        hi = "inf" if self.high is None else f"{self.high:g}"
+        lo = "-inf" if self.low is None else _bound_text(self.low)
+        hi = "inf" if self.high is None else _bound_text(self.high)
         right = "]" if self.closed_high and self.high is not None else ")"
         return f"{'[' if self.closed_low and self.low is not None else '('}{lo}, {hi}{right}"
+
+
+def _bound_text(value: float) -> str:
+    # the seed's bound exactly, not rounded to 9.22337e+18
+    return "2^63 - 1" if value == 2**63 - 1 else f"{value:g}"
+
+
+def _number_text(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.1f}" if value.is_integer() else f"{value:g}"
+    return str(value)
+
+
+def _intruder_text(table: dict[str, Any]) -> str:
+    shape = table.get("shape", "?")
+    where = ", ".join(_number_text(table[axis]) for axis in ("x", "y", "z") if axis in table)
+    if shape == "ellipse":
+        return (
+            f"ellipse a = {_number_text(table.get('a'))}, b = {_number_text(table.get('b'))}, "
+            f"theta = {_number_text(table.get('theta', 0.0))} at ({where})"
+        )
+    return f"{shape} of radius {_number_text(table.get('radius'))} at ({where})"
+
+
+def _value_text(key: Key, value: Any) -> str:
+    """One default value of ``key`` as the tables show it."""
+    if key.follows:
+        return f"follows {key.follows}"
+    if value is None:
+        return "unset"
+    if key.kind == "intruders":
+        return "; ".join(_intruder_text(t) for t in value) if value else "none"
+    if key.kind == "bool":
+        return "true" if value else "false"
+    if key.kind == "str":
+        return f'"{value}"'
+    return _number_text(value)
 
 
 REFERENCE_INTRUDERS: tuple[dict[str, Any], ...] = reference.intruders()
@@ -110,7 +164,15 @@ KEYS: tuple[Key, ...] = (
         2,
         3,
     ),
-    Key("system.n_particles", "int", reference.N_PARTICLES, "1", "number of gas disks N", 1, 10**8),
+    Key(
+        "system.n_particles",
+        "int",
+        reference.N_PARTICLES,
+        "1",
+        "number of gas disks (spheres) N",
+        1,
+        10**8,
+    ),
     Key(
         "system.phi",
         "float",
@@ -210,9 +272,9 @@ KEYS: tuple[Key, ...] = (
         "float",
         3000.0,
         "collisions per particle",
-        "length of the measured run, after equilibration (one collision per particle "
-        "is 2 disk-disk collisions / N); whole intervals are run; --resume with a larger "
-        "value extends a run",
+        "length of the measured run, after equilibration (collisions per particle = 2 x "
+        "gas-gas collisions / N: one per particle is N/2 collisions); whole intervals are run; "
+        "--resume with a larger value extends a run",
         0.0,
         None,
         closed_low=False,
@@ -812,7 +874,8 @@ def config_of_result(attrs: Mapping[str, Any]) -> Config:
 
 TEMPLATE_HEADER = (
     "# drivengas simulate configuration (`drivengas config` explains every key).\n"
-    "# A key written as a comment follows the key in its placeholder: set it to fix it.\n"
+    "# A key written as a comment keeps its default, or follows the key in its placeholder:\n"
+    "# set it to fix it.\n"
 )
 
 
@@ -836,8 +899,10 @@ def template_toml(config: Config | None = None) -> str:
     As :meth:`Config.to_toml`, except that a key declared to follow another
     (:attr:`Key.follows`) and at the value it follows is written as a
     comment, ``# alpha_wall = <alpha>``: read back, it still follows, so
-    that editing ``alpha`` alone moves ``alpha_wall`` too.  Reads back to
-    an equal Config.
+    that editing ``alpha`` alone moves ``alpha_wall`` too.  A key that
+    :meth:`Config.to_toml` leaves out at its default (``dimensions``,
+    ``snapshot_every``) is written as a comment with that default, so that
+    the template names every key.  Reads back to an equal Config.
     """
     config = load_config() if config is None else config
     data = config.to_dict()
@@ -854,6 +919,8 @@ def template_toml(config: Config | None = None) -> str:
                 lines.append(f"# {name} = {key.placeholder()}  (follows {key.follows} unless set)")
             elif name in data[section]:
                 lines.append(tomli_w.dumps({name: data[section][name]}).strip())
+            elif key.default is not None:  # left out of to_toml at its default: shown, as a comment
+                lines.append(f"# {tomli_w.dumps({name: key.default}).strip()}  (the default)")
         parts.append("\n".join(lines) + "\n")
     for table in data["intruders"]:
         parts.append("[[intruders]]\n" + tomli_w.dumps(table))
@@ -864,15 +931,8 @@ def describe_keys(wrap: Callable[[str], str] = str) -> str:
     """A plain-text table of every key with its unit, default, range and meaning."""
     lines = []
     for key in KEYS:
-        default = "(see doc)" if key.default is None else key.default
-        if key.follows:
-            default = f"follows {key.follows}"
-        if key.path == "intruders":
-            default = "two disks of radius 10 at (85, 100) and (115, 100)"
-        if key.default_3d is not None:
-            default = f"{default} (3D: {key.default_3d if key.default_3d != () else 'none'})"
         lines.append(
-            f"{key.path}  [{key.unit or '-'}]  default {default}  range {key.range_text()}\n"
-            f"    {wrap(key.doc)}"
+            f"{key.path}  [{key.unit or '-'}]  default {key.default_text()}  "
+            f"allowed {key.allowed_text()}\n    {wrap(key.doc)}"
         )
     return "\n".join(lines)

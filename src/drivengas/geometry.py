@@ -19,8 +19,8 @@ the set (r - c)^T Q (r - c) <= 1 with
     c2 = (b^2 sin^2 theta + a^2 cos^2 theta) / (a^2 b^2),
     c3 = (b^2 - a^2) sin theta cos theta / (a^2 b^2),
 
-the c1, c2, c3 of the paper's section VI (there for intruders A and B; c4, c5,
-c6 are those of B).
+the c1, c2, c3 of the paper's Eq. (28), in its section V (there for
+intruders A and B; c4, c5, c6 are those of B).
 """
 
 from __future__ import annotations
@@ -290,7 +290,7 @@ class Ellipse(_Conic):
 
     @property
     def quadratic_form(self) -> tuple[float, float, float]:
-        """(c1, c2, c3) of the paper's section VI."""
+        """(c1, c2, c3) of the paper's section V (Eq. (28))."""
         a2, b2 = self.a**2, self.b**2
         s, c = math.sin(self.theta), math.cos(self.theta)
         ab2 = a2 * b2

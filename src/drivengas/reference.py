@@ -1,7 +1,7 @@
 """The paper's reference state, declared once.
 
 Contract: the constants below are the state of Shaebani, Sarabadani & Wolf's
-simulations (Sec. V), in drivengas's units (lengths in the gas-disk radius
+simulations (Sec. IV), in drivengas's units (lengths in the gas-disk radius
 R): every default that means "the paper's state" (the theory commands'
 options, the configuration's defaults, the reproduction's set-up) reads them
 from here.
@@ -30,11 +30,11 @@ DISTANCE = 30.0
 """Centre-to-centre distance D_AB of the intruders [R], along x."""
 
 PAPER_F0 = 0.015
-"""The paper's F_0 [T_MF/R] (Sec. V B, Fig. 2c)."""
+"""The paper's F_0 [T_MF/R] (Sec. IV B, Fig. 2c)."""
 PAPER_SD = 0.612
-"""The paper's standard deviation of the per-interval force [T_MF/R] (Sec. V B)."""
+"""The paper's standard deviation of the per-interval force [T_MF/R] (Sec. IV B)."""
 PAPER_PHI_C = 0.57
-"""The paper's phi_c for alpha = 0.8 (Sec. IV and V B, "phi_c ~ 0.57")."""
+"""The paper's phi_c for alpha = 0.8 (Sec. III and IV B, "phi_c ~ 0.57")."""
 
 
 def intruders(distance: float = DISTANCE, radius: float = INTRUDER_RADIUS) -> tuple[dict, ...]:

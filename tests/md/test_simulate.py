@@ -66,6 +66,19 @@ def test_summary_and_file(small_run):
     assert s["a2_local"] == ds["a2_local"].values[0] and s["a2_local_cell"] == 10.0
 
 
+def test_every_number_in_the_result_file_has_units_and_every_error_a_name(small_run):
+    """outputs.md's promise: units on every numeric variable and coordinate, long_name on labels."""
+    out, _ = small_run
+    ds = io.read_dataset(out / "result.nc")
+    for name, var in ds.variables.items():
+        if var.dtype.kind in "fiu":
+            assert var.attrs.get("units"), name
+        else:
+            assert var.attrs.get("long_name"), name
+        if str(name).endswith("_err"):
+            assert var.attrs.get("long_name", "").startswith("standard error"), name
+
+
 def test_same_seed_same_bits(small_run, tmp_path):
     _, first = small_run
     again = run_simulation(load_config(assignments=SMALL), tmp_path)

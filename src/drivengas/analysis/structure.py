@@ -392,7 +392,11 @@ class StructureFactorAccumulator:
                 mean[f],
                 {"units": units[name], "long_name": f"connected S_{name}"},
             )
-            variables[f"S_{name}_err"] = ("k", error[f], {"units": units[name]})
+            variables[f"S_{name}_err"] = (
+                "k",
+                error[f],
+                {"units": units[name], "long_name": f"standard error of S_{name}"},
+            )
             variables[f"S_{name}_static"] = (
                 "k",
                 static[f],
@@ -402,7 +406,11 @@ class StructureFactorAccumulator:
             variables,
             coords={
                 "k": ("k", k_shell, {"units": "1/R", "long_name": "mean |k| of the shell"}),
-                "n_modes": ("k", self._count, {"long_name": "wave vectors in the shell"}),
+                "n_modes": (
+                    "k",
+                    self._count,
+                    {"units": "1", "long_name": "wave vectors in the shell"},
+                ),
             },
             attrs={
                 "n_samples": self.n_samples,

@@ -43,13 +43,27 @@ from drivengas.theory.force import (
     REFERENCE_PHI,
 )
 
+_DIMENSIONS_HELP = "Spatial dimension: 2 (disks and ellipses, the paper's) or 3 ({})."
 DimensionsOption = Annotated[
     int,
     typer.Option(
         "--dimensions",
         parser=parse_integer,
-        help="Spatial dimension: 2 (disks and ellipses, the paper's) or 3 (spheres in a "
-        "cube; --phi is then the volume fraction).",
+        help=_DIMENSIONS_HELP.format("spheres in a cube; --phi is then the volume fraction"),
+    ),
+]
+TransitionDimensionsOption = Annotated[
+    int,
+    typer.Option(
+        "--dimensions",
+        parser=parse_integer,
+        help=_DIMENSIONS_HELP.format("hard spheres in a cube; phi_c is then a volume fraction"),
+    ),
+]
+FiguresDimensionsOption = Annotated[
+    int,
+    typer.Option(
+        "--dimensions", parser=parse_integer, help=_DIMENSIONS_HELP.format("spheres in a cube")
     ),
 ]
 SHAPE_CHOICES = f"[{'|'.join((*SHAPES, *SHAPES_3D))}]"
@@ -216,7 +230,7 @@ def _checked_shape(
         if shape != "sphere":
             raise UsageError(
                 f"--shape = {shape!r} is not a shape of --dimensions 3: a 3D box holds spheres "
-                "only (spheroids, the 3D ellipses, do not exist yet)"
+                "only (spheroids, the 3D ellipses, are not supported)"
             )
     if shape != "ellipse":
         if a is not None or b is not None:
@@ -500,7 +514,7 @@ def theory_transition(
     box: BoxOption = REFERENCE_BOX,
     intruder_radius: RadiusOption = REFERENCE_INTRUDER_RADIUS,
     collisional_noise: CollisionalNoiseOption = False,
-    dimensions: DimensionsOption = 2,
+    dimensions: TransitionDimensionsOption = 2,
     as_json: JsonOption = False,
 ) -> None:
     """Area fraction phi_c where the force between two disks changes sign."""
@@ -628,7 +642,7 @@ def theory_figures(
         ),
     ] = None,
     collisional_noise: CollisionalNoiseOption = False,
-    dimensions: DimensionsOption = 2,
+    dimensions: FiguresDimensionsOption = 2,
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Replace figure files that --out already holds.")
     ] = False,

@@ -68,7 +68,7 @@ from drivengas.config import KEY_BY_PATH, config_from_mapping
 from drivengas.sweep import Sweep, sweep_from_mapping
 
 PAPER_INTERVALS = 10_000
-"""Intervals tau behind the paper's F_0 (its Sec. V B: "more than 10^4")."""
+"""Intervals tau behind the paper's F_0 (its Sec. IV B: "more than 10^4")."""
 EFFICIENCY = 0.9
 """Fraction of the calibrated rate (workers running side by side) a sweep is planned to reach.
 

@@ -83,7 +83,7 @@ packing_fraction = area_fraction
 
 
 def contact_value(phi: ArrayLike) -> np.ndarray:
-    """Pair correlation at contact chi(phi) = (1 - 7 phi/16) / (1 - phi)^2 (Henderson)."""
+    """Pair correlation at contact chi(phi) = (1 - 7 phi/16) / (1 - phi)^2 (Henderson) [1]."""
     phi = _phi(phi)
     return (1.0 - 7.0 * phi / 16.0) / (1.0 - phi) ** 2
 
@@ -105,7 +105,7 @@ def dlnf_dn(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
 
 
 def compressibility_factor(phi: ArrayLike) -> np.ndarray:
-    """Z = p / (n T) = (1 + phi^2 / 8) / (1 - phi)^2 (Henderson)."""
+    """Z = p / (n T) = (1 + phi^2 / 8) / (1 - phi)^2 (Henderson) [1]."""
     phi = _phi(phi)
     return (1.0 + phi * phi / 8.0) / (1.0 - phi) ** 2
 
@@ -286,7 +286,7 @@ def longitudinal_kinematic_viscosity(
 
 
 def gamma_loss(R: float = 1.0, m: float = 1.0) -> float:
-    """The constant gamma of ``Eq:EnergyLoss``: gamma = 2 sqrt(pi) R / sqrt(m).
+    """The constant gamma of ``Eq:EnergyLoss``: 2 sqrt(pi) R / sqrt(m) [length / mass^(1/2)].
 
     Derivation: a collision loses (1 - alpha^2) T on average, so the energy
     loss per particle is zeta T with zeta = (1 - alpha^2) omega / D; with
@@ -321,7 +321,7 @@ def t_mf(
 def noise_for_temperature(
     phi: ArrayLike, alpha: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
 ) -> np.ndarray:
-    """Noise strength Gamma whose mean-field steady temperature is ``T``.
+    """Noise strength Gamma [mass^2 length^2 / time^3] whose mean-field steady temperature is ``T``.
 
     Gamma = m zeta(T) T / 2 = m gamma (1 - alpha^2) f(n) T^{3/2} / D, the
     inverse of :func:`t_mf`.

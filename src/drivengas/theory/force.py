@@ -35,7 +35,7 @@ generalised to any number of disks and ellipses anywhere in the box:
   intruder's y-range, because for a convex body -oint p n_x ds equals that
   integral.  F_y likewise with the roles of x and y exchanged.  For two
   intruders on the x axis l_left, l_right are the paper's D_in, D_out
-  (``Eq:Din-Dout``, and x1..x4 of section VI for ellipses); where only one
+  (``Eq:Din-Dout``, and x1..x4 of section V for ellipses); where only one
   intruder covers a height both free lengths are L - (its chord) and that
   height does not contribute, which is the paper's restriction to
   [-y_max, y_max].
@@ -102,7 +102,7 @@ STRUCTURES: tuple[Structure, ...] = ("leading", "full", "nonequilibrium")
 
 
 def integrand_weights(coeffs: hydro.HydroCoefficients) -> tuple[float, float]:
-    """(g', T g'' / 2) of Enskog's g(n): G = g' S_nT + (T g'' / 2) S_nn (``Eq:PressureExp2``).
+    """(g', T g'' / 2) of Enskog's g(n): G = g' S_nT + (T g'' / 2) S_nn (``Eq:PressureExp3``).
 
     :func:`drivengas.theory.hydro.integrand_weights`, in either dimension.
     """

@@ -89,7 +89,7 @@ packing_fraction = volume_fraction
 
 
 def contact_value(phi: ArrayLike) -> np.ndarray:
-    """Pair correlation at contact chi(phi) = (1 - phi/2) / (1 - phi)^3 (Carnahan-Starling)."""
+    """Pair correlation at contact chi(phi) = (1 - phi/2) / (1 - phi)^3 (Carnahan-Starling) [1]."""
     phi = _phi(phi)
     return (1.0 - phi / 2.0) / (1.0 - phi) ** 3
 
@@ -111,7 +111,7 @@ def dlnf_dn(phi: ArrayLike, R: float = 1.0) -> np.ndarray:
 
 
 def compressibility_factor(phi: ArrayLike) -> np.ndarray:
-    """Z = p / (n T) = (1 + phi + phi^2 - phi^3) / (1 - phi)^3 (Carnahan-Starling)."""
+    """Z = p / (n T) = (1 + phi + phi^2 - phi^3) / (1 - phi)^3 (Carnahan-Starling) [1]."""
     phi = _phi(phi)
     return (1.0 + phi + phi * phi - phi**3) / (1.0 - phi) ** 3
 
@@ -562,7 +562,7 @@ def t_mf(
 def noise_for_temperature(
     phi: ArrayLike, alpha: ArrayLike, T: ArrayLike, R: float = 1.0, m: float = 1.0
 ) -> np.ndarray:
-    """Noise strength Gamma whose mean-field steady temperature is ``T``.
+    """Noise strength Gamma [mass^2 length^2 / time^3] whose mean-field steady temperature is ``T``.
 
     Gamma = m zeta(T) T / 2 = m gamma (1 - alpha^2) f(n) T^{3/2} / 3, the
     inverse of :func:`t_mf`.

@@ -19,7 +19,9 @@ every odd power of k in M comes with a factor i.  Choices and corrections
   and only then are ``Eq:SnnApp``/``Eq:SnTApp`` the k -> 0 limit of
   ``Eq:SnnFull``/``Eq:SnTFull``.
 * "eta", "eta_l" are kinematic viscosities nu = eta_s / rho and
-  nu_l = (eta_s + eta_b) / rho; "c" is the thermal conductivity kappa.
+  nu_l = (eta_s + eta_b) / rho in 2D, ((4/3) eta_s + eta_b) / rho in 3D
+  (2 (D - 1) / D eta_s + eta_b in D dimensions); "c" is the thermal
+  conductivity kappa.
 * ``Eq:SnnFull``/``Eq:SnTFull`` hold as printed, with the complex M_ij
   (:func:`closed_form_structure_factors`).
 * The temperature of the coefficients is the steady temperature of the
@@ -367,7 +369,7 @@ def structure_factors(k: ArrayLike, coeffs: HydroCoefficients) -> np.ndarray:
     -------
     numpy.ndarray
         Hermitian S(k), shape ``k.shape + (4, 4)``, complex, fields ordered
-        (n, T, v_l, v_t); S_nn [1/length^2], S_nT [energy], S_ll [velocity^2 length^2]
+        (n, T, v_l, v_t); S_nn [1/length^D], S_nT [energy], S_ll [velocity^2 length^D]
         (S as defined in ``Eq:StructDef``).
     """
     k = np.asarray(k, dtype=float)
@@ -486,12 +488,12 @@ def transverse_velocity_structure_factor(k: ArrayLike, coeffs: HydroCoefficients
 
 
 # --- the pressure-fluctuation integrand ------------------------------------------
-# G(k) = g'(n) S_nT(k) + (T g''(n) / 2) S_nn(k) (Eq:PressureExp2) and the constants
+# G(k) = g'(n) S_nT(k) + (T g''(n) / 2) S_nn(k) (Eq:PressureExp3) and the constants
 # of the force recipe (drivengas.theory.force), in either dimension.
 
 
 def integrand_weights(coeffs: HydroCoefficients) -> tuple[float, float]:
-    """(g', T g'' / 2) of the gas's g(n): G = g' S_nT + (T g'' / 2) S_nn (``Eq:PressureExp2``).
+    """(g', T g'' / 2) of the gas's g(n): G = g' S_nT + (T g'' / 2) S_nn (``Eq:PressureExp3``).
 
     g' is dimensionless, T g'' / 2 in [energy length^D]; g is Henderson's
     (2D) or Carnahan-Starling's (3D), :attr:`HydroCoefficients.eos`.

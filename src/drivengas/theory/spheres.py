@@ -8,7 +8,7 @@ The recipe is that of :mod:`drivengas.theory.force` carried to three
 dimensions (``docs/physics/three-dimensions-force.md`` derives each step):
 
 * The integrand is G(k) = g'(n) S_nT(k) + (1/2) T g''(n) S_nn(k) [energy]
-  (``Eq:PressureExp2``) with the hard-sphere g(n) and the 3D structure
+  (``Eq:PressureExp3``) with the hard-sphere g(n) and the 3D structure
   factors.
 
 * A surface point whose free length along x is ``l`` sees the modes with
@@ -241,7 +241,7 @@ class SpherePressure:
     def inner_integral(self, q: np.ndarray) -> np.ndarray:
         """H(q) = Integral_k_y0^k_max dk_y Integral_k_z0^k_max dk_z G(sqrt(q^2 + k_y^2 + k_z^2)).
 
-        [energy / R^2 x 1/R^2 ... = energy]; for ``leading`` the k_z integral
+        [energy / R^2: G is an energy, dk_y dk_z an inverse area]; for ``leading`` the k_z integral
         in closed form, (A / a) arctan((k_max - k_z0) a / (a^2 + k_max k_z0))
         with a = sqrt(q^2 + k_y^2), and k_y by Gauss-Legendre in ln k_y;
         otherwise a product rule in (ln k_y, ln k_z).
@@ -285,7 +285,7 @@ class SpherePressure:
         return table
 
     def q_integral(self, q: np.ndarray) -> np.ndarray:
-        """Q(q) [energy]; q clipped to [q_min, k_max], Q(k_max) = 0."""
+        """Q(q) [energy / R^3]; q clipped to [q_min, k_max], Q(k_max) = 0."""
         q = np.asarray(q, dtype=float)
         out = np.empty(q.size)
         _pressure.q_integrals(self.table, np.ascontiguousarray(q.ravel()), out)

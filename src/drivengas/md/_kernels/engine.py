@@ -416,8 +416,8 @@ def run_events(arrays, rng_words, target_pp, t_end):
                     hinting,
                 )
                 # at large N (cursor on) i's calendar link waits until j is
-                # predicted, its bucket hinted now: 1.08x at N = 10^6, while
-                # queue work moved earlier lost (docs/developer/engine.md).  The
+                # predicted, its bucket hinted now: 1.08x at N = 10^6, where
+                # moving queue work earlier is slower (docs/developer/engine.md).  The
                 # queue sees the same operations in the same order.
                 key_i = key
                 if hinting:

@@ -21,6 +21,7 @@ import xarray as xr
 
 from drivengas.analysis.velocity import peculiar_temperature
 from drivengas.config import Config
+from drivengas.geometry import label
 
 if TYPE_CHECKING:
     from drivengas.md.simulation import RunResult, Simulation
@@ -212,6 +213,15 @@ class Observable(ABC):
     def summary(self) -> dict[str, Any]:
         """Scalar results (:attr:`quantities`), each with ``name_err`` where it has an error."""
         return {}
+
+
+def intruder_coordinate(n_intruders: int) -> tuple[str, list[str], dict[str, str]]:
+    """The ``intruder`` coordinate (labels A, B, ...), the same in every observable that has it."""
+    return (
+        "intruder",
+        [label(i) for i in range(n_intruders)],
+        {"long_name": "intruder label (A, B, ...), in the order of the configuration"},
+    )
 
 
 def as_list(value: Any, name: str, owner: str, dtype: type = float) -> list[Any]:

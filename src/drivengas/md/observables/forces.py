@@ -32,8 +32,15 @@ import xarray as xr
 
 from drivengas.analysis.statistics import block_average, gaussian_fit
 from drivengas.config import Config
-from drivengas.geometry import label
-from drivengas.md.observables.base import Observable, Quantity, RunContext, Step, as_array, as_list
+from drivengas.md.observables.base import (
+    Observable,
+    Quantity,
+    RunContext,
+    Step,
+    as_array,
+    as_list,
+    intruder_coordinate,
+)
 from drivengas.md.observables.temperature import TIME_UNITS
 
 FORCE_UNITS = "T_MF/R"
@@ -254,8 +261,12 @@ class IntruderForces(Observable):
             # as for sample and sample_time: interval_end for readers of older results
             "interval": ("interval", interval_end, interval_attrs),
             "interval_end": ("interval", interval_end, interval_attrs),
-            "intruder": ("intruder", [label(i) for i in range(self.n_intruders)]),
-            "intruder_shape": ("intruder", [spec.shape for spec in config.intruders]),
+            "intruder": intruder_coordinate(self.n_intruders),
+            "intruder_shape": (
+                "intruder",
+                [spec.shape for spec in config.intruders],
+                {"long_name": "the intruder's shape"},
+            ),
             "intruder_x": (
                 "intruder",
                 np.array([spec.x for spec in config.intruders], dtype=float),

@@ -130,7 +130,11 @@ class LocalSonine(Observable):
         return xr.Dataset(
             {
                 "a2_local": ("cell_size", value, {"units": "1", "long_name": long_name}),
-                "a2_local_err": ("cell_size", error, {"units": "1"}),
+                "a2_local_err": (
+                    "cell_size",
+                    error,
+                    {"units": "1", "long_name": "standard error of a2_local"},
+                ),
             },
             coords={"cell_size": ("cell_size", np.array(sizes), {"units": "R"})},
         )

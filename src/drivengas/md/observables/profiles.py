@@ -59,8 +59,14 @@ import xarray as xr
 
 from drivengas.analysis.statistics import column_means, column_ratios
 from drivengas.analysis.structure import transverse_basis
-from drivengas.geometry import AnyIntruder, Box, Disk, Ellipse, Intruder, Sphere, label
-from drivengas.md.observables.base import Observable, RunContext, Step, as_array
+from drivengas.geometry import AnyIntruder, Box, Disk, Ellipse, Intruder, Sphere
+from drivengas.md.observables.base import (
+    Observable,
+    RunContext,
+    Step,
+    as_array,
+    intruder_coordinate,
+)
 
 CONTACT = 1.0
 """Closest distance [R] of a gas disk's centre from an intruder's surface."""
@@ -579,7 +585,7 @@ class IntruderProfiles(Observable):
                 "every intruder and periodic image"}),
         }  # fmt: skip
         coords: dict[str, Any] = {
-            "intruder": ("intruder", [label(i) for i in range(len(self.shapes))]),
+            "intruder": intruder_coordinate(len(self.shapes)),
             "surface_distance": ("surface_distance", centre, {"units": "R", "long_name":
                 f"distance of a gas {gas}'s centre from the intruder's surface (bin centre; "
                 "contact at 1 R)"}),

@@ -74,8 +74,8 @@ class StructureFactors(Observable):
             for name in sk.data_vars
         }
         coords = {
-            "k": ("k", sk["k"].values, {"units": "1/R"}),
-            "n_modes": ("k", sk["n_modes"].values),
+            "k": ("k", sk["k"].values, dict(sk["k"].attrs)),
+            "n_modes": ("k", sk["n_modes"].values, dict(sk["n_modes"].attrs)),
         }
         return xr.Dataset(data, coords=coords)
 

@@ -43,9 +43,14 @@ import xarray as xr
 
 from drivengas.analysis.statistics import block_average
 from drivengas.config import IntruderSpec
-from drivengas.geometry import label
 from drivengas.md._kernels.layout import N_SURFACE_BINS
-from drivengas.md.observables.base import Observable, RunContext, Step, as_array
+from drivengas.md.observables.base import (
+    Observable,
+    RunContext,
+    Step,
+    as_array,
+    intruder_coordinate,
+)
 from drivengas.md.state import layout_of
 
 PRESSURE_UNITS = "T_MF/R^2"
@@ -202,7 +207,7 @@ class SurfacePressure(Observable):
             "bin centre"
         )
         coords = {
-            "intruder": ("intruder", [label(i) for i in range(self.n_intruders)]),
+            "intruder": intruder_coordinate(self.n_intruders),
             "surface_angle": (
                 "surface_angle",
                 centres,
