@@ -566,3 +566,30 @@ def test_two_images_of_one_intruder_face_another():
         ref = naive.free_lengths_brute(shapes, 0, y, "x", 100.0, 100.0)
         assert (before[0], after[0]) == pytest.approx(ref, abs=1e-9)
         assert after[0] < 100.0 - 2 * 5.0 - 1.0  # the disk shortens it
+
+
+@pytest.mark.parametrize("dimensions", [2, 3])
+def test_the_recipe_measures_free_lengths_along_the_box_axes(dimensions):
+    """A pair turned by theta from x: the force falls with theta, stays along x, and is 0 at 45 deg.
+
+    The property ``docs/physics/force.md`` ("Where the recipe holds") states:
+    at 45 degrees no line parallel to a side of the box meets both intruders
+    (D_AB / sqrt(2) = 21.2 R > 2 R_I), so each sees only its own images.
+    """
+    from drivengas.geometry import Sphere
+
+    gas = hydro.HydroCoefficients.from_state(0.2356, 0.8, dimensions=dimensions)
+    box = Box(200.0, 200.0) if dimensions == 2 else Box.cube(200.0)
+    along_x = []
+    for degrees in (0.0, 20.0, 45.0):
+        u = np.array([math.cos(math.radians(degrees)), math.sin(math.radians(degrees))])
+        a, b = 100.0 - 15.0 * u, 100.0 + 15.0 * u
+        if dimensions == 2:
+            pair = [Disk(*a, 10.0), Disk(*b, 10.0)]
+        else:
+            pair = [Sphere(a[0], a[1], 100.0, 10.0), Sphere(b[0], b[1], 100.0, 10.0)]
+        f_b = force.intruder_forces(pair, box, gas, "leading")[1]
+        assert np.all(np.abs(f_b[1:]) < 1e-12)  # never across x
+        along_x.append(f_b[0])
+    assert along_x[0] > along_x[1] > 0.0
+    assert abs(along_x[2]) < 1e-12

@@ -758,6 +758,17 @@ def intruder_forces(
         three-dimensional box (spheres, ``coeffs`` with ``dimensions=3``)
         (F_x, F_y, F_z), by :func:`drivengas.theory.spheres.sphere_forces`,
         with every component unless ``axes`` names some.
+
+    Notes
+    -----
+    The free lengths are measured along the box's axes (the recipe's lines
+    parallel to x for F_x, to y for F_y), so the force depends on how a
+    layout sits in the box: two disks whose axis is turned by theta from x
+    feel a force that falls with theta, points along x, and vanishes at 45
+    degrees, where no line parallel to a side meets both (R_I = 10 R,
+    D_AB = 30 R).  The gas knows no such axes; for a pair off the axes take
+    the force of the same pair turned onto one (``docs/physics/force.md``,
+    "Where the recipe holds").
     """
     if box.dimensions == 3:
         from drivengas.theory import spheres
