@@ -71,7 +71,7 @@ from drivengas.config import (
     read_toml,
     set_key,
 )
-from drivengas.md.observables import describe
+from drivengas.md.observables import describe, merged_quantities
 
 DEFAULT_CHUNK = 10000.0
 """Default length of one task [collisions per particle]."""
@@ -94,20 +94,12 @@ page-faulted afresh (unset: glibc's default, adaptive thresholds)."""
 SWEEP_KEYS = ("base", "grid", "replicas", "chunk_collisions_per_particle")
 MERGED_NAME = "sweep.nc"
 
-OBSERVABLES = describe(
-    "temperature",
-    "force_x",
-    "force_y",
-    "force_antisymmetric",
-    "z",
-    "collision_temperature",
-    "a2",
-    "a2_local",
-)
+OBSERVABLES = describe(*merged_quantities())
 """Summary quantities merged with errors: name -> (units, long_name); errors are ``name_err``.
 
-Units and meanings are the observables' own declarations
-(:func:`drivengas.md.observables.describe`)."""
+The quantities the built-in observables declare with ``merge``
+(:func:`drivengas.md.observables.merged_quantities`), with their units and
+meanings (:func:`drivengas.md.observables.describe`)."""
 REPLICA_SCALARS = describe("collision_frequency", "measured_collisions_per_particle", "intervals")
 """Summary quantities kept per replica, not merged."""
 POINT_SCALARS = describe("n_particles", "phi_gas", "t_mf", "noise", "z_enskog")

@@ -116,10 +116,10 @@ def test_a_checkpoint_holds_the_engine_every_observable_and_the_config(stopped):
     saved = read_checkpoint(stopped / "checkpoint.npz")
     assert saved.config_toml == load_config(assignments=SMALL).to_toml()
     assert saved.run["step"] == 40
-    assert set(saved.observables) == {
-        "temperature", "forces", "surface_pressure", "velocity", "structure", "local_a2", "maps",
-        "profiles", "pair_correlation", "collisions"
-    }  # fmt: skip
+    from drivengas.md.observables import BUILTIN
+
+    assert set(saved.observables) == {cls.name for cls in BUILTIN}
+    assert {"temperature", "forces", "structure", "collisions"} <= set(saved.observables)
     assert saved.observables["temperature"]["sample_temperature"].shape == (40,)
     assert saved.observables["collisions"]["step_virial"].shape == (30,)  # 40 - 10 equilibration
     assert saved.engine["pf"].shape[0] == 300 and "rng_state" in saved.engine

@@ -237,6 +237,11 @@ def test_every_summary_number_is_declared_once_with_its_units(with_own):
     for table in (sweep.OBSERVABLES, sweep.REPLICA_SCALARS, sweep.POINT_SCALARS):
         for name, (units, long_name) in table.items():
             assert (units, long_name) == (declared[name].units, declared[name].long_name)
+    # and sweep.nc merges exactly the quantities declared with merge, each with its error
+    assert list(sweep.OBSERVABLES) == [name for name, q in declared.items() if q.merge]
+    assert {"temperature", "force_x", "force_z", "z", "a2"} <= set(sweep.OBSERVABLES)
+    with pytest.raises(ValueError, match="merge needs error"):
+        obs.Quantity("x", "1", "a merged number without an error", merge=True)
 
 
 # -- combining replicas: one rule, two errors

@@ -182,10 +182,13 @@ def memory_breakdown(config: Config) -> dict[str, int]:
 
     n_equil, n_measure, n_intervals = _steps(config)
     total_steps = n_equil + n_measure
-    # the observables' lists: two series over all steps (time, temperature), five
-    # over the measured ones (virial, duration, approach sum and count, a2), a force
-    # array per interval
-    series_entries = 2 * total_steps + 5 * n_measure
+    # the observables' per-step lists (their values_per_step, over the steps of
+    # their phase), a force array per interval
+    from drivengas.md.observables import BUILTIN
+
+    series_entries = sum(
+        cls.values_per_step * (total_steps if cls.phase == "all" else n_measure) for cls in BUILTIN
+    )
     series = _LIST_ENTRY * series_entries
     series += n_intervals * (_ARRAY_HEADER + n_intruders * d * _FLOAT + _LIST_ENTRY)
     # per interval the torques and, with intruders, the surface pressures

@@ -14,6 +14,8 @@ The protocol (learned from HOOMD's operations and MDAnalysis's ``AnalysisBase``)
     every       sampling period [steps]: due after steps whose index is a
                 multiple of it (0: never)
     phase       "measurement" (after measured steps) or "all" (equilibration too)
+    values_per_step   class attribute: numbers kept per sampled step (memory estimate)
+    history_optional  class attribute: a checkpoint without its state may resume
     prepare(context)     allocate; called once per invocation, before from_state
     sample(sim, step)    add the state after the step (a Step: its RunResult, index,
                          phase, time; positions, velocities and the peculiar
@@ -56,6 +58,8 @@ from drivengas.md.observables.base import (
     Quantity,
     RunContext,
     Step,
+    component_coordinate,
+    intruder_coordinate,
 )
 from drivengas.md.observables.collisions import CollisionStatistics
 from drivengas.md.observables.forces import IntruderForces, pair_axes
@@ -87,7 +91,10 @@ __all__ = [
     "SurfacePressure",
     "VelocityDistribution",
     "default_observables",
+    "component_coordinate",
     "describe",
+    "intruder_coordinate",
+    "merged_quantities",
     "pair_axes",
     "state_point_summary",
 ]
@@ -122,6 +129,14 @@ def default_observables() -> list[Observable]:
         PairCorrelation(),
         CollisionStatistics(temperature),
     ]
+
+
+def merged_quantities() -> tuple[str, ...]:
+    """The summary keys ``drivengas sweep`` merges over replicas: those declared with ``merge``.
+
+    In the order of :data:`BUILTIN` and of each observable's ``quantities``.
+    """
+    return tuple(q.name for cls in BUILTIN for q in cls.quantities if q.merge)
 
 
 def describe(*names: str) -> dict[str, tuple[str, str]]:

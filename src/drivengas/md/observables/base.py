@@ -50,12 +50,21 @@ class Quantity:
         What it is, in a few words.
     error : bool
         Whether the summary carries its standard error as ``name_err``.
+    merge : bool
+        Whether ``drivengas sweep`` merges it over a state point's replicas
+        into ``sweep.nc`` (:data:`drivengas.sweep.OBSERVABLES`); needs
+        ``error``.
     """
 
     name: str
     units: str
     long_name: str
     error: bool = False
+    merge: bool = False
+
+    def __post_init__(self) -> None:
+        if self.merge and not self.error:
+            raise ValueError(f"quantity {self.name!r}: merge needs error (name_err)")
 
 
 @dataclass(frozen=True)
@@ -134,12 +143,12 @@ class Step:
 
     @cached_property
     def velocities(self) -> np.ndarray:
-        """(N, 2) velocities [sqrt(E/m)], particles in their original order."""
+        """(N, D) velocities [sqrt(E/m)], particles in their original order (D = 2 or 3)."""
         return self._sim.velocities()
 
     @cached_property
     def positions(self) -> np.ndarray:
-        """(N, 2) positions [R], wrapped into the box."""
+        """(N, D) positions [R], wrapped into the box (D = 2 or 3)."""
         return self._sim.positions()
 
     @cached_property
@@ -172,6 +181,14 @@ class Observable(ABC):
     """Sampling period [steps]: samples after steps whose index is a multiple (0: never)."""
     phase: str = "measurement"
     """``"measurement"``: after measured steps only; ``"all"``: equilibration too."""
+    values_per_step: ClassVar[int] = 0
+    """Numbers it keeps per step it samples at ``every`` = 1, for the memory estimate.
+
+    :func:`drivengas.md.memory.estimate_memory_bytes` counts these of the
+    built-in observables over the steps of their ``phase``; what an
+    observable keeps otherwise (per interval, per structure sample) is
+    counted there by name.
+    """
     history_optional: ClassVar[bool] = False
     """Whether a run may resume from a checkpoint that lacks this observable's state.
 
@@ -221,6 +238,15 @@ def intruder_coordinate(n_intruders: int) -> tuple[str, list[str], dict[str, str
         "intruder",
         [label(i) for i in range(n_intruders)],
         {"long_name": "intruder label (A, B, ...), in the order of the configuration"},
+    )
+
+
+def component_coordinate(dimensions: int) -> tuple[str, list[str], dict[str, str]]:
+    """The ``component`` coordinate (x, y and in 3D z), the same in every observable that has it."""
+    return (
+        "component",
+        ["x", "y", "z"][:dimensions],
+        {"long_name": "Cartesian component along the box's axes"},
     )
 
 

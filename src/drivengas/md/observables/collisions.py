@@ -50,8 +50,9 @@ class CollisionStatistics(Observable):
     """
 
     name: ClassVar[str] = "collisions"
+    values_per_step: ClassVar[int] = 4  # virial, duration, approach energy and collisions
     quantities: ClassVar[tuple[Quantity, ...]] = (
-        Quantity("z", "1", "compressibility factor Z = p / (n T)", error=True),
+        Quantity("z", "1", "compressibility factor Z = p / (n T)", error=True, merge=True),
         Quantity("z_enskog", "1", "Enskog Z at phi_gas"),
         Quantity(
             "collision_frequency",
@@ -69,6 +70,7 @@ class CollisionStatistics(Observable):
             "T_MF",
             "mean m v_n^2 / 4 per disk-disk collision (T_s under molecular chaos)",
             error=True,
+            merge=True,
         ),
         Quantity("measured_collisions_per_particle", "1", "measured run length"),
         Quantity("measured_steps", "1", "measured steps"),

@@ -39,6 +39,7 @@ from drivengas.md.observables.base import (
     Step,
     as_array,
     as_list,
+    component_coordinate,
     intruder_coordinate,
 )
 from drivengas.md.observables.temperature import TIME_UNITS
@@ -132,16 +133,29 @@ class IntruderForces(Observable):
 
     name: ClassVar[str] = "forces"
     quantities: ClassVar[tuple[Quantity, ...]] = (
-        Quantity("force_x", FORCE_UNITS, "force on intruder B along A->B (+: repulsive)", True),
-        Quantity("force_y", FORCE_UNITS, "force on intruder B across A->B", True),
+        Quantity(
+            "force_x",
+            FORCE_UNITS,
+            "force on intruder B along A->B (+: repulsive)",
+            error=True,
+            merge=True,
+        ),
+        Quantity("force_y", FORCE_UNITS, "force on intruder B across A->B", error=True, merge=True),
         Quantity(
             "force_antisymmetric",
             FORCE_UNITS,
             "(F_B - F_A) / 2 along A->B (cancels the drift drag)",
-            True,
+            error=True,
+            merge=True,
         ),
         Quantity("force_x_gaussian_sd", FORCE_UNITS, "standard deviation of the force_x series"),
-        Quantity("force_z", FORCE_UNITS, "force on intruder B across A->B and force_y (3D)", True),
+        Quantity(
+            "force_z",
+            FORCE_UNITS,
+            "force on intruder B across A->B and force_y (3D)",
+            error=True,
+            merge=True,
+        ),
         Quantity("intervals", "1", "force intervals measured"),
     )
 
@@ -277,11 +291,7 @@ class IntruderForces(Observable):
                 np.array([spec.y for spec in config.intruders], dtype=float),
                 {"units": "R", "long_name": "y of the intruder's centre"},
             ),
-            "component": (
-                "component",
-                ["x", "y", "z"][: self.dims],
-                {"long_name": "Cartesian component along the box's axes"},
-            ),
+            "component": component_coordinate(self.dims),
         }
         if self.dims == 3:
             coords["intruder_z"] = (

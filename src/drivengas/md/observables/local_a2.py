@@ -59,6 +59,7 @@ class LocalSonine(Observable):
             "1",
             "a2 about each cell's own mean velocity and temperature (a2_local_cell)",
             error=True,
+            merge=True,
         ),
         Quantity("a2_local_cell", "R", "side of the cells of a2_local"),
     )

@@ -12,7 +12,9 @@ import xarray as xr
 from drivengas.analysis.statistics import block_average
 from drivengas.md.observables.base import Observable, Quantity, RunContext, Step, as_list
 
-TEMPERATURE = Quantity("temperature", "T_MF", "steady kinetic temperature T_s / T_MF", error=True)
+TEMPERATURE = Quantity(
+    "temperature", "T_MF", "steady kinetic temperature T_s / T_MF", error=True, merge=True
+)
 
 TIME_UNITS = "R sqrt(m/E)"
 """Units of the simulated times stored in results."""
@@ -29,6 +31,7 @@ class PeculiarTemperature(Observable):
     name: ClassVar[str] = "temperature"
     quantities: ClassVar[tuple[Quantity, ...]] = (TEMPERATURE,)
     phase = "all"
+    values_per_step: ClassVar[int] = 2  # time and temperature
 
     def prepare(self, context: RunContext) -> None:
         """Empty series."""

@@ -31,8 +31,11 @@ class VelocityDistribution(Observable):
     """
 
     name: ClassVar[str] = "velocity"
+    values_per_step: ClassVar[int] = 1  # a2
     quantities: ClassVar[tuple[Quantity, ...]] = (
-        Quantity("a2", "1", "Sonine coefficient a2 of the velocity distribution", error=True),
+        Quantity(
+            "a2", "1", "Sonine coefficient a2 of the velocity distribution", error=True, merge=True
+        ),
         Quantity("a2_theory", "1", "a2 of van Noije & Ernst at alpha (NaN: undriven)"),
     )
 
