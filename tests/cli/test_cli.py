@@ -160,6 +160,8 @@ def test_python_dash_m():
         (-0.05454, 0.13, "-0.05 +- 0.13"),
         (343.2, 23.1, "343 +- 23"),
         (2.5, None, "2.5"),
+        (1.0, 1.6e-16, "1 +- 2e-16"),  # round-off: not 17 decimals
+        (1.6150312345678, 1e-13, "1.615031235 +- 1e-13"),
         (2.5, math.nan, "2.5"),  # too short a run for an error
         (math.nan, 1.0, "n/a"),
         (None, None, "n/a"),

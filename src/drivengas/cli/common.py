@@ -256,13 +256,17 @@ def table_console() -> Any:
 def pm_text(values: dict[str, Any], key: str) -> str:
     """``value +- error``, both to the error's second significant digit.
 
-    Without a (finite, nonzero) error, the value to 4 significant digits.
+    Without a (finite, nonzero) error, the value to 4 significant digits; with
+    an error at round-off (below 1e-10 of the value, e.g. T_s of an elastic,
+    undriven gas), the value to 10 digits and the error to one.
     """
     value, error = values.get(key), values.get(f"{key}_err")
     if value is None or not math.isfinite(value):
         return "n/a"
     if error is None or not math.isfinite(error) or error <= 0:
         return f"{value:.4g}"
+    if error < 1e-10 * abs(value):
+        return f"{value:.10g} +- {error:.0e}"
     decimals = max(0, 1 - math.floor(math.log10(error)))
     return f"{value:.{decimals}f} +- {error:.{decimals}f}"
 
