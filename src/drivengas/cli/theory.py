@@ -43,29 +43,23 @@ from drivengas.theory.force import (
     REFERENCE_PHI,
 )
 
-_DIMENSIONS_HELP = "Spatial dimension: 2 (disks and ellipses, the paper's) or 3 ({})."
-DimensionsOption = Annotated[
-    int,
-    typer.Option(
+
+def _dimensions(then: str) -> Any:
+    """The ``--dimensions`` option, its help ending in what 3 means for the command."""
+    return typer.Option(
         "--dimensions",
         parser=parse_integer,
-        help=_DIMENSIONS_HELP.format("spheres in a cube; --phi is then the volume fraction"),
-    ),
+        help=f"Spatial dimension: 2 (disks and ellipses, the paper's) or 3 ({then}).",
+    )
+
+
+DimensionsOption = Annotated[
+    int, _dimensions("spheres in a cube; --phi is then the volume fraction")
 ]
 TransitionDimensionsOption = Annotated[
-    int,
-    typer.Option(
-        "--dimensions",
-        parser=parse_integer,
-        help=_DIMENSIONS_HELP.format("hard spheres in a cube; phi_c is then a volume fraction"),
-    ),
+    int, _dimensions("hard spheres in a cube; phi_c is then a volume fraction")
 ]
-FiguresDimensionsOption = Annotated[
-    int,
-    typer.Option(
-        "--dimensions", parser=parse_integer, help=_DIMENSIONS_HELP.format("spheres in a cube")
-    ),
-]
+FiguresDimensionsOption = Annotated[int, _dimensions("spheres in a cube")]
 SHAPE_CHOICES = f"[{'|'.join((*SHAPES, *SHAPES_3D))}]"
 TheoryShapeOption = Annotated[
     str | None,
