@@ -52,6 +52,7 @@ from pathlib import Path
 
 from drivengas.analysis.structure import MODE_BLOCK
 from drivengas.config import Config
+from drivengas.md.observables import BUILTIN
 from drivengas.md.simulation import SIGMA, sorts_by_default
 from drivengas.md.state import layout_of
 
@@ -184,8 +185,6 @@ def memory_breakdown(config: Config) -> dict[str, int]:
     total_steps = n_equil + n_measure
     # the observables' per-step lists (their values_per_step, over the steps of
     # their phase), a force array per interval
-    from drivengas.md.observables import BUILTIN
-
     series_entries = sum(
         cls.values_per_step * (total_steps if cls.phase == "all" else n_measure) for cls in BUILTIN
     )
