@@ -137,6 +137,20 @@ def test_keys_show_their_defaults_in_both_dimensions_and_what_is_allowed():
     assert "default 200.0 (3D: 40.0)  allowed (0, inf)" in text
 
 
+@pytest.mark.parametrize("seed", [2**53 + 1, 8781479592416072260, 2**63 - 1])
+def test_an_integer_above_2_53_is_read_exactly_and_round_trips(seed):
+    """A sweep's replica seeds lie in [0, 2^63): as floats they would be rounded."""
+    config = C.config_from_mapping({"run": {"seed": seed}})
+    assert config.seed == seed and type(config.seed) is int
+    again = C.config_from_mapping(tomllib.loads(config.to_toml()))
+    assert again == config
+
+
+def test_an_integer_just_past_its_bound_is_refused_exactly():
+    with pytest.raises(C.ConfigError, match=r"run.seed = 9223372036854775808 is outside"):
+        C.config_from_mapping({"run": {"seed": 2**63}})
+
+
 def test_config_of_result_reads_the_stored_toml():
     config = C.load_config(assignments=["system.alpha=0.9", "intruders=[]"])
     assert C.config_of_result({"config_toml": config.to_toml()}) == config

@@ -513,22 +513,26 @@ def _check_number(key: Key, value: Any, label: str | None = None) -> float:
     name = label or key.path
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(f"{name} = {value!r} must be a number ({key.unit})")
-    value = float(value)
-    ok = math.isfinite(value)
+    # an int is compared as it is: as a float, one above 2^53 is rounded (2^63 - 1 to 2^63)
+    ok = isinstance(value, int) or math.isfinite(value)
     if ok and key.low is not None:
         ok = value >= key.low if key.closed_low else value > key.low
     if ok and key.high is not None:
         ok = value <= key.high if key.closed_high else value < key.high
     if not ok:
-        raise ConfigError(f"{name} = {value:g} is outside the allowed range {key.range_text()}")
-    return value
+        raise ConfigError(
+            f"{name} = {value if isinstance(value, int) else f'{value:g}'} is outside the "
+            f"allowed range {key.range_text()}"
+        )
+    return float(value)
 
 
 def _parse_value(key: Key, value: Any) -> Any:
     if key.kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{key.path} = {value!r} must be an integer")
-        return int(_check_number(key, value))
+        _check_number(key, value)
+        return value  # not the float: an integer above 2^53 (a sweep's seed) would be rounded
     if key.kind == "float":
         return _check_number(key, value)
     if key.kind == "bool":
