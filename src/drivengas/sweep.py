@@ -23,23 +23,30 @@ A sweep file (TOML)::
     "intruders" = [[{shape = "disk", x = 85.0, y = 100.0, radius = 10.0},
                     {shape = "disk", x = 115.0, y = 100.0, radius = 10.0}], [...]]
 
+A state point is its configuration but for the run's length: its identity
+(:func:`point_identity`) is the configuration TOML without the keys a run
+may change when it resumes (``run.collisions_per_particle`` and
+``run.checkpoint_minutes``, :data:`~drivengas.md.runner.RESUMABLE_KEYS`).
 The seed of replica r of a state point is drawn from
 ``SeedSequence(entropy=run.seed of the base, spawn_key=(h, r))`` with h the
-first 64 bits of the SHA-256 of the state point's configuration TOML: the same
-state point gets the same seeds on any machine and in any grid, and every run
-is a pure function of (config, seed).
+first 64 bits of the SHA-256 of that identity: the same state point gets the
+same seeds on any machine, in any grid and at any length, and every run is a
+pure function of (config, seed).
 
 The output store, content-addressed by the same hash::
 
-    OUT/points/<hash>/config.toml            the state point (base seed)
-    OUT/points/<hash>/replica-<r>/           checkpoint.npz while running, then
-                                             result.nc (atomic: the replica is done)
+    OUT/points/<hash>/config.toml            the state point (base seed, this length)
+    OUT/points/<hash>/replica-<r>/           checkpoint.npz, then also result.nc
+                                             (atomic: the replica is done)
     OUT/sweep.nc                             the merged grid (atomic)
 
-A replica with a ``result.nc`` is never run again; one with a checkpoint
-continues from it, bit for bit, so that a killed sweep, rerun, gives exactly
-the results of an uninterrupted one.  Any config key changed (even
-``run.checkpoint_minutes``) makes a new state point.
+A replica whose checkpoint is at the end of the sweep's run, with a
+``result.nc``, is done; one with a checkpoint short of it continues from
+it, bit for bit, so that a killed sweep, rerun, gives exactly the results
+of an uninterrupted one, and a sweep rerun with a larger
+``run.collisions_per_particle`` extends every replica, as ``drivengas
+simulate --resume`` extends a run.  Any other config key changed makes a new
+state point.
 """
 
 from __future__ import annotations
@@ -59,6 +66,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomli_w
 import xarray as xr
 
 from drivengas import io
@@ -72,6 +80,16 @@ from drivengas.config import (
     set_key,
 )
 from drivengas.md.observables import describe, merged_quantities
+from drivengas.md.runner import (
+    CHECKPOINT_NAME,
+    RESULT_NAME,
+    RESUMABLE_KEYS,
+    Unfinished,
+    result_is_of_length,
+    result_length,
+    run_simulation,
+    run_steps,
+)
 
 DEFAULT_CHUNK = 10000.0
 """Default length of one task [collisions per particle]."""
@@ -136,18 +154,38 @@ class Axis:
         return describe_value(self.key, self.values[i])
 
 
+def point_identity(config: Config) -> str:
+    """What names a state point: ``config``'s TOML without the keys a resumed run may change.
+
+    Those keys (:data:`~drivengas.md.runner.RESUMABLE_KEYS`: the run's
+    length and the checkpoint interval) change neither the gas nor its
+    trajectory, so that a point's digest and its replicas' seeds
+    (:func:`replica_seed`) are those of every length of the same run.
+    """
+    data = config.to_dict()
+    for key in RESUMABLE_KEYS:
+        section, name = key.split(".")
+        data[section].pop(name, None)
+    return tomli_w.dumps(data)
+
+
 @dataclass(frozen=True)
 class StatePoint:
-    """One grid cell: its index on every axis and its configuration (seed: the base's)."""
+    """One grid cell: its index on every axis and its configuration (seed: the base's).
+
+    ``toml``: the configuration's TOML; ``identity``: :func:`point_identity`,
+    whose SHA-256 is ``digest``.
+    """
 
     index: tuple[int, ...]
     config: Config
     toml: str
+    identity: str
     digest: str
 
     def replica_config(self, replica: int) -> Config:
         """The configuration of replica ``replica`` (its own seed, see the module docstring)."""
-        return replace(self.config, seed=replica_seed(self.toml, replica, self.config.seed))
+        return replace(self.config, seed=replica_seed(self.identity, replica, self.config.seed))
 
 
 @dataclass(frozen=True)
@@ -196,14 +234,27 @@ def describe_value(key: str, value: Any) -> str:
     return str(value)
 
 
-def replica_seed(point_toml: str, replica: int, base_seed: int = 0) -> int:
-    """Seed of replica ``replica`` of the state point whose config TOML is ``point_toml``.
+def pair_distances(layouts: Sequence[Any]) -> np.ndarray | None:
+    """D_AB [R] of each intruder layout of a grid, if every layout is a pair; else None."""
+    distances = []
+    for layout in layouts:
+        if not isinstance(layout, Sequence) or len(layout) != 2:
+            return None
+        a, b = (dict(spec) for spec in layout)
+        distances.append(
+            math.sqrt(sum((float(b.get(k, 0.0)) - float(a.get(k, 0.0))) ** 2 for k in "xyz"))
+        )
+    return np.array(distances)
+
+
+def replica_seed(identity: str, replica: int, base_seed: int = 0) -> int:
+    """Seed of replica ``replica`` of the state point whose :func:`point_identity` is ``identity``.
 
     ``SeedSequence(entropy=base_seed, spawn_key=(h, replica))``, h the first 64
-    bits of SHA-256(point_toml): stable across runs, machines and Python
+    bits of SHA-256(identity): stable across runs, machines and Python
     versions (``hash()`` is salted per process); a value in [0, 2^63).
     """
-    h = int.from_bytes(hashlib.sha256(point_toml.encode()).digest()[:8], "big")
+    h = int.from_bytes(hashlib.sha256(identity.encode()).digest()[:8], "big")
     sequence = np.random.SeedSequence(entropy=base_seed, spawn_key=(h, replica))
     return int(sequence.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
@@ -285,6 +336,12 @@ def sweep_from_mapping(data: Mapping[str, Any], root: Path | None = None) -> Swe
             raise SweepError(
                 "grid.intruders must be a list of intruder layouts, each an array of tables"
             )
+        if key in RESUMABLE_KEYS:
+            raise SweepError(
+                f"grid.{key} cannot be a grid key: it is not part of a state point, whose "
+                "replicas all run to the sweep's one length; set it in [base] (a longer "
+                "length, rerun, extends them), or run one sweep per value in its own --out"
+            )
         axes.append(Axis(key, _dim_name(key, taken), tuple(values)))
     if "system.phi" in grid and "system.n_particles" in grid:
         raise SweepError("grid: give system.n_particles or system.phi, not both")
@@ -298,8 +355,9 @@ def sweep_from_mapping(data: Mapping[str, Any], root: Path | None = None) -> Swe
         except ConfigError as err:
             where = ", ".join(f"{a.key} = {a.label(i)}" for a, i in zip(axes, index, strict=True))
             raise SweepError(f"grid point {{{where}}}: {err}" if axes else f"base: {err}") from None
-        toml = config.to_toml()
-        points.append(StatePoint(index, config, toml, hashlib.sha256(toml.encode()).hexdigest()))
+        identity = point_identity(config)
+        digest = hashlib.sha256(identity.encode()).hexdigest()
+        points.append(StatePoint(index, config, config.to_toml(), identity, digest))
     # (the base alone need not be valid: the grid may set what it lacks, e.g. intruders
     # that fit a smaller box; with an empty grid, the one point is the base)
     explicit = frozenset(_flatten_grid(base)) | frozenset(grid)
@@ -347,8 +405,6 @@ def default_drift(sweep: Sweep | Sequence[Sweep], out: str | Path) -> list[dict[
         (its replicas with a result), ``point`` (the nearest point's grid
         description), ``keys`` {key: (value in the store, value now)}.
     """
-    from drivengas.md.runner import RESULT_NAME
-
     sweeps = [sweep] if isinstance(sweep, Sweep) else list(sweep)
     points_dir = Path(out) / "points"
     if not points_dir.is_dir():
@@ -385,21 +441,30 @@ def default_drift(sweep: Sweep | Sequence[Sweep], out: str | Path) -> list[dict[
     return found
 
 
+def finished_at_length(directory: Path, config: Config) -> bool:
+    """Whether the replica in ``directory`` has the result of ``config``'s run length.
+
+    A ``result.nc`` of another length (a sweep rerun with a larger
+    ``run.collisions_per_particle``, its replicas not yet extended) is not
+    a result of this sweep.
+    """
+    path = Path(directory) / RESULT_NAME
+    return path.exists() and result_is_of_length(path, config)
+
+
 def unfinished_replicas(sweep: Sweep | Sequence[Sweep], out: str | Path) -> int:
-    """How many replicas of ``sweep`` have no ``result.nc`` in ``out`` yet.
+    """How many replicas of ``sweep`` have no result of the sweep's length in ``out`` yet.
 
     Several sweeps on one store count a replica they share once.
     """
-    from drivengas.md.runner import RESULT_NAME
-
     sweeps = [sweep] if isinstance(sweep, Sweep) else list(sweep)
-    directories = {
-        replica_dir(Path(out), point, r)
+    replicas = {
+        replica_dir(Path(out), point, r): point.config
         for one in sweeps
         for point in one.unique_points()
         for r in range(one.replicas)
     }
-    return sum(not (d / RESULT_NAME).exists() for d in directories)
+    return sum(not finished_at_length(d, config) for d, config in replicas.items())
 
 
 # --------------------------------------------------------------------------- one task
@@ -422,28 +487,26 @@ def run_chunk(
 ) -> ChunkResult:
     """One task: resume the replica in ``directory`` (if checkpointed), run to ``until_step``.
 
-    Idempotent: a replica already past ``until_step`` returns at once, a
-    finished one (``result.nc``) is not touched.  The checkpoint of a
-    finished replica is removed (its ``result.nc`` is all that is needed).
-    A replica with only the pickled checkpoint of an earlier drivengas
-    starts afresh (the pickle is not loaded) and reaches the same bits.
-    """
-    from drivengas.md.runner import (
-        CHECKPOINT_NAME,
-        LEGACY_CHECKPOINT_NAME,
-        RESULT_NAME,
-        Unfinished,
-        run_simulation,
-        run_steps,
-    )
+    Idempotent: a replica already past ``until_step`` returns at once, one
+    with the result of this length (:func:`finished_at_length`) is not
+    touched.  The checkpoint stays beside the result, so that a longer
+    ``run.collisions_per_particle`` extends the replica.  A replica with
+    only the pickled checkpoint of an earlier drivengas starts afresh (the
+    pickle is not loaded) and reaches the same bits.
 
+    Raises
+    ------
+    ValueError
+        If the replica has a result of another length and no checkpoint to
+        continue from.
+    """
     out = Path(directory)
     per_step, n_equil, _, n_measure = run_steps(config)
-    if (out / RESULT_NAME).exists():
-        (out / CHECKPOINT_NAME).unlink(missing_ok=True)
-        (out / LEGACY_CHECKPOINT_NAME).unlink(missing_ok=True)
-        total = n_equil + n_measure
+    total = n_equil + n_measure
+    if finished_at_length(out, config):
         return ChunkResult(True, total, total, 0, 0.0, 0.0)
+    if (out / RESULT_NAME).exists() and not (out / CHECKPOINT_NAME).exists():
+        raise ValueError(_no_checkpoint_message(out, config))
     steps: list[int] = []
 
     def count(progress: Any) -> None:
@@ -462,9 +525,54 @@ def run_chunk(
     done = (steps[-1] - steps[0] + 1) * per_step if steps else 0
     if isinstance(output, Unfinished):
         return ChunkResult(False, output.step, output.total_steps, done, wall, cpu)
-    (out / CHECKPOINT_NAME).unlink(missing_ok=True)
-    total = n_equil + n_measure
     return ChunkResult(True, total, total, done, wall, cpu)
+
+
+def _no_checkpoint_message(directory: Path, config: Config) -> str:
+    length = result_length(directory / RESULT_NAME)
+    return (
+        f"{directory} holds the result of a run of run.collisions_per_particle = "
+        f"{length:g}, not {config.collisions_per_particle:g}, and no checkpoint to continue "
+        "it from (a drivengas before 0.2 removed it when the replica finished): set "
+        f"run.collisions_per_particle = {length:g} again, or use another --out"
+    )
+
+
+def replica_step(config: Config, directory: Path, total_steps: int) -> int:
+    """The steps the replica in ``directory`` has run (its checkpoint's), for ``config``'s run.
+
+    ``total_steps``: the steps of ``config``'s run, returned for a replica
+    with the result of this length; 0 for one not started (or whose
+    checkpoint cannot be read: its task reports that).
+
+    Raises
+    ------
+    SweepError
+        If the checkpoint is past the end of ``config``'s run (a sweep
+        rerun with a smaller ``run.collisions_per_particle``), or the
+        replica has a result of another length and no checkpoint.
+    """
+    from drivengas.md import checkpoint as ckpt
+
+    if finished_at_length(directory, config):
+        return total_steps
+    path = directory / CHECKPOINT_NAME
+    if not path.exists():
+        if (directory / RESULT_NAME).exists():
+            raise SweepError(_no_checkpoint_message(directory, config))
+        return 0
+    try:
+        step = int(ckpt.read_checkpoint(path).run["step"])
+    except (ckpt.CheckpointError, KeyError, TypeError, ValueError):
+        return 0
+    if step > total_steps:
+        raise SweepError(
+            f"run.collisions_per_particle = {config.collisions_per_particle:g} ends the run "
+            f"at step {total_steps}, but {path} is at step {step}: a sweep's replicas "
+            "cannot be shortened past what they have run; give a length at or beyond "
+            "theirs, or use another --out"
+        )
+    return step
 
 
 # --------------------------------------------------------------------------- the driver
@@ -541,16 +649,22 @@ class _Job:
 
 def _jobs(sweeps: Sequence[Sweep], out: Path) -> list[_Job]:
     """Every replica of every sweep once (sweeps sharing a store may share state points)."""
-    from drivengas.md.runner import run_steps
-
     jobs: dict[Path, _Job] = {}
     for sweep in sweeps:
         for point in sweep.unique_points():
             for r in range(sweep.replicas):
                 directory = replica_dir(out, point, r)
-                if directory in jobs:
-                    continue
                 config = point.replica_config(r)
+                if directory in jobs:
+                    length = jobs[directory].config.collisions_per_particle
+                    if length != config.collisions_per_particle:
+                        raise SweepError(
+                            f"two sweeps on {out} share the state point {point.digest[:16]} "
+                            f"at run.collisions_per_particle = {length:g} and "
+                            f"{config.collisions_per_particle:g}: a replica has one length; "
+                            "give the sweeps the same one"
+                        )
+                    continue
                 per_step, n_equil, _, n_measure = run_steps(config)
                 chunk = max(1, round(sweep.chunk_collisions_per_particle / config.sample_every))
                 jobs[directory] = _Job(
@@ -588,12 +702,13 @@ def run_sweep(
 
     out = Path(out)
     sweeps = [sweep] if isinstance(sweep, Sweep) else list(sweep)
-    for one in sweeps:
-        for point in one.unique_points():
-            target = point_dir(out, point) / "config.toml"
-            if not target.exists():
-                io.atomic_write_bytes(target, point.toml.encode())
     jobs = _jobs(sweeps, out)
+    for job in jobs:  # before anything is written: a shortened sweep is refused
+        job.step = replica_step(job.config, job.directory, job.total_steps)
+    for job in jobs:
+        target = point_dir(out, job.point) / "config.toml"
+        if not target.exists() or target.read_bytes() != job.point.toml.encode():
+            io.atomic_write_bytes(target, job.point.toml.encode())
     report = SweepReport(
         sum(len(one.points) for one in sweeps), max(one.replicas for one in sweeps)
     )
@@ -619,17 +734,15 @@ def run_sweep(
         futures[future] = job
         return future
 
-    from drivengas.md.runner import RESULT_NAME
-
     start = time.perf_counter()
     pending = []
     for i, job in enumerate(jobs):
-        if (job.directory / RESULT_NAME).exists():
+        if job.step == job.total_steps and finished_at_length(job.directory, job.config):
             report.skipped += 1
-            job.step = job.total_steps
             tasks_done += job.chunks_done(True)
             continue
-        remaining[i] = job.total_steps * job.per_step
+        tasks_done += job.chunks_done(False)
+        remaining[i] = (job.total_steps - job.step) * job.per_step
         pending.append(submit(job))
     index = {id(job): i for i, job in enumerate(jobs)}
     if progress is not None:
@@ -698,8 +811,6 @@ def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset
     block error.
     Missing replicas are NaN; ``n_replicas`` counts the finished ones.
     """
-    from drivengas.md.runner import RESULT_NAME
-
     out = Path(out)
     shape = tuple(len(a.values) for a in sweep.axes)
     R = sweep.replicas
@@ -713,10 +824,10 @@ def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset
     for point in sweep.points:
         for r in range(R):
             seeds[(*point.index, r)] = point.replica_config(r).seed
-            path = replica_dir(out, point, r) / RESULT_NAME
-            if not path.exists():
+            directory = replica_dir(out, point, r)
+            if not finished_at_length(directory, point.config):
                 continue
-            attrs = _read_summary(path)
+            attrs = _read_summary(directory / RESULT_NAME)
             where = (*point.index, r)
             done[where] = True
             for name in OBSERVABLES:
@@ -776,6 +887,14 @@ def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset
                 axis.dim,
                 np.array([axis.label(i) for i in range(len(axis.values))], dtype=object),
             )
+            distances = pair_distances(axis.values) if axis.key == "intruders" else None
+            if distances is not None:
+                coords[f"{axis.dim}_distance"] = (
+                    axis.dim,
+                    distances,
+                    {"units": "R", "long_name": "D_AB, the distance between the centres of "
+                     "the layout's two intruders (as given, not the periodic image)"},
+                )  # fmt: skip
     ds = xr.Dataset(
         data,
         coords=coords,
@@ -784,7 +903,8 @@ def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset
             "chunk_collisions_per_particle": sweep.chunk_collisions_per_particle,
             "base_seed": sweep.base_seed,
             "grid_keys": ", ".join(a.key for a in sweep.axes),
-            "seed_rule": "SeedSequence(entropy=base_seed, spawn_key=(sha256(point TOML)[:8], r))",
+            "seed_rule": "SeedSequence(entropy=base_seed, spawn_key=(sha256(point TOML "
+            "without the run's length)[:8], r))",
         },
     )
     if write:

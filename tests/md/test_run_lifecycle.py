@@ -91,6 +91,19 @@ def test_extending_a_finished_run_gives_the_bits_of_a_long_run(long_run, short_r
     assert on_disk.attrs["config_toml"] == reference.attrs["config_toml"]
 
 
+def test_an_extension_stopped_before_its_results_is_finished_by_the_next_resume(
+    long_run, short_run, tmp_path
+):
+    """The checkpoint at the new end, the shorter run's results: the results are written."""
+    long_dir, long = long_run
+    shutil.copytree(long_dir, tmp_path, dirs_exist_ok=True)
+    shutil.copy(short_run[0] / "result.nc", tmp_path / "result.nc")  # stopped in between
+    resumed = run_simulation(load_config(assignments=LONG), tmp_path, resume=True)
+    assert not resumed.unchanged and resumed.summary["intervals"] == 10
+    assert_same_run(resumed, long)
+    assert md_runner.result_length(tmp_path / "result.nc") == 100.0
+
+
 def test_extending_an_interrupted_run(long_run, tmp_path):
     stopped = run_simulation(load_config(assignments=SHORT), tmp_path, until_step=15)
     assert isinstance(stopped, Unfinished) and stopped.total_steps == 40
@@ -211,6 +224,9 @@ def test_cli_finished_run_extends_or_says_nothing_to_add(tmp_path):
 
     assert json.loads(longer.stdout)["intervals"] == 10
     assert (out / "result.nc").read_bytes() != stats["result.nc"][1]
+    # the start line says where the run goes on from: the end of the short run
+    start = longer.stderr.splitlines()[0]
+    assert "resuming at step 40 of 60 (67 % done) from checkpoint.npz" in start, start
 
 
 class _FakeClock:

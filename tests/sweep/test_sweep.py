@@ -2,9 +2,11 @@
 
 import json
 import os
+import shutil
 import signal
 import sys
 import time
+import tomllib
 
 import numpy as np
 import pytest
@@ -19,6 +21,7 @@ from drivengas.sweep import (
     default_drift,
     load_sweep,
     merge_sweep,
+    pair_distances,
     point_dir,
     replica_dir,
     replica_seed,
@@ -127,6 +130,12 @@ def test_clean_run_merged(clean_run):
     assert ds["temperature"].dims == ("alpha", "intruders")
     assert ds["force_x_replica"].dims == ("alpha", "intruders", "replica")
     assert ds["intruders_description"].values[0] == "disk (12, 18) r=3; disk (24, 18) r=3"
+    # D_AB beside each layout: 24 - 12 and 26 - 10
+    assert ds["intruders_distance"].values.tolist() == [12.0, 16.0]
+    assert ds["intruders_distance"].attrs["units"] == "R"
+    assert pair_distances([LAYOUT_A, LAYOUT_A[:1]]) is None  # not every layout is a pair
+    three_d = [{"shape": "sphere", "x": 1.0, "y": 2.0, "z": 3.0}, {"x": 4.0, "y": 6.0, "z": 15.0}]
+    assert pair_distances([three_d]).tolist() == [13.0]
     assert np.all(ds["n_replicas"].values == 2)
     values = ds["temperature_replica"].values
     expected_err = values.std(axis=-1, ddof=1) / np.sqrt(2)
@@ -139,7 +148,7 @@ def test_clean_run_merged(clean_run):
         for r in range(2):
             directory = replica_dir(out, point, r)
             assert (directory / "result.nc").exists()
-            assert not (directory / "checkpoint.npz").exists()
+            assert (directory / "checkpoint.npz").exists()  # kept: a longer run extends it
 
 
 def test_lost_worker_and_killed_sweep_give_the_clean_result(clean_run, client, tmp_path):
@@ -190,6 +199,78 @@ def test_rerun_skips_done_work(clean_run, client, sweep_file):
     xr.testing.assert_identical(io.read_dataset(out / "sweep.nc").drop_attrs(), clean.drop_attrs())
 
 
+def test_a_longer_run_extends_every_replica_to_the_bits_of_a_sweep_that_long(
+    clean_run, client, tmp_path
+):
+    sweep, clean_out, _, short = clean_run
+    longer_toml = SWEEP_TOML.replace(
+        "collisions_per_particle = 80", "collisions_per_particle = 120"
+    )
+    longer_file = tmp_path / "longer.toml"
+    longer_file.write_text(longer_toml)
+    longer = load_sweep(longer_file)
+    # the same state points and seeds at any length: the length is not part of a point
+    assert [p.digest for p in longer.points] == [p.digest for p in sweep.points]
+    assert longer.points[0].replica_config(1).seed == sweep.points[0].replica_config(1).seed
+    out = tmp_path / "extended"
+    shutil.copytree(clean_out, out)
+    report = run_sweep(longer, out, client)
+    # 140 of 20 collisions per particle a chunk, from the 100 done: two chunks a replica
+    assert report.finished == 4 and report.skipped == 0 and report.tasks == 4 * 2
+    assert not report.failures
+    assert report.collisions == 4 * 40 * 200 // 2
+    extended = merge_sweep(longer, out)
+    fresh_out = tmp_path / "fresh"
+    run_sweep(longer, fresh_out, client)
+    fresh = merge_sweep(longer, fresh_out)
+    xr.testing.assert_identical(fresh.drop_attrs(), extended.drop_attrs())
+    assert not np.array_equal(extended["temperature_replica"], short["temperature_replica"])
+    for point in longer.points:
+        for r in range(2):
+            a = io.read_dataset(replica_dir(fresh_out, point, r) / "result.nc")
+            b = io.read_dataset(replica_dir(out, point, r) / "result.nc")
+            xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
+    stored = (point_dir(out, longer.points[0]) / "config.toml").read_text()
+    assert "collisions_per_particle = 120" in stored
+
+
+def test_a_shorter_run_or_a_result_without_checkpoint_is_refused_before_anything_runs(
+    clean_run, client, tmp_path
+):
+    _, clean_out, _, _ = clean_run
+    out = tmp_path / "store"
+    shutil.copytree(clean_out, out)
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    shorter = sweep_from_mapping(
+        tomllib.loads(
+            SWEEP_TOML.replace("collisions_per_particle = 80", "collisions_per_particle = 40")
+        )
+    )
+    with pytest.raises(SweepError, match=r"collisions_per_particle = 40 .*cannot be shortened"):
+        run_sweep(shorter, out, client)
+    # a result whose checkpoint is gone cannot be extended
+    longer = sweep_from_mapping(
+        tomllib.loads(
+            SWEEP_TOML.replace("collisions_per_particle = 80", "collisions_per_particle = 120")
+        )
+    )
+    (replica_dir(out, longer.points[1], 0) / "checkpoint.npz").unlink()
+    del before[replica_dir(out, longer.points[1], 0) / "checkpoint.npz"]
+    with pytest.raises(
+        SweepError, match=r"collisions_per_particle = 80, not 120, and no checkpoint"
+    ):
+        run_sweep(longer, out, client)
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == before
+    # merged at 120, the results of 80 are not this sweep's
+    assert merge_sweep(longer, out, write=False)["n_replicas"].values.sum() == 0
+
+
+def test_the_run_length_is_not_a_grid_key():
+    for key in ("run.collisions_per_particle", "run.checkpoint_minutes"):
+        with pytest.raises(SweepError, match=rf"grid.{key} cannot be a grid key"):
+            sweep_from_mapping({"base": {"system": {"n_particles": 50}}, "grid": {key: [1, 2]}})
+
+
 def test_failed_task_reported_while_the_rest_go_on(clean_run, client, tmp_path):
     sweep, clean_out, _, _ = clean_run
     out = tmp_path / "out"
@@ -223,6 +304,10 @@ def test_failed_task_reported_while_the_rest_go_on(clean_run, client, tmp_path):
         ('base = "missing.toml"\n', "missing.toml"),
         ("[base.system]\nalpha = 'high'\n", "system.alpha"),
         ("replicas = [\n", "not valid TOML"),
+        ("base = 5\n", "base = 5 must be a config table or a file name"),
+        ("grid = 5\n", "grid = 5 must be a table"),
+        ("[grid]\nintruders = [1, 2]\n", "grid.intruders must be a list of intruder layouts"),
+        ('[grid]\n"system.phi" = [0.2]\n"system.n_particles" = [100]\n', "not both"),
     ],
 )
 def test_bad_sweep_file_exit_2(tmp_path, text, word):
@@ -243,9 +328,12 @@ def test_bad_options_exit_2(sweep_file, tmp_path):
         (["--scheduler", "tcp://x:1", "--slurm"], "--scheduler"),
         (["--workers", "0"], "--workers = 0"),
         (["--slurm-option", "queue=x"], "--slurm-option"),
+        (["--scheduler", "tcp://x:1", "--workers", "2"], "--workers applies to the local"),
+        (["--slurm", "--slurm-option", "queue"], "--slurm-option 'queue' must look like key=value"),
     ]:
         result = runner.invoke(app, ["sweep", str(sweep_file), "--out", out, *args])
         assert result.exit_code == 2 and word in result.stderr, result.output
+        assert not (tmp_path / "o").exists()
 
 
 def test_points_of_an_older_default_are_named(tmp_path, capsys):
@@ -359,3 +447,61 @@ def test_local_workers_leave_ctrl_c_to_the_parent():
     with dask_client(workers=1) as c:  # (the dashboard on a free port)
         assert signal.getsignal(signal.SIGINT) is before
         assert c.submit(signal.getsignal, signal.SIGINT, pure=False).result() == signal.SIG_IGN
+
+
+def test_cli_names_each_failed_replica_and_exits_1(clean_run, client, sweep_file, tmp_path):
+    import shutil
+
+    sweep, clean_out, _, _ = clean_run
+    out = tmp_path / "o"
+    shutil.copytree(clean_out, out)
+    # replica 1 of point 1 to run again, from a corrupt checkpoint: it fails, the rest is done
+    replica = replica_dir(out, sweep.points[1], 1)
+    (replica / "result.nc").unlink()
+    (replica / "checkpoint.npz").write_bytes(b"not a checkpoint")
+    args = ["sweep", str(sweep_file), "--out", str(out), "--json"]
+    result = runner.invoke(app, [*args, "--scheduler", client.scheduler.address])
+    assert result.exit_code == 1, result.output
+    summary = json.loads(result.stdout)  # the summary is written all the same
+    assert summary["failed"] == 1 and summary["skipped"] == 3
+    (line,) = [line for line in result.stderr.splitlines() if line.startswith("Failed: ")]
+    seed = replica_seed(sweep.points[1].identity, 1, sweep.base_seed)
+    assert summary["failures"][0]["seed"] == seed
+    assert line.startswith(f"Failed: {sweep.describe(sweep.points[1])} replica 1 (seed {seed}): ")
+    assert "CheckpointError" in line and "not an .npz archive" in line
+    assert "Traceback" not in result.output
+
+
+def test_cli_ctrl_c_exits_130_saying_how_to_continue(sweep_file, tmp_path, monkeypatch):
+    from drivengas.cli import sweep as cli_sweep
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli_sweep, "_run_sweep", interrupted)
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["sweep", str(sweep_file), "--out", str(out)])
+    assert result.exit_code == 130, result.output
+    assert result.stderr.strip().splitlines()[-1] == (
+        f"Interrupted: finished replicas and checkpoints are in {out}; run the same "
+        "command again to continue."
+    )
+
+
+def test_cli_on_a_scheduler_that_does_not_answer(sweep_file, tmp_path):
+    import socket
+
+    import dask
+
+    with socket.socket() as probe:  # a port nobody listens on
+        probe.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{probe.getsockname()[1]}"
+    out = tmp_path / "o"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        result = runner.invoke(
+            app, ["sweep", str(sweep_file), "--out", str(out), "--scheduler", address]
+        )
+    assert result.exit_code == 2, result.output
+    assert f"Error: --scheduler = {address!r}: no Dask scheduler answers" in result.stderr
+    assert "Traceback" not in result.output
+    assert not (out / "points").exists()

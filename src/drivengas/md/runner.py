@@ -109,6 +109,8 @@ __all__ = [
     "peculiar_temperature",
     "noise_of",
     "phi_gas",
+    "result_is_of_length",
+    "result_length",
     "run_context",
     "run_simulation",
     "run_steps",
@@ -301,6 +303,38 @@ def _save_checkpoint(path: Path, config: Config, sim: Any, run: _RunState) -> No
 
 RESUMABLE_KEYS = ("run.collisions_per_particle", "run.checkpoint_minutes")
 """The keys in which a resumed run may differ from its checkpoint (module docstring)."""
+
+
+def result_length(path: Path) -> float | None:
+    """The ``run.collisions_per_particle`` of the run whose ``result.nc`` is ``path``.
+
+    None if the result does not say (no readable ``config_toml`` attribute).
+    """
+    import tomllib
+
+    try:
+        with xr.open_dataset(path, engine=io.ENGINE) as ds:
+            stored = tomllib.loads(str(ds.attrs.get("config_toml", "")))
+        return float(stored["run"]["collisions_per_particle"])
+    except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError):
+        return None
+
+
+def result_is_of_length(path: Path, config: Config) -> bool:
+    """Whether the ``result.nc`` at ``path`` is of a run as long as ``config``'s.
+
+    As long: of as many steps (``run.collisions_per_particle`` of 60 and 65
+    at an interval of 10 are the same run).  True if the result does not say
+    (:func:`result_length`).
+    """
+    length = result_length(path)
+    if length is None:
+        return True
+    _, n_equil, _, n_measure = run_steps(config)
+    _, m_equil, _, m_measure = run_steps(
+        dataclasses.replace(config, collisions_per_particle=length)
+    )
+    return n_equil + n_measure == m_equil + m_measure
 
 
 def _flat_config(config: Config) -> dict[str, Any]:
@@ -619,8 +653,11 @@ def run_simulation(
         if checkpoint is None:
             raise ValueError("--resume: no checkpoint without an output directory")
         saved, stored = _read_checkpoint(checkpoint, config, trust_legacy_checkpoint)
-        if saved.run["step"] == total and checkpoint.with_name(RESULT_NAME).exists():
-            # A finished run, and the results on disk are those of this length.
+        result = checkpoint.with_name(RESULT_NAME)
+        if saved.run["step"] == total and result.exists() and result_is_of_length(result, config):
+            # A finished run, and the results on disk are those of this length (not of
+            # the shorter run it extends, if it was stopped between its last checkpoint
+            # and its results).
             _, finished = _restore(checkpoint, saved, stored, extra)
             return dataclasses.replace(_results(stored, finished), unchanged=True)
         sim, run = _restore(checkpoint, saved, config, extra)
