@@ -212,7 +212,9 @@ def plot_transition_diagram(
     ax.set_ylabel(r"$\phi_c$")
     if not np.isfinite(ds["phi_c"].values).any():
         # spheres: neither reading changes sign in the fluid; no lines, so no key to them
-        ax.set_xlim(ds["alpha"].values.min(), ds["alpha"].values.max())
+        low, high = float(ds["alpha"].values.min()), float(ds["alpha"].values.max())
+        pad = 0.0 if low < high else 0.05  # one alpha: identical limits would warn
+        ax.set_xlim(low - pad, high + pad)
         ax.set_ylim(0.0, 0.5 if ds.attrs.get("dimensions") == 3 else 0.75)
         readings = ", ".join(_structures(ds, structures))
         d_range = f"{distances.min():g}-{distances.max():g}"
@@ -291,7 +293,7 @@ def _particle_measure(ds: xr.Dataset) -> float:
     return 4.0 * math.pi / 3.0 if int(ds.attrs.get("dimensions", 2)) == 3 else math.pi
 
 
-def _time(ds: xr.Dataset, name: str) -> tuple[np.ndarray, str]:
+def time_axis(ds: xr.Dataset, name: str) -> tuple[np.ndarray, str]:
     """Times of coordinate ``name`` in R sqrt(m / T_MF) and the axis label.
 
     Results store times in R sqrt(m/E), E the unit of ``system.temperature``;
@@ -307,7 +309,7 @@ def _time(ds: xr.Dataset, name: str) -> tuple[np.ndarray, str]:
 def plot_temperature_series(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
     """T(t) / T_MF of a simulation from its random start (paper Fig. 2a), steady mean dashed."""
     ax = _axes(ax)
-    t, label = _time(ds, "sample_time")
+    t, label = time_axis(ds, "sample_time")
     ax.plot(t, ds["temperature"].values, color="tab:blue", linewidth=0.8)
     steady = ds.attrs.get("temperature")
     if steady is not None:
@@ -355,7 +357,7 @@ def plot_force_series(ds: xr.Dataset, ax: Axes | None = None, intruder: int = 1)
 
     ax = _axes(ax)
     f, symbol = _force_component(ds, intruder)
-    t, label = _time(ds, "interval_end")
+    t, label = time_axis(ds, "interval_end")
     ax.plot(t, f, color="tab:gray", linewidth=0.6, marker="." if f.size < 50 else None)
     if f.size:
         mean = float(np.mean(f))
@@ -628,6 +630,27 @@ def plot_surface_profiles(
     return ax
 
 
+def _axis_pair(ds: xr.Dataset) -> list[tuple[str, float, float]]:
+    """A run's two intruders on its axis: (name, centre, half-chord along A -> B) [R], or none."""
+    box, intruders = _run_geometry(ds)
+    if box is None or len(intruders) != 2:
+        return []
+    a, b = intruders
+    d = np.array(b.center) - np.array(a.center)
+    d -= np.round(d / box.sides) * box.sides
+    e = d / np.linalg.norm(d)
+    half = 0.5 * float(np.linalg.norm(d))
+    pair = []
+    for name_of, centre, shape in (("A", -half, a), ("B", half, b)):
+        if isinstance(shape, Sphere):
+            reach = shape.radius
+        else:
+            c1, c2, c3 = shape.quadratic_form  # the shape's half-chord along e
+            reach = 1.0 / math.sqrt(c1 * e[0] ** 2 + 2 * c3 * e[0] * e[1] + c2 * e[1] ** 2)
+        pair.append((name_of, centre, reach))
+    return pair
+
+
 def plot_axis_profile(
     ds: xr.Dataset, name: str = "axis_density", ax: Axes | None = None, merge: int = 4
 ) -> Axes:
@@ -635,11 +658,20 @@ def plot_axis_profile(
 
     ``merge`` neighbouring bins are drawn as one (by their free areas, and for
     the temperature by their disks), so that a short run reads; the view is
-    the pair and 25 R either side of it.
+    the pair and 25 R either side of it.  Bins within 1 R of an intruder's
+    surface along the axis are not drawn (shaded lighter): no centre lies
+    there, while their free area, in which ``axis_density`` (like
+    ``phi_gas``) is defined, includes that band, so that their density
+    would read as a depletion the gas does not have.
     """
     ax = _axes(ax)
     x = ds["axis_position"].values
-    area = np.nan_to_num(ds["axis_bin_area"].values)
+    pair = _axis_pair(ds)
+    bin_width = float(np.diff(x[:2])[0]) if x.size > 1 else 0.0
+    excluded = np.zeros(x.size, dtype=bool)
+    for _, centre, reach in pair:
+        excluded |= np.abs(x - centre) - 0.5 * bin_width < reach + 1.0
+    area = np.where(excluded, 0.0, np.nan_to_num(ds["axis_bin_area"].values))
     n = ds["axis_density"].values
     weight = area * np.nan_to_num(n) if name == "axis_temperature" else area
     value = np.nan_to_num(ds[name].values)
@@ -657,30 +689,18 @@ def plot_axis_profile(
     if name == "axis_density" and "phi_gas" in ds.attrs:
         scale, unit = float(ds.attrs["phi_gas"]) / _particle_measure(ds), "n_gas"
     ax.errorbar(centres, merged / scale, yerr=merged_err / scale, fmt="o-", ms=2.5, lw=0.8)
-    box, intruders = _run_geometry(ds)
     view = float(np.abs(x).max())
-    if box is not None and len(intruders) == 2:
-        a, b = intruders
-        d = np.array(b.center) - np.array(a.center)
-        d -= np.round(d / box.sides) * box.sides
-        e = d / np.linalg.norm(d)
-        half = 0.5 * float(np.linalg.norm(d))
-        reaches = []
-        for name_of, centre, shape in (("A", -half, a), ("B", half, b)):
-            if isinstance(shape, Sphere):
-                reach = shape.radius
-            else:
-                c1, c2, c3 = shape.quadratic_form  # the shape's half-chord along e
-                reach = 1.0 / math.sqrt(c1 * e[0] ** 2 + 2 * c3 * e[0] * e[1] + c2 * e[1] ** 2)
-            reaches.append(reach)
-            ax.axvspan(centre - reach, centre + reach, color="0.85", zorder=0)
-            ax.text(centre, 0.97, name_of, transform=ax.get_xaxis_transform(), ha="center",
-                    va="top", fontsize="small")  # fmt: skip
-        view = min(view, half + max(reaches) + 25.0)
+    for name_of, centre, reach in pair:
+        ax.axvspan(centre - reach - 1.0, centre + reach + 1.0, color="0.93", zorder=0)
+        ax.axvspan(centre - reach, centre + reach, color="0.85", zorder=0)
+        ax.text(centre, 0.97, name_of, transform=ax.get_xaxis_transform(), ha="center",
+                va="top", fontsize="small")  # fmt: skip
+    if pair:
+        view = min(view, abs(pair[1][1]) + max(reach for _, _, reach in pair) + 25.0)
     ax.set_xlim(-view, view)
     steady = float(ds.attrs.get("temperature", 1.0)) if unit != "n_gas" else 1.0
     ax.axhline(steady, color="0.6", lw=0.7, ls=":")
-    width = k * float(np.diff(x[:2])[0]) if x.size > 1 else 0.0
+    width = k * bin_width
     ax.set_xlabel(rf"position along A$\to$B from the midpoint [$R$] (bins of {width:g} $R$)")
     ylabel = r"$n\,/\,n_{\rm gas}$ on the axis" if unit == "n_gas" else f"T on the axis [{unit}]"
     ax.set_ylabel(ylabel)

@@ -4,6 +4,8 @@ Each case also checks that nothing was written where the command would
 write, and that no traceback reaches the user.
 """
 
+from pathlib import Path
+
 import pytest
 from typer.testing import CliRunner
 
@@ -193,6 +195,10 @@ def test_a_scheduler_address_without_a_port(tmp_path):
         (["--shape", "ellipse", "--a", "inf"], ("--a = inf",)),
         (["--theta-a", "45"], ("--theta-a", "--shape ellipse only")),
         (["--dimensions", "3", "--theta-b", "10"], ("--shape ellipse only",)),
+        (
+            ["--shape", "ellipse", "--intruder-radius", "5"],
+            ("--intruder-radius", "disks and spheres only", "--a and --b"),
+        ),
     ],
 )
 def test_theory_force_refuses_infinite_values_and_stray_angles(args, words):
@@ -216,3 +222,68 @@ def test_theory_transition_refuses_an_infinite_distance():
 )
 def test_an_option_that_is_not_a_number_is_named_with_its_text(args, words):
     _refused(runner.invoke(app, args), *words)
+
+
+# --------------------------------------------------------------------------- config values
+
+
+@pytest.mark.parametrize(
+    ("assignment", "words"),
+    [
+        ("bath.remove_mean_kick=1", ("bath.remove_mean_kick = 1", "must be true or false")),
+        ('bath.remove_mean_kick="yes"', ("bath.remove_mean_kick = 'yes'", "true or false")),
+        ("intruders=[5]", ("intruders[0] = 5", "must be a table")),
+        ("run.interval=1", ("run.interval = 1", "shorter than run.sample_every = 2")),
+    ],
+)
+def test_a_value_of_the_wrong_kind_is_refused_by_simulate(tmp_path, assignment, words):
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["simulate", "--out", str(out), *_sets([*TINY, assignment])])
+    _refused(result, *words)
+    assert not out.exists()
+
+
+def test_a_section_that_is_not_a_table(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text("system = 5\n")
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["simulate", str(path), "--out", str(out)])
+    _refused(result, "system = 5", "must be a table")
+    assert not out.exists()
+
+
+# --------------------------------------------------------------------------- --out, checked
+
+
+def test_out_several_levels_below_a_file_is_refused(tmp_path):
+    from drivengas.cli.common import UsageError, check_out_dir
+
+    (tmp_path / "a").write_text("x")
+    with pytest.raises(UsageError, match=r"is a file, not a directory") as err:
+        check_out_dir(tmp_path / "a" / "b" / "c" / "out")
+    assert repr(str(tmp_path / "a")) in str(err.value)
+    check_out_dir(tmp_path / "new" / "deep" / "out")  # nothing there yet: it can be made
+    assert not (tmp_path / "new").exists()  # checked, not made
+
+
+def test_out_that_this_user_cannot_write_is_refused(tmp_path, monkeypatch):
+    import os
+
+    from drivengas.cli import common
+
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    real_access = os.access
+
+    def access(path, mode, **kwargs):  # readable, not writable (root may write anywhere)
+        if Path(path) == locked and mode & os.W_OK:
+            return False
+        return real_access(path, mode, **kwargs)
+
+    monkeypatch.setattr(common.os, "access", access)
+    result = runner.invoke(app, ["simulate", "--out", str(locked), *_sets(TINY)])
+    _refused(result, f"--out = {str(locked)!r} is a directory this user cannot write to")
+    below = locked / "run"
+    result = runner.invoke(app, ["simulate", "--out", str(below), *_sets(TINY)])
+    _refused(result, "cannot be made: this user cannot write to", repr(str(locked)))
+    assert list(locked.iterdir()) == []

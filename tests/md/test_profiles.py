@@ -231,6 +231,26 @@ def test_a_run_with_intruders_writes_the_profiles(small_run):
     assert math.isfinite(summary["contact_value"]) and summary["contact_value_err"] > 0
 
 
+@pytest.mark.parametrize("name", ["axis_density", "axis_temperature"])
+def test_the_axis_plot_leaves_out_the_band_within_r_of_a_surface(small_run, name):
+    """No centre lies within 1 R of an intruder: bins there would draw a false depletion."""
+    from matplotlib.figure import Figure
+
+    from drivengas.plot import plot_axis_profile
+
+    ds = io.read_dataset(small_run[0] / "result.nc")
+    ax = Figure().subplots()
+    plot_axis_profile(ds, name, ax=ax, merge=1)
+    (line,) = ax.get_lines()[:1]
+    x, y = (np.asarray(v, dtype=float) for v in line.get_data())
+    drawn = x[np.isfinite(y)]
+    # A at -6, B at +6 on the axis (radius 3): centres from |x -+ 6| >= 4, bins of R/2
+    for centre in (-6.0, 6.0):
+        assert np.all(np.abs(drawn - centre) - 0.25 >= 4.0 - 1e-9)
+    assert np.any(np.abs(np.abs(drawn) - 10.25) < 0.3)  # the gas beyond the band is drawn
+    assert np.any(np.abs(drawn) < 1.0)  # and between the two
+
+
 def test_resume_gives_the_profiles_bit_for_bit(small_run, tmp_path):
     _, output = small_run
     config = load_config(assignments=SMALL)

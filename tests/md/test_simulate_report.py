@@ -311,3 +311,19 @@ def test_log_axes_under_a_decade_get_plain_labels(low, high, ticks):
     np.testing.assert_allclose(ax.get_xticks(), ticks)
     labels = [ax.xaxis.get_major_formatter()(t) for t in ticks]
     assert labels == [f"{t:g}" for t in ticks]
+
+
+def test_table_of_one_sphere_lists_its_three_components(tmp_path):
+    from drivengas.cli.common import pm_text
+
+    sphere = ["system.dimensions=3", 'intruders=[{shape="sphere", x=20, y=20, z=20, radius=3}]']
+    table = _cli(tmp_path, *sphere, SHORT)
+    s = json.loads(_cli(tmp_path, *sphere, SHORT, as_json=True, out="j"))
+    (entry,) = s["intruder_forces"]
+    row = _row(table, "force on A (sphere at (20, 20, 20)), box frame")
+    for component in ("fx", "fy", "fz"):
+        assert f"F_{component[1]} = {pm_text(entry, component)}" in row, component
+    # F_z is the z column of the stored series, the same run's (same seed, same bits)
+    ds = io.read_dataset(tmp_path / "o" / "result.nc")
+    assert ds["force"].shape[1:] == (1, 3)
+    assert entry["fz"] == pytest.approx(float(ds["force"].values[:, 0, 2].mean()), rel=1e-12)

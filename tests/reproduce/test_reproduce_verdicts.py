@@ -289,6 +289,22 @@ def test_the_figure_marks_phi_c_only_when_significant():
     assert "not significant" in fig._suptitle.get_text()
 
 
+def test_the_force_panels_show_every_simulated_point_with_its_error_bar():
+    """The y range of `leading` and `nonequilibrium` spans what is drawn, F_B,x too."""
+    phis = np.linspace(0.05, 0.7, 12)
+    theory = xr.Dataset(
+        {"force": (("structure", "phi"), np.vstack([0.05 - 0.1 * phis, 0.04 - 0.1 * phis]))},
+        coords={"structure": ["leading", "nonequilibrium"], "phi": phis},
+    )
+    t = table([0.02, 0.01, -0.01], 0.005, [[0.02, 0.01, 0.0]] * 2, phi=[0.1, 0.3, 0.5])
+    # F_B,x alone scatters more: one point far below the rest
+    t = t.assign(force_x=("point", [0.03, -0.4, 0.0]), force_x_err=("point", [0.01, 0.12, 0.01]))
+    fig = report.figure_force_curve(t, theory, "phi", "phi_gas", "a note")
+    for ax in fig.axes:
+        low, high = ax.get_ylim()
+        assert low <= -0.4 - 0.12 and high >= 0.03 + 0.01
+
+
 # --------------------------------------------------------------------------- the budget
 
 

@@ -96,3 +96,9 @@ def test_3d_force_tends_to_a_limit(data, structure):
     # from 16 to 256 D_AB, ln L / L falls by 0.09
     assert abs(limit - far[-1]) < 0.15 * abs(limit - far[0])
     assert float(data["limit_3d"].sel(structure=structure)) == pytest.approx(limit, rel=0.05)
+
+
+@pytest.mark.parametrize("ratios", [[3.0, 6.0], [3.0, 6.0, -1.0], [3.0, 6.0, float("inf")]])
+def test_too_few_or_bad_box_ratios_are_refused_naming_the_rule(ratios):
+    with pytest.raises(ValueError, match=r"must be three or more positive, finite L / D_AB"):
+        figures.finite_size(ratios, PHI, ALPHA, DISTANCE, RADIUS)

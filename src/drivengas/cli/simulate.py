@@ -172,6 +172,11 @@ def simulate(
         f"{config.equilibration:g} + {measured:g} collisions per "
         "particle (the very first run also compiles the engine, about 25 s)"
     )
+    if resume:
+        start += (
+            f"; resuming at step {done} of {total} ({100.0 * done / total:.0f} % done) "
+            f"from {CHECKPOINT_NAME}"
+        )
     try:
         with simulation_progress(start) as progress:
             output = run_simulation(
@@ -325,10 +330,8 @@ def _summary_rows(summary: dict[str, Any]) -> list[tuple[str, Any, str]]:
             rows.append((name, _with_note(pm_text(summary, key), force_note), units(key)))
     else:
         for entry in forces:
-            name = (
-                f"force on {label(entry['index'])} ({entry['shape']} at "
-                f"({entry['x']:g}, {entry['y']:g})), box frame"
-            )
+            where = ", ".join(f"{entry[axis]:g}" for axis in ("x", "y", "z") if axis in entry)
+            name = f"force on {label(entry['index'])} ({entry['shape']} at ({where})), box frame"
             value = f"F_x = {pm_text(entry, 'fx')}, F_y = {pm_text(entry, 'fy')}"
             if three:
                 value += f", F_z = {pm_text(entry, 'fz')}"

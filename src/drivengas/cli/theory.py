@@ -92,7 +92,15 @@ def theory_force(
     alpha: AlphaOption = REFERENCE_ALPHA,
     box: BoxOption = REFERENCE_BOX,
     distance: DistanceOption = REFERENCE_DISTANCE,
-    intruder_radius: RadiusOption = REFERENCE_INTRUDER_RADIUS,
+    intruder_radius: Annotated[
+        float | None,
+        typer.Option(
+            "--intruder-radius",
+            parser=parse_number,
+            help=f"Radius R_I of disk (or sphere) intruders [R] (default "
+            f"{REFERENCE_INTRUDER_RADIUS:g}).",
+        ),
+    ] = None,
     shape: TheoryShapeOption = None,
     a: Annotated[
         float | None,
@@ -131,6 +139,13 @@ def theory_force(
     with user_errors():
         check_dimensions(dimensions)
         shape, a, b, theta_a, theta_b = _checked_shape(shape, dimensions, a, b, theta_a, theta_b)
+        if shape == "ellipse" and intruder_radius is not None:
+            raise UsageError(
+                "--intruder-radius applies to disks and spheres only: an ellipse's size is "
+                "--a and --b"
+            )
+        if intruder_radius is None:
+            intruder_radius = REFERENCE_INTRUDER_RADIUS
         if dimensions == 2:
             check_state(phi, alpha)
         else:

@@ -29,6 +29,7 @@ from drivengas.plot import (
     plot_pair_correlation,
     plot_surface_profiles,
     plot_temperature_series,
+    time_axis,
 )
 from drivengas.reproduce.analysis import ELASTIC_WALL, PHI_C_SIGMAS, combine_runs
 
@@ -86,9 +87,10 @@ def figure_reference(runs: Sequence[xr.Dataset], note: str) -> Figure:
     ax_t.set_title("(a) temperature from a random start", fontsize="medium")
     series = first["force"].isel(intruder=1, component=0).values
     shown = slice(0, min(series.size, 400))
-    ax_f.plot(first["interval_end"].values[shown], series[shown], color="0.4", linewidth=0.7)
+    t, t_label = time_axis(first, "interval_end")
+    ax_f.plot(t[shown], series[shown], color="0.4", linewidth=0.7)
     ax_f.axhline(0.0, color="k", linewidth=0.5)
-    ax_f.set_xlabel(r"$t$ [$R\sqrt{m/E}$]")
+    ax_f.set_xlabel(t_label)
     ax_f.set_ylabel(r"$F_{B,x}$ per interval [$T_{\rm MF}/R$]")
     ax_f.set_title("(b) force on B, one interval per point", fontsize="medium")
     pooled = np.concatenate([run["force"].isel(intruder=1, component=0).values for run in runs])
@@ -151,7 +153,9 @@ def figure_force_curve(
         ax.set_title(reading, fontsize="medium")
         ax.legend(fontsize="x-small")
         if reading != "full":  # full is ~100 x larger: keep the simulation visible
-            shown = [n for n in ("force_antisymmetric", "force_nonequilibrium") if n in table]
+            # every simulated series _sim_points draws, with its error bars
+            drawn = ("force_antisymmetric", "force_x", "force_nonequilibrium", "force_equilibrium")
+            shown = [n for n in drawn if n in table]
             values = np.concatenate(
                 [table[n].values + table[f"{n}_err"].values for n in shown]
                 + [table[n].values - table[f"{n}_err"].values for n in shown]

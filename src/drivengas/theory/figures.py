@@ -655,6 +655,11 @@ def finite_size(
     """
     phi_gas = hydro.phi_gas_argument(phi_gas, phi, REFERENCE_PHI)
     ratios = np.asarray(ratios, dtype=float)
+    if ratios.ndim != 1 or ratios.size < 3 or not np.all(np.isfinite(ratios) & (ratios > 0)):
+        raise ValueError(
+            f"ratios = {ratios.tolist()} must be three or more positive, finite L / D_AB: "
+            "the 3D limit is extrapolated from the three largest"
+        )
     force = np.empty((2, len(structures), ratios.size))
     for d, dimensions in enumerate((2, 3)):
         coeffs = hydro.HydroCoefficients.from_state(
