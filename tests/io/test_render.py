@@ -239,3 +239,24 @@ def test_mp4_without_imageio_ffmpeg_says_what_to_install(run_dir, monkeypatch):
     assert "MP4 needs imageio-ffmpeg" in result.output
     assert "pip install 'drivengas[movie]'" in result.output
     assert not (run_dir / "m.mp4").exists()
+
+
+def test_color_none_draws_one_colour_without_a_colour_bar(run_dir, tmp_path):
+    frame = _frame(run_dir)
+    fig = Figure()
+    ax = plot_snapshot(frame, ax=fig.add_subplot(), color="none")
+    disks = next(c for c in ax.collections if c.get_gid() == "gas")
+    assert disks.get_array() is None
+    colours = np.unique(disks.get_facecolor(), axis=0)
+    np.testing.assert_allclose(colours, [mpl.colors.to_rgba("tab:blue")])
+    assert len(fig.axes) == 1  # nothing to explain: no colour bar
+    out = tmp_path / "plain.png"
+    result = runner.invoke(app, ["render", str(run_dir), "--color", "none", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    with Image.open(out) as image:
+        assert image.format == "PNG"
+    movie = tmp_path / "plain.gif"
+    result = runner.invoke(app, ["render", str(run_dir), "--color", "none", "--movie", str(movie)])
+    assert result.exit_code == 0, result.output
+    with Image.open(movie) as image:
+        assert image.n_frames == FRAMES

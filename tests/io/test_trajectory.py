@@ -452,3 +452,48 @@ def test_simulate_refuses_a_bad_snapshot_every_before_any_work(tmp_path):
         assert len(lines) == 1 and lines[0].startswith("Error: run.snapshot_every = ")
         assert "Traceback" not in result.output
     assert not out.exists()
+
+
+def test_resume_of_a_missing_or_broken_file(tmp_path):
+    # nothing counted and nothing there: the file is begun
+    path = tmp_path / TRAJECTORY_NAME
+    with TrajectoryWriter(path, (L, L)).from_state({"frames_written": 0}) as out:
+        out.write_frame(_arrays(20, 0), time=0.0, collisions=0)
+    assert _times(path) == [0.0]
+    # frames counted in a file that cannot be read: refused, the file kept for inspection
+    broken = tmp_path / "broken.gsd"
+    broken.write_bytes(b"not a gsd file")
+    with pytest.raises(TrajectoryError):
+        TrajectoryWriter(broken, (L, L)).from_state({"frames_written": 3})
+    assert broken.read_bytes() == b"not a gsd file"
+    with pytest.raises(TrajectoryError, match="frames_written = -1 must be >= 0"):
+        TrajectoryWriter(path, (L, L)).from_state({"frames_written": -1})
+    assert _times(path) == [0.0]
+
+
+def test_a_gsd_file_of_another_program_is_refused(tmp_path):
+    path = tmp_path / TRAJECTORY_NAME
+    frame = gsd.hoomd.Frame()
+    frame.particles.N = 2
+    frame.particles.position = np.zeros((2, 3), dtype=np.float32)
+    frame.configuration.box = [L, L, 0, 0, 0, 0]
+    with gsd.hoomd.open(path, "w") as trajectory:  # gsd.hoomd's own application name
+        trajectory.append(frame)
+    with pytest.raises(TrajectoryError, match="was not written by drivengas"):
+        read_trajectory(path)
+    result = CliRunner().invoke(app, ["render", str(tmp_path)])
+    assert result.exit_code == 2, result.output
+    (line,) = result.output.strip().splitlines()
+    assert line.startswith("Error: ") and "was not written by drivengas" in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == [TRAJECTORY_NAME]
+
+
+def test_a_trajectory_without_frames_is_refused(tmp_path):
+    empty = tmp_path / "empty.gsd"  # begun by a run killed before its first frame
+    with gsd.fl.open(
+        name=str(empty), mode="x", application="drivengas test", schema="hoomd",
+        schema_version=[1, 4],
+    ):  # fmt: skip
+        pass
+    with pytest.raises(TrajectoryError, match="holds no complete frame"):
+        read_trajectory(empty)

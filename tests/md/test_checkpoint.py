@@ -265,6 +265,47 @@ def _member_missing(members, meta):
     del members["observables/collisions/step_virial"]
 
 
+def _foreign_format(members, meta):
+    meta["format"] = "someone-elses-checkpoint"
+
+
+def _version_as_text(members, meta):
+    meta["format_version"] = "1"
+
+
+def _no_index(members, meta):
+    del meta["members"]
+
+
+def _unindexed_member(members, meta):
+    members["engine/stray"] = np.zeros(3)
+
+
+def _observables_not_a_list(members, meta):
+    meta["observables"] = "forces"
+
+
+def _malformed_index_entry(members, meta):
+    meta["members"]["run/step"] = {"kind": "int"}
+
+
+def _member_of_no_section(members, meta):
+    members["elsewhere/x"] = np.zeros(2)
+    meta["members"]["elsewhere/x"] = {"kind": "array", "shape": [2], "dtype": "<f8"}
+
+
+def _run_counter_missing(members, meta):
+    del members["run/step"], meta["members"]["run/step"]
+
+
+def _dimensions_four(members, meta):
+    meta["dimensions"] = 4
+
+
+def _dimensions_three_of_a_2d_state(members, meta):
+    meta["dimensions"] = 3  # the particle rows stay those of disks
+
+
 @pytest.mark.parametrize(
     ("change", "words"),
     [
@@ -273,6 +314,16 @@ def _member_missing(members, meta):
         (_short_histogram, ("'velocity'", "velocity_counts", "(100,)")),
         (_index_mismatch, ("observables/forces/forces", "its index says")),
         (_member_missing, ("observables/collisions/step_virial is missing",)),
+        (_foreign_format, ("its format is 'someone-elses-checkpoint'", "drivengas-checkpoint")),
+        (_version_as_text, ("format_version = '1' is not an integer",)),
+        (_no_index, ("lacks the member index",)),
+        (_unindexed_member, ("member engine/stray is not in its index",)),
+        (_observables_not_a_list, ("list of observables is malformed",)),
+        (_malformed_index_entry, ("the index entry of run/step is malformed",)),
+        (_member_of_no_section, ("member elsewhere/x belongs to no section",)),
+        (_run_counter_missing, ("the run counter step is missing",)),
+        (_dimensions_four, ("dimensions = 4 is not 2 or 3",)),
+        (_dimensions_three_of_a_2d_state, ("particle rows have", "dimensions = 3")),
     ],
 )
 def test_a_bad_checkpoint_is_refused_naming_what_is_wrong(stopped, tmp_path, change, words):
@@ -311,3 +362,45 @@ def test_a_damaged_member_is_refused(stopped, tmp_path):
     path.write_bytes(bytes(data))
     with pytest.raises(CheckpointError, match="truncated or damaged"):
         run_simulation(load_config(assignments=SMALL), out, resume=True)
+
+
+def test_a_checkpoint_whose_meta_is_not_json_is_refused(stopped, tmp_path):
+    out = tmp_path / "o"
+    _copy(stopped, out)
+    path = out / "checkpoint.npz"
+    with np.load(path, allow_pickle=False) as archive:
+        members = {name: archive[name] for name in archive.files}
+    members["meta"] = np.array("{not json")
+    with open(path, "wb") as handle:
+        np.savez(handle, allow_pickle=False, **members)
+    before = {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.iterdir()}
+    with pytest.raises(CheckpointError, match="meta member is missing or not JSON"):
+        read_checkpoint(path)
+    _assert_clean_refusal(_cli(out), out, before, "meta member is missing or not JSON")
+
+
+def test_a_checkpoint_that_cannot_be_opened_is_refused(tmp_path):
+    (tmp_path / "checkpoint.npz").mkdir()  # a directory where the file should be
+    with pytest.raises(CheckpointError, match="cannot be read"):
+        read_checkpoint(tmp_path / "checkpoint.npz")
+
+
+@pytest.mark.parametrize(
+    ("data", "words"),
+    [
+        (b"\x80\x04garbage", ("cannot be read as a checkpoint of an earlier drivengas",)),
+        (pickle.dumps({"version": 2, "accumulators": None}), ("not a pickled drivengas",)),
+        (pickle.dumps([1, 2, 3]), ("not a pickled drivengas checkpoint of version 1",)),
+    ],
+)
+def test_a_trusted_legacy_pickle_that_is_not_a_checkpoint_is_refused(tmp_path, data, words):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "checkpoint.pkl").write_bytes(data)
+    before = {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.iterdir()}
+    with pytest.raises(CheckpointError) as err:
+        ckpt.read_legacy_checkpoint(out / "checkpoint.pkl")
+    for word in words:
+        assert word in str(err.value)
+    result = _cli(out, "--trust-legacy-checkpoint")
+    _assert_clean_refusal(result, out, before, "checkpoint.pkl", *words)

@@ -219,3 +219,95 @@ def test_chunked_run_bit_identical(small_run, tmp_path):
     assert resumed.summary["collisions"] == uninterrupted.summary["collisions"]
     with pytest.raises(ValueError, match="out_dir"):
         run_simulation(config, until_step=3)
+
+
+def _cli_args(out, *extra, settings=()):
+    args = ["simulate", "--out", str(out), *extra]
+    for item in [*SMALL, *settings]:
+        args += ["--set", item]
+    return args
+
+
+def _steps_then(monkeypatch, steps, action):
+    """The run loop as usual for ``steps`` steps, then ``action()`` in the next one's engine call.
+
+    The steps are counted from the engine's compilation on, which comes after
+    the melt of the initial state (itself an engine run).
+    """
+    from drivengas.md.simulation import Simulation
+
+    run, compile_ = Simulation.run, Simulation.compile
+    calls = []
+
+    def counted_compile(self):
+        calls.clear()
+        return compile_(self)
+
+    def counted_run(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == steps + 1:
+            action()
+        return run(self, *args, **kwargs)
+
+    monkeypatch.setattr(Simulation, "compile", counted_compile)
+    monkeypatch.setattr(Simulation, "run", counted_run)
+
+
+def test_cli_ctrl_c_exits_130_and_resume_finishes_the_same_run(small_run, tmp_path, monkeypatch):
+    _, uninterrupted = small_run
+    out = tmp_path / "o"
+    with monkeypatch.context() as patch:
+        _steps_then(patch, 25, lambda: os.kill(os.getpid(), signal.SIGINT))
+        stopped = runner.invoke(app, _cli_args(out))
+    assert stopped.exit_code == 130, stopped.output
+    assert "Interrupted: stopped at step 26 of 60; checkpoint: " in stopped.stderr
+    assert "Continue with --resume." in stopped.stderr and "Traceback" not in stopped.output
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.npz"]
+    resumed = runner.invoke(app, _cli_args(out, "--resume"))
+    assert resumed.exit_code == 0, resumed.output
+    xr.testing.assert_identical(
+        uninterrupted.dataset.drop_attrs(), io.read_dataset(out / "result.nc").drop_attrs()
+    )
+
+
+def test_cli_engine_failure_exits_1_and_keeps_the_state(tmp_path, monkeypatch):
+    from drivengas.md.checkpoint import read_checkpoint
+
+    def collapse():
+        raise RuntimeError("inelastic collapse: two disks collide without end")
+
+    out = tmp_path / "o"
+    _steps_then(monkeypatch, 12, collapse)
+    result = runner.invoke(app, _cli_args(out))
+    assert result.exit_code == 1, result.output
+    assert result.stderr.strip().splitlines()[-1] == (
+        "Error: inelastic collapse: two disks collide without end"
+    )
+    assert "Traceback" not in result.output
+    assert not (out / "result.nc").exists()
+    # the state at the failure, for inspection, beside the last regular checkpoint
+    failed = read_checkpoint(out / "failed-checkpoint.npz")
+    assert failed.run["step"] == 12
+    assert failed.config_toml == load_config(assignments=SMALL).to_toml()
+
+
+def test_cli_resume_without_a_checkpoint_is_refused(tmp_path):
+    out = tmp_path / "o"
+    for directory_exists in (False, True):
+        if directory_exists:
+            out.mkdir()
+        result = runner.invoke(app, _cli_args(out, "--resume"))
+        assert result.exit_code == 2, result.output
+        assert f"--resume: there is no checkpoint.npz in {str(out)!r}" in result.stderr
+        assert not out.exists() or not any(out.iterdir())
+
+
+def test_cli_says_when_the_run_length_is_not_whole_intervals(tmp_path):
+    args = _cli_args(tmp_path / "o", "--json", settings=["run.collisions_per_particle=25"])
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert (
+        "Note: run.collisions_per_particle = 25 is 2 whole intervals of run.interval = 10: "
+        "the run measures 20 collisions per particle"
+    ) in result.stderr
+    assert json.loads(result.stdout)["intervals"] == 2

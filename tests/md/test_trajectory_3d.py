@@ -270,3 +270,21 @@ def test_render_refuses_a_plane_through_a_2d_trajectory(tmp_path):
     (line,) = result.output.strip().splitlines()
     assert line.startswith("Error: --z = 1: the trajectory is two-dimensional")
     assert sorted(p.name for p in tmp_path.iterdir()) == [TRAJECTORY_NAME]
+
+
+def test_render_colour_none_draws_the_section_in_one_colour(run_dir, tmp_path):
+    from matplotlib.figure import Figure
+
+    from drivengas.render import plot_section
+
+    frame = read_trajectory(run_dir, frames=-1)
+    fig = Figure()
+    ax = plot_section(frame, ax=fig.add_subplot(), color="none")
+    disks = next(c for c in ax.collections if c.get_gid() == "gas")
+    assert disks.get_array() is None and len(fig.axes) == 1  # no colour bar
+    assert len(disks.get_offsets()) >= len(cut_section(frame).rows)
+    out = tmp_path / "s.png"
+    result = runner.invoke(app, ["render", str(run_dir), "--color", "none", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    with Image.open(out) as image:
+        assert image.format == "PNG"

@@ -385,3 +385,52 @@ def test_collisional_noise_changes_the_theory_only(small_reproduction, tmp_path)
         app, ["reproduce", "--out", str(out), "--budget", "0.05", "--collisional-noise"]
     )
     assert result.exit_code == 2 and "other state points" in result.output
+
+
+def test_cli_json_and_table_of_a_finished_reproduction(small_reproduction, tmp_path, monkeypatch):
+    from drivengas.reproduce.plan import SUITES
+    from drivengas.reproduce.report import boundary_text
+    from drivengas.reproduce.run import TIMING_NAME
+
+    out, numbers = small_reproduction
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    monkeypatch.setitem(SUITES, "paper", lambda: SMALL)  # the command's study, made small
+    args = ["reproduce", "--out", str(copy), "--budget", "0.05"]
+    earlier = len(json.loads((copy / TIMING_NAME).read_text()))  # other tests rerun it too
+    result = CliRunner().invoke(app, [*args, "--json"])
+    assert result.exit_code == 0, result.output
+
+    def refuse(constant):
+        raise ValueError(f"{constant} in the JSON")
+
+    printed = json.loads(result.stdout, parse_constant=refuse)  # strict JSON, jq reads it
+    assert printed["report"] == str(copy / "report.md")
+    for key in ("reference", "distance", "phi", "ellipse", "dt", "phi_c", "verdict"):
+        assert printed[key] == json.loads(io.dump_json(numbers[key])), key
+    assert printed["invocations"] == earlier + 1
+    # the table: the boundary study's rows and its summary, under the verdict
+    table = CliRunner().invoke(app, args)
+    assert table.exit_code == 0, table.output
+    assert numbers["alpha_wall"]["rows"]
+    for row in numbers["alpha_wall"]["rows"]:
+        assert f"(F_B - F_A)/2 at alpha_wall = {row['alpha_wall']:g}" in table.stdout
+    assert numbers["verdict"] in table.stdout
+    assert boundary_text(numbers["alpha_wall"]) in table.stdout
+    assert "Enskog chi" in table.stdout  # g(2R) of the reference beside Enskog's
+
+
+def test_cli_ctrl_c_exits_130_saying_how_to_continue(tmp_path, monkeypatch):
+    import drivengas.reproduce
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(drivengas.reproduce, "reproduce", interrupted)
+    out = tmp_path / "o"
+    result = CliRunner().invoke(app, ["reproduce", "--out", str(out)])
+    assert result.exit_code == 130, result.output
+    assert result.stderr.strip().splitlines()[-1] == (
+        f"Interrupted: finished replicas and checkpoints are in {out}; run the same "
+        "command again to continue."
+    )
