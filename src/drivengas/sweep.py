@@ -795,8 +795,7 @@ def run_sweep(
 
 
 def _read_summary(path: Path) -> dict[str, Any]:
-    with xr.open_dataset(path, engine=io.ENGINE) as ds:
-        return dict(ds.attrs)
+    return io.read_attributes(path)
 
 
 def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset:

@@ -26,6 +26,20 @@ def test_round_trip_keeps_units_and_adds_provenance(tmp_path):
     assert back.attrs["drivengas_version"]
 
 
+def test_the_attributes_alone_are_those_xarray_reads(tmp_path):
+    ds = small_dataset().assign_attrs(
+        n=3000, seed=2**63 - 1, text="a = 1\n", nan=float("nan"), series=[1.0, 2.0]
+    )
+    path = io.write_dataset(ds, tmp_path / "r.nc")
+    attrs = io.read_attributes(path)
+    expected = io.read_dataset(path).attrs
+    assert attrs.keys() == expected.keys()
+    for name, value in expected.items():
+        np.testing.assert_array_equal(attrs[name], value, err_msg=name)
+    assert type(attrs["n"]) is int and attrs["seed"] == 2**63 - 1 and attrs["text"] == "a = 1\n"
+    assert type(attrs["phi"]) is float
+
+
 def test_failed_write_leaves_nothing(tmp_path):
     ds = small_dataset()
     ds.attrs["bad"] = {"a": object()}  # not storable in netCDF

@@ -313,8 +313,7 @@ def result_length(path: Path) -> float | None:
     import tomllib
 
     try:
-        with xr.open_dataset(path, engine=io.ENGINE) as ds:
-            stored = tomllib.loads(str(ds.attrs.get("config_toml", "")))
+        stored = tomllib.loads(str(io.read_attributes(path).get("config_toml", "")))
         return float(stored["run"]["collisions_per_particle"])
     except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError):
         return None
