@@ -409,7 +409,11 @@ def test_cli_json_and_table_of_a_finished_reproduction(small_reproduction, tmp_p
     for key in ("reference", "distance", "phi", "ellipse", "dt", "phi_c", "verdict"):
         assert printed[key] == json.loads(io.dump_json(numbers[key])), key
     assert printed["invocations"] == earlier + 1
-    # the table: the boundary study's rows and its summary, under the verdict
+    # the table of the same numbers (the reproduction itself is what the call above ran, and
+    # gave these numbers)
+    import drivengas.reproduce
+
+    monkeypatch.setattr(drivengas.reproduce, "reproduce", lambda *a, **k: numbers)
     table = CliRunner().invoke(app, args)
     assert table.exit_code == 0, table.output
     assert numbers["alpha_wall"]["rows"]
