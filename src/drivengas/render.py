@@ -107,14 +107,14 @@ def check_movie_path(path: Path) -> str:
 
 def state_point(directory: str | os.PathLike[str]) -> dict[str, float]:
     """The run's state point (:data:`STATE_POINT_ATTRS`) from ``DIR/result.nc``, if it is there."""
-    from drivengas.io import ENGINE
+    from drivengas.io import read_attributes
 
     path = Path(directory) / "result.nc"
     if not path.is_file():
         return {}
     try:
-        with xr.open_dataset(path, engine=ENGINE) as ds:
-            return {k: float(ds.attrs[k]) for k in STATE_POINT_ATTRS if k in ds.attrs}
+        attrs = read_attributes(path)
+        return {k: float(attrs[k]) for k in STATE_POINT_ATTRS if k in attrs}
     except (OSError, ValueError, TypeError):
         return {}  # a result being rewritten, or not a result: the trajectory's own values
 

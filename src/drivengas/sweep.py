@@ -89,6 +89,7 @@ from drivengas.md.runner import (
     result_length,
     run_simulation,
     run_steps,
+    summary_is_of_length,
 )
 
 DEFAULT_CHUNK = 10000.0
@@ -538,12 +539,13 @@ def _no_checkpoint_message(directory: Path, config: Config) -> str:
     )
 
 
-def replica_step(config: Config, directory: Path, total_steps: int) -> int:
-    """The steps the replica in ``directory`` has run (its checkpoint's), for ``config``'s run.
+def replica_status(config: Config, directory: Path, total_steps: int) -> tuple[int, bool]:
+    """(steps run, done) of the replica in ``directory``, for ``config``'s run.
 
-    ``total_steps``: the steps of ``config``'s run, returned for a replica
-    with the result of this length; 0 for one not started (or whose
-    checkpoint cannot be read: its task reports that).
+    The steps are its checkpoint's: ``total_steps`` (the steps of
+    ``config``'s run) for a replica with the result of this length, which
+    alone is done; 0 for one not started (or whose checkpoint cannot be
+    read: its task reports that).
 
     Raises
     ------
@@ -555,16 +557,16 @@ def replica_step(config: Config, directory: Path, total_steps: int) -> int:
     from drivengas.md import checkpoint as ckpt
 
     if finished_at_length(directory, config):
-        return total_steps
+        return total_steps, True
     path = directory / CHECKPOINT_NAME
     if not path.exists():
         if (directory / RESULT_NAME).exists():
             raise SweepError(_no_checkpoint_message(directory, config))
-        return 0
+        return 0, False
     try:
         step = int(ckpt.read_checkpoint(path).run["step"])
     except (ckpt.CheckpointError, KeyError, TypeError, ValueError):
-        return 0
+        return 0, False
     if step > total_steps:
         raise SweepError(
             f"run.collisions_per_particle = {config.collisions_per_particle:g} ends the run "
@@ -572,7 +574,7 @@ def replica_step(config: Config, directory: Path, total_steps: int) -> int:
             "cannot be shortened past what they have run; give a length at or beyond "
             "theirs, or use another --out"
         )
-    return step
+    return step, False
 
 
 # --------------------------------------------------------------------------- the driver
@@ -638,6 +640,7 @@ class _Job:
     chunk_steps: int
     description: dict[str, str] = field(default_factory=dict)
     step: int = 0
+    done: bool = False  # the result of this length is there (replica_status)
 
     def chunks_done(self, finished: bool) -> int:
         n = self.step / self.chunk_steps
@@ -704,7 +707,7 @@ def run_sweep(
     sweeps = [sweep] if isinstance(sweep, Sweep) else list(sweep)
     jobs = _jobs(sweeps, out)
     for job in jobs:  # before anything is written: a shortened sweep is refused
-        job.step = replica_step(job.config, job.directory, job.total_steps)
+        job.step, job.done = replica_status(job.config, job.directory, job.total_steps)
     for job in jobs:
         target = point_dir(out, job.point) / "config.toml"
         if not target.exists() or target.read_bytes() != job.point.toml.encode():
@@ -737,7 +740,7 @@ def run_sweep(
     start = time.perf_counter()
     pending = []
     for i, job in enumerate(jobs):
-        if job.step == job.total_steps and finished_at_length(job.directory, job.config):
+        if job.done:
             report.skipped += 1
             tasks_done += job.chunks_done(True)
             continue
@@ -794,10 +797,6 @@ def run_sweep(
 # --------------------------------------------------------------------------- merging
 
 
-def _read_summary(path: Path) -> dict[str, Any]:
-    return io.read_attributes(path)
-
-
 def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset:
     """One Dataset over the grid from the finished replicas in ``out`` (``OUT/sweep.nc``).
 
@@ -823,10 +822,12 @@ def merge_sweep(sweep: Sweep, out: str | Path, write: bool = True) -> xr.Dataset
     for point in sweep.points:
         for r in range(R):
             seeds[(*point.index, r)] = point.replica_config(r).seed
-            directory = replica_dir(out, point, r)
-            if not finished_at_length(directory, point.config):
+            path = replica_dir(out, point, r) / RESULT_NAME
+            if not path.exists():
                 continue
-            attrs = _read_summary(directory / RESULT_NAME)
+            attrs = io.read_attributes(path)
+            if not summary_is_of_length(attrs, point.config):  # not this sweep's result
+                continue
             where = (*point.index, r)
             done[where] = True
             for name in OBSERVABLES:

@@ -114,6 +114,7 @@ __all__ = [
     "run_context",
     "run_simulation",
     "run_steps",
+    "summary_is_of_length",
     "t_mf_of",
 ]
 
@@ -310,23 +311,33 @@ def result_length(path: Path) -> float | None:
 
     None if the result does not say (no readable ``config_toml`` attribute).
     """
+    return _stored_length(io.read_attributes(path))
+
+
+def _stored_length(attributes: dict[str, Any]) -> float | None:
+    """:func:`result_length` from a result's attributes, already read."""
     import tomllib
 
     try:
-        stored = tomllib.loads(str(io.read_attributes(path).get("config_toml", "")))
+        stored = tomllib.loads(str(attributes.get("config_toml", "")))
         return float(stored["run"]["collisions_per_particle"])
     except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError):
         return None
 
 
 def result_is_of_length(path: Path, config: Config) -> bool:
-    """Whether the ``result.nc`` at ``path`` is of a run as long as ``config``'s.
+    """Whether the ``result.nc`` at ``path`` is of a run as long as ``config``'s."""
+    return summary_is_of_length(io.read_attributes(path), config)
+
+
+def summary_is_of_length(attributes: dict[str, Any], config: Config) -> bool:
+    """Whether a result, given by its attributes, is of a run as long as ``config``'s.
 
     As long: of as many steps (``run.collisions_per_particle`` of 60 and 65
     at an interval of 10 are the same run).  True if the result does not say
     (:func:`result_length`).
     """
-    length = result_length(path)
+    length = _stored_length(attributes)
     if length is None:
         return True
     _, n_equil, _, n_measure = run_steps(config)
